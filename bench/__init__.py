@@ -1,0 +1,1 @@
+"""The TriCoD testbench: protocol, bus, coordinator, processes, launcher, evaluation, perf, CLI."""

@@ -1,0 +1,18 @@
+name: flow_oscillation
+description: >
+  Congestion-driven instability: bimodal initial speeds, random vehicle ordering and
+  HDVs ahead whose desired speed alternates, generating stop-and-go waves.
+base:
+  density: medium
+  duration: 30
+  shuffle_speeds: true
+  hdv_speed: {kind: bimodal, modes: [14, 27], std: 1.5, weight: 0.5}
+  disturbances:
+    stop_and_go: {wave_makers: 3, period_s: 12, low_speed: 8, high_speed: 26}
+variants:
+  waves_short:
+    disturbances: {stop_and_go: {wave_makers: 4, period_s: 8, low_speed: 10, high_speed: 25}}
+  waves_long:
+    disturbances: {stop_and_go: {wave_makers: 3, period_s: 16, low_speed: 6, high_speed: 27}}
+  slow_majority:
+    hdv_speed: {kind: bimodal, modes: [12, 26], std: 2.0, weight: 0.7}

@@ -1,0 +1,23 @@
+name: human_interference
+description: >
+  Unpredictable HDVs of three driver styles (aggressive / neutral / conservative, each
+  drawn from its own IDM/MOBIL parameter ranges) and rule-based disturbances: an
+  aggressive driver cutting in front of the platoon, an HDV ahead braking hard.
+base:
+  density: medium
+  duration: 30
+  drivers: {aggressive: 0.3, neutral: 0.4, conservative: 0.3}
+  hdv_speed: {kind: uniform, low: 21, high: 26}
+variants:
+  cut_in_left:
+    disturbances: {cut_in: {at_s: 2.0, ahead_m: 14, side: left}}
+  cut_in_right:
+    disturbances: {cut_in: {at_s: 3.0, ahead_m: 12, side: right}}
+  emergency_brake:
+    disturbances: {emergency_brake: {at_s: 4.0, ahead_m: 30, decel: 6.0, duration_s: 2.5}}
+  cut_in_then_brake:
+    disturbances:
+      cut_in: {at_s: 2.0, ahead_m: 16, side: any}
+      emergency_brake: {at_s: 8.0, ahead_m: 45, decel: 5.0, duration_s: 3.0}
+  aggressive_crowd:
+    drivers: {aggressive: 0.7, neutral: 0.2, conservative: 0.1}

@@ -1,0 +1,47 @@
+import pytest
+
+from world.env import PlatoonEnv
+from world.scenario_config import load_scenario_file
+from world.typed_config import ConfigError
+
+
+def write(tmp_path, text):
+    p = tmp_path / "bad.yaml"
+    p.write_text(text)
+    return p
+
+
+@pytest.mark.parametrize("text,words", [
+    ("base:\n  densty: medium\n", ["bad.yaml", "densty", "unknown key"]),
+    ("base:\n  n_cavs: three\n", ["bad.yaml", "n_cavs", "three"]),
+    ("base:\n  n_cavs: 11\n", ["bad.yaml", "n_cavs", "11", "range"]),
+    ("base:\n  density: extreme\n", ["bad.yaml", "density", "extreme"]),
+    ("base:\n  density: 500\n", ["bad.yaml", "density", "500"]),
+    ("base:\n  d_vision: 5\n", ["bad.yaml", "d_vision", "5"]),
+    ("variants:\n  v1:\n    disturbances: {accident: {lanes: [0, 7]}}\n", ["bad.yaml", "accident.lanes", "7"]),
+    ("variants:\n  v1:\n    disturbances: {meteor: {}}\n", ["bad.yaml", "meteor"]),
+    ("base: [1, 2]\n", ["bad.yaml", "base"]),
+    ("nam: x\n", ["bad.yaml", "nam"]),
+    ("base:\n  drivers: {aggressive: 0.5, sleepy: 0.5}\n", ["bad.yaml", "drivers.sleepy"]),
+])
+def test_bad_yaml_names_file_key_value(tmp_path, text, words):
+    p = write(tmp_path, text)
+    with pytest.raises(ConfigError) as exc:
+        load_scenario_file(p)
+    msg = str(exc.value)
+    for w in words:
+        assert w in msg, (w, msg)
+
+
+def test_unknown_scenario_and_variant():
+    with pytest.raises(ConfigError, match="nope"):
+        PlatoonEnv(scenario="nope")
+    with pytest.raises(ConfigError, match="variant"):
+        PlatoonEnv(scenario="traffic_accident", variant="nope")
+
+
+def test_bad_override_density():
+    with pytest.raises(ConfigError, match="density"):
+        PlatoonEnv(scenario="traffic_accident", density="impossible")
+    with pytest.raises(ConfigError, match="n_cavs"):
+        PlatoonEnv(scenario="traffic_accident", n_cavs=0)

@@ -1,0 +1,96 @@
+import numpy as np
+import pytest
+
+from world.metrics import ROLE_CAV, ROLE_HDV, ROLE_STALLED, TTC_CAP, Trace, aggregate, episode_metrics
+from world.reward import platoon_reward
+from world.scenario_config import RewardWeights
+
+
+def make_trace(x, vx, lane, role, crashed=None, length=5.0):
+    x = np.atleast_2d(np.asarray(x, float))
+    t, m = x.shape
+    vx = np.broadcast_to(np.asarray(vx, float), (t, m)).copy()
+    lane = np.broadcast_to(np.asarray(lane, int), (t, m)).copy()
+    role = np.asarray(role, int)
+    crashed = np.zeros((t, m), bool) if crashed is None else np.asarray(crashed, bool)
+    cav = np.flatnonzero(role == ROLE_CAV)
+    active = np.zeros((t, m), bool)
+    active[:, cav] = True
+    return Trace(x=x, y=np.zeros_like(x), vx=vx, lane=lane, crashed=crashed, active=active, role=role,
+                 length=np.full(m, length), cav_cols=cav)
+
+
+def test_hand_computed_metrics():
+    # CAVs at 100 (v 20) and 85 (v 22); HDV ahead at 130 (v 15); HDV behind at 60 (v 30); all lane 1
+    tr = make_trace([[100, 85, 130, 60]], [20, 22, 15, 30], [1, 1, 1, 1],
+                    [ROLE_CAV, ROLE_CAV, ROLE_HDV, ROLE_HDV])
+    m = episode_metrics(tr)
+    assert m["avg_speed"] == pytest.approx(21.0)
+    # headways: CAV0 -> HDV at 130: 30 - 5 = 25; CAV1 -> CAV0: 15 - 5 = 10
+    assert m["avg_headway"] == pytest.approx(17.5)
+    # TTC: CAV0 vs HDV ahead: 25 / 5 = 5 s; HDV behind vs CAV1: gap 20, closing 8 -> 2.5 s
+    assert m["min_ttc"] == pytest.approx(2.5)
+    # DRAC: CAV0: 5^2 / (2*25) = 0.5; CAV1 behind CAV0: closing 2, gap 10 -> 0.2
+    assert m["max_drac"] == pytest.approx(0.5)
+    assert m["collision"] is False and m["passed"] is True
+
+
+def test_other_lanes_and_cav_pairs_do_not_count_for_ttc():
+    tr = make_trace([[100, 90, 110]], [30, 35, 10], [1, 1, 2], [ROLE_CAV, ROLE_CAV, ROLE_HDV])
+    m = episode_metrics(tr)
+    assert m["min_ttc"] == TTC_CAP  # only a CAV-CAV closing pair in lane 1
+    assert m["max_drac"] == pytest.approx(25 / 10)
+
+
+def test_collision_and_pass_with_hazard():
+    x = np.array([[100.0, 80.0, 300.0], [320.0, 310.0, 300.0]])
+    tr = make_trace(x, [20, 20, 0], [1, 1, 1], [ROLE_CAV, ROLE_CAV, ROLE_STALLED])
+    assert episode_metrics(tr, hazard_x=295.0, hazard_end_x=305.0)["passed"] is True
+    # one member still before the hazard while moving -> not passed
+    x2 = np.array([[100.0, 80.0, 300.0], [320.0, 250.0, 300.0]])
+    tr2 = make_trace(x2, [20, 20, 0], [1, 1, 1], [ROLE_CAV, ROLE_CAV, ROLE_STALLED])
+    assert episode_metrics(tr2, hazard_x=295.0, hazard_end_x=305.0)["passed"] is False
+    # a safe halt before the hazard counts as a pass
+    tr3 = make_trace(x2, [[20, 20, 0], [0.0, 0.2, 0]], [1, 1, 1], [ROLE_CAV, ROLE_CAV, ROLE_STALLED])
+    assert episode_metrics(tr3, hazard_x=295.0, hazard_end_x=305.0)["passed"] is True
+    crashed = np.array([[False, False, False], [True, False, True]])
+    tr4 = make_trace(x, [20, 20, 0], [1, 1, 1], [ROLE_CAV, ROLE_CAV, ROLE_STALLED], crashed=crashed)
+    m4 = episode_metrics(tr4, hazard_x=295.0)
+    assert m4["collision"] is True and m4["passed"] is False
+
+
+def test_aggregate():
+    eps = [dict(collision=True, passed=False, avg_speed=20, avg_headway=10, min_ttc=2, max_drac=1),
+           dict(collision=False, passed=True, avg_speed=22, avg_headway=12, min_ttc=4, max_drac=3)]
+    a = aggregate(eps)
+    assert a["collision_rate"] == 0.5 and a["pass_rate"] == 0.5 and a["avg_speed"] == 21.0
+
+
+def test_reward_terms_on_hand_built_state():
+    w = RewardWeights(collision=5, lane=-0.1, speed=0.4, accel=0.1, lanes_used=0.2, headway=0.02,
+                      speed_sync=0.05, v_min=20, v_max=30, a_max=5, target_gap=8)
+    # three CAVs: x 100, 87, 74 (gaps 8 m), lane 1 centred (y 4), speeds 25, 25, 28, accel 0, 2.5, -5
+    t = platoon_reward(crashed=[False, False, True], y=[4.0, 5.0, 4.0], lane_center_y=[4.0, 4.0, 4.0],
+                       speed=[25, 25, 28], accel=[0, 2.5, -5], x=[100, 87, 74], lane=[1, 1, 2],
+                       length=[5, 5, 5], n_lanes=3, w=w)
+    assert t.r_c.tolist() == [0, 0, -1]
+    assert t.r_l == pytest.approx([-1.0, -np.cos(np.pi / 4), -1.0])
+    assert t.r_f == pytest.approx([0.5, 0.5, 0.8])
+    assert t.r_a == pytest.approx([1.0, 0.5, 0.0])
+    assert t.r_m == pytest.approx(1 - 2 / 3)
+    assert t.r_h == pytest.approx(0.0)
+    vbar = 26.0
+    assert t.r_s == pytest.approx(-(1 + 1 + 2) / 3)
+    r_ind = 5 * t.r_c + -0.1 * t.r_l + 0.4 * t.r_f + 0.1 * t.r_a
+    assert t.r_ind == pytest.approx(r_ind)
+    assert t.r_sys == pytest.approx(0.2 * (1 / 3) + 0.05 * t.r_s)
+    assert t.r_global == pytest.approx(r_ind.mean() + t.r_sys)
+    assert vbar == pytest.approx(np.mean([25, 25, 28]))
+
+
+def test_headway_term_uses_gap_to_target():
+    w = RewardWeights(target_gap=8.0)
+    t = platoon_reward(crashed=[False] * 3, y=[4] * 3, lane_center_y=[4] * 3, speed=[25] * 3, accel=[0] * 3,
+                       x=[100, 85, 68], lane=[1] * 3, length=[5] * 3, n_lanes=3, w=w)
+    # gaps 10 and 12 -> |2| and |4| -> -3
+    assert t.r_h == pytest.approx(-3.0)

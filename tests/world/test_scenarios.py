@@ -1,0 +1,124 @@
+import numpy as np
+import pytest
+
+from world.actions import CRUISE, DECELERATE
+from world.env import PlatoonEnv
+from world.scenario_config import DENSITY_LEVELS, available_scenarios, load_scenario_file
+from world.vehicles import StalledVehicle
+
+
+def test_every_scenario_file_loads_with_several_variants():
+    names = available_scenarios()
+    for required in ("human_interference", "traffic_accident", "flow_oscillation",
+                     "hil_static_obstruction", "hil_leader_breakdown"):
+        assert required in names
+    for n in names:
+        sf = load_scenario_file(n)
+        assert len(sf.variants) >= 2, n
+
+
+@pytest.mark.parametrize("level", ["simple", "medium", "hard"])
+@pytest.mark.parametrize("scenario", ["human_interference", "traffic_accident", "flow_oscillation"])
+def test_realized_density_within_15_percent(scenario, level):
+    env = PlatoonEnv(scenario=scenario, density=level)
+    for seed in range(3):
+        _, info = env.reset(seed=seed)
+        target = DENSITY_LEVELS[level]
+        assert abs(info["density"] - target) <= 0.15 * target, (seed, info["density"])
+
+
+def test_accident_blocks_the_named_lanes_ahead():
+    env = PlatoonEnv(scenario="traffic_accident", variant="block_left_two")
+    env.reset(seed=0)
+    stalled = [o for o in env.road.objects if isinstance(o, StalledVehicle)]
+    assert len(stalled) == 5
+    lead_x = env.cavs[0].position[0]
+    assert {o.lane_index[2] for o in stalled} == {0, 1}
+    assert all(o.position[0] > lead_x + 100 for o in stalled)
+
+
+def test_stalled_random_positions_ahead():
+    env = PlatoonEnv(scenario="traffic_accident", variant="stalled_random")
+    positions = []
+    for seed in range(3):
+        env.reset(seed=seed)
+        lead_x = env.cavs[0].position[0]
+        st = env.road.objects
+        assert len(st) == 3 and all(150 <= o.position[0] - lead_x <= 400 for o in st)
+        positions.append(sorted((o.lane_index[2], round(o.position[0], 1)) for o in st))
+    assert positions[0] != positions[1]
+
+
+def test_leader_breaks_down_at_about_5_mps2():
+    env = PlatoonEnv(scenario="hil_leader_breakdown", variant="breakdown_early")
+    env.reset(seed=0)
+    at = env.cfg.disturbances.leader_breakdown.at_s
+    speeds = []
+    for _ in range(int((at + 2.0) * 15)):
+        env.step([DECELERATE if i else CRUISE for i in range(3)])
+        speeds.append(env.cavs[0].speed)
+    k0 = int(at * 15) + 2
+    decel = -(speeds[k0 + 10] - speeds[k0]) / (10 / 15)
+    assert decel == pytest.approx(5.0, abs=0.3)
+    assert env.cavs[0].broken
+
+
+def test_cut_in_happens_in_front_of_the_platoon():
+    env = PlatoonEnv(scenario="human_interference", variant="cut_in_left")
+    env.reset(seed=0)
+    cutter = env.scene.special["cut_in"]
+    lane = env.cfg.platoon_lane
+    assert cutter.lane_index[2] != lane
+    seen = False
+    for _ in range(8 * 15):
+        env.step([CRUISE] * 3)
+        gap = cutter.position[0] - env.cavs[0].position[0]
+        if cutter.lane_index[2] == lane and 0 < gap < 30:
+            seen = True
+            break
+    assert seen
+
+
+def test_emergency_brake_ahead():
+    env = PlatoonEnv(scenario="human_interference", variant="emergency_brake")
+    env.reset(seed=0)
+    braker = env.scene.special["emergency_brake"]
+    assert braker.lane_index[2] == env.cfg.platoon_lane and braker.position[0] > env.cavs[0].position[0]
+    at = env.cfg.disturbances.emergency_brake.at_s
+    for _ in range(int(at * 15)):
+        env.step([DECELERATE] * 3)
+    v0 = braker.speed
+    for _ in range(15):
+        env.step([DECELERATE] * 3)
+    assert v0 - braker.speed > 4.0
+
+
+def test_flow_oscillation_has_bimodal_speeds_and_waves():
+    env = PlatoonEnv(scenario="flow_oscillation", variant="waves_long", density="hard")
+    env.reset(seed=0)
+    v = np.array([h.speed for h in env.scene.hdvs])
+    assert (v < 18).sum() > 5 and (v > 23).sum() > 5
+    makers = env.scene.special["wave_makers"]
+    assert len(makers) == 3
+    targets = set()
+    for _ in range(16 * 15):
+        env.step([CRUISE] * 3)
+        targets.add(makers[0].target_speed)
+    assert {6.0, 27.0} <= targets
+
+
+def test_hdv_only_crashes_counted_apart():
+    env = PlatoonEnv(scenario="traffic_accident", variant="block_left_two", density="hard")
+    total = 0
+    for seed in range(2):
+        env.reset(seed=seed)
+        for _ in range(300):
+            _, _, term, trunc, info = env.step([DECELERATE] * 3)
+            if term or trunc:
+                break
+        m = env.episode_metrics()
+        assert m["hdv_only_crashes"] == info["hdv_only_crashes"]
+        total += m["hdv_only_crashes"]
+        # a CAV crash is never counted as HDV-only
+        assert not m["collision"] or any(info["agents_crashed"])
+    assert total >= 0

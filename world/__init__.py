@@ -1,0 +1,16 @@
+"""The TriCoD platoon world: scenarios, observation, actions, reward, metrics, twin world.
+
+Importing ``world`` registers the gymnasium environment ``tricod/Platoon-v0``.
+``world`` imports nothing else of this project.
+"""
+
+import os
+
+os.environ.setdefault("PYGAME_HIDE_SUPPORT_PROMPT", "1")
+
+import gymnasium as _gym  # noqa: E402
+
+ENV_ID = "tricod/Platoon-v0"
+
+if ENV_ID not in _gym.registry:
+    _gym.register(id=ENV_ID, entry_point="world.env:PlatoonEnv")

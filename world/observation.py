@@ -1,0 +1,106 @@
+"""Local and global observations, built with numpy from one snapshot of the road.
+
+Local observation of CAV i (the paper's |N_i| x |F| matrix): row 0 is the observer
+itself (absolute, normalised, as highway-env's ``KinematicObservation``), then up to
+``K - 1`` vehicles and stalled objects within ``d_vision`` ahead *and behind*, nearest
+(longitudinally) first, relative to the observer; columns
+``[presence, x, y, vx, vy, platoon]``.  The first five columns are identical, bit for
+bit, to ``KinematicObservation(features=[presence, x, y, vx, vy], see_behind=True)``
+with ``PERCEPTION_DISTANCE = d_vision`` (tested); ``platoon`` is the paper's
+delta_platoon (1 for an active CAV).  ``presence`` marks padding rows, which a
+relative position of 0 alone could not.
+
+The global observation for the centralized critic is the concatenation of all CAVs'
+local observations.
+"""
+
+from __future__ import annotations
+
+from dataclasses import dataclass
+
+import numpy as np
+
+FEATURES: tuple[str, ...] = ("presence", "x", "y", "vx", "vy", "platoon")
+MAX_SPEED = 40.0  # highway-env Vehicle.MAX_SPEED [m/s]
+X_RANGE = 5.0 * MAX_SPEED  # normalisation range of x [m], as highway-env
+V_RANGE = 2.0 * MAX_SPEED  # normalisation range of vx, vy [m/s]
+OBSERVER_LENGTH = 5.0  # [m] objects are seen from -2 * length ahead on
+
+
+@dataclass
+class Snapshot:
+    """Arrays of the entities on the road: vehicles in ``road.vehicles`` order, then objects."""
+
+    pos: np.ndarray  # (M, 2) [m]
+    vel: np.ndarray  # (M, 2) speed * direction [m/s]
+    is_vehicle: np.ndarray  # (M,) bool
+    is_cav: np.ndarray  # (M,) bool, active CAVs
+    cav_rows: np.ndarray  # (N,) row of each CAV (by cav_index)
+
+
+def snapshot(road, cavs) -> Snapshot:
+    ents = road.vehicles + road.objects
+    m = len(ents)
+    pos = np.empty((m, 2))
+    vel = np.empty((m, 2))
+    for k, e in enumerate(ents):
+        pos[k] = e.position
+        vel[k] = e.velocity
+    nv = len(road.vehicles)
+    is_vehicle = np.zeros(m, dtype=bool)
+    is_vehicle[:nv] = True
+    is_cav = np.zeros(m, dtype=bool)
+    row_of = {id(e): k for k, e in enumerate(road.vehicles)}
+    cav_rows = np.array([row_of[id(c)] for c in cavs], dtype=int)
+    for c, r in zip(cavs, cav_rows):
+        is_cav[r] = not c.broken
+    return Snapshot(pos=pos, vel=vel, is_vehicle=is_vehicle, is_cav=is_cav, cav_rows=cav_rows)
+
+
+def _lmap(v: np.ndarray, lo: float, hi: float) -> np.ndarray:
+    # same float operations as highway_env.utils.lmap(v, [lo, hi], [-1, 1])
+    return -1 + (v - lo) * (1 - -1) / (hi - lo)
+
+
+def local_observations(snap: Snapshot, lanes: int, d_vision: float, k: int, lane_width: float = 4.0) -> np.ndarray:
+    """(N, k, 6) float32 local observations of every CAV."""
+    n = len(snap.cav_rows)
+    out = np.zeros((n, k, len(FEATURES)), dtype=np.float64)
+    y_range = lane_width * lanes
+    pos, vel = snap.pos, snap.vel
+    m = len(pos)
+    order = np.arange(m)
+    for i, r in enumerate(snap.cav_rows):
+        p0, v0 = pos[r], vel[r]
+        delta = pos - p0
+        dist = np.sqrt((delta * delta).sum(axis=1))
+        dx = delta[:, 0]
+        ok = dist < d_vision
+        ok[r] = False
+        ok &= snap.is_vehicle | (-2 * OBSERVER_LENGTH < dx)
+        cand = order[ok]
+        if len(cand):
+            cand = cand[np.argsort(np.abs(dx[cand]), kind="stable")][: k - 1]
+        rows = 1 + len(cand)
+        out[i, 0, 0] = 1.0
+        out[i, 0, 1] = p0[0]
+        out[i, 0, 2] = p0[1]
+        out[i, 0, 3] = v0[0]
+        out[i, 0, 4] = v0[1]
+        out[i, 0, 5] = 1.0
+        if len(cand):
+            out[i, 1:rows, 0] = 1.0
+            out[i, 1:rows, 1:3] = pos[cand] - p0
+            out[i, 1:rows, 3:5] = vel[cand] - v0
+            out[i, 1:rows, 5] = snap.is_cav[cand]
+        blk = out[i, :rows]
+        blk[:, 1] = np.clip(_lmap(blk[:, 1], -X_RANGE, X_RANGE), -1, 1)
+        blk[:, 2] = np.clip(_lmap(blk[:, 2], -y_range, y_range), -1, 1)
+        blk[:, 3] = np.clip(_lmap(blk[:, 3], -V_RANGE, V_RANGE), -1, 1)
+        blk[:, 4] = np.clip(_lmap(blk[:, 4], -V_RANGE, V_RANGE), -1, 1)
+    return out.astype(np.float32)
+
+
+def global_observation(local: np.ndarray) -> np.ndarray:
+    """The centralized critic's input: all local observations, flattened."""
+    return local.reshape(-1)

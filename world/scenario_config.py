@@ -1,0 +1,300 @@
+"""Scenario configuration: typed, frozen records loaded from ``configs/scenarios/*.yaml``.
+
+A scenario file has the keys ``name``, ``description``, ``base`` (a :class:`ScenarioConfig`
+mapping) and ``variants`` (name -> overrides of ``base``).  Every variant is fully
+validated at load time, so nothing starts half-configured.
+
+Units: distances [m], speeds [m/s], accelerations [m/s^2], times [s],
+density [veh/km/lane].  Lanes are numbered 0 (left, y = 0 m) to lanes-1 (right).
+"""
+
+from __future__ import annotations
+
+from dataclasses import dataclass, field, replace
+from pathlib import Path
+from typing import Literal, Mapping
+
+from world.typed_config import ConfigError, deep_merge, load_dataclass, read_yaml
+
+CONFIG_DIR = Path(__file__).resolve().parent.parent / "configs"
+SCENARIO_DIR = CONFIG_DIR / "scenarios"
+
+DENSITY_LEVELS: dict[str, float] = {"simple": 10.0, "medium": 20.0, "hard": 30.0}
+"""The paper's traffic density levels [veh/km/lane]."""
+
+MAX_DENSITY = 60.0  # [veh/km/lane] above this vehicles no longer fit at highway speeds
+
+
+@dataclass(frozen=True)
+class CutIn:
+    """An aggressive HDV in an adjacent lane cuts in front of the platoon leader."""
+
+    at_s: float = field(default=2.0, metadata={"range": (0.0, 600.0)})  # trigger time [s]
+    ahead_m: float = field(default=14.0, metadata={"range": (0.0, 200.0)})  # start ahead of leader [m]
+    side: Literal["left", "right", "any"] = "any"
+    speed_delta: float = field(default=1.0, metadata={"range": (-10.0, 10.0)})  # faster than platoon [m/s]
+
+
+@dataclass(frozen=True)
+class EmergencyBrake:
+    """An HDV ahead of the platoon, in its lane, brakes hard for a while."""
+
+    at_s: float = field(default=4.0, metadata={"range": (0.0, 600.0)})
+    ahead_m: float = field(default=30.0, metadata={"range": (5.0, 300.0)})
+    decel: float = field(default=6.0, metadata={"range": (0.5, 10.0)})  # [m/s^2]
+    duration_s: float = field(default=2.5, metadata={"range": (0.1, 60.0)})
+
+
+@dataclass(frozen=True)
+class Stalled:
+    """Stalled vehicles at random positions ahead, in random (or the given) lanes."""
+
+    count: int = field(default=2, metadata={"range": (1, 20)})
+    ahead_m: tuple[float, float] = field(default=(150.0, 350.0), metadata={"range": (20.0, 2000.0)})
+    lanes: tuple[int, ...] = ()  # empty: random lanes
+
+
+@dataclass(frozen=True)
+class Accident:
+    """A multi-vehicle collision: stopped vehicles that block the given lanes."""
+
+    ahead_m: float = field(default=200.0, metadata={"range": (20.0, 2000.0)})
+    jitter_m: float = field(default=0.0, metadata={"range": (0.0, 500.0)})  # uniform +- on ahead_m
+    lanes: tuple[int, ...] = (0, 1)
+    vehicles: int = field(default=5, metadata={"range": (1, 20)})
+    spread_m: float = field(default=30.0, metadata={"range": (0.0, 200.0)})
+
+
+@dataclass(frozen=True)
+class LeaderBreakdown:
+    """The platoon leader breaks down and decelerates to a stop."""
+
+    at_s: float = field(default=3.0, metadata={"range": (0.0, 600.0)})
+    decel: float = field(default=5.0, metadata={"range": (0.5, 10.0)})  # [m/s^2]
+
+
+@dataclass(frozen=True)
+class StopAndGo:
+    """HDVs ahead whose desired speed alternates between low and high: stop-and-go waves."""
+
+    wave_makers: int = field(default=3, metadata={"range": (1, 20)})
+    period_s: float = field(default=12.0, metadata={"range": (1.0, 600.0)})
+    low_speed: float = field(default=8.0, metadata={"range": (0.0, 40.0)})
+    high_speed: float = field(default=26.0, metadata={"range": (0.0, 40.0)})
+
+
+@dataclass(frozen=True)
+class Disturbances:
+    cut_in: CutIn | None = None
+    emergency_brake: EmergencyBrake | None = None
+    stalled: Stalled | None = None
+    accident: Accident | None = None
+    leader_breakdown: LeaderBreakdown | None = None
+    stop_and_go: StopAndGo | None = None
+
+
+@dataclass(frozen=True)
+class SpeedDistribution:
+    """Initial HDV speeds: uniform [low, high] or a two-mode normal mixture."""
+
+    kind: Literal["uniform", "bimodal"] = "uniform"
+    low: float = field(default=21.0, metadata={"range": (0.0, 40.0)})
+    high: float = field(default=26.0, metadata={"range": (0.0, 40.0)})
+    modes: tuple[float, float] = field(default=(14.0, 28.0), metadata={"range": (0.0, 40.0)})
+    std: float = field(default=1.5, metadata={"range": (0.0, 10.0)})
+    weight: float = field(default=0.5, metadata={"range": (0.0, 1.0)})  # share of the first mode
+
+    def validate(self) -> None:
+        if self.low > self.high:
+            raise ConfigError(f"hdv_speed: low {self.low} > high {self.high}")
+
+
+@dataclass(frozen=True)
+class DriverMix:
+    """Shares of HDV driver styles (normalised at use)."""
+
+    aggressive: float = field(default=0.2, metadata={"range": (0.0, 1.0)})
+    neutral: float = field(default=0.6, metadata={"range": (0.0, 1.0)})
+    conservative: float = field(default=0.2, metadata={"range": (0.0, 1.0)})
+
+    def validate(self) -> None:
+        if self.aggressive + self.neutral + self.conservative <= 0:
+            raise ConfigError("drivers: shares sum to zero")
+
+
+@dataclass(frozen=True)
+class RewardWeights:
+    """Weights and constants of the paper's reward (Section "Reward for Platooning").
+
+    ``lane`` multiplies the paper's r_L = -cos(pi (y - y_c) / 4), which as printed is
+    lowest (-1) at the lane centre; a negative weight therefore rewards lane discipline.
+    """
+
+    collision: float = 5.0  # w_C
+    lane: float = -0.1  # w_L (see class docstring)
+    speed: float = 0.4  # w_F
+    accel: float = 0.1  # w_A
+    lanes_used: float = 0.2  # w_M
+    headway: float = 0.02  # w_H
+    speed_sync: float = 0.05  # w_S
+    v_min: float = field(default=20.0, metadata={"range": (0.0, 40.0)})  # [m/s]
+    v_max: float = field(default=30.0, metadata={"range": (0.0, 40.0)})  # [m/s]
+    a_max: float = field(default=5.0, metadata={"range": (0.1, 20.0)})  # [m/s^2]
+    target_gap: float = field(default=8.0, metadata={"range": (0.5, 100.0)})  # d* [m], bumper to bumper
+
+    def validate(self) -> None:
+        if self.v_max <= self.v_min:
+            raise ConfigError(f"reward: v_max {self.v_max} must exceed v_min {self.v_min}")
+
+
+@dataclass(frozen=True)
+class ScenarioConfig:
+    name: str = "scenario"
+    variant: str = "default"
+    lanes: int = field(default=3, metadata={"range": (2, 5)})
+    n_cavs: int = field(default=3, metadata={"range": (1, 10)})
+    platoon_lane: int = field(default=1, metadata={"range": (0, 4)})
+    platoon_gap: float = field(default=8.0, metadata={"range": (2.0, 60.0)})  # bumper to bumper [m]
+    platoon_speed: float = field(default=25.0, metadata={"range": (0.0, 40.0)})
+    leader_x: float = field(default=300.0, metadata={"range": (0.0, 5000.0)})
+    density: float | str = "medium"  # simple | medium | hard | veh/km/lane
+    spawn_behind: float = field(default=200.0, metadata={"range": (0.0, 2000.0)})
+    spawn_ahead: float = field(default=400.0, metadata={"range": (50.0, 3000.0)})
+    duration: float = field(default=30.0, metadata={"range": (0.5, 3600.0)})  # [s]
+    frequency: int = field(default=15, metadata={"range": (1, 100)})  # simulation = decision rate [Hz]
+    speed_limit: float = field(default=33.3, metadata={"range": (5.0, 40.0)})
+    d_vision: float = field(default=200.0, metadata={"range": (10.0, 1000.0)})
+    obs_vehicles: int = field(default=10, metadata={"range": (2, 50)})  # rows of the local observation
+    hdv_speed: SpeedDistribution = SpeedDistribution()
+    shuffle_speeds: bool = False  # random vehicle ordering (speeds independent of position)
+    drivers: DriverMix = DriverMix()
+    disturbances: Disturbances = Disturbances()
+    reward: RewardWeights = RewardWeights()
+
+    def validate(self) -> None:
+        if not isinstance(self.density, float):
+            raise ConfigError(f"key 'density': unresolved value {self.density!r}")
+        if not (0.0 < self.density <= MAX_DENSITY):
+            raise ConfigError(f"key 'density': value {self.density!r} out of range (0, {MAX_DENSITY}]")
+        if self.platoon_lane >= self.lanes:
+            raise ConfigError(f"key 'platoon_lane': value {self.platoon_lane} >= lanes ({self.lanes})")
+        d = self.disturbances
+        for key, spec in (("stalled", d.stalled), ("accident", d.accident)):
+            if spec is not None:
+                for lane in spec.lanes:
+                    if not 0 <= lane < self.lanes:
+                        raise ConfigError(
+                            f"key 'disturbances.{key}.lanes': lane {lane} not in [0, {self.lanes - 1}]"
+                        )
+        if d.accident is not None and len(set(d.accident.lanes)) >= self.lanes:
+            raise ConfigError("key 'disturbances.accident.lanes': blocks every lane; nothing can pass")
+        if d.cut_in is not None and self.lanes < 2:
+            raise ConfigError("key 'disturbances.cut_in': needs at least two lanes")
+
+    @property
+    def dt(self) -> float:
+        return 1.0 / self.frequency
+
+    @property
+    def max_steps(self) -> int:
+        return int(round(self.duration * self.frequency))
+
+
+def resolve_density(value: object, source: object = None, key: str = "density") -> float:
+    """``simple``/``medium``/``hard`` or a number [veh/km/lane] -> float, validated."""
+    where = f"{source}: key '{key}'" if source else f"key '{key}'"
+    if isinstance(value, str):
+        if value in DENSITY_LEVELS:
+            return DENSITY_LEVELS[value]
+        try:
+            value = float(value)
+        except ValueError:
+            raise ConfigError(
+                f"{where}: value {value!r} is not one of {sorted(DENSITY_LEVELS)} or a number"
+            ) from None
+    if isinstance(value, bool) or not isinstance(value, (int, float)):
+        raise ConfigError(f"{where}: value {value!r} is not one of {sorted(DENSITY_LEVELS)} or a number")
+    value = float(value)
+    if not (0.0 < value <= MAX_DENSITY):
+        raise ConfigError(f"{where}: value {value!r} out of range (0, {MAX_DENSITY}]")
+    return value
+
+
+@dataclass(frozen=True)
+class ScenarioFile:
+    name: str
+    description: str
+    path: Path
+    variants: dict[str, ScenarioConfig]
+
+    def variant(self, name: str) -> ScenarioConfig:
+        if name not in self.variants:
+            raise ConfigError(f"{self.path}: no variant {name!r}; variants: {sorted(self.variants)}")
+        return self.variants[name]
+
+
+def scenario_path(name_or_path: str | Path) -> Path:
+    p = Path(name_or_path)
+    if p.suffix in (".yaml", ".yml"):
+        return p
+    return SCENARIO_DIR / f"{name_or_path}.yaml"
+
+
+def available_scenarios() -> list[str]:
+    return sorted(p.stem for p in SCENARIO_DIR.glob("*.yaml"))
+
+
+def _build(raw: Mapping, source: Path, prefix: str, overrides: Mapping) -> ScenarioConfig:
+    merged = deep_merge(raw, overrides)
+    if "density" in merged:
+        key = f"{prefix}.density" if prefix else "density"
+        merged["density"] = resolve_density(merged["density"], source, key)
+    else:
+        merged["density"] = DENSITY_LEVELS["medium"]
+    return load_dataclass(ScenarioConfig, merged, source=source, prefix=prefix)
+
+
+def load_scenario_file(name_or_path: str | Path, overrides: Mapping | None = None) -> ScenarioFile:
+    """Load and validate a scenario file and every one of its variants.
+
+    ``overrides`` (e.g. ``{"density": "hard", "n_cavs": 4}``) apply to every variant.
+    """
+    path = scenario_path(name_or_path)
+    if not path.is_file():
+        raise ConfigError(
+            f"unknown scenario {str(name_or_path)!r}: no file {path}; available: {available_scenarios()}"
+        )
+    data = read_yaml(path)
+    allowed = {"name", "description", "base", "variants"}
+    for k in data:
+        if k not in allowed:
+            raise ConfigError(f"{path}: key '{k}': unknown key; known keys: {sorted(allowed)}")
+    name = data.get("name", path.stem)
+    if not isinstance(name, str):
+        raise ConfigError(f"{path}: key 'name': expected a string, got {name!r}")
+    base = data.get("base", {}) or {}
+    if not isinstance(base, Mapping):
+        raise ConfigError(f"{path}: key 'base': expected a mapping, got {base!r}")
+    raw_variants = data.get("variants") or {"default": {}}
+    if not isinstance(raw_variants, Mapping):
+        raise ConfigError(f"{path}: key 'variants': expected a mapping, got {raw_variants!r}")
+    overrides = dict(overrides or {})
+    variants: dict[str, ScenarioConfig] = {}
+    for vname, vraw in raw_variants.items():
+        if vraw is None:
+            vraw = {}
+        if not isinstance(vraw, Mapping):
+            raise ConfigError(f"{path}: key 'variants.{vname}': expected a mapping, got {vraw!r}")
+        merged = deep_merge(deep_merge(base, vraw), {"name": name, "variant": str(vname)})
+        try:
+            variants[str(vname)] = _build(merged, path, "", overrides)
+        except ConfigError as exc:
+            raise ConfigError(f"{exc} (in variant {vname!r})") from None
+    return ScenarioFile(name=name, description=str(data.get("description", "")), path=path, variants=variants)
+
+
+def with_overrides(cfg: ScenarioConfig, **kw) -> ScenarioConfig:
+    """A copy of ``cfg`` with fields replaced and re-validated."""
+    new = replace(cfg, **kw)
+    new.validate()
+    return new
