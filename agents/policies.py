@@ -1,0 +1,136 @@
+"""Policies.  The per-CAV interface is what an agent process runs: its local observation in,
+five action probabilities (paper order) out; the coordinator ranks them.
+
+* ``cruise``  - always cruise (a reference, and the conservative stand-in);
+* ``rule``    - keep a safe gap to the vehicle ahead, otherwise cruise near 25 m/s;
+* ``random``  - seeded random probabilities;
+* ``tricod``  - the shared TRPO actor (``agents.checkpoints``).
+
+``make_model_policy`` wraps any trained model (TriCoD or a centralized baseline) into
+one object that acts for the whole platoon of an in-process environment.
+"""
+
+from __future__ import annotations
+
+import numpy as np
+
+from world.actions import ACCELERATE, CRUISE, DECELERATE, N_ACTIONS, decode_joint
+from world.observation import V_RANGE, X_RANGE
+
+
+class AgentPolicy:
+    name = "base"
+
+    def reset(self, seed: int | None = None) -> None:
+        pass
+
+    def probs(self, obs: np.ndarray) -> np.ndarray:  # (K, 6) -> (5,)
+        raise NotImplementedError
+
+
+def one_hot(a: int, eps: float = 0.0) -> np.ndarray:
+    p = np.full(N_ACTIONS, eps)
+    p[a] = 1.0 - eps * (N_ACTIONS - 1)
+    return p
+
+
+class CruisePolicy(AgentPolicy):
+    name = "cruise"
+
+    def probs(self, obs):
+        return np.array([0.02, 0.02, 0.03, 0.13, 0.80])
+
+
+class RuleBasedPolicy(AgentPolicy):
+    """Brake when the time gap to the vehicle ahead in the lane is short, speed up when free."""
+
+    name = "rule"
+    TIME_GAP = 1.2  # [s]
+    MIN_GAP = 6.0  # [m]
+    CRUISE_SPEED = 25.0  # [m/s]
+
+    def probs(self, obs):
+        ego_v = (obs[0, 3] + 1) / 2 * (2 * V_RANGE) - V_RANGE  # absolute vx [m/s]
+        rel = obs[1:]
+        present = rel[:, 0] > 0.5
+        dx = rel[:, 1] * X_RANGE
+        dy = rel[:, 2] * 12.0
+        dvx = rel[:, 3] * V_RANGE
+        same = present & (np.abs(dy) < 2.0) & (dx > 0)
+        if same.any():
+            j = np.flatnonzero(same)[np.argmin(dx[same])]
+            gap = dx[j] - 5.0
+            want = self.MIN_GAP + self.TIME_GAP * max(ego_v, 0.0)
+            closing = -dvx[j]
+            if gap < want or (closing > 0 and gap / max(closing, 1e-3) < 4.0):
+                return one_hot(DECELERATE, 0.02)
+        if ego_v < self.CRUISE_SPEED - 2.5:
+            return one_hot(ACCELERATE, 0.02)
+        return one_hot(CRUISE, 0.02)
+
+
+class RandomPolicy(AgentPolicy):
+    name = "random"
+
+    def __init__(self, seed: int = 0):
+        self.rng = np.random.default_rng(seed)
+
+    def reset(self, seed=None):
+        if seed is not None:
+            self.rng = np.random.default_rng(seed)
+
+    def probs(self, obs):
+        return self.rng.dirichlet(np.ones(N_ACTIONS))
+
+
+def rank(probs: np.ndarray) -> list[int]:
+    """Actions from most to least probable (ties: lower index first)."""
+    return [int(a) for a in np.argsort(-np.asarray(probs), kind="stable")]
+
+
+class ModelPolicy:
+    """A trained model acting for the whole platoon of an in-process ``PlatoonEnv``."""
+
+    def __init__(self, algo: str, model):
+        self.algo, self.model = algo, model
+        self.state = None
+        self.start = True
+
+    def reset(self) -> None:
+        self.state, self.start = None, True
+
+    def act(self, env) -> np.ndarray:
+        if self.algo == "tricod":
+            from agents.ctde import actor_probs_for_env
+
+            probs = actor_probs_for_env(self.model, env)
+            return probs.argmax(axis=1)
+        obs = env.observation().reshape(1, -1)
+        if self.algo == "rppo":
+            a, self.state = self.model.predict(obs, state=self.state, episode_start=np.array([self.start]),
+                                               deterministic=True)
+            self.start = False
+        else:
+            a, _ = self.model.predict(obs, deterministic=True)
+        return np.array(decode_joint(int(np.asarray(a).reshape(-1)[0]), env.n_cavs))
+
+
+def make_model_policy(algo: str, model, env=None) -> ModelPolicy:
+    return ModelPolicy(algo, model)
+
+
+AGENT_POLICIES = {"cruise": CruisePolicy, "rule": RuleBasedPolicy, "random": RandomPolicy}
+
+
+def make_agent_policy(name: str, seed: int = 0, checkpoint: str | None = None) -> AgentPolicy:
+    if name == "random":
+        return RandomPolicy(seed)
+    if name in AGENT_POLICIES:
+        return AGENT_POLICIES[name]()
+    if name == "tricod":
+        from agents.checkpoints import ActorPolicy
+
+        return ActorPolicy.load(checkpoint)
+    from world.typed_config import ConfigError
+
+    raise ConfigError(f"unknown policy {name!r}; choose one of {sorted(AGENT_POLICIES) + ['tricod']}")

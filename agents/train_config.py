@@ -1,0 +1,40 @@
+"""Training configuration (``configs/train/*.yaml``): the paper's hyperparameter table."""
+
+from __future__ import annotations
+
+from dataclasses import dataclass, field
+from pathlib import Path
+
+from world.scenario_config import CONFIG_DIR
+from world.typed_config import load_dataclass, read_yaml
+
+TRAIN_DIR = CONFIG_DIR / "train"
+ALGOS = ("tricod", "dqn", "a2c", "ppo", "rppo")
+
+
+@dataclass(frozen=True)
+class TrainConfig:
+    learning_rate: float = field(default=5e-4, metadata={"range": (1e-7, 1.0)})  # eta
+    n_steps: int = field(default=256, metadata={"range": (8, 100000)})  # steps per environment per update
+    total_steps: int = field(default=100_000, metadata={"range": (1, 10**9)})  # N_t
+    beta1: float = field(default=1.0, metadata={"range": (0.0, 100.0)})  # value-loss weight
+    beta2: float = field(default=0.01, metadata={"range": (0.0, 10.0)})  # entropy weight
+    batch_size: int = field(default=128, metadata={"range": (1, 100000)})  # minibatch lambda
+    gamma: float = field(default=0.8, metadata={"range": (0.0, 1.0)})
+    gae_lambda: float = field(default=0.95, metadata={"range": (0.0, 1.0)})
+    target_kl: float = field(default=0.01, metadata={"range": (1e-5, 1.0)})  # TRPO trust region delta
+    net_arch: tuple[int, ...] = (128, 128)
+    n_envs: int = field(default=1, metadata={"range": (1, 64)})  # platoon environments
+    eval_every: int = field(default=10_000, metadata={"range": (100, 10**9)})  # [env steps]
+    eval_episodes: int = field(default=3, metadata={"range": (1, 1000)})
+    checkpoint_every: int = field(default=10_000, metadata={"range": (100, 10**9)})
+    mask: bool = True  # tricod: twin-world safety mask on the action probabilities
+    mask_horizon: int = field(default=15, metadata={"range": (1, 200)})  # T_n [steps]
+    duration: float = field(default=20.0, metadata={"range": (1.0, 3600.0)})  # training episode length [s]
+
+
+def load_train_config(path: str | Path | None = None, **overrides) -> TrainConfig:
+    p = Path(path) if path else TRAIN_DIR / "default.yaml"
+    data = read_yaml(p)
+    data.update({k: v for k, v in overrides.items() if v is not None})
+    return load_dataclass(TrainConfig, data, source=p)

@@ -1,0 +1,217 @@
+"""``bench train``: TriCoD (CTDE TRPO, masked) and the DRL baselines DQN, A2C, PPO, RecurrentPPO.
+
+Baselines control the platoon centrally, as the authors' reference code does: one policy
+on the global observation choosing one of the 5^N joint actions.  TriCoD trains one
+actor shared by all CAVs on each CAV's local observation, with a centralized critic
+(``agents.ctde``).
+
+Outputs in ``--out`` (default ``runs/train/<algo>_<scenario>_s<seed>``): ``progress.csv``
+(one row per finished episode), ``eval.csv`` (periodic deterministic evaluation),
+``checkpoint.zip`` (latest, resumable) and ``final.zip``.
+"""
+
+from __future__ import annotations
+
+import csv
+import time
+from pathlib import Path
+
+import gymnasium as gym
+import numpy as np
+from gymnasium import spaces
+from stable_baselines3.common.callbacks import BaseCallback
+
+from agents.train_config import ALGOS, TrainConfig
+from world.actions import decode_joint, joint_size
+from world.env import PlatoonEnv
+from world.typed_config import ConfigError
+
+
+class JointActionEnv(gym.Wrapper):
+    """Centralized control: global observation in, one joint action (quinary code) out."""
+
+    def __init__(self, env: PlatoonEnv):
+        super().__init__(env)
+        n = env.n_cavs
+        shape = (int(np.prod(env.observation_space.shape)),)
+        self.observation_space = spaces.Box(-1.0, 1.0, shape=shape, dtype=np.float32)
+        self.action_space = spaces.Discrete(joint_size(n))
+
+    def reset(self, **kw):
+        obs, info = self.env.reset(**kw)
+        return obs.reshape(-1), info
+
+    def step(self, action):
+        acts = decode_joint(int(action), self.env.unwrapped.n_cavs)
+        obs, r, term, trunc, info = self.env.step(acts)
+        return obs.reshape(-1), r, term, trunc, info
+
+
+def make_env(scenario: str, density, seed: int, cfg: TrainConfig, n_cavs: int | None = None) -> PlatoonEnv:
+    return PlatoonEnv(scenario=scenario, density=density, n_cavs=n_cavs, overrides={"duration": cfg.duration})
+
+
+def default_out(algo: str, scenario: str, seed: int, density=None) -> Path:
+    tag = f"_{density}" if density is not None else ""
+    return Path("runs/train") / f"{algo}_{scenario}{tag}_s{seed}"
+
+
+class TrainLogger(BaseCallback):
+    """Progress bar, per-episode CSV, periodic evaluation and checkpoints."""
+
+    def __init__(self, out: Path, cfg: TrainConfig, total: int, evaluate, steps_per_env_step: int = 1):
+        super().__init__()
+        self.out, self.cfg, self.total, self.evaluate = out, cfg, total, evaluate
+        self.k = steps_per_env_step  # SB3 timesteps per platoon step (N for CTDE)
+        self.ep_rewards: dict[int, float] = {}
+        self.ep_lens: dict[int, int] = {}
+        self.bar = None
+        self.next_eval = None
+        self.next_ckpt = None
+
+    def env_steps(self) -> int:
+        return self.num_timesteps // self.k
+
+    def _on_training_start(self) -> None:
+        from tqdm import tqdm
+
+        done = self.env_steps()
+        self.bar = tqdm(total=self.total, initial=done, unit="step", desc=self.out.name, mininterval=2.0)
+        self.next_eval = (done // self.cfg.eval_every + 1) * self.cfg.eval_every
+        self.next_ckpt = (done // self.cfg.checkpoint_every + 1) * self.cfg.checkpoint_every
+        self._last = done
+
+    def _on_step(self) -> bool:
+        rewards = self.locals["rewards"]
+        dones = self.locals["dones"]
+        infos = self.locals["infos"]
+        for i in range(0, len(rewards), self.k):
+            self.ep_rewards[i] = self.ep_rewards.get(i, 0.0) + float(rewards[i])
+            self.ep_lens[i] = self.ep_lens.get(i, 0) + 1
+            if dones[i]:
+                m = infos[i].get("episode_metrics", {})
+                _append_csv(self.out / "progress.csv", {
+                    "env_steps": self.env_steps(), "episode_reward": round(self.ep_rewards[i], 4),
+                    "episode_length": self.ep_lens[i], "collision": int(bool(m.get("collision", False))),
+                    "avg_speed": round(m.get("avg_speed", float("nan")), 3),
+                    "avg_headway": round(m.get("avg_headway", float("nan")), 3), "time": round(time.time(), 1)})
+                self.ep_rewards[i] = 0.0
+                self.ep_lens[i] = 0
+        now = self.env_steps()
+        self.bar.update(now - self._last)
+        self._last = now
+        if now >= self.next_eval:
+            self.next_eval += self.cfg.eval_every
+            row = {"env_steps": now, **self.evaluate(self.model)}
+            _append_csv(self.out / "eval.csv", row)
+            self.bar.set_postfix(eval_reward=f"{row['mean_reward']:.1f}")
+        if now >= self.next_ckpt:
+            self.next_ckpt += self.cfg.checkpoint_every
+            self.model.save(self.out / "checkpoint.zip")
+        return True
+
+    def _on_training_end(self) -> None:
+        if self.bar is not None:
+            self.bar.close()
+
+
+def _append_csv(path: Path, row: dict) -> None:
+    new = not path.exists()
+    with path.open("a", newline="") as f:
+        w = csv.DictWriter(f, fieldnames=list(row))
+        if new:
+            w.writeheader()
+        w.writerow(row)
+
+
+def _baseline_model(algo: str, env, cfg: TrainConfig, seed: int):
+    from stable_baselines3 import A2C, DQN, PPO
+
+    net = list(cfg.net_arch)
+    if algo == "ppo":
+        return PPO("MlpPolicy", env, learning_rate=cfg.learning_rate, n_steps=cfg.n_steps, batch_size=cfg.batch_size,
+                   gamma=cfg.gamma, gae_lambda=cfg.gae_lambda, ent_coef=cfg.beta2, vf_coef=cfg.beta1,
+                   policy_kwargs={"net_arch": net}, seed=seed, verbose=0, device="cpu")
+    if algo == "a2c":
+        return A2C("MlpPolicy", env, learning_rate=cfg.learning_rate, n_steps=min(cfg.n_steps, 16), gamma=cfg.gamma,
+                   gae_lambda=cfg.gae_lambda, ent_coef=cfg.beta2, vf_coef=cfg.beta1,
+                   policy_kwargs={"net_arch": net}, seed=seed, verbose=0, device="cpu")
+    if algo == "dqn":
+        return DQN("MlpPolicy", env, learning_rate=cfg.learning_rate, batch_size=cfg.batch_size, gamma=cfg.gamma,
+                   buffer_size=50_000, learning_starts=1000, train_freq=4, target_update_interval=1000,
+                   exploration_fraction=0.3, policy_kwargs={"net_arch": net}, seed=seed, verbose=0, device="cpu")
+    if algo == "rppo":
+        from sb3_contrib import RecurrentPPO
+
+        return RecurrentPPO("MlpLstmPolicy", env, learning_rate=cfg.learning_rate, n_steps=cfg.n_steps,
+                            batch_size=cfg.batch_size, gamma=cfg.gamma, gae_lambda=cfg.gae_lambda,
+                            ent_coef=cfg.beta2, vf_coef=cfg.beta1,
+                            policy_kwargs={"net_arch": net, "lstm_hidden_size": 64}, seed=seed, verbose=0,
+                            device="cpu")
+    raise ConfigError(f"unknown algorithm {algo!r}; choose one of {list(ALGOS)}")
+
+
+def model_class(algo: str):
+    from sb3_contrib import TRPO, RecurrentPPO
+    from stable_baselines3 import A2C, DQN, PPO
+
+    return {"tricod": TRPO, "dqn": DQN, "a2c": A2C, "ppo": PPO, "rppo": RecurrentPPO}[algo]
+
+
+def evaluate_policy_fn(algo: str, scenario: str, density, cfg: TrainConfig, n_cavs=None):
+    """A function model -> {mean_reward, std_reward, collision_rate} over ``cfg.eval_episodes``."""
+    from agents.policies import make_model_policy
+
+    def evaluate(model) -> dict:
+        env = make_env(scenario, density, 0, cfg, n_cavs)
+        pol = make_model_policy(algo, model, env)
+        rewards, coll = [], []
+        for ep in range(cfg.eval_episodes):
+            obs, _ = env.reset(seed=100_000 + ep)
+            pol.reset()
+            total, done = 0.0, False
+            while not done:
+                obs, r, term, trunc, info = env.step(pol.act(env))
+                total += r
+                done = term or trunc
+            rewards.append(total)
+            coll.append(info["episode_metrics"]["collision"])
+        return {"mean_reward": round(float(np.mean(rewards)), 4), "std_reward": round(float(np.std(rewards)), 4),
+                "collision_rate": round(float(np.mean(coll)), 4)}
+
+    return evaluate
+
+
+def train(algo: str, scenario: str, seed: int, steps: int | None, out: Path | None, cfg: TrainConfig,
+          density=None, n_cavs: int | None = None, progress: bool = True) -> Path:
+    if algo not in ALGOS:
+        raise ConfigError(f"unknown algorithm {algo!r}; choose one of {list(ALGOS)}")
+    total = steps or cfg.total_steps
+    out = Path(out) if out else default_out(algo, scenario, seed, density)
+    out.mkdir(parents=True, exist_ok=True)
+    ckpt = out / "checkpoint.zip"
+    k = 1
+    if algo == "tricod":
+        from agents.ctde import make_tricod_model, make_vec_env
+
+        vec = make_vec_env(scenario, density, seed, cfg, n_cavs)
+        k = vec.n_cavs
+        model = make_tricod_model(vec, cfg, seed)
+        if ckpt.exists():
+            model = model_class(algo).load(ckpt, env=vec, device="cpu")
+    else:
+        from stable_baselines3.common.monitor import Monitor
+
+        env = Monitor(JointActionEnv(make_env(scenario, density, seed, cfg, n_cavs)))
+        env.reset(seed=seed)
+        model = _baseline_model(algo, env, cfg, seed)
+        if ckpt.exists():
+            model = model_class(algo).load(ckpt, env=env, device="cpu")
+    done_steps = model.num_timesteps // k
+    remaining = total - done_steps
+    if remaining > 0:
+        cb = TrainLogger(out, cfg, total, evaluate_policy_fn(algo, scenario, density, cfg, n_cavs), k)
+        model.learn(total_timesteps=remaining * k, callback=cb, reset_num_timesteps=False)
+    model.save(out / "checkpoint.zip")
+    model.save(out / "final.zip")
+    return out

@@ -1,0 +1,19 @@
+# The paper's hyperparameter table (Section "Environment and simulation setting").
+learning_rate: 5.0e-4   # eta
+n_steps: 256            # steps for each environment per update
+total_steps: 100000     # N_t
+beta1: 1.0              # value-loss weight
+beta2: 0.01             # entropy weight
+batch_size: 128         # minibatch size
+gamma: 0.8              # discount factor
+# ours (not in the paper's table)
+gae_lambda: 0.95
+target_kl: 0.01
+net_arch: [128, 128]
+n_envs: 1
+eval_every: 10000
+eval_episodes: 3
+checkpoint_every: 10000
+mask: true
+mask_horizon: 15
+duration: 20.0

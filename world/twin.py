@@ -1,0 +1,176 @@
+"""The twin world: a copy of the current scene as arrays, simulated ahead for candidate actions.
+
+``TwinScene.from_env(env)`` copies the in-process world; ``TwinScene.from_arrays(d)``
+rebuilds it from a world-state message (``to_arrays``).  ``TwinScene.predict`` runs the
+numba kernel of ``world.twin_kernel`` for a batch of candidate meta-actions of the CAVs:
+the candidate is applied at the first step and its targets held afterwards (what a
+meta-action does in highway-env).  Only entities near the platoon are simulated (the
+window of ``window``): nothing farther can reach it within the horizon.
+"""
+
+from __future__ import annotations
+
+from dataclasses import dataclass, field
+
+import numpy as np
+
+from world.actions import ACCELERATE, DECELERATE, LEFT, RIGHT
+from world.twin_kernel import KIND_BROKEN, KIND_CAV, KIND_HDV, KIND_STATIC, simulate
+
+FIELDS_F = ("x", "y", "heading", "speed", "length", "width", "a", "b", "t_wanted", "s0", "delta", "politeness",
+            "lc_gain", "lc_max_brake", "acc_max", "target_speed", "timer", "brake_decel")
+FIELDS_I = ("vid", "kind", "lane", "target_lane", "cav_index")
+FIELDS_B = ("crashed", "lc_enabled")
+WINDOW_BEHIND = 25.0  # [m] simulated beyond the platoon's tail ...
+WINDOW_AHEAD = 35.0  # [m] ... and ahead of its leader,
+WINDOW_SPEED = 20.0  # [m/s] plus this relative speed times the horizon
+CAV_SPEEDS = np.linspace(0.0, 30.0, 7)  # PlatoonVehicle.DEFAULT_TARGET_SPEEDS [m/s]
+
+
+@dataclass
+class TwinScene:
+    """Per-entity arrays (see FIELDS_*); ``cav_index`` is -1 for non-CAV rows."""
+
+    arrays: dict[str, np.ndarray]
+    n_lanes: int
+    lane_width: float = 4.0
+    speed_limit: float = 33.3
+    dt: float = 1.0 / 15
+    n_cavs: int = field(default=0)
+
+    def __post_init__(self):
+        ci = self.arrays["cav_index"]
+        self.n_cavs = int(ci.max()) + 1 if (ci >= 0).any() else 0
+
+    def __getitem__(self, k: str) -> np.ndarray:
+        return self.arrays[k]
+
+    @property
+    def size(self) -> int:
+        return len(self.arrays["x"])
+
+    def cav_rows(self) -> np.ndarray:
+        rows = np.full(self.n_cavs, -1, dtype=np.int64)
+        ci = self.arrays["cav_index"]
+        for r in np.flatnonzero(ci >= 0):
+            rows[ci[r]] = r
+        return rows
+
+    # ------------------------------------------------------------- building
+    @classmethod
+    def from_env(cls, env) -> "TwinScene":
+        return cls.from_road(env.road, env.cfg.lanes, env.cfg.speed_limit, 1.0 / env.cfg.frequency)
+
+    @classmethod
+    def from_road(cls, road, n_lanes: int, speed_limit: float, dt: float) -> "TwinScene":
+        ents = road.vehicles + road.objects
+        m = len(ents)
+        a = {k: np.zeros(m) for k in FIELDS_F}
+        a.update({k: np.zeros(m, dtype=np.int64) for k in FIELDS_I})
+        a.update({k: np.zeros(m, dtype=bool) for k in FIELDS_B})
+        for r, e in enumerate(ents):
+            a["vid"][r] = getattr(e, "vid", r)
+            a["x"][r], a["y"][r] = e.position
+            a["heading"][r] = e.heading
+            a["speed"][r] = e.speed
+            a["length"][r], a["width"][r] = e.LENGTH, e.WIDTH
+            a["crashed"][r] = e.crashed
+            a["lane"][r] = e.lane_index[2] if e.lane_index else 0
+            a["cav_index"][r] = -1
+            mode = getattr(e, "mode", None)
+            if mode is not None:  # CAV
+                a["kind"][r] = KIND_BROKEN if mode == "broken" else KIND_CAV
+                a["cav_index"][r] = e.cav_index
+                a["target_lane"][r] = e.target_lane_index[2]
+                a["target_speed"][r] = e.target_speed
+                a["brake_decel"][r] = e.breakdown[1] if e.breakdown else 0.0
+                # IDM parameters a CAV is judged with by others' MOBIL (unused for its own control)
+                a["a"][r], a["b"][r], a["t_wanted"][r], a["s0"][r], a["delta"][r] = 3.0, -5.0, 1.5, 10.0, 4.0
+            elif hasattr(e, "TIME_WANTED"):  # HDV
+                a["kind"][r] = KIND_HDV
+                a["target_lane"][r] = e.target_lane_index[2]
+                a["target_speed"][r] = e.target_speed
+                a["a"][r], a["b"][r] = e.COMFORT_ACC_MAX, e.COMFORT_ACC_MIN
+                a["t_wanted"][r], a["s0"][r], a["delta"][r] = e.TIME_WANTED, e.DISTANCE_WANTED, e.DELTA
+                a["politeness"][r], a["lc_gain"][r] = e.POLITENESS, e.LANE_CHANGE_MIN_ACC_GAIN
+                a["lc_max_brake"][r], a["acc_max"][r] = e.LANE_CHANGE_MAX_BRAKING_IMPOSED, e.ACC_MAX
+                a["timer"][r] = e.timer
+                a["lc_enabled"][r] = e.enable_lane_change
+            else:
+                a["kind"][r] = KIND_STATIC
+                a["target_lane"][r] = a["lane"][r]
+                a["a"][r], a["b"][r], a["t_wanted"][r], a["s0"][r], a["delta"][r] = 3.0, -5.0, 1.5, 10.0, 4.0
+        return cls(a, n_lanes=n_lanes, speed_limit=speed_limit, dt=dt)
+
+    def to_arrays(self) -> dict[str, list]:
+        return {k: v.tolist() for k, v in self.arrays.items()}
+
+    @classmethod
+    def from_arrays(cls, d: dict, n_lanes: int, speed_limit: float, dt: float) -> "TwinScene":
+        a = {}
+        for k in FIELDS_F:
+            a[k] = np.asarray(d[k], dtype=float)
+        for k in FIELDS_I:
+            a[k] = np.asarray(d[k], dtype=np.int64)
+        for k in FIELDS_B:
+            a[k] = np.asarray(d[k], dtype=bool)
+        return cls(a, n_lanes=n_lanes, speed_limit=speed_limit, dt=dt)
+
+    # ------------------------------------------------------------ quantities
+    def headway(self, row: int) -> float:
+        """Bumper gap [m] from ``row`` to the nearest entity ahead in its lane (inf if none)."""
+        x, lane, ln = self["x"], self["lane"], self["length"]
+        ahead = (lane == lane[row]) & (x > x[row])
+        ahead[row] = False
+        if not ahead.any():
+            return float("inf")
+        j = np.flatnonzero(ahead)[np.argmin(x[ahead])]
+        return float(x[j] - x[row] - (ln[j] + ln[row]) / 2)
+
+    def window(self, horizon_s: float) -> np.ndarray:
+        """Rows that can interact with the platoon within ``horizon_s`` seconds."""
+        rows = self.cav_rows()
+        rows = rows[rows >= 0]
+        x = self["x"]
+        lo = x[rows].min() - (WINDOW_BEHIND + WINDOW_SPEED * horizon_s)
+        hi = x[rows].max() + (WINDOW_AHEAD + WINDOW_SPEED * horizon_s)
+        return np.flatnonzero((x >= lo) & (x <= hi))
+
+    def candidate_targets(self, actions: np.ndarray) -> tuple[np.ndarray, np.ndarray]:
+        """Target lanes and speeds (B, M) of every row when the CAVs take ``actions`` (B, N)."""
+        actions = np.asarray(actions, dtype=np.int64)
+        nb = actions.shape[0]
+        tl = np.tile(self["target_lane"], (nb, 1))
+        tv = np.tile(self["target_speed"], (nb, 1))
+        v = self["speed"]
+        for k, r in enumerate(self.cav_rows()):
+            if r < 0 or self["kind"][r] != KIND_CAV:
+                continue
+            act = actions[:, k]
+            tl[act == LEFT, r] = max(self["target_lane"][r] - 1, 0)
+            tl[act == RIGHT, r] = min(self["target_lane"][r] + 1, self.n_lanes - 1)
+            idx = int(np.clip(np.round(v[r] / CAV_SPEEDS[-1] * (len(CAV_SPEEDS) - 1)), 0, len(CAV_SPEEDS) - 1))
+            tv[act == ACCELERATE, r] = CAV_SPEEDS[min(idx + 1, len(CAV_SPEEDS) - 1)]
+            tv[act == DECELERATE, r] = CAV_SPEEDS[max(idx - 1, 0)]
+        return tl, tv
+
+    def predict(self, actions: np.ndarray, steps: int = 15, record: bool = False):
+        """Simulate candidates ``actions`` (B, N) for ``steps`` steps.
+
+        Returns (margin (B, N) [m], collided (B, N), positions (B, steps, M', 2) or None, rows (M',)).
+        """
+        rows = self.window(steps * self.dt)
+        sub = {k: v[rows] for k, v in self.arrays.items()}
+        tl, tv = self.candidate_targets(actions)
+        tl, tv = tl[:, rows], tv[:, rows]
+        cav_rows = np.full(self.n_cavs, -1, dtype=np.int64)
+        for r_new, ci in enumerate(sub["cav_index"]):
+            if ci >= 0:
+                cav_rows[ci] = r_new
+        margin, collided, traj = simulate(
+            sub["x"], sub["y"], sub["heading"], sub["speed"], sub["lane"], sub["target_lane"], sub["kind"],
+            sub["crashed"], sub["length"], sub["width"], sub["a"], sub["b"], sub["t_wanted"], sub["s0"],
+            sub["delta"], sub["politeness"], sub["lc_gain"], sub["lc_max_brake"], sub["acc_max"],
+            sub["target_speed"], sub["timer"], sub["lc_enabled"], sub["brake_decel"], tl, tv, cav_rows,
+            self.n_lanes, self.lane_width, self.speed_limit, self.dt, steps, record)
+        return margin, collided, (traj if record else None), rows
