@@ -186,6 +186,9 @@ def train(algo: str, scenario: str, seed: int, steps: int | None, out: Path | No
           density=None, n_cavs: int | None = None, progress: bool = True) -> Path:
     if algo not in ALGOS:
         raise ConfigError(f"unknown algorithm {algo!r}; choose one of {list(ALGOS)}")
+    import torch
+
+    torch.set_num_threads(1)  # small networks: more threads only contend with the simulator
     total = steps or cfg.total_steps
     out = Path(out) if out else default_out(algo, scenario, seed, density)
     out.mkdir(parents=True, exist_ok=True)

@@ -119,10 +119,11 @@ class FastRoad(Road):
         ents = vehicles + objects
         pos = np.array([e.position for e in ents], dtype=float).reshape(-1, 2)
         diag = np.array([e.diagonal for e in ents], dtype=float)
-        speed = np.abs(np.array([v.speed for v in vehicles], dtype=float))
+        speed = np.array([v.speed for v in vehicles], dtype=float)
         d = np.sqrt(((pos[:nv, None, :] - pos[None, :, :]) ** 2).sum(-1))
-        # highway-env's own pre-check is d > (diag_i + diag_j)/2 + speed_i*dt: ours is looser
-        thresh = (diag[:nv, None] + diag[None, :]) / 2 + speed[:, None] * dt + 1.0
+        # highway-env's own pre-check skips d > (diag_i + diag_j)/2 + speed_i*dt; ours keeps a
+        # hair more (1e-6 m covers rounding between the two distance formulas)
+        thresh = (diag[:nv, None] + diag[None, :]) / 2 + speed[:, None] * dt + 1e-6
         close = d <= thresh
         close[:, :nv] &= np.triu(np.ones((nv, nv), dtype=bool), k=1)
         ii, jj = np.nonzero(close)
