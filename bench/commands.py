@@ -2,6 +2,96 @@
 
 from __future__ import annotations
 
+import json
+import sys
+
+
+def _run(args) -> int:
+    from bench.launcher import LaunchError, RunOptions, format_summary, run
+
+    ext = [int(x) for x in args.external_agents.split(",") if x.strip()] if args.external_agents else []
+    opts = RunOptions(scenario=args.scenario, variant=args.variant, density=args.density, n_cavs=args.n_cavs,
+                      episodes=args.episodes, seed=args.seed, mode=args.mode, record=args.record, viewer=args.viewer,
+                      policy=args.policy, checkpoint=args.checkpoint, projection=args.projection,
+                      fsm=not args.no_fsm, horizon=args.horizon, external_agents=ext, endpoint=args.endpoint,
+                      run_id=args.run_id, faults=args.faults, max_steps=args.max_steps, deadline=args.deadline,
+                      join_timeout=args.join_timeout, frame_every=args.frame_every)
+    try:
+        summary = run(opts)
+    except LaunchError as exc:
+        print(f"bench run: {exc}", file=sys.stderr)
+        return 1
+    if args.json:
+        print(json.dumps({k: v for k, v in summary.items() if k != "per_episode"} | {
+            "per_episode": summary["per_episode"]}, default=float))
+    else:
+        print(format_summary(summary))
+    return 0
+
+
+def _agent(args) -> int:
+    from bench import agent_node
+
+    argv = ["--vehicle", str(args.vehicle), "--connect", args.connect, "--run-id", args.run_id,
+            "--policy", args.policy, "--seed", str(args.seed)]
+    if args.checkpoint:
+        argv += ["--checkpoint", args.checkpoint]
+    return agent_node.main(argv)
+
+
+def _train(args) -> int:
+    from agents.train_config import load_train_config
+    from agents.training import train
+
+    cfg = load_train_config(args.config, n_envs=args.n_envs)
+    out = train(args.algo, args.scenario, args.seed, args.steps, args.out, cfg, density=args.density)
+    print(f"bench train: wrote {out}")
+    return 0
+
 
 def add_commands(sub) -> None:
-    pass
+    r = sub.add_parser("run", help="run the distributed bench (router, world, agents, coordinator)")
+    r.add_argument("--scenario", default="traffic_accident")
+    r.add_argument("--variant", default=None)
+    r.add_argument("--density", default=None, help="simple | medium | hard | veh/km/lane")
+    r.add_argument("--n-cavs", type=int, default=None)
+    r.add_argument("--episodes", type=int, default=1)
+    r.add_argument("--seed", type=int, default=0)
+    r.add_argument("--mode", choices=["lockstep", "realtime"], default="lockstep")
+    r.add_argument("--record", default=None, help="write the run's Rerun recording (.rrd)")
+    r.add_argument("--viewer", action="store_true", help="open (or serve) a Rerun viewer")
+    r.add_argument("--json", action="store_true", help="print the summary as one JSON object")
+    r.add_argument("--policy", default="tricod", help="agents' policy: tricod | rule | cruise | random | lqr")
+    r.add_argument("--checkpoint", default=None)
+    r.add_argument("--projection", default="priority", choices=["identity", "priority", "exhaustive"])
+    r.add_argument("--no-fsm", action="store_true", help="always S2 (DRL + projection), never LQR")
+    r.add_argument("--horizon", type=int, default=15)
+    r.add_argument("--external-agents", default="", help="vehicles whose agents are started by hand, e.g. 1,2")
+    r.add_argument("--endpoint", default="tcp/127.0.0.1:7447", help="router endpoint")
+    r.add_argument("--run-id", default=None)
+    r.add_argument("--faults", default=None, help="fault-injection YAML")
+    r.add_argument("--max-steps", type=int, default=None)
+    r.add_argument("--deadline", type=float, default=2.0, help="lockstep command deadline [s]")
+    r.add_argument("--join-timeout", type=float, default=60.0)
+    r.add_argument("--frame-every", type=int, default=0, help="log a rendered frame every N steps")
+    r.set_defaults(func=_run)
+
+    a = sub.add_parser("agent", help="start one agent process by hand (hardware in the loop)")
+    a.add_argument("--vehicle", type=int, required=True)
+    a.add_argument("--connect", default="tcp/127.0.0.1:7447")
+    a.add_argument("--run-id", required=True)
+    a.add_argument("--policy", default="tricod")
+    a.add_argument("--checkpoint", default=None)
+    a.add_argument("--seed", type=int, default=0)
+    a.set_defaults(func=_agent)
+
+    t = sub.add_parser("train", help="train tricod | dqn | a2c | ppo | rppo")
+    t.add_argument("--algo", required=True, choices=["tricod", "dqn", "a2c", "ppo", "rppo"])
+    t.add_argument("--scenario", default="traffic_accident")
+    t.add_argument("--density", default=None)
+    t.add_argument("--seed", type=int, default=0)
+    t.add_argument("--steps", type=int, default=None, help="environment steps (default: the config's 1e5)")
+    t.add_argument("--out", default=None)
+    t.add_argument("--config", default=None, help="training YAML (default configs/train/default.yaml)")
+    t.add_argument("--n-envs", type=int, default=None)
+    t.set_defaults(func=_train)

@@ -1,0 +1,107 @@
+"""Checkpoints: shipped trained policies, loading with clear errors, the decentralized actor.
+
+Shipped policies live in ``agents/trained/<algo>_<scenario>.zip`` (SB3 zip files).  An
+agent process runs only the shared TriCoD actor on its own local observation; the
+safety mask is the coordinator's projection, so the actor sees all five actions allowed.
+"""
+
+from __future__ import annotations
+
+import zipfile
+from pathlib import Path
+
+import numpy as np
+
+from world.actions import N_ACTIONS
+from world.typed_config import ConfigError
+
+TRAINED_DIR = Path(__file__).resolve().parent / "trained"
+DEFAULT_SCENARIO = "traffic_accident"
+
+
+def shipped(algo: str, scenario: str) -> Path:
+    return TRAINED_DIR / f"{algo}_{scenario}.zip"
+
+
+def resolve_checkpoint(path: str | Path | None, scenario: str | None = None, algo: str = "tricod") -> Path:
+    """The checkpoint to load: ``path`` if given, else the shipped one for ``scenario`` (or the default)."""
+    if path is not None:
+        p = Path(path)
+        if not p.is_file():
+            raise ConfigError(f"checkpoint {p}: no such file")
+        return p
+    for sc in ([scenario] if scenario else []) + [DEFAULT_SCENARIO]:
+        p = shipped(algo, sc)
+        if p.is_file():
+            return p
+    raise ConfigError(f"no shipped {algo} policy in {TRAINED_DIR} for scenario {scenario!r}; "
+                      f"train one: bench train --algo {algo} --scenario {scenario or DEFAULT_SCENARIO}")
+
+
+def load_model(path: str | Path, algo: str, env=None):
+    """Load an SB3 checkpoint, turning every failure into a ConfigError naming the file."""
+    from agents.training import model_class
+
+    p = Path(path)
+    if not p.is_file():
+        raise ConfigError(f"checkpoint {p}: no such file")
+    if not zipfile.is_zipfile(p):
+        raise ConfigError(f"checkpoint {p}: not a checkpoint (not a zip file; corrupted?)")
+    try:
+        model = model_class(algo).load(p, device="cpu")
+    except Exception as exc:  # noqa: BLE001 - the message must name the file
+        raise ConfigError(f"checkpoint {p}: cannot be loaded as {algo} ({type(exc).__name__}: {exc})") from None
+    if env is not None:
+        _check_compatible(p, algo, model, env)
+    return model
+
+
+def _check_compatible(p: Path, algo: str, model, env) -> None:
+    shape = model.observation_space.shape
+    if algo == "tricod":
+        k = int(np.prod(env.observation_space.shape[1:]))
+        want = k + k * env.n_cavs + N_ACTIONS
+        if shape != (want,):
+            raise ConfigError(f"checkpoint {p}: observation size {shape[0]} does not match this scenario "
+                              f"({want} = {env.n_cavs} CAVs x {k} local features + mask); wrong N or rows?")
+    else:
+        want = (int(np.prod(env.observation_space.shape)),)
+        if shape != want:
+            raise ConfigError(f"checkpoint {p}: observation size {shape} does not match {want} "
+                              f"({env.n_cavs} CAVs); wrong N or rows?")
+        if getattr(model.action_space, "n", None) != N_ACTIONS ** env.n_cavs:
+            raise ConfigError(f"checkpoint {p}: {model.action_space} actions, expected 5^{env.n_cavs}")
+
+
+class ActorPolicy:
+    """The shared TriCoD actor, run on one CAV's local observation."""
+
+    name = "tricod"
+
+    def __init__(self, model, path: Path):
+        from agents.ctde import MaskedCTDEPolicy
+
+        if not isinstance(model.policy, MaskedCTDEPolicy):
+            raise ConfigError(f"checkpoint {path}: not a TriCoD policy ({type(model.policy).__name__})")
+        self.policy = model.policy
+        self.path = path
+        self.local_dim, self.global_dim = self.policy.local_dim, self.policy.global_dim
+
+    @classmethod
+    def load(cls, path: str | Path | None, scenario: str | None = None) -> "ActorPolicy":
+        p = resolve_checkpoint(path, scenario)
+        return cls(load_model(p, "tricod"), p)
+
+    def reset(self, seed=None) -> None:
+        pass
+
+    def vector(self, obs: np.ndarray, mask: np.ndarray | None = None) -> np.ndarray:
+        flat = np.asarray(obs, dtype=np.float32).reshape(-1)
+        if flat.size != self.local_dim:
+            raise ConfigError(f"checkpoint {self.path}: expects {self.local_dim} local features, "
+                              f"the observation has {flat.size}")
+        m = np.ones(N_ACTIONS, np.float32) if mask is None else np.asarray(mask, np.float32)
+        return np.concatenate([flat, np.zeros(self.global_dim, np.float32), m])[None, :]
+
+    def probs(self, obs: np.ndarray, mask: np.ndarray | None = None) -> np.ndarray:
+        return self.policy.action_probs(self.vector(obs, mask))[0].astype(float)

@@ -1,0 +1,98 @@
+"""One agent process per CAV: its own local observation in, a proposal out (decentralized execution).
+
+Start one by hand on another host or the hardware under test::
+
+    bench agent --vehicle 1 --connect tcp/10.0.0.1:7447 --run-id R --policy rule
+"""
+
+from __future__ import annotations
+
+import sys
+import time
+
+import numpy as np
+
+from agents.policies import make_agent_policy
+from bench import protocol as P
+from bench.bus import Bus
+from bench.node_common import StopFlag, base_parser, init_rerun, make_faults, setup_logging, write_stats
+
+
+def parse(argv):
+    p = base_parser("bench-agent")
+    p.add_argument("--vehicle", type=int, required=True, help="CAV index (0 = platoon leader)")
+    p.add_argument("--policy", default="tricod", help="tricod | rule | cruise | random")
+    p.add_argument("--checkpoint", default=None, help="TriCoD checkpoint (default: the shipped policy)")
+    p.add_argument("--seed", type=int, default=0)
+    return p.parse_args(argv)
+
+
+def agent_seed(seed: int, vid: int, episode: int) -> int:
+    return (seed * 1_000_003 + vid * 10_007 + episode) % 2**31
+
+
+class AgentLogic:
+    """Pure part of the agent: observation -> Proposal (shared with the in-process runner)."""
+
+    def __init__(self, vid: int, policy_name: str, seed: int = 0, checkpoint: str | None = None):
+        self.vid, self.seed = vid, seed
+        self.policy = make_agent_policy(policy_name, seed=agent_seed(seed, vid, 0), checkpoint=checkpoint)
+        self.name = policy_name
+        self.episode = None
+
+    def propose(self, episode: int, step: int, obs: np.ndarray) -> P.Proposal:
+        if episode != self.episode:
+            self.episode = episode
+            self.policy.reset(agent_seed(self.seed, self.vid, episode))
+        t0 = time.perf_counter()
+        out = self.policy.propose(obs) if hasattr(self.policy, "propose") else ("probs", self.policy.probs(obs))
+        kind, value = out
+        ms = (time.perf_counter() - t0) * 1e3
+        if kind == "accel":
+            return P.Proposal(episode=episode, step=step, vid=self.vid, kind="accel", accel=float(value),
+                              policy=self.name, compute_ms=ms)
+        probs = np.asarray(value, dtype=float)
+        probs = probs / probs.sum()
+        return P.Proposal(episode=episode, step=step, vid=self.vid, kind="probs", probs=probs.tolist(),
+                          policy=self.name, compute_ms=ms)
+
+
+def main(argv=None) -> int:
+    args = parse(argv)
+    setup_logging(args.log_level, f"agent{args.vehicle}")
+    stop = StopFlag()
+    logic = AgentLogic(args.vehicle, args.policy, args.seed, args.checkpoint)
+    rr = init_rerun(args, "agent", str(args.vehicle))
+    bus = Bus(args.connect, args.run_id, "agent", str(args.vehicle),
+              faults=make_faults(args, "agent", str(args.vehicle)))
+    counters = {"proposals": 0}
+    out_key = bus.key("agent", args.vehicle, "proposal")
+
+    def on_obs(msg: P.LocalObs, _key):
+        if msg.vid != args.vehicle:
+            bus.rejected["wrong-vehicle"] += 1
+            return
+        prop = logic.propose(msg.episode, msg.step, np.asarray(msg.obs, dtype=np.float32))
+        bus.publish(out_key, P.stamp(prop, bus.next_seq("proposal")))
+        counters["proposals"] += 1
+        if rr is not None:
+            rr.log_proposal(msg.step, prop)
+
+    try:
+        bus.subscribe(bus.key("world", "obs", args.vehicle), P.LocalObs, on_obs)
+        bus.declare_alive()
+        print(f"agent {args.vehicle}: policy {args.policy}, joined run {args.run_id} at {args.connect}",
+              file=sys.stderr, flush=True)
+        while not stop.wait(0.2):
+            pass
+        return 0
+    finally:
+        write_stats(args.stats, {**counters, "rejected": dict(bus.rejected),
+                                 "faults_injected": bus.faults.injected() if bus.faults else {}})
+        bus.close()
+        if rr is not None:
+            rr.close()
+
+
+if __name__ == "__main__":
+    sys.exit(main())

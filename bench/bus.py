@@ -1,0 +1,145 @@
+"""Zenoh plumbing: sessions, typed publishers/subscribers with validation, liveliness.
+
+Every leaf process is a Zenoh *client* of one router (a Python session in router mode),
+multicast scouting off.  ``Bus.subscribe`` decodes and validates every sample; a bad
+one is counted in ``Bus.rejected`` (by reason) and logged, never raised.  Publishing
+goes through ``Bus.publish``, where fault injection hooks in (``bench.faults``).
+"""
+
+from __future__ import annotations
+
+import json
+import logging
+import queue
+import threading
+from collections import Counter
+from typing import Callable
+
+import zenoh
+
+from bench import protocol
+
+log = logging.getLogger("tricod.bus")
+DEFAULT_ENDPOINT = "tcp/127.0.0.1:7447"
+
+
+def zenoh_config(mode: str, connect: list[str] | None = None, listen: list[str] | None = None,
+                 lease_ms: int | None = None) -> zenoh.Config:
+    conf = zenoh.Config()
+    conf.insert_json5("mode", json.dumps(mode))
+    if connect:
+        conf.insert_json5("connect/endpoints", json.dumps(connect))
+    if listen:
+        conf.insert_json5("listen/endpoints", json.dumps(listen))
+    conf.insert_json5("scouting/multicast/enabled", "false")
+    conf.insert_json5("scouting/delay", "0")
+    if lease_ms:
+        conf.insert_json5("transport/link/tx/lease", str(int(lease_ms)))
+    return conf
+
+
+class Bus:
+    """One Zenoh client session of one process, under the run prefix ``tricod/<run_id>``."""
+
+    def __init__(self, endpoint: str, run_id: str, role: str, ident: str = "0", faults=None):
+        self.run_id, self.role, self.ident = run_id, role, ident
+        self.session = zenoh.open(zenoh_config("client", connect=[endpoint], lease_ms=2000))
+        self.rejected: Counter = Counter()
+        self.received: Counter = Counter()
+        self.faults = faults  # bench.faults.FaultInjector or None
+        self._pubs: dict[str, zenoh.Publisher] = {}
+        self._subs: list = []
+        self._seq: Counter = Counter()
+        self._token = None
+        self._lock = threading.Lock()
+
+    # ---------------------------------------------------------------- keys
+    def key(self, *parts: str) -> str:
+        return protocol.key(self.run_id, *parts)
+
+    # -------------------------------------------------------------- publish
+    def next_seq(self, key: str) -> int:
+        with self._lock:
+            self._seq[key] += 1
+            return self._seq[key]
+
+    def publish(self, key: str, msg) -> None:
+        """Encode ``msg`` (a protocol record) and put it on ``key`` (through fault injection)."""
+        payload = protocol.encode(msg)
+        if self.faults is not None:
+            for delivery in self.faults.apply(key, payload):
+                self._put(key, delivery)
+        else:
+            self._put(key, payload)
+
+    def _put(self, key: str, payload: bytes) -> None:
+        pub = self._pubs.get(key)
+        if pub is None:
+            pub = self.session.declare_publisher(key, congestion_control=zenoh.CongestionControl.BLOCK)
+            self._pubs[key] = pub
+        pub.put(payload)
+
+    def put_raw(self, key: str, payload: bytes) -> None:
+        self._put(key, payload)
+
+    # ------------------------------------------------------------ subscribe
+    def subscribe(self, key: str, expect: type | tuple | None, callback: Callable) -> None:
+        """``callback(msg, key)`` for each valid message of type ``expect`` on ``key``."""
+
+        def handler(sample):
+            k = str(sample.key_expr)
+            try:
+                msg = protocol.decode(sample.payload.to_bytes(), expect=expect)
+            except protocol.DecodeError as exc:
+                self.rejected[exc.reason] += 1
+                log.warning("%s/%s rejected a message on %s: %s", self.role, self.ident, k, exc)
+                return
+            self.received[type(msg).__name__] += 1
+            try:
+                callback(msg, k)
+            except Exception:  # a handler bug must not kill the session thread
+                log.exception("%s/%s: handler failed on %s", self.role, self.ident, k)
+
+        self._subs.append(self.session.declare_subscriber(key, handler))
+
+    def subscribe_queue(self, key: str, expect, maxsize: int = 0) -> "queue.Queue":
+        q: queue.Queue = queue.Queue(maxsize)
+        self.subscribe(key, expect, lambda m, k: q.put((m, k)))
+        return q
+
+    # ------------------------------------------------------------ liveliness
+    def declare_alive(self) -> None:
+        self._token = self.session.liveliness().declare_token(self.key("alive", self.role, self.ident))
+
+    def watch_alive(self, callback: Callable[[str, str, bool], None]) -> None:
+        """``callback(role, ident, alive)`` on every token appearing or vanishing (with history)."""
+        prefix = self.key("alive") + "/"
+
+        def handler(sample):
+            k = str(sample.key_expr)
+            if not k.startswith(prefix):
+                return
+            parts = k[len(prefix):].split("/")
+            if len(parts) != 2:
+                return
+            callback(parts[0], parts[1], sample.kind == zenoh.SampleKind.PUT)
+
+        self._subs.append(self.session.liveliness().declare_subscriber(self.key("alive", "**"), handler,
+                                                                       history=True))
+
+    def close(self) -> None:
+        try:
+            if self._token is not None:
+                self._token.undeclare()
+            for s in self._subs:
+                try:
+                    s.undeclare()
+                except Exception:
+                    pass
+            for p in self._pubs.values():
+                try:
+                    p.undeclare()
+                except Exception:
+                    pass
+        finally:
+            self.session.close()

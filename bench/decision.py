@@ -1,0 +1,98 @@
+"""The coordinator's decision for one tick, as pure computation (no transport).
+
+proposals -> stand-ins for the missing -> FSM mode -> (S2) twin-world projection of the
+ranked probabilities, or (S1) the LQR accelerations -> joint command.  The in-process
+runner and the coordinator process call the same ``Decider.decide``, which is what makes
+a lockstep distributed run reproduce the in-process run exactly.
+"""
+
+from __future__ import annotations
+
+import time
+from dataclasses import dataclass, field
+
+import numpy as np
+
+from world.env import CavCommand
+from world.projection import MIN_MARGIN, project_exhaustive, project_priority
+from world.twin import TwinScene
+
+PROJECTIONS = ("identity", "priority", "exhaustive")
+STAND_IN_PROBS = (0.02, 0.02, 0.03, 0.13, 0.80)  # conservative stand-in: cruise, else decelerate
+
+
+@dataclass
+class AgentProposal:
+    kind: str = "probs"  # probs | accel
+    probs: tuple = STAND_IN_PROBS
+    accel: float = 0.0
+
+
+@dataclass
+class Decision:
+    commands: list[CavCommand]
+    mode: str = "S2"
+    replaced: list[dict] = field(default_factory=list)
+    stand_ins: list[int] = field(default_factory=list)
+    events: list[tuple[str, int, dict]] = field(default_factory=list)  # (type, cav, detail)
+    trajectories: np.ndarray | None = None
+    traj_rows: np.ndarray | None = None
+    decision_ms: float = 0.0
+
+
+class Decider:
+    def __init__(self, n_cavs: int, projection: str = "priority", horizon: int = 15,
+                 min_margin: float = MIN_MARGIN, seed: int = 0, fsm=None, record_trajectories: bool = False):
+        if projection not in PROJECTIONS:
+            raise ValueError(f"unknown projection {projection!r}; choose one of {PROJECTIONS}")
+        self.n, self.projection, self.horizon, self.min_margin = n_cavs, projection, horizon, min_margin
+        self.seed = seed
+        self.fsm = fsm  # agents.fsm.PlatoonFSM or None (always S2)
+        self.record = record_trajectories
+
+    def reset(self) -> None:
+        if self.fsm is not None:
+            self.fsm.reset()
+
+    def decide(self, scene: TwinScene, proposals: dict[int, AgentProposal], episode: int, step: int) -> Decision:
+        t0 = time.perf_counter()
+        stand_ins = [i for i in range(self.n) if i not in proposals]
+        props = [proposals.get(i, AgentProposal()) for i in range(self.n)]
+        events: list = [("stand_in", i, {}) for i in stand_ins]
+        mode = "S2"
+        if self.fsm is not None:
+            mode, switched = self.fsm.update(scene, step)
+            if switched:
+                events.append(("mode_switch", -1, {"mode": mode}))
+        active = np.array([scene["kind"][r] == 1 if r >= 0 else False for r in scene.cav_rows()])
+        if mode == "S1":
+            cmds = []
+            for i, p in enumerate(props):
+                if p.kind == "accel":
+                    cmds.append(CavCommand("accel", 4, float(p.accel)))
+                else:  # a CAV without an LQR proposal keeps its lane and follows safely
+                    cmds.append(CavCommand("fallback"))
+            return Decision(cmds, "S1", [], stand_ins, events, decision_ms=(time.perf_counter() - t0) * 1e3)
+        probs = np.array([p.probs if p.kind == "probs" else STAND_IN_PROBS for p in props], dtype=float)
+        rng = np.random.default_rng([self.seed, episode, step])
+        traj = rows = None
+        replaced = []
+        if self.projection == "identity":
+            actions = np.argsort(-probs, axis=1, kind="stable")[:, 0]
+        elif self.projection == "priority":
+            res = project_priority(scene, probs, self.horizon, self.min_margin, rng=rng, record=self.record,
+                                   active=active)
+            actions, replaced, traj, rows = res.actions, res.replaced, res.trajectories, res.rows
+        else:
+            res = project_exhaustive(scene, probs, self.horizon, active=active)
+            actions, replaced = res.actions, res.replaced
+        rep = [{"cav": r.cav, "old": r.old, "new": r.new, "old_margin": _num(r.old_margin),
+                "new_margin": _num(r.new_margin)} for r in replaced]
+        events += [("replaced_action", r["cav"], r) for r in rep]
+        cmds = [CavCommand("meta", int(a)) for a in actions]
+        return Decision(cmds, "S2", rep, stand_ins, events, traj, rows, (time.perf_counter() - t0) * 1e3)
+
+
+def _num(x: float) -> float:
+    x = float(x)
+    return x if np.isfinite(x) else -1.0

@@ -1,0 +1,346 @@
+"""``bench run``: start router, world, one agent per CAV and the coordinator as OS processes.
+
+Every child is a fresh interpreter (``subprocess``; nothing forks after Zenoh is loaded:
+the launcher itself never opens a Zenoh session), gets ``PR_SET_PDEATHSIG`` so that it
+dies with the launcher, and is stopped with SIGTERM then SIGKILL on success, failure and
+Ctrl-C.  Each process writes its counters to a stats file and its Rerun log to a part
+file; the launcher merges them into the run summary and the ``--record`` file.
+"""
+
+from __future__ import annotations
+
+import ctypes
+import json
+import os
+import shutil
+import signal
+import socket
+import subprocess
+import sys
+import tempfile
+import time
+import uuid
+from dataclasses import dataclass, field
+from pathlib import Path
+
+import numpy as np
+
+from world.metrics import aggregate
+from world.scenario_config import load_scenario_file
+from world.typed_config import ConfigError
+
+PY = sys.executable
+
+
+@dataclass
+class RunOptions:
+    scenario: str = "human_interference"
+    variant: str | None = None
+    density: str | None = None
+    n_cavs: int | None = None
+    episodes: int = 1
+    seed: int = 0
+    mode: str = "lockstep"
+    record: str | None = None
+    viewer: bool = False
+    policy: str = "tricod"
+    checkpoint: str | None = None
+    projection: str = "priority"
+    fsm: bool = True
+    horizon: int = 15
+    external_agents: list[int] = field(default_factory=list)
+    endpoint: str = "tcp/127.0.0.1:7447"
+    run_id: str | None = None
+    faults: str | None = None
+    max_steps: int | None = None
+    deadline: float = 2.0
+    join_timeout: float = 60.0
+    frame_every: int = 0
+    log_level: str = "WARNING"
+
+
+class LaunchError(RuntimeError):
+    pass
+
+
+def _pdeathsig():  # runs in the child between fork and exec: no Zenoh there
+    try:
+        ctypes.CDLL("libc.so.6").prctl(1, signal.SIGTERM)  # PR_SET_PDEATHSIG
+    except Exception:
+        pass
+
+
+class ProcessGroup:
+    def __init__(self, logdir: Path):
+        self.logdir = logdir
+        self.procs: dict[str, subprocess.Popen] = {}
+        self.cmds: dict[str, list[str]] = {}
+
+    def start(self, name: str, cmd: list[str]) -> subprocess.Popen:
+        log = open(self.logdir / f"{name}.log", "w")
+        env = dict(os.environ, PYTHONUNBUFFERED="1", PYGAME_HIDE_SUPPORT_PROMPT="1")
+        p = subprocess.Popen(cmd, stdout=log, stderr=subprocess.STDOUT, stdin=subprocess.DEVNULL, env=env,
+                             preexec_fn=_pdeathsig)
+        log.close()
+        self.procs[name], self.cmds[name] = p, cmd
+        return p
+
+    def tail(self, name: str, n: int = 15) -> str:
+        try:
+            lines = (self.logdir / f"{name}.log").read_text().strip().splitlines()
+        except OSError:
+            return ""
+        return "\n".join(lines[-n:])
+
+    def stop(self, name: str, sig=signal.SIGTERM, timeout: float = 5.0) -> None:
+        p = self.procs.get(name)
+        if p is None or p.poll() is not None:
+            return
+        p.send_signal(sig)
+        try:
+            p.wait(timeout)
+        except subprocess.TimeoutExpired:
+            p.kill()
+            p.wait(5)
+
+    def stop_all(self) -> None:
+        order = [n for n in self.procs if n != "router"] + (["router"] if "router" in self.procs else [])
+        for n in order:
+            p = self.procs[n]
+            if p.poll() is None:
+                p.send_signal(signal.SIGTERM)
+        deadline = time.time() + 5.0
+        for n in order:
+            p = self.procs[n]
+            try:
+                p.wait(max(0.1, deadline - time.time()))
+            except subprocess.TimeoutExpired:
+                p.kill()
+                p.wait(5)
+
+    def pids(self) -> list[int]:
+        return [p.pid for p in self.procs.values()]
+
+
+def _port_open(endpoint: str) -> bool:
+    try:
+        proto, rest = endpoint.split("/", 1)
+        host, port = rest.rsplit(":", 1)
+    except ValueError:
+        raise ConfigError(f"endpoint {endpoint!r} is not of the form tcp/HOST:PORT") from None
+    if proto != "tcp":
+        return True
+    try:
+        with socket.create_connection((host, int(port)), timeout=0.2):
+            return True
+    except OSError:
+        return False
+
+
+def validate(opts: RunOptions) -> None:
+    """Everything that can be checked before a process starts."""
+    ov = {}
+    if opts.density is not None:
+        ov["density"] = opts.density
+    if opts.n_cavs is not None:
+        ov["n_cavs"] = opts.n_cavs
+    sf = load_scenario_file(opts.scenario, ov)
+    if opts.variant is not None:
+        sf.variant(opts.variant)
+    if opts.mode not in ("lockstep", "realtime"):
+        raise ConfigError(f"--mode {opts.mode!r}: choose lockstep or realtime")
+    if opts.episodes < 1:
+        raise ConfigError(f"--episodes {opts.episodes}: must be at least 1")
+    from agents.policies import AGENT_POLICIES
+
+    if opts.policy not in list(AGENT_POLICIES) + ["tricod", "lqr"]:
+        raise ConfigError(f"--policy {opts.policy!r}: choose one of {sorted(AGENT_POLICIES) + ['lqr', 'tricod']}")
+    if opts.policy == "tricod":
+        from agents.checkpoints import resolve_checkpoint
+
+        resolve_checkpoint(opts.checkpoint, opts.scenario)
+    if opts.faults:
+        from bench.faults import load_faults
+
+        load_faults(opts.faults)
+    n = sf.variants[sorted(sf.variants)[0]].n_cavs
+    for a in opts.external_agents:
+        if not 0 <= a < n:
+            raise ConfigError(f"--external-agents: vehicle {a} not in [0, {n - 1}]")
+    _port_open(opts.endpoint)
+
+
+def n_cavs_of(opts: RunOptions) -> int:
+    ov = {"n_cavs": opts.n_cavs} if opts.n_cavs is not None else {}
+    sf = load_scenario_file(opts.scenario, ov)
+    return sf.variants[sorted(sf.variants)[0]].n_cavs
+
+
+def run(opts: RunOptions, on_started=None) -> dict:
+    """Run the distributed bench; returns the summary. ``on_started(group)`` is called once all started."""
+    validate(opts)
+    n = n_cavs_of(opts)
+    run_id = opts.run_id or uuid.uuid4().hex[:8]
+    work = Path(tempfile.mkdtemp(prefix=f"tricod-{run_id}-"))
+    parts = work / "rrd"
+    parts.mkdir()
+    group = ProcessGroup(work)
+    viewer_url = None
+    if _port_open(opts.endpoint) and opts.endpoint.startswith("tcp/"):
+        raise LaunchError(f"endpoint {opts.endpoint} is already in use; pick another with --endpoint")
+    try:
+        if opts.viewer:
+            viewer_url = _start_viewer(group)
+        group.start("router", [PY, "-m", "bench.router", "--listen", opts.endpoint])
+        t0 = time.time()
+        while not _port_open(opts.endpoint):
+            if group.procs["router"].poll() is not None:
+                raise LaunchError(f"router failed to start:\n{group.tail('router')}")
+            if time.time() - t0 > 15:
+                raise LaunchError(f"router did not open {opts.endpoint} within 15 s:\n{group.tail('router')}")
+            time.sleep(0.05)
+        print(f"bench: router at {opts.endpoint}, run id {run_id}; watch tricod/{run_id}/**", file=sys.stderr)
+
+        def common(role, ident):
+            c = ["--connect", opts.endpoint, "--run-id", run_id, "--stats", str(work / f"{role}{ident}.json"),
+                 "--log-level", opts.log_level]
+            if opts.record:
+                c += ["--record", str(parts / f"{role}{ident}.rrd"), "--recording-id", run_id]
+            if viewer_url:
+                c += ["--viewer-url", viewer_url, "--recording-id", run_id]
+            if opts.faults:
+                c += ["--faults", opts.faults]
+            return c
+
+        coord = [PY, "-m", "bench.coordinator_node", "--n-cavs", str(n), "--projection", opts.projection,
+                 "--horizon", str(opts.horizon), "--seed", str(opts.seed)] + (["--fsm"] if opts.fsm else [])
+        group.start("coordinator", coord + common("coordinator", 0))
+        for v in range(n):
+            if v in opts.external_agents:
+                continue
+            group.start(f"agent{v}", agent_command(v, opts, run_id) + common("agent", v))
+        for v in opts.external_agents:
+            print(f"bench: waiting for external agent {v}: bench agent --vehicle {v} --connect {opts.endpoint} "
+                  f"--run-id {run_id} --policy {opts.policy}", file=sys.stderr)
+        world = [PY, "-m", "bench.world_server", "--scenario", opts.scenario, "--episodes", str(opts.episodes),
+                 "--seed", str(opts.seed), "--mode", opts.mode, "--deadline", str(opts.deadline),
+                 "--join-timeout", str(opts.join_timeout), "--summary", str(work / "summary.json"),
+                 "--frame-every", str(opts.frame_every)]
+        for flag, val in (("--variant", opts.variant), ("--density", opts.density), ("--n-cavs", opts.n_cavs),
+                          ("--max-steps", opts.max_steps)):
+            if val is not None:
+                world += [flag, str(val)]
+        group.start("world", world + common("world", 0))
+        if on_started is not None:
+            on_started(group, run_id)
+        wp = group.procs["world"]
+        while wp.poll() is None:
+            for name in ("router", "coordinator"):
+                p = group.procs[name]
+                if p.poll() is not None and name == "router":
+                    raise LaunchError(f"{name} exited with code {p.returncode}:\n{group.tail(name)}")
+            time.sleep(0.1)
+        if wp.returncode != 0:
+            raise LaunchError(f"world server exited with code {wp.returncode}:\n{group.tail('world')}")
+    finally:
+        group.stop_all()
+    summary = summarize(work, n)
+    summary["run_id"] = run_id
+    summary["logs"] = str(work)
+    if opts.record:
+        summary["record"] = merge_recording(parts, Path(opts.record))
+    return summary
+
+
+def agent_command(v: int, opts: RunOptions, run_id: str) -> list[str]:
+    cmd = [PY, "-m", "bench.agent_node", "--vehicle", str(v), "--policy", opts.policy, "--seed", str(opts.seed)]
+    if opts.checkpoint:
+        cmd += ["--checkpoint", opts.checkpoint]
+    elif opts.policy == "tricod":
+        from agents.checkpoints import resolve_checkpoint
+
+        cmd += ["--checkpoint", str(resolve_checkpoint(None, opts.scenario))]
+    return cmd
+
+
+def _start_viewer(group: ProcessGroup) -> str:
+    rerun_bin = shutil.which("rerun", path=str(Path(PY).parent)) or shutil.which("rerun")
+    if rerun_bin is None:
+        raise LaunchError("--viewer: the rerun viewer binary was not found")
+    native = bool(os.environ.get("DISPLAY") or os.environ.get("WAYLAND_DISPLAY"))
+    cmd = [rerun_bin, "--port", "9876"] + ([] if native else ["--serve-web", "--web-viewer-port", "9090"])
+    group.start("viewer", cmd)
+    time.sleep(1.0)
+    if not native:
+        print("bench: web viewer at http://127.0.0.1:9090/?url=rerun%2Bhttp://127.0.0.1:9876/proxy",
+              file=sys.stderr)
+    return "rerun+http://127.0.0.1:9876/proxy"
+
+
+def merge_recording(parts: Path, out: Path) -> str:
+    files = sorted(str(p) for p in parts.glob("*.rrd") if p.stat().st_size > 0)
+    if not files:
+        raise LaunchError("no Rerun parts were written")
+    out.parent.mkdir(parents=True, exist_ok=True)
+    rerun_bin = shutil.which("rerun", path=str(Path(PY).parent)) or shutil.which("rerun")
+    res = subprocess.run([rerun_bin, "rrd", "merge", *files, "-o", str(out)], capture_output=True, text=True,
+                         timeout=120)
+    if res.returncode != 0:
+        raise LaunchError(f"merging the recording failed: {res.stderr.strip()[-500:]}")
+    return str(out)
+
+
+def _read(path: Path) -> dict:
+    try:
+        return json.loads(path.read_text())
+    except (OSError, ValueError):
+        return {}
+
+
+def summarize(work: Path, n: int) -> dict:
+    world = _read(work / "summary.json") or _read(work / "world0.json")
+    coord = _read(work / "coordinator0.json")
+    agents = [_read(work / f"agent{v}.json") for v in range(n)]
+    eps = world.get("episodes", [])
+    s = aggregate(eps)
+    lat = np.array(world.get("latency_ms", []), dtype=float)
+    rejected: dict = {}
+    for part in [world, coord, *agents]:
+        for k, v in (part.get("rejected") or {}).items():
+            rejected[k] = rejected.get(k, 0) + v
+    injected: dict = {}
+    for part in [world, coord, *agents]:
+        for k, v in (part.get("faults_injected") or {}).items():
+            injected[k] = injected.get(k, 0) + v
+    s.update({
+        "fallbacks": int(world.get("fallbacks", 0)),
+        "fallback_steps": int(world.get("fallback_steps", 0)),
+        "deadline_misses": int(world.get("deadline_misses", 0)),
+        "rejected_messages": int(sum(rejected.values())),
+        "rejected_by_reason": rejected,
+        "steps": int(world.get("steps", 0)),
+        "replaced_actions": int(coord.get("replaced", 0)),
+        "stand_ins": int(coord.get("stand_ins", 0)),
+        "mode_switches": int(coord.get("mode_switches", 0)),
+        "agents_lost": int(coord.get("agents_lost", 0)),
+        "agents_joined": int(coord.get("agents_joined", 0)),
+        "latency_p50_ms": float(np.percentile(lat, 50)) if lat.size else None,
+        "latency_p99_ms": float(np.percentile(lat, 99)) if lat.size else None,
+        "faults_injected": injected,
+        "per_episode": eps,
+    })
+    return s
+
+
+def format_summary(s: dict) -> str:
+    keys = ["episodes", "collision_rate", "pass_rate", "avg_speed", "avg_headway", "min_ttc", "max_drac", "reward",
+            "steps", "fallbacks", "rejected_messages", "replaced_actions", "stand_ins", "mode_switches",
+            "agents_lost", "agents_joined", "latency_p50_ms", "latency_p99_ms"]
+    lines = [f"{'metric':<20}{'value':>14}"]
+    for k in keys:
+        v = s.get(k)
+        txt = "-" if v is None else (f"{v:.3f}" if isinstance(v, float) else str(v))
+        lines.append(f"{k:<20}{txt:>14}")
+    if s.get("record"):
+        lines.append(f"recording: {s['record']}")
+    return "\n".join(lines)

@@ -1,0 +1,71 @@
+"""What every bench process shares: argument parsing, signals, stats files, Rerun set-up."""
+
+from __future__ import annotations
+
+import argparse
+import json
+import logging
+import os
+import signal
+import threading
+from pathlib import Path
+
+log = logging.getLogger("tricod")
+
+
+def base_parser(prog: str) -> argparse.ArgumentParser:
+    p = argparse.ArgumentParser(prog=prog)
+    p.add_argument("--connect", default="tcp/127.0.0.1:7447", help="Zenoh router endpoint")
+    p.add_argument("--run-id", required=True)
+    p.add_argument("--record", default=None, help="write this process's Rerun log to this .rrd")
+    p.add_argument("--recording-id", default=None)
+    p.add_argument("--viewer-url", default=None, help="also stream to a Rerun viewer (gRPC url)")
+    p.add_argument("--stats", default=None, help="write counters as JSON here at exit")
+    p.add_argument("--faults", default=None, help="fault-injection YAML")
+    p.add_argument("--log-level", default="WARNING")
+    return p
+
+
+def setup_logging(level: str, role: str) -> None:
+    logging.basicConfig(level=getattr(logging, level.upper(), logging.WARNING),
+                        format=f"%(asctime)s {role} %(levelname)s %(message)s")
+
+
+class StopFlag:
+    """Set on SIGTERM/SIGINT; processes poll it and shut down cleanly."""
+
+    def __init__(self):
+        self.event = threading.Event()
+        for sig in (signal.SIGTERM, signal.SIGINT):
+            signal.signal(sig, lambda *_: self.event.set())
+
+    def __bool__(self) -> bool:
+        return self.event.is_set()
+
+    def wait(self, timeout: float) -> bool:
+        return self.event.wait(timeout)
+
+
+def write_stats(path: str | None, stats: dict) -> None:
+    if not path:
+        return
+    tmp = Path(path + ".tmp")
+    tmp.write_text(json.dumps(stats, default=float))
+    os.replace(tmp, path)
+
+
+def init_rerun(args, role: str, ident: str):
+    """Initialise Rerun for this process (None when neither recording nor viewing)."""
+    if not args.record and not args.viewer_url:
+        return None
+    from dashboards import rr_log
+
+    return rr_log.RunLogger(args.recording_id or args.run_id, role, ident, args.record, args.viewer_url)
+
+
+def make_faults(args, role: str, ident: str):
+    if not args.faults:
+        return None
+    from bench.faults import FaultInjector, load_faults
+
+    return FaultInjector(load_faults(args.faults), seed_key=f"{args.run_id}/{role}/{ident}")

@@ -1,0 +1,36 @@
+"""The Zenoh router: a Python session in router mode (no zenohd binary is needed)."""
+
+from __future__ import annotations
+
+import argparse
+import sys
+
+import zenoh
+
+from bench.bus import DEFAULT_ENDPOINT, zenoh_config
+from bench.node_common import StopFlag
+
+
+def main(argv=None) -> int:
+    p = argparse.ArgumentParser(prog="bench-router")
+    p.add_argument("--listen", default=DEFAULT_ENDPOINT, help="endpoint(s), comma separated")
+    args = p.parse_args(argv)
+    stop = StopFlag()
+    listen = [e.strip() for e in args.listen.split(",") if e.strip()]
+    try:
+        session = zenoh.open(zenoh_config("router", listen=listen))
+    except Exception as exc:  # noqa: BLE001 - report and exit cleanly
+        print(f"router: cannot listen on {listen}: {exc}", file=sys.stderr, flush=True)
+        return 2
+    print(f"router: listening on {', '.join(listen)}; watch with any Zenoh client on tricod/<run_id>/**",
+          file=sys.stderr, flush=True)
+    try:
+        while not stop.wait(0.5):
+            pass
+    finally:
+        session.close()
+    return 0
+
+
+if __name__ == "__main__":
+    sys.exit(main())

@@ -1,0 +1,208 @@
+"""The world server: runs the platoon world, publishes states and local observations, applies commands.
+
+Clock modes: ``lockstep`` waits for the tick's command up to ``--deadline`` (at once
+falling back when no coordinator is alive); ``realtime`` ticks at the scenario rate and
+uses whatever command arrived in time.  A CAV without a command gets the minimal-risk
+fallback (keep lane, IDM following, bounded braking) and the event is recorded.
+"""
+
+from __future__ import annotations
+
+import sys
+import threading
+import time
+
+import numpy as np
+
+from bench import protocol as P
+from bench.bus import Bus
+from bench.node_common import StopFlag, base_parser, init_rerun, make_faults, setup_logging, write_stats
+from world.env import FALLBACK_COMMAND, CavCommand, PlatoonEnv
+from world.twin import TwinScene
+
+
+def parse(argv):
+    p = base_parser("bench-world")
+    p.add_argument("--scenario", default="human_interference")
+    p.add_argument("--variant", default=None)
+    p.add_argument("--density", default=None)
+    p.add_argument("--n-cavs", type=int, default=None)
+    p.add_argument("--episodes", type=int, default=1)
+    p.add_argument("--seed", type=int, default=0)
+    p.add_argument("--max-steps", type=int, default=None, help="cut episodes after this many steps")
+    p.add_argument("--mode", choices=["lockstep", "realtime"], default="lockstep")
+    p.add_argument("--deadline", type=float, default=2.0, help="lockstep: wait this long for a command [s]")
+    p.add_argument("--join-timeout", type=float, default=60.0, help="wait this long for agents/coordinator [s]")
+    p.add_argument("--frame-every", type=int, default=0, help="log a rendered frame every N steps (0: never)")
+    p.add_argument("--summary", default=None, help="write the run summary JSON here")
+    return p.parse_args(argv)
+
+
+class CommandBox:
+    """The latest command per (episode, step), with a condition to wait on."""
+
+    def __init__(self):
+        self.cond = threading.Condition()
+        self.cmds: dict[tuple[int, int], P.Command] = {}
+        self.recv_time: dict[tuple[int, int], float] = {}
+        self.duplicates = 0
+
+    def put(self, msg: P.Command, _key=None):
+        with self.cond:
+            k = (msg.episode, msg.step)
+            if k in self.cmds:
+                self.duplicates += 1
+                return
+            self.cmds[k] = msg
+            self.recv_time[k] = time.perf_counter()
+            self.cond.notify_all()
+
+    def wait(self, k, until: float, give_up) -> P.Command | None:
+        with self.cond:
+            while k not in self.cmds:
+                left = until - time.perf_counter()
+                if left <= 0 or give_up():
+                    return None
+                self.cond.wait(min(left, 0.05))
+            return self.cmds.pop(k)
+
+
+def main(argv=None) -> int:
+    args = parse(argv)
+    setup_logging(args.log_level, "world")
+    stop = StopFlag()
+    env = PlatoonEnv(scenario=args.scenario, density=args.density, variant=args.variant, n_cavs=args.n_cavs,
+                     render_mode="rgb_array" if args.frame_every else None)
+    n = env.n_cavs
+    rr = init_rerun(args, "world", "0")
+    bus = Bus(args.connect, args.run_id, "world", "0", faults=make_faults(args, "world", "0"))
+    alive: dict[str, set] = {"agent": set(), "coordinator": set()}
+    alive_lock = threading.Lock()
+
+    def on_alive(role, ident, up):
+        with alive_lock:
+            if role in alive:
+                (alive[role].add if up else alive[role].discard)(ident)
+
+    box = CommandBox()
+    stats = {"fallbacks": 0, "fallback_steps": 0, "deadline_misses": 0, "latency_ms": [], "episodes": [],
+             "steps": 0}
+    try:
+        bus.watch_alive(on_alive)
+        bus.subscribe(bus.key("coord", "command"), P.Command, box.put)
+        bus.declare_alive()
+        t0 = time.perf_counter()
+        while not stop:
+            with alive_lock:
+                ready = alive["coordinator"] and len(alive["agent"]) >= n
+            if ready:
+                break
+            if time.perf_counter() - t0 > args.join_timeout:
+                with alive_lock:
+                    print(f"world: timed out after {args.join_timeout:.0f} s waiting for the coordinator and {n} "
+                          f"agents (alive: coordinator={sorted(alive['coordinator'])}, "
+                          f"agents={sorted(alive['agent'])})", file=sys.stderr)
+                return 3
+            time.sleep(0.02)
+        time.sleep(0.2)  # let subscriptions settle
+        period = env.cfg.dt
+        for ep in range(args.episodes):
+            if stop:
+                break
+            obs, info = env.reset(seed=args.seed + ep)
+            total_reward, step = 0.0, 0
+            next_tick = time.perf_counter()
+            while not stop:
+                scene = TwinScene.from_env(env)
+                state = P.WorldState(episode=ep, step=step, time=env.time, n_cavs=n, lanes=env.cfg.lanes,
+                                     speed_limit=env.cfg.speed_limit, dt=env.cfg.dt, scene=scene.to_arrays())
+                t_pub = time.perf_counter()
+                bus.publish(bus.key("world", "state"), P.stamp(state, bus.next_seq("state")))
+                for vid in range(n):
+                    o = P.LocalObs(episode=ep, step=step, vid=vid, obs=obs[vid].astype(float).tolist())
+                    bus.publish(bus.key("world", "obs", vid), P.stamp(o, bus.next_seq(f"obs{vid}")))
+                if args.mode == "lockstep":
+                    until = t_pub + args.deadline
+                else:
+                    next_tick += period
+                    until = next_tick
+
+                def no_coordinator():
+                    with alive_lock:
+                        return not alive["coordinator"]
+
+                cmd = box.wait((ep, step), until, no_coordinator if args.mode == "lockstep" else (lambda: False))
+                commands = []
+                if cmd is None:
+                    stats["deadline_misses"] += 1
+                    stats["fallback_steps"] += 1
+                    stats["fallbacks"] += n
+                    commands = [FALLBACK_COMMAND] * n
+                    _event(bus, ep, step, "fallback", -1, {"reason": "no command"})
+                else:
+                    stats["latency_ms"].append((box.recv_time.pop((ep, step), time.perf_counter()) - t_pub) * 1e3)
+                    for i in range(n):
+                        if i < len(cmd.actions):
+                            a = cmd.actions[i]
+                            commands.append(CavCommand(a["kind"], int(a["action"]), float(a["accel"])))
+                        else:
+                            stats["fallbacks"] += 1
+                            commands.append(FALLBACK_COMMAND)
+                obs, r, term, trunc, info = env.step_commands(commands)
+                total_reward += r
+                step += 1
+                stats["steps"] += 1
+                if rr is not None:
+                    rr.log_world(env, step, cmd, frame=bool(args.frame_every) and step % args.frame_every == 0)
+                if args.max_steps and step >= args.max_steps:
+                    trunc = True
+                if term or trunc:
+                    break
+                if args.mode == "realtime":
+                    time.sleep(max(0.0, next_tick - time.perf_counter()))
+            final = TwinScene.from_env(env)
+            bus.publish(bus.key("world", "state"), P.stamp(P.WorldState(
+                episode=ep, step=step, time=env.time, n_cavs=n, lanes=env.cfg.lanes, speed_limit=env.cfg.speed_limit,
+                dt=env.cfg.dt, scene=final.to_arrays(), done=True), bus.next_seq("state")))
+            m = env.episode_metrics()
+            m["reward"] = total_reward
+            m["seed"] = args.seed + ep
+            stats["episodes"].append(m)
+            bus.publish(bus.key("world", "summary"), P.stamp(P.EpisodeSummary(episode=ep, metrics=_plain(m)),
+                                                             bus.next_seq("summary")))
+            if rr is not None:
+                rr.log_episode_end(step, m)
+        return 0
+    finally:
+        stats["rejected"] = dict(bus.rejected)
+        stats["duplicate_commands"] = box.duplicates
+        stats["faults_injected"] = bus.faults.injected() if bus.faults is not None else {}
+        write_stats(args.stats, stats)
+        if args.summary:
+            write_stats(args.summary, stats)
+        bus.close()
+        if rr is not None:
+            rr.close()
+
+
+def _event(bus, ep, step, typ, cav, detail):
+    bus.publish(bus.key("events"), P.stamp(P.Event(episode=ep, step=step, type=typ, source="world", cav=cav,
+                                                   detail=detail), bus.next_seq("events")))
+
+
+def _plain(d: dict) -> dict:
+    out = {}
+    for k, v in d.items():
+        if isinstance(v, (bool, np.bool_)):
+            out[k] = bool(v)
+        elif isinstance(v, (int, np.integer)):
+            out[k] = int(v)
+        elif isinstance(v, (float, np.floating)):
+            out[k] = float(v) if np.isfinite(v) else None
+        else:
+            out[k] = v
+    return out
+
+
+if __name__ == "__main__":
+    sys.exit(main())

@@ -1,0 +1,153 @@
+"""Rerun logging of a run: one recording shared by every process (same recording id).
+
+Each process owns a ``RecordingStream`` (no global singleton) writing to its own file
+sink (the launcher merges the parts into the ``--record`` file) and, with ``--viewer``,
+to a viewer over gRPC.  Everything is batched per frame: one ``Boxes2D`` for all
+vehicles, one ``AnyValues`` row holding the step's state columns for offline analysis.
+
+Entity paths::
+
+    world/lanes               lane lines (static)
+    world/vehicles            boxes coloured by role (CAV blue, HDV grey, stalled red, broken orange)
+    world/state               AnyValues: x, y, vx, lane, crashed, active (for ``bench analyze``)
+    world/meta                AnyValues (static): role, length, cav_cols, hazard
+    world/frame               rendered frames (optional)
+    world/twin/trajectories   predicted trajectories of the chosen joint action
+    cav/<i>/speed|gap|action  per-CAV series
+    coord/mode|decision_ms    FSM mode (1 = S1 LQR, 2 = S2 DRL) and decision latency
+    coord/events              text log of mode switches, replaced actions, fallbacks, agents lost/joined
+    world/summary             episode metrics as text
+"""
+
+from __future__ import annotations
+
+import numpy as np
+import rerun as rr
+
+COLORS = {0: (150, 150, 150), 1: (40, 110, 255), 2: (220, 40, 40), 3: (255, 150, 0)}
+MODE_COLORS = {"S1": (20, 190, 90), "S2": (40, 110, 255)}
+STEP = "step"
+
+
+class RunLogger:
+    def __init__(self, recording_id: str, role: str, ident: str, path: str | None, viewer_url: str | None):
+        self.role, self.ident = role, ident
+        self.rec = rr.RecordingStream("tricod", recording_id=recording_id)
+        sinks = []
+        if path:
+            sinks.append(rr.FileSink(path))
+        if viewer_url:
+            sinks.append(rr.GrpcSink(viewer_url))
+        self.rec.set_sinks(*sinks)
+        self._static_done = False
+        self.mode = "S2"
+
+    def _t(self, step: int) -> None:
+        self.rec.set_time(STEP, sequence=int(step))
+
+    # ------------------------------------------------------------- world
+    def log_static(self, env) -> None:
+        lanes = env.cfg.lanes
+        x0, x1 = 0.0, 3000.0
+        strips = [[[x0, -2.0 + 4.0 * k], [x1, -2.0 + 4.0 * k]] for k in range(lanes + 1)]
+        self.rec.log("world/lanes", rr.LineStrips2D(strips, colors=[(200, 200, 200)]), static=True)
+        ents = env.road.vehicles + env.road.objects
+        self.rec.log("world/meta", rr.AnyValues(
+            role=np.array([getattr(e, "role", 2) for e in ents], dtype=np.int64),
+            length=np.array([e.LENGTH for e in ents], dtype=float),
+            cav_cols=np.arange(env.n_cavs, dtype=np.int64),
+            hazard=np.array([np.nan if env.scene.hazard_x is None else env.scene.hazard_x,
+                             np.nan if env.scene.hazard_end_x is None else env.scene.hazard_end_x])), static=True)
+        self._static_done = True
+
+    def log_world(self, env, step: int, cmd=None, frame: bool = False) -> None:
+        if not self._static_done:
+            self.log_static(env)
+        self._t(step)
+        ents = env.road.vehicles + env.road.objects
+        pos = np.array([e.position for e in ents])
+        kinds = []
+        for e in ents:
+            r = getattr(e, "role", 2)
+            kinds.append(3 if r == 1 and getattr(e, "broken", False) else r)
+        colors = [COLORS[k] if k != 1 else MODE_COLORS.get(self.mode, COLORS[1]) for k in kinds]
+        colors = [(255, 0, 255) if e.crashed else c for e, c in zip(ents, colors)]
+        sizes = np.array([[e.LENGTH, e.WIDTH] for e in ents])
+        labels = [f"CAV{e.cav_index}" if getattr(e, "role", 2) == 1 else "" for e in ents]
+        self.rec.log("world/vehicles", rr.Boxes2D(centers=pos, sizes=sizes, colors=colors, labels=labels))
+        tr = env._trace
+        self.rec.log("world/state", rr.AnyValues(
+            x=tr["x"][-1], y=tr["y"][-1], vx=tr["vx"][-1], lane=tr["lane"][-1].astype(np.int64),
+            crashed=tr["crashed"][-1].astype(np.int64), active=tr["active"][-1].astype(np.int64),
+            time=np.array([env.time])))
+        from world.metrics import headways
+
+        hw = headways(_last(env))[0]
+        for c in env.cavs:
+            i = c.cav_index
+            self.rec.log(f"cav/{i}/speed", rr.Scalars(float(c.speed)))
+            if np.isfinite(hw[i]):
+                self.rec.log(f"cav/{i}/gap", rr.Scalars(float(hw[i])))
+            if c.last_action is not None:
+                self.rec.log(f"cav/{i}/action", rr.Scalars(float(c.last_action)))
+        if frame:
+            img = env.render()
+            if img is not None:
+                self.rec.log("world/frame", rr.Image(img))
+
+    def log_episode_end(self, step: int, metrics: dict) -> None:
+        self._t(step)
+        text = ", ".join(f"{k}={v:.3g}" if isinstance(v, float) else f"{k}={v}" for k, v in metrics.items())
+        self.rec.log("world/summary", rr.TextLog(text, level="INFO"))
+
+    # ------------------------------------------------------- coordinator
+    def log_decision(self, step: int, cmd, decision, scene) -> None:
+        self._t(step)
+        self.mode = cmd.mode
+        self.rec.log("coord/mode", rr.Scalars(1.0 if cmd.mode == "S1" else 2.0))
+        self.rec.log("coord/decision_ms", rr.Scalars(float(cmd.decision_ms)))
+        for typ, cav, detail in decision.events:
+            if typ == "stand_in":
+                continue
+            self.rec.log("coord/events", rr.TextLog(f"{typ} cav={cav} {detail}", level="WARN"))
+        if decision.trajectories is not None:
+            traj = decision.trajectories  # (T, M', 2)
+            strips = [traj[:, k, :] for k in range(traj.shape[1])]
+            rows = decision.traj_rows
+            colors = [COLORS[1] if scene["cav_index"][r] >= 0 else COLORS[0] for r in rows]
+            self.rec.log("world/twin/trajectories", rr.LineStrips2D(strips, colors=colors, radii=0.15))
+        if decision.replaced:
+            rows = scene.cav_rows()
+            pts = [[scene["x"][rows[r["cav"]]], scene["y"][rows[r["cav"]]]] for r in decision.replaced]
+            self.rec.log("world/twin/replaced", rr.Points2D(pts, radii=2.0, colors=[(255, 200, 0)]))
+        else:
+            self.rec.log("world/twin/replaced", rr.Clear(recursive=False))
+
+    def log_event(self, step: int, text: str) -> None:
+        self._t(step)
+        self.rec.log("coord/events", rr.TextLog(text, level="WARN"))
+
+    # -------------------------------------------------------------- agent
+    def log_proposal(self, step: int, prop) -> None:
+        self._t(step)
+        if prop.kind == "probs":
+            self.rec.log(f"agent/{prop.vid}/probs", rr.BarChart(np.asarray(prop.probs)))
+        else:
+            self.rec.log(f"agent/{prop.vid}/accel", rr.Scalars(float(prop.accel)))
+        self.rec.log(f"agent/{prop.vid}/compute_ms", rr.Scalars(float(prop.compute_ms)))
+
+    def close(self) -> None:
+        try:
+            self.rec.flush()
+        except Exception:
+            pass
+        self.rec.disconnect()
+
+
+def _last(env):
+    """The env's last step as a one-step trace."""
+    from world.metrics import Trace
+
+    t = {k: np.asarray(v[-1])[None, :] for k, v in env._trace.items()}
+    return Trace(x=t["x"], y=t["y"], vx=t["vx"], lane=t["lane"], crashed=t["crashed"], active=t["active"],
+                 role=env._role, length=env._length, cav_cols=env._cav_cols)
