@@ -12,6 +12,7 @@ import time
 
 import numpy as np
 
+from agents.lqr import FormationController
 from agents.policies import make_agent_policy
 from bench import protocol as P
 from bench.bus import Bus
@@ -36,25 +37,26 @@ class AgentLogic:
 
     def __init__(self, vid: int, policy_name: str, seed: int = 0, checkpoint: str | None = None):
         self.vid, self.seed = vid, seed
-        self.policy = make_agent_policy(policy_name, seed=agent_seed(seed, vid, 0), checkpoint=checkpoint)
+        base = "cruise" if policy_name == "lqr" else policy_name
+        self.policy = make_agent_policy(base, seed=agent_seed(seed, vid, 0), checkpoint=checkpoint)
         self.name = policy_name
+        self.lqr = FormationController(vid)
         self.episode = None
 
     def propose(self, episode: int, step: int, obs: np.ndarray) -> P.Proposal:
         if episode != self.episode:
             self.episode = episode
             self.policy.reset(agent_seed(self.seed, self.vid, episode))
+            self.lqr.reset()
         t0 = time.perf_counter()
-        out = self.policy.propose(obs) if hasattr(self.policy, "propose") else ("probs", self.policy.probs(obs))
-        kind, value = out
-        ms = (time.perf_counter() - t0) * 1e3
-        if kind == "accel":
-            return P.Proposal(episode=episode, step=step, vid=self.vid, kind="accel", accel=float(value),
-                              policy=self.name, compute_ms=ms)
-        probs = np.asarray(value, dtype=float)
+        accel = self.lqr.accel(obs)  # the lower layer, used by the coordinator in S1
+        if self.name == "lqr":
+            return P.Proposal(episode=episode, step=step, vid=self.vid, kind="accel", accel=accel,
+                              policy=self.name, compute_ms=(time.perf_counter() - t0) * 1e3)
+        probs = np.asarray(self.policy.probs(obs), dtype=float)
         probs = probs / probs.sum()
         return P.Proposal(episode=episode, step=step, vid=self.vid, kind="probs", probs=probs.tolist(),
-                          policy=self.name, compute_ms=ms)
+                          accel=accel, policy=self.name, compute_ms=(time.perf_counter() - t0) * 1e3)
 
 
 def main(argv=None) -> int:
@@ -68,11 +70,18 @@ def main(argv=None) -> int:
     counters = {"proposals": 0}
     out_key = bus.key("agent", args.vehicle, "proposal")
 
+    last: dict = {}
+
     def on_obs(msg: P.LocalObs, _key):
         if msg.vid != args.vehicle:
             bus.rejected["wrong-vehicle"] += 1
             return
-        prop = logic.propose(msg.episode, msg.step, np.asarray(msg.obs, dtype=np.float32))
+        k = (msg.episode, msg.step)
+        if last.get("key") == k:  # a retransmitted tick: repeat the same proposal
+            prop = last["prop"]
+        else:
+            prop = logic.propose(msg.episode, msg.step, np.asarray(msg.obs, dtype=np.float32))
+            last.update(key=k, prop=prop)
         bus.publish(out_key, P.stamp(prop, bus.next_seq("proposal")))
         counters["proposals"] += 1
         if rr is not None:

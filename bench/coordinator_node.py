@@ -76,6 +76,7 @@ def main(argv=None) -> int:
     counters = {"ticks": 0, "stand_ins": 0, "replaced": 0, "mode_switches": 0, "agents_lost": 0,
                 "agents_joined": 0, "decision_ms": []}
     episode_seen = None
+    decided: dict = {}
 
     def on_alive(role, ident, up):
         if role != "agent" or not ident.isdigit():
@@ -106,7 +107,10 @@ def main(argv=None) -> int:
                 st: P.WorldState = states.get(timeout=0.2)
             except queue.Empty:
                 continue
-            if st.done:
+            if st.done or (st.episode, st.step) in decided:
+                if (st.episode, st.step) in decided:  # retransmitted tick: repeat the command
+                    bus.publish(bus.key("coord", "command"), P.stamp(decided[(st.episode, st.step)],
+                                                                     bus.next_seq("command")))
                 continue
             if st.episode != episode_seen:
                 episode_seen = st.episode
@@ -121,6 +125,8 @@ def main(argv=None) -> int:
                             actions=[{"kind": c.kind, "action": int(c.action), "accel": float(c.accel)}
                                      for c in d.commands])
             bus.publish(bus.key("coord", "command"), P.stamp(cmd, bus.next_seq("command")))
+            decided.clear()
+            decided[(st.episode, st.step)] = cmd
             counters["ticks"] += 1
             counters["stand_ins"] += len(d.stand_ins)
             counters["replaced"] += len(d.replaced)
@@ -144,7 +150,7 @@ def main(argv=None) -> int:
 
 
 def _event(bus, step, typ, cav, detail, episode=0):
-    bus.publish(bus.key("events"), P.stamp(P.Event(episode=max(episode, 0), step=max(step, 0), type=typ,
+    bus.publish(bus.key("events"), P.stamp(P.Event(episode=max(episode, 0), step=max(step, 0), event=typ,
                                                    source="coordinator", cav=cav, detail=detail),
                                            bus.next_seq("events")))
 

@@ -68,10 +68,10 @@ class Decider:
         if mode == "S1":
             cmds = []
             for i, p in enumerate(props):
-                if p.kind == "accel":
-                    cmds.append(CavCommand("accel", 4, float(p.accel)))
-                else:  # a CAV without an LQR proposal keeps its lane and follows safely
+                if i in stand_ins:  # no proposal: keep the lane and follow safely
                     cmds.append(CavCommand("fallback"))
+                else:
+                    cmds.append(CavCommand("accel", 4, float(p.accel)))
             return Decision(cmds, "S1", [], stand_ins, events, decision_ms=(time.perf_counter() - t0) * 1e3)
         probs = np.array([p.probs if p.kind == "probs" else STAND_IN_PROBS for p in props], dtype=float)
         rng = np.random.default_rng([self.seed, episode, step])

@@ -114,7 +114,7 @@ class Event:
 
     episode: int
     step: int
-    type: str
+    event: str  # mode_switch | replaced_action | fallback | agent_lost | agent_joined | ...
     source: str = ""
     cav: int = -1
     detail: dict = field(default_factory=dict)
@@ -256,8 +256,8 @@ def _validate_command(d):
 
 
 def _validate_event(d):
-    if not isinstance(d["type"], str) or not d["type"]:
-        raise DecodeError("invalid-field", "type must be a non-empty string")
+    if not isinstance(d["event"], str) or not d["event"]:
+        raise DecodeError("invalid-field", "event must be a non-empty string")
     _check_int(d, "cav", -1, MAX_CAVS - 1)
     if not isinstance(d["detail"], dict):
         raise DecodeError("invalid-field", "detail must be an object")

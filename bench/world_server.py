@@ -33,6 +33,7 @@ def parse(argv):
     p.add_argument("--mode", choices=["lockstep", "realtime"], default="lockstep")
     p.add_argument("--deadline", type=float, default=2.0, help="lockstep: wait this long for a command [s]")
     p.add_argument("--join-timeout", type=float, default=60.0, help="wait this long for agents/coordinator [s]")
+    p.add_argument("--retransmit", type=float, default=0.25, help="lockstep: re-send a tick after [s]")
     p.add_argument("--frame-every", type=int, default=0, help="log a rendered frame every N steps (0: never)")
     p.add_argument("--summary", default=None, help="write the run summary JSON here")
     return p.parse_args(argv)
@@ -86,7 +87,7 @@ def main(argv=None) -> int:
 
     box = CommandBox()
     stats = {"fallbacks": 0, "fallback_steps": 0, "deadline_misses": 0, "latency_ms": [], "episodes": [],
-             "steps": 0}
+             "steps": 0, "retransmits": 0}
     try:
         bus.watch_alive(on_alive)
         bus.subscribe(bus.key("coord", "command"), P.Command, box.put)
@@ -106,11 +107,14 @@ def main(argv=None) -> int:
             time.sleep(0.02)
         time.sleep(0.2)  # let subscriptions settle
         period = env.cfg.dt
+        tick = 0  # global tick across episodes (the Rerun "step" timeline)
         for ep in range(args.episodes):
             if stop:
                 break
             obs, info = env.reset(seed=args.seed + ep)
             total_reward, step = 0.0, 0
+            if rr is not None:
+                rr.log_world(env, tick, ep, 0, None)
             next_tick = time.perf_counter()
             while not stop:
                 scene = TwinScene.from_env(env)
@@ -131,7 +135,16 @@ def main(argv=None) -> int:
                     with alive_lock:
                         return not alive["coordinator"]
 
-                cmd = box.wait((ep, step), until, no_coordinator if args.mode == "lockstep" else (lambda: False))
+                give_up = no_coordinator if args.mode == "lockstep" else (lambda: False)
+                cmd = box.wait((ep, step), min(until, t_pub + args.retransmit), give_up)
+                while cmd is None and args.mode == "lockstep" and time.perf_counter() < until and not give_up():
+                    # lockstep: re-send the same tick (receivers de-duplicate) until the command comes
+                    stats["retransmits"] += 1
+                    bus.publish(bus.key("world", "state"), P.stamp(state, bus.next_seq("state")))
+                    for vid in range(n):
+                        o = P.LocalObs(episode=ep, step=step, vid=vid, obs=obs[vid].astype(float).tolist())
+                        bus.publish(bus.key("world", "obs", vid), P.stamp(o, bus.next_seq(f"obs{vid}")))
+                    cmd = box.wait((ep, step), min(until, time.perf_counter() + args.retransmit), give_up)
                 commands = []
                 if cmd is None:
                     stats["deadline_misses"] += 1
@@ -152,8 +165,10 @@ def main(argv=None) -> int:
                 total_reward += r
                 step += 1
                 stats["steps"] += 1
+                tick += 1
                 if rr is not None:
-                    rr.log_world(env, step, cmd, frame=bool(args.frame_every) and step % args.frame_every == 0)
+                    rr.log_world(env, tick, ep, step, cmd,
+                                 frame=bool(args.frame_every) and step % args.frame_every == 0)
                 if args.max_steps and step >= args.max_steps:
                     trunc = True
                 if term or trunc:
@@ -170,8 +185,9 @@ def main(argv=None) -> int:
             stats["episodes"].append(m)
             bus.publish(bus.key("world", "summary"), P.stamp(P.EpisodeSummary(episode=ep, metrics=_plain(m)),
                                                              bus.next_seq("summary")))
+            tick += 1
             if rr is not None:
-                rr.log_episode_end(step, m)
+                rr.log_episode_end(tick, m)
         return 0
     finally:
         stats["rejected"] = dict(bus.rejected)
@@ -186,7 +202,7 @@ def main(argv=None) -> int:
 
 
 def _event(bus, ep, step, typ, cav, detail):
-    bus.publish(bus.key("events"), P.stamp(P.Event(episode=ep, step=step, type=typ, source="world", cav=cav,
+    bus.publish(bus.key("events"), P.stamp(P.Event(episode=ep, step=step, event=typ, source="world", cav=cav,
                                                    detail=detail), bus.next_seq("events")))
 
 

@@ -60,10 +60,11 @@ class RunLogger:
                              np.nan if env.scene.hazard_end_x is None else env.scene.hazard_end_x])), static=True)
         self._static_done = True
 
-    def log_world(self, env, step: int, cmd=None, frame: bool = False) -> None:
+    def log_world(self, env, tick: int, episode: int, step: int, cmd=None, frame: bool = False) -> None:
+        """One world state: ``tick`` is the global step timeline, ``step`` the step in ``episode``."""
         if not self._static_done:
             self.log_static(env)
-        self._t(step)
+        self._t(tick)
         ents = env.road.vehicles + env.road.objects
         pos = np.array([e.position for e in ents])
         kinds = []
@@ -79,7 +80,8 @@ class RunLogger:
         self.rec.log("world/state", rr.AnyValues(
             x=tr["x"][-1], y=tr["y"][-1], vx=tr["vx"][-1], lane=tr["lane"][-1].astype(np.int64),
             crashed=tr["crashed"][-1].astype(np.int64), active=tr["active"][-1].astype(np.int64),
-            time=np.array([env.time])))
+            time=np.array([env.time]), episode=np.array([episode], dtype=np.int64),
+            ep_step=np.array([step], dtype=np.int64)))
         from world.metrics import headways
 
         hw = headways(_last(env))[0]

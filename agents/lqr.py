@@ -1,0 +1,104 @@
+"""Formation keeping: a discrete LQR on each follower's spacing dynamics (python-control).
+
+Spacing policy: constant time headway, d*_i = d0 + h v_i (bumper to bumper); with d0 = 2 m
+and h = 0.2 s the reference gap at 25 m/s is 7 m, the authors' reference value.  (A
+constant spacing with predecessor information only cannot be string stable; a time
+headway can.)
+
+State of follower i (predecessor p)::
+
+    x = [e, dv, a]   e = gap - d0 - h v_i   [m]
+                     dv = v_p - v_i         [m/s]
+                     a  = a_i               [m/s^2]
+    e'  = dv - h a
+    dv' = a_p - a          (a_p: disturbance)
+    a'  = (u - a) / tau    (actuator lag; tau = one control period in our world)
+
+discretised with zero-order hold at T = 1/15 s; u = -K x, K = dlqr(Ad, Bd, Q, R).
+The leader tracks its cruise speed: u = k_v (v_ref - v).
+"""
+
+from __future__ import annotations
+
+from dataclasses import dataclass, field
+
+import control
+import numpy as np
+
+from world.observation import V_RANGE, X_RANGE
+
+
+@dataclass(frozen=True)
+class LQRConfig:
+    d0: float = 2.0  # standstill gap [m]
+    h: float = 0.2  # time headway [s]
+    tau: float = 1 / 15  # actuator lag [s]
+    dt: float = 1 / 15  # sampling period [s]
+    q: tuple[float, float, float] = (1.0, 1.0, 0.1)  # diagonal of Q
+    r: float = 1.0  # R
+    leader_gain: float = 0.5  # k_v [1/s]
+    v_ref: float = 25.0  # leader cruise speed [m/s]
+    accel_limit: tuple[float, float] = (-6.0, 3.0)  # [m/s^2]
+    sense_range: float = 60.0  # predecessor searched within this gap [m]
+    lane_tolerance: float = 2.0  # |dy| below this counts as the same lane [m]
+
+
+def design(cfg: LQRConfig = LQRConfig()) -> np.ndarray:
+    """The LQR gain K (1 x 3)."""
+    a = np.array([[0.0, 1.0, -cfg.h], [0.0, 0.0, -1.0], [0.0, 0.0, -1.0 / cfg.tau]])
+    b = np.array([[0.0], [0.0], [1.0 / cfg.tau]])
+    sysd = control.c2d(control.ss(a, b, np.eye(3), np.zeros((3, 1))), cfg.dt, method="zoh")
+    k, _, _ = control.dlqr(sysd.A, sysd.B, np.diag(cfg.q), np.array([[cfg.r]]))
+    return np.asarray(k)
+
+
+def reference_gap(v: float, cfg: LQRConfig = LQRConfig()) -> float:
+    return cfg.d0 + cfg.h * v
+
+
+@dataclass
+class FormationController:
+    """One CAV's lower layer: local observation -> LQR acceleration (stateful: own acceleration)."""
+
+    vid: int
+    cfg: LQRConfig = field(default_factory=LQRConfig)
+
+    def __post_init__(self):
+        self.k = design(self.cfg)
+        self.reset()
+
+    def reset(self) -> None:
+        self.prev_v: float | None = None
+        self.a = 0.0
+
+    def accel(self, obs: np.ndarray) -> float:
+        """Acceleration command [m/s^2] from one local observation (K x 6, world.observation)."""
+        v = (float(obs[0, 3]) + 1) / 2 * (2 * V_RANGE) - V_RANGE
+        if self.prev_v is not None:
+            self.a = (v - self.prev_v) / self.cfg.dt
+        self.prev_v = v
+        lo, hi = self.cfg.accel_limit
+        pred = predecessor(obs, self.cfg)
+        if pred is None:
+            u = self.cfg.leader_gain * (self.cfg.v_ref - v)
+        else:
+            gap, dv = pred
+            x = np.array([gap - reference_gap(v, self.cfg), dv, self.a])
+            u = float(-(self.k @ x)[0])
+        return float(min(max(u, lo), hi))
+
+
+def predecessor(obs: np.ndarray, cfg: LQRConfig = LQRConfig()) -> tuple[float, float] | None:
+    """(bumper gap [m], relative speed [m/s]) to the nearest vehicle ahead in the lane, if any."""
+    rel = np.asarray(obs[1:], dtype=float)
+    present = rel[:, 0] > 0.5
+    dx = rel[:, 1] * X_RANGE
+    dy = rel[:, 2] * 12.0
+    ahead = present & (dx > 0) & (np.abs(dy) < cfg.lane_tolerance)
+    if not ahead.any():
+        return None
+    j = np.flatnonzero(ahead)[np.argmin(dx[ahead])]
+    gap = dx[j] - 5.0
+    if gap > cfg.sense_range:
+        return None
+    return gap, float(rel[j, 3] * V_RANGE)

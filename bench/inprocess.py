@@ -1,0 +1,60 @@
+"""The same decision pipeline in one process (no transport): for training checks and evaluations.
+
+Agents (``AgentLogic``), the coordinator's ``Decider`` and the world are the very objects
+the distributed processes run; only the wires are missing.  A lockstep ``bench run``
+must reproduce this run exactly (``tests/bench/test_determinism.py``).
+"""
+
+from __future__ import annotations
+
+import numpy as np
+
+from bench.agent_node import AgentLogic
+from bench.coordinator_node import make_decider
+from bench.decision import AgentProposal
+from world.env import PlatoonEnv
+from world.metrics import aggregate
+from world.twin import TwinScene
+
+
+def run_inprocess(scenario: str, seed: int = 0, episodes: int = 1, policy: str = "rule",
+                  projection: str = "priority", fsm: bool = True, horizon: int = 15, variant=None, density=None,
+                  n_cavs=None, max_steps=None, checkpoint=None, keep_trace: bool = False) -> dict:
+    env = PlatoonEnv(scenario=scenario, density=density, variant=variant, n_cavs=n_cavs)
+    n = env.n_cavs
+    agents = [AgentLogic(v, policy, seed, checkpoint) for v in range(n)]
+    decider = make_decider(n, projection, horizon, seed, fsm)
+    eps, traces, counters = [], [], {"replaced": 0, "mode_switches": 0, "s1_steps": 0, "steps": 0}
+    for ep in range(episodes):
+        obs, _ = env.reset(seed=seed + ep)
+        decider.reset()
+        step, total = 0, 0.0
+        while True:
+            scene = TwinScene.from_env(env)
+            props = {v: agents[v].propose(ep, step, np.asarray(obs[v], dtype=np.float32)) for v in range(n)}
+            proposals = {v: AgentProposal(p.kind, tuple(p.probs) if p.kind == "probs" else (), p.accel)
+                         for v, p in props.items()}
+            d = decider.decide(scene, proposals, ep, step)
+            counters["replaced"] += len(d.replaced)
+            counters["mode_switches"] += sum(1 for e in d.events if e[0] == "mode_switch")
+            counters["s1_steps"] += d.mode == "S1"
+            obs, r, term, trunc, info = env.step_commands(d.commands)
+            total += r
+            step += 1
+            counters["steps"] += 1
+            if max_steps and step >= max_steps:
+                trunc = True
+            if term or trunc:
+                break
+        m = env.episode_metrics()
+        m["reward"] = total
+        m["seed"] = seed + ep
+        eps.append(m)
+        if keep_trace:
+            traces.append(env.trace())
+    out = aggregate(eps)
+    out.update(counters)
+    out["per_episode"] = eps
+    if keep_trace:
+        out["traces"] = traces
+    return out
