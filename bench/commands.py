@@ -22,8 +22,7 @@ def _run(args) -> int:
         print(f"bench run: {exc}", file=sys.stderr)
         return 1
     if args.json:
-        print(json.dumps({k: v for k, v in summary.items() if k != "per_episode"} | {
-            "per_episode": summary["per_episode"]}, default=float))
+        print(json.dumps({k: v for k, v in summary.items() if k != "latency_ms"}, default=float))
     else:
         print(format_summary(summary))
     return 0

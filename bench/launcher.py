@@ -326,6 +326,8 @@ def summarize(work: Path, n: int) -> dict:
         "agents_joined": int(coord.get("agents_joined", 0)),
         "latency_p50_ms": float(np.percentile(lat, 50)) if lat.size else None,
         "latency_p99_ms": float(np.percentile(lat, 99)) if lat.size else None,
+        "latency_max_ms": float(lat.max()) if lat.size else None,
+        "latency_ms": lat.tolist(),
         "faults_injected": injected,
         "per_episode": eps,
     })

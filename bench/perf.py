@@ -1,7 +1,219 @@
-"""Benchmarks other than ``perf world``."""
+"""Benchmarks: ``bench perf loop | twin | train`` (``perf world`` lives in ``bench.perf_world``).
+
+Each prints its figure next to a baseline measured in the same run.
+"""
 
 from __future__ import annotations
 
+import json
+import math
+import subprocess
+import sys
+import threading
+import time
+
+import numpy as np
+
+PY = sys.executable
+
+
+# ---------------------------------------------------------------- perf loop
+def _echo_main(argv) -> int:
+    """A process that answers every ping with a pong (the raw round-trip floor)."""
+    from bench.bus import zenoh_config
+    import zenoh
+
+    endpoint, ping, pong = argv
+    s = zenoh.open(zenoh_config("client", connect=[endpoint]))
+    pub = s.declare_publisher(pong, congestion_control=zenoh.CongestionControl.BLOCK)
+    s.declare_subscriber(ping, lambda sample: pub.put(sample.payload.to_bytes()))
+    tok = s.liveliness().declare_token(pong + "/alive")
+    try:
+        while True:
+            time.sleep(1)
+    finally:
+        tok.undeclare()
+        s.close()
+
+
+def raw_rtt(endpoint: str, n: int = 1000) -> np.ndarray:
+    """Round trips [ms] of 200 B between this process and an echo process through a router."""
+    import zenoh
+
+    from bench.bus import zenoh_config
+
+    router = subprocess.Popen([PY, "-m", "bench.router", "--listen", endpoint], stderr=subprocess.DEVNULL)
+    echo = None
+    try:
+        time.sleep(1.0)
+        echo = subprocess.Popen([PY, "-m", "bench.perf", "echo", endpoint, "perf/ping", "perf/pong"])
+        s = zenoh.open(zenoh_config("client", connect=[endpoint]))
+        got = threading.Event()
+        s.declare_subscriber("perf/pong", lambda sample: got.set())
+        pub = s.declare_publisher("perf/ping", congestion_control=zenoh.CongestionControl.BLOCK)
+        payload = b"x" * 200
+        t0 = time.time()
+        while True:  # wait for the echo to be connected
+            got.clear()
+            pub.put(payload)
+            if got.wait(0.2) or time.time() - t0 > 20:
+                break
+        out = []
+        for _ in range(n):
+            got.clear()
+            t = time.perf_counter()
+            pub.put(payload)
+            got.wait(2.0)
+            out.append((time.perf_counter() - t) * 1e3)
+        s.close()
+        return np.array(out)
+    finally:
+        for p in (echo, router):
+            if p is not None:
+                p.terminate()
+                p.wait(5)
+
+
+def perf_loop(ticks: int = 1000, endpoint: str = "tcp/127.0.0.1:17999") -> dict:
+    from bench.launcher import RunOptions, run
+
+    episodes = 3
+    opts = RunOptions(scenario="human_interference", variant="aggressive_crowd", policy="rule",
+                      projection="identity", fsm=False, episodes=episodes, max_steps=math.ceil(ticks / episodes),
+                      endpoint=endpoint)
+    s = run(opts)
+    lat = np.array(s["latency_ms"], dtype=float)
+    rtt = raw_rtt(endpoint.rsplit(":", 1)[0] + ":" + str(int(endpoint.rsplit(":", 1)[1]) + 1))
+    return {"ticks": int(lat.size), "p50_ms": round(float(np.percentile(lat, 50)), 3),
+            "p99_ms": round(float(np.percentile(lat, 99)), 3), "max_ms": round(float(lat.max()), 3),
+            "raw_rtt_p50_ms": round(float(np.percentile(rtt, 50)), 3),
+            "raw_rtt_p99_ms": round(float(np.percentile(rtt, 99)), 3),
+            "overhead_p50_ms": round(float(np.percentile(lat, 50) - np.percentile(rtt, 50)), 3)}
+
+
+def format_loop(r: dict) -> str:
+    return (f"decision loop, lockstep, 3 CAVs, identity projection, {r['ticks']} ticks\n"
+            f"  state published -> command received: p50 {r['p50_ms']:.2f} ms  p99 {r['p99_ms']:.2f} ms  "
+            f"max {r['max_ms']:.2f} ms\n"
+            f"  raw Zenoh round trip (200 B, same router):  p50 {r['raw_rtt_p50_ms']:.3f} ms  "
+            f"p99 {r['raw_rtt_p99_ms']:.3f} ms\n"
+            f"  overhead above the raw round trip (p50): {r['overhead_p50_ms']:.2f} ms")
+
+
+# ---------------------------------------------------------------- perf twin
+def perf_twin(vehicles=(20, 40, 60), horizons=(15, 30), reps: int = 20, baseline_candidates: int = 3) -> list[dict]:
+    """Twin-world projection time vs deepcopy-and-step of stock highway-env, same scene."""
+    import copy
+
+    from bench.perf_world import scene_env
+    from world.actions import CRUISE, TO_HIGHWAY_INDEX, all_joint_actions
+    from world.projection import project_exhaustive, project_priority
+    from world.stock import stock_env_like
+    from world.twin import TwinScene
+
+    rows = []
+    for nv in vehicles:
+        env = scene_env(nv - 3)
+        for _ in range(15):
+            env.step([CRUISE] * 3)
+        scene = TwinScene.from_env(env)
+        probs = np.tile([0.1, 0.1, 0.1, 0.1, 0.6], (3, 1))
+        stock = stock_env_like(env)
+        table = all_joint_actions(3)
+        for hz in horizons:
+            project_priority(scene, probs, hz)  # warm (numba)
+            project_exhaustive(scene, probs, hz)
+            for mode in ("priority", "exhaustive"):
+                fn = (lambda: project_priority(scene, probs, hz)) if mode == "priority" else \
+                    (lambda: project_exhaustive(scene, probs, hz))
+                t = time.perf_counter()
+                for _ in range(reps):
+                    res = fn()
+                ms = (time.perf_counter() - t) / reps * 1e3
+                # baseline: deepcopy the stock env and step it hz steps per candidate
+                n_cand = res.candidates
+                t = time.perf_counter()
+                for c in range(baseline_candidates):
+                    e = copy.deepcopy(stock)
+                    acts = table[c * 7 % len(table)]
+                    e.step(tuple(TO_HIGHWAY_INDEX[a] for a in acts))
+                    for _ in range(hz - 1):
+                        e.step(tuple(TO_HIGHWAY_INDEX[CRUISE] for _ in acts))
+                per_cand = (time.perf_counter() - t) / baseline_candidates * 1e3
+                base = per_cand * n_cand
+                rows.append({"vehicles": len(env.road.vehicles) + len(env.road.objects), "horizon": hz,
+                             "mode": mode, "candidates": n_cand, "ms": round(ms, 3), "baseline_ms": round(base, 1),
+                             "ratio": round(base / ms, 1)})
+    return rows
+
+
+def perf_twin_scaling(ns=(3, 4, 6, 8, 10), reps: int = 10) -> list[dict]:
+    from bench.perf_world import scene_env
+    from world.actions import CRUISE
+    from world.projection import project_priority
+    from world.twin import TwinScene
+
+    out = []
+    for n in ns:
+        env = scene_env(37, n_cavs=n)
+        for _ in range(10):
+            env.step([CRUISE] * n)
+        scene = TwinScene.from_env(env)
+        probs = np.tile([0.1, 0.1, 0.1, 0.1, 0.6], (n, 1))
+        project_priority(scene, probs, 15)
+        t = time.perf_counter()
+        for _ in range(reps):
+            res = project_priority(scene, probs, 15)
+        out.append({"n_cavs": n, "ms": round((time.perf_counter() - t) / reps * 1e3, 3),
+                    "candidates": res.candidates, "joint_space": 5 ** n})
+    return out
+
+
+def format_twin(rows, scaling) -> str:
+    lines = ["twin-world projection (ours) vs deepcopy-and-step stock highway-env look-ahead, same scene, same run",
+             f"{'vehicles':>8} {'T_n':>4} {'mode':>10} {'cands':>6} {'ours ms':>9} {'baseline ms':>12} {'ratio':>8}"]
+    for r in rows:
+        lines.append(f"{r['vehicles']:>8} {r['horizon']:>4} {r['mode']:>10} {r['candidates']:>6} {r['ms']:>9.2f} "
+                     f"{r['baseline_ms']:>12.1f} {r['ratio']:>7.0f}x")
+    lines.append("priority mode scaling with N CAVs (40 vehicles, T_n = 15):")
+    for s in scaling:
+        lines.append(f"  N={s['n_cavs']:>2}: {s['ms']:.2f} ms, {s['candidates']} candidates (5^N = {s['joint_space']})")
+    return "\n".join(lines)
+
+
+# --------------------------------------------------------------- perf train
+def perf_train(steps: int = 2048) -> dict:
+    from agents.ctde import make_tricod_model, make_vec_env
+    from agents.train_config import load_train_config
+    import torch
+
+    torch.set_num_threads(1)
+    cfg = load_train_config()
+    vec = make_vec_env("traffic_accident", None, 0, cfg)
+    model = make_tricod_model(vec, cfg, 0)
+    model.learn(cfg.n_steps * vec.num_envs)  # warm-up (numba compile, first update)
+    t = time.perf_counter()
+    model.learn(steps * vec.n_cavs, reset_num_timesteps=False)
+    sec = time.perf_counter() - t
+    return {"algo": "tricod", "steps": steps, "seconds": round(sec, 2), "steps_per_s": round(steps / sec, 1),
+            "minutes_per_1e5": round(1e5 / (steps / sec) / 60, 1)}
+
 
 def main(args) -> int:
-    raise SystemExit(f"bench perf {args.what}: not available yet")
+    if args.what == "loop":
+        r = perf_loop(args.ticks)
+        print(json.dumps(r) if args.json else format_loop(r))
+    elif args.what == "twin":
+        rows = perf_twin()
+        scaling = perf_twin_scaling()
+        print(json.dumps(rows) if args.json else format_twin(rows, scaling))
+    elif args.what == "train":
+        r = perf_train(args.train_steps)
+        print(json.dumps(r) if args.json else
+              f"TriCoD training (mask on): {r['steps_per_s']} env steps/s; 1e5 steps in {r['minutes_per_1e5']} min")
+    return 0
+
+
+if __name__ == "__main__":
+    if len(sys.argv) > 1 and sys.argv[1] == "echo":
+        sys.exit(_echo_main(sys.argv[2:]))

@@ -1,0 +1,133 @@
+"""Integration tests: real router, world, agent and coordinator processes over Zenoh."""
+
+import os
+import signal
+import time
+
+import numpy as np
+import pytest
+
+from bench import protocol as P
+from bench.bus import Bus
+from bench.inprocess import run_inprocess
+from bench.launcher import LaunchError, RunOptions, run
+from dashboards.rrd_read import load_run
+from world.typed_config import ConfigError
+
+
+def _alive(pid):
+    try:
+        os.kill(pid, 0)
+    except ProcessLookupError:
+        return False
+    try:  # a zombie is not alive
+        with open(f"/proc/{pid}/stat") as f:
+            return f.read().split()[2] != "Z"
+    except OSError:
+        return False
+
+
+def test_episode_recorded_and_equal_to_inprocess(tmp_path, endpoint):
+    rec = tmp_path / "run.rrd"
+    pids = []
+    opts = RunOptions(scenario="hil_static_obstruction", policy="rule", max_steps=70, record=str(rec),
+                      endpoint=endpoint, seed=0)
+    s = run(opts, on_started=lambda g, rid: pids.extend(g.pids()))
+    assert s["episodes"] == 1 and s["steps"] == 70 and s["fallbacks"] == 0
+    r = load_run(rec)
+    # a world state for every step (0 = the initial state) and the coordinator's events
+    assert list(r.steps) == list(range(71))
+    assert any("mode_switch" in t for _, t in r.events)
+    assert {"/world/vehicles", "/coord/mode", "/cav/0/speed"} <= r.entities
+    # lockstep determinism: the in-process pipeline gives the same trajectory, step by step
+    ip = run_inprocess("hil_static_obstruction", seed=0, policy="rule", max_steps=70, keep_trace=True)
+    tr = ip["traces"][0]
+    for k in ("x", "y", "vx"):
+        assert np.array_equal(getattr(tr, k), r.state[k]), k
+    assert ip["per_episode"][0]["reward"] == s["per_episode"][0]["reward"]
+    assert not any(_alive(p) for p in pids)
+
+
+def test_random_policy_determinism_two_runs(endpoint):
+    a = run(RunOptions(scenario="human_interference", variant="cut_in_left", policy="random", max_steps=40,
+                       endpoint=endpoint, seed=5, projection="priority"))
+    ip = run_inprocess("human_interference", variant="cut_in_left", policy="random", seed=5, max_steps=40)
+    assert a["per_episode"][0]["reward"] == ip["per_episode"][0]["reward"]
+    assert a["replaced_actions"] == ip["replaced"]
+
+
+def test_sigkill_agent_mid_episode(endpoint):
+    pids, killed = [], {}
+
+    def killer(group, run_id):
+        pids.extend(group.pids())
+        watch["bus"] = bus = Bus(endpoint, run_id, "test", "0")
+
+        def on_state(msg, _k):
+            if msg.step >= 30 and "pid" not in killed:
+                p = group.procs["agent1"]
+                killed["pid"], killed["step"] = p.pid, msg.step
+                os.kill(p.pid, signal.SIGKILL)
+        bus.subscribe(bus.key("world", "state"), P.WorldState, on_state)
+
+    watch = {}
+    try:
+        s = run(RunOptions(scenario="hil_static_obstruction", policy="rule", max_steps=150, endpoint=endpoint),
+                on_started=killer)
+    finally:
+        if "bus" in watch:
+            watch["bus"].close()
+    assert "pid" in killed
+    assert s["steps"] == 150, "the episode continues after the agent died"
+    assert s["stand_ins"] > 0  # the coordinator stood in for the dead agent
+    assert s["agents_lost"] >= 1
+    assert s["collision_rate"] == 0.0
+    time.sleep(0.5)
+    assert not any(_alive(p) for p in pids), "no process may be left running"
+
+
+def test_bad_scenario_fails_before_start(endpoint):
+    with pytest.raises(ConfigError, match="nope"):
+        run(RunOptions(scenario="nope", endpoint=endpoint))
+    with pytest.raises(ConfigError, match="policy"):
+        run(RunOptions(scenario="traffic_accident", policy="magic", endpoint=endpoint))
+
+
+def test_failed_start_is_reported(endpoint):
+    with pytest.raises(LaunchError, match="world server exited"):
+        run(RunOptions(scenario="traffic_accident", policy="rule", external_agents=[2], join_timeout=3.0,
+                       endpoint=endpoint))
+
+
+def test_malformed_messages_on_every_key_are_rejected_and_counted(endpoint):
+    bad = [b"\x00garbage", b'{"v": 1, "type": "Command", "episode": 0', b'{"v": 7, "type": "Command"}',
+           b'{"v": 1, "type": "Proposal", "episode": 0, "step": 1, "vid": 0, "probs": [2, 0, 0, 0, 0]}']
+    sent = {}
+
+    def inject(group, run_id):
+        watch["bus"] = bus = Bus(endpoint, run_id, "test", "0")
+
+        def on_state(msg, _k):
+            if msg.step == 10 and not sent:
+                keys = [bus.key("world", "state"), bus.key("world", "obs", 0), bus.key("agent", 1, "proposal"),
+                        bus.key("coord", "command"), bus.key("world", "obs", 2)]
+                for k in keys:
+                    for payload in bad:
+                        bus.put_raw(k, payload)
+                sent["n"] = len(keys) * len(bad)
+        bus.subscribe(bus.key("world", "state"), P.WorldState, on_state)
+
+    watch = {}
+    try:
+        s = run(RunOptions(scenario="human_interference", policy="rule", max_steps=60, endpoint=endpoint),
+                on_started=inject)
+    finally:
+        if "bus" in watch:
+            watch["bus"].close()
+    assert sent["n"] == 20
+    assert s["steps"] == 60 and s["fallbacks"] == 0  # nobody crashed, nothing was lost
+    r = s["rejected_by_reason"]
+    # state: coordinator; obs/0, obs/2: agents 0 and 2; proposal: coordinator; command: world
+    assert r.get("malformed", 0) == 10 and r.get("version", 0) == 5
+    assert r.get("out-of-range", 0) + r.get("unexpected-type", 0) == 5
+    assert s["rejected_messages"] == 20
