@@ -15,10 +15,10 @@ from dataclasses import dataclass, field
 import numpy as np
 
 from world.actions import ACCELERATE, DECELERATE, LEFT, RIGHT
-from world.twin_kernel import KIND_BROKEN, KIND_CAV, KIND_HDV, KIND_STATIC, simulate
+from world.twin_kernel import KIND_BROKEN, KIND_CAV, KIND_GHOST, KIND_HDV, KIND_STATIC, simulate
 
 FIELDS_F = ("x", "y", "heading", "speed", "length", "width", "a", "b", "t_wanted", "s0", "delta", "politeness",
-            "lc_gain", "lc_max_brake", "acc_max", "target_speed", "timer", "brake_decel")
+            "lc_gain", "lc_max_brake", "acc_max", "target_speed", "timer", "brake_decel", "accel0")
 FIELDS_I = ("vid", "kind", "lane", "target_lane", "cav_index")
 FIELDS_B = ("crashed", "lc_enabled")
 WINDOW_BEHIND = 25.0  # [m] simulated beyond the platoon's tail ...
@@ -75,6 +75,8 @@ class TwinScene:
             a["speed"][r] = e.speed
             a["length"][r], a["width"][r] = e.LENGTH, e.WIDTH
             a["crashed"][r] = e.crashed
+            act = getattr(e, "action", None)
+            a["accel0"][r] = float(act["acceleration"]) if act else 0.0
             a["lane"][r] = e.lane_index[2] if e.lane_index else 0
             a["cav_index"][r] = -1
             mode = getattr(e, "mode", None)
@@ -134,7 +136,22 @@ class TwinScene:
         x = self["x"]
         lo = x[rows].min() - (WINDOW_BEHIND + WINDOW_SPEED * horizon_s)
         hi = x[rows].max() + (WINDOW_AHEAD + WINDOW_SPEED * horizon_s)
-        return np.flatnonzero((x >= lo) & (x <= hi))
+        inside = (x >= lo) & (x <= hi)
+        return np.flatnonzero(inside)
+
+    def ghosts(self, rows: np.ndarray) -> np.ndarray:
+        """For each lane, the nearest entity ahead of the window: the leaders of its frontmost vehicles.
+        They are simulated with their current acceleration held (``KIND_GHOST``)."""
+        x, lane = self["x"], self["lane"]
+        inside = np.zeros(self.size, bool)
+        inside[rows] = True
+        hi = x[rows].max() if len(rows) else -np.inf
+        out = []
+        for ln in range(self.n_lanes):
+            beyond = np.flatnonzero((lane == ln) & ~inside & (x > hi))
+            if len(beyond):
+                out.append(beyond[np.argmin(x[beyond])])
+        return np.array(sorted(set(out)), dtype=np.int64)
 
     def candidate_targets(self, actions: np.ndarray) -> tuple[np.ndarray, np.ndarray]:
         """Target lanes and speeds (B, M) of every row when the CAVs take ``actions`` (B, N)."""
@@ -159,8 +176,14 @@ class TwinScene:
 
         Returns (margin (B, N) [m], collided (B, N), positions (B, steps, M', 2) or None, rows (M',)).
         """
-        rows = self.window(steps * self.dt)
+        core = self.window(steps * self.dt)
+        ghost = self.ghosts(core)
+        rows = np.concatenate([core, ghost]).astype(np.int64)
         sub = {k: v[rows] for k, v in self.arrays.items()}
+        is_ghost = np.zeros(len(rows), bool)
+        is_ghost[len(core):] = True
+        movable = is_ghost & (sub["kind"] == KIND_HDV)
+        sub["kind"] = np.where(movable, KIND_GHOST, sub["kind"])
         tl, tv = self.candidate_targets(actions)
         tl, tv = tl[:, rows], tv[:, rows]
         cav_rows = np.full(self.n_cavs, -1, dtype=np.int64)
@@ -171,6 +194,6 @@ class TwinScene:
             sub["x"], sub["y"], sub["heading"], sub["speed"], sub["lane"], sub["target_lane"], sub["kind"],
             sub["crashed"], sub["length"], sub["width"], sub["a"], sub["b"], sub["t_wanted"], sub["s0"],
             sub["delta"], sub["politeness"], sub["lc_gain"], sub["lc_max_brake"], sub["acc_max"],
-            sub["target_speed"], sub["timer"], sub["lc_enabled"], sub["brake_decel"], tl, tv, cav_rows,
+            sub["target_speed"], sub["timer"], sub["lc_enabled"], sub["brake_decel"], sub["accel0"], tl, tv, cav_rows,
             self.n_lanes, self.lane_width, self.speed_limit, self.dt, steps, record)
         return margin, collided, (traj if record else None), rows

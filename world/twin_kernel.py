@@ -18,7 +18,7 @@ from __future__ import annotations
 import numpy as np
 from numba import njit
 
-KIND_HDV, KIND_CAV, KIND_STATIC, KIND_BROKEN = 0, 1, 2, 3
+KIND_HDV, KIND_CAV, KIND_STATIC, KIND_BROKEN, KIND_GHOST = 0, 1, 2, 3, 4
 KP_A = 1 / 0.6  # ControlledVehicle.KP_A [1/s]
 KP_HEADING = 1 / 0.2
 KP_LATERAL = 1 / 0.6
@@ -111,7 +111,7 @@ def _collide(i, j, x, y, h, length, width):
 
 @njit(cache=True, error_model="numpy", fastmath=True)
 def simulate(x0, y0, h0, v0s, lane0, tlane0, kind, crashed0, length, width,
-             a_i, b_i, t_i, s0_i, d_i, pol, gain, brake_imp, accmax, v0des, timer0, lc_en, brake_dec,
+             a_i, b_i, t_i, s0_i, d_i, pol, gain, brake_imp, accmax, v0des, timer0, lc_en, brake_dec, accel0,
              tl_c, tv_c, cav_rows, n_lanes, lane_w, limit, dt, steps, record):
     """Simulate B candidates for ``steps`` steps.
 
@@ -131,14 +131,14 @@ def simulate(x0, y0, h0, v0s, lane0, tlane0, kind, crashed0, length, width,
             cav_of[cav_rows[k]] = k
     for b in range(nb):
         _run_one(b, x0, y0, h0, v0s, lane0, kind, crashed0, length, width, a_i, b_i, t_i, s0_i, d_i, pol, gain,
-                 brake_imp, accmax, timer0, lc_en, brake_dec, tl_c, tv_c, cav_rows, cav_of, n_lanes, lane_w,
+                 brake_imp, accmax, timer0, lc_en, brake_dec, accel0, tl_c, tv_c, cav_rows, cav_of, n_lanes, lane_w,
                  limit, dt, steps, record, margin, collided, traj)
     return margin, collided, traj
 
 
 @njit(cache=True, error_model="numpy", fastmath=True)
 def _run_one(b, x0, y0, h0, v0s, lane0, kind, crashed0, length, width, a_i, b_i, t_i, s0_i, d_i, pol, gain,
-             brake_imp, accmax, timer0, lc_en, brake_dec, tl_c, tv_c, cav_rows, cav_of, n_lanes, lane_w,
+             brake_imp, accmax, timer0, lc_en, brake_dec, accel0, tl_c, tv_c, cav_rows, cav_of, n_lanes, lane_w,
              limit, dt, steps, record, margin, collided, traj):
     m = x0.shape[0]
     nc = cav_rows.shape[0]
@@ -162,6 +162,10 @@ def _run_one(b, x0, y0, h0, v0s, lane0, kind, crashed0, length, width, a_i, b_i,
                     continue
                 if crashed[i]:
                     acc[i] = -v[i]
+                    continue
+                if k == KIND_GHOST:  # beyond the window: its current acceleration, held
+                    st[i] = _steer(y[i], h[i], v[i], length[i], tl[i], lane_w)
+                    acc[i] = accel0[i]
                     continue
                 if k == KIND_HDV:
                     if lc_en[i] and lane[i] == tl[i] and timer[i] > LANE_CHANGE_DELAY:
@@ -210,7 +214,7 @@ def _run_one(b, x0, y0, h0, v0s, lane0, kind, crashed0, length, width, a_i, b_i,
                 y[i] += v[i] * np.sin(h[i] + beta) * dt
                 h[i] += v[i] * np.sin(beta) / (length[i] / 2) * dt
                 v[i] += a * dt
-                if kind[i] == KIND_HDV:
+                if kind[i] == KIND_HDV or kind[i] == KIND_GHOST:
                     timer[i] += dt
                 ch[i], sh[i] = np.cos(h[i]), np.sin(h[i])
                 li = int(np.floor(y[i] / lane_w + 0.5))

@@ -1,0 +1,119 @@
+import copy
+
+import numpy as np
+import pytest
+
+from world.actions import CRUISE, DECELERATE, LEFT, RIGHT
+from world.env import PlatoonEnv
+from world.projection import (joint_is_safe, project_exhaustive, project_priority, safe_joint_exists,
+                              safety_mask, safety_priority)
+from world.twin import TwinScene
+from world.twin_kernel import KIND_HDV
+
+
+def empty_scene(speed=25.0):
+    env = PlatoonEnv(scenario="human_interference", variant="aggressive_crowd", density=1.0)
+    env.reset(seed=0)
+    sc = TwinScene.from_env(env)
+    keep = sc["cav_index"] >= 0
+    return env, TwinScene({k: v[keep].copy() for k, v in sc.arrays.items()}, 3)
+
+
+def add_hdv(sc: TwinScene, x, lane, speed):
+    a = {k: np.append(v, v[-1]) for k, v in sc.arrays.items()}
+    r = len(a["x"]) - 1
+    a.update
+    for k, val in dict(x=x, y=lane * 4.0, heading=0.0, speed=speed, lane=lane, target_lane=lane, kind=KIND_HDV,
+                       cav_index=-1, target_speed=speed, a=3.0, b=-5.0, t_wanted=1.5, s0=10.0, delta=4.0,
+                       politeness=0.3, lc_gain=0.2, lc_max_brake=2.0, acc_max=6.0, timer=0.0, lc_enabled=False,
+                       crashed=False).items():
+        a[k][r] = val
+    return TwinScene(a, 3)
+
+
+def probs_for(actions):
+    p = np.full((len(actions), 5), 0.05)
+    for i, a in enumerate(actions):
+        p[i, a] = 0.8
+    return p
+
+
+def test_safe_action_passes_untouched():
+    _, sc = empty_scene()
+    res = project_priority(sc, probs_for([CRUISE] * 3))
+    assert res.replaced == [] and list(res.actions) == [CRUISE] * 3
+
+
+def test_lane_change_into_occupied_gap_is_replaced():
+    _, sc = empty_scene()
+    lead_x = sc["x"][sc.cav_rows()[0]]
+    sc = add_hdv(sc, lead_x, 0, 25.0)  # a car right beside the leader in the left lane
+    res = project_priority(sc, probs_for([LEFT, CRUISE, CRUISE]))
+    assert [r.cav for r in res.replaced] == [0]
+    assert res.actions[0] != LEFT
+    assert res.replaced[0].old == LEFT and res.replaced[0].new_margin > res.replaced[0].old_margin
+
+
+def test_hard_braking_leader_ahead_triggers_replacement():
+    _, sc = empty_scene()
+    lead_x = sc["x"][sc.cav_rows()[0]]
+    sc = add_hdv(sc, lead_x + 16.0, 1, 0.0)  # stopped car 11 m ahead of the leader's bumper
+    res = project_priority(sc, probs_for([CRUISE] * 3))
+    assert 0 in [r.cav for r in res.replaced]
+    assert res.actions[0] in (DECELERATE, LEFT, RIGHT)
+
+
+def test_priority_order_is_minus_log_headway_over_speed():
+    _, sc = empty_scene()
+    sc = add_hdv(sc, sc["x"][sc.cav_rows()[0]] + 40.0, 1, 25.0)
+    p = safety_priority(sc)
+    hw = [min(max(sc.headway(r), 0.1), 500.0) for r in sc.cav_rows()]
+    v = [sc["speed"][r] for r in sc.cav_rows()]
+    assert p == pytest.approx(-np.log(np.array(hw) / np.array(v)))
+    res = project_priority(sc, probs_for([CRUISE] * 3), rng=np.random.default_rng(0))
+    assert res.order == list(np.argsort(-p, kind="stable"))
+
+
+def test_exhaustive_finds_a_safe_joint_and_priority_misses_are_counted():
+    env = PlatoonEnv(scenario="traffic_accident", variant="block_left_two", density="hard")
+    found = misses = scenes = 0
+    for seed in range(2):
+        env.reset(seed=seed)
+        for t in range(150):
+            sc = TwinScene.from_env(env)
+            if t % 10 == 0 and safe_joint_exists(sc):
+                scenes += 1
+                ex = project_exhaustive(sc, probs_for([CRUISE] * 3))
+                found += joint_is_safe(sc, ex.actions)
+                pr = project_priority(sc, probs_for([CRUISE] * 3))
+                misses += not joint_is_safe(sc, pr.actions)
+            env.step(project_priority(sc, probs_for([CRUISE] * 3)).actions)
+    assert scenes > 5 and found == scenes  # exhaustive always finds one where one exists
+    print(f"priority mode missed a safe joint action in {misses} of {scenes} scenes")
+
+
+def test_safety_mask_blocks_unsafe_actions_only():
+    _, sc = empty_scene()
+    sc = add_hdv(sc, sc["x"][sc.cav_rows()[0]], 0, 25.0)
+    mask = safety_mask(sc)
+    assert not mask[0, LEFT] and mask[0, CRUISE]
+    assert mask[1].sum() >= 3 and mask.any(axis=1).all()
+
+
+def test_fidelity_against_highway_env():
+    errs_p, errs_v = [], []
+    for sc_name, seed in (("human_interference", 0), ("flow_oscillation", 1), ("traffic_accident", 2)):
+        env = PlatoonEnv(scenario=sc_name, density="medium")
+        env.reset(seed=seed)
+        for _ in range(20):
+            env.step([CRUISE] * 3)
+        twin = TwinScene.from_env(env)
+        _, _, traj, rows = twin.predict(np.array([[CRUISE] * 3]), 15, record=True)
+        ref = copy.deepcopy(env)
+        for k in range(15):
+            ref.step([CRUISE] * 3)
+            ents = ref.road.vehicles + ref.road.objects
+            errs_p.append([np.linalg.norm(ents[r].position - traj[0, k, r_i]) for r_i, r in enumerate(rows)])
+            errs_v.append([0.0])
+    e = np.concatenate([np.ravel(x) for x in errs_p])
+    assert np.median(e) < 0.05 and np.percentile(e, 90) < 0.5, (np.median(e), np.percentile(e, 90))
