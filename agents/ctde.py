@@ -214,5 +214,9 @@ def make_tricod_model(vec: PlatoonAgentsVecEnv, cfg, seed: int):
 
 
 def actor_probs_for_env(model, env: PlatoonEnv, use_mask: bool = True, horizon: int = 15) -> np.ndarray:
-    """The shared actor's (masked) probabilities for every CAV of an in-process env: (N, 5)."""
-    return model.policy.action_probs(agent_vectors(env.observation(), env_mask(env, use_mask, horizon)))
+    """The shared actor's (masked) probabilities for every CAV of an in-process env: (N, 5).
+
+    One forward pass per CAV, as each agent process runs it (a batched matmul may round
+    differently in the last bit)."""
+    vecs = agent_vectors(env.observation(), env_mask(env, use_mask, horizon))
+    return np.concatenate([model.policy.action_probs(vecs[i:i + 1]) for i in range(len(vecs))])

@@ -1,0 +1,77 @@
+import numpy as np
+import pytest
+import torch as th
+
+from agents.checkpoints import ActorPolicy, load_model
+from agents.ctde import MASKED_LOGIT, actor_probs_for_env, agent_vectors, make_tricod_model, make_vec_env
+from agents.train_config import load_train_config
+from agents.training import train
+from world.env import PlatoonEnv
+from world.typed_config import ConfigError
+
+TINY = dict(n_steps=32, batch_size=32, eval_every=100, checkpoint_every=100, eval_episodes=1, duration=3.0)
+
+
+@pytest.mark.parametrize("algo", ["tricod", "dqn", "a2c", "ppo", "rppo"])
+def test_smoke_training_every_algorithm(tmp_path, algo):
+    cfg = load_train_config(**TINY)
+    out = train(algo, "human_interference", 0, 120, tmp_path / algo, cfg)
+    assert (out / "final.zip").is_file() and (out / "progress.csv").is_file() and (out / "eval.csv").is_file()
+    rows = (out / "progress.csv").read_text().strip().splitlines()
+    assert len(rows) >= 2 and rows[0].startswith("env_steps,episode_reward")
+    # resumable: a second call continues from the checkpoint up to the new budget
+    train(algo, "human_interference", 0, 180, tmp_path / algo, cfg)
+    m = load_model(out / "checkpoint.zip", algo)
+    k = 3 if algo == "tricod" else 1
+    assert m.num_timesteps // k >= 180
+
+
+def test_mask_zero_probability_in_rollout_and_update():
+    cfg = load_train_config(**TINY)
+    vec = make_vec_env("traffic_accident", None, 0, cfg)
+    model = make_tricod_model(vec, cfg, 0)
+    obs = vec.reset()
+    obs[:, -5:] = np.array([1, 0, 1, 0, 1], np.float32)  # LEFT allowed, RIGHT and DECELERATE masked
+    t = th.as_tensor(obs)
+    dist = model.policy.get_distribution(t)
+    p = dist.distribution.probs.detach().numpy()
+    assert np.all(p[:, [1, 3]] < 1e-30) and np.allclose(p.sum(axis=1), 1.0)
+    for _ in range(50):  # rollout path: forward() never samples a masked action
+        a, _, _ = model.policy(t)
+        assert not np.isin(a.numpy(), [1, 3]).any()
+    # update path: evaluate_actions sees the same mask (masked actions get ~ -1e8 log-prob)
+    _, logp, _ = model.policy.evaluate_actions(t, th.tensor([1] * len(obs)))
+    assert np.all(logp.detach().numpy() < MASKED_LOGIT / 10)
+    _, logp_ok, _ = model.policy.evaluate_actions(t, th.tensor([4] * len(obs)))
+    assert np.all(np.isfinite(logp_ok.detach().numpy())) and np.all(logp_ok.detach().numpy() > -50)
+
+
+def test_checkpoint_round_trip_and_decentralized_actor(tmp_path):
+    cfg = load_train_config(**TINY)
+    out = train("tricod", "human_interference", 1, 64, tmp_path / "t", cfg)
+    model = load_model(out / "final.zip", "tricod")
+    env = PlatoonEnv(scenario="human_interference")
+    env.reset(seed=4)
+    central = actor_probs_for_env(model, env, use_mask=False)
+    actor = ActorPolicy.load(out / "final.zip")
+    for i in range(env.n_cavs):
+        local = env.observation()[i]
+        assert np.array_equal(actor.probs(local), central[i].astype(float))
+    vecs = agent_vectors(env.observation(), np.ones((3, 5), bool))
+    assert vecs.shape == (3, actor.local_dim + actor.global_dim + 5)
+
+
+def test_bad_checkpoints_fail_clearly(tmp_path):
+    bad = tmp_path / "bad.zip"
+    bad.write_bytes(b"not a zip")
+    with pytest.raises(ConfigError, match="bad.zip.*not a checkpoint"):
+        load_model(bad, "tricod")
+    with pytest.raises(ConfigError, match="no such file"):
+        load_model(tmp_path / "missing.zip", "ppo")
+    cfg = load_train_config(**TINY)
+    out = train("ppo", "human_interference", 0, 64, tmp_path / "p", cfg)
+    env4 = PlatoonEnv(scenario="human_interference", n_cavs=4)
+    with pytest.raises(ConfigError, match="observation size"):
+        load_model(out / "final.zip", "ppo", env=env4)
+    with pytest.raises(ConfigError, match="not a TriCoD policy"):
+        ActorPolicy(load_model(out / "final.zip", "ppo"), out / "final.zip")
