@@ -160,9 +160,8 @@ def validate(opts: RunOptions) -> None:
 
         resolve_checkpoint(opts.checkpoint, opts.scenario)
     if opts.faults:
-        from bench.faults import load_faults
-
-        load_faults(opts.faults)
+        raise ConfigError("--faults: fault injection is not implemented yet (see the faults issue); "
+                          "nothing was started")
     n = sf.variants[sorted(sf.variants)[0]].n_cavs
     for a in opts.external_agents:
         if not 0 <= a < n:

@@ -131,3 +131,39 @@ def test_malformed_messages_on_every_key_are_rejected_and_counted(endpoint):
     assert r.get("malformed", 0) == 10 and r.get("version", 0) == 5
     assert r.get("out-of-range", 0) + r.get("unexpected-type", 0) == 5
     assert s["rejected_messages"] == 20
+
+
+def test_realtime_mode_runs_at_the_tick_rate(endpoint):
+    t0 = time.time()
+    s = run(RunOptions(scenario="human_interference", policy="rule", mode="realtime", max_steps=45,
+                       endpoint=endpoint))
+    assert s["steps"] == 45
+    # the run started processes (seconds) and then ticked 45 times at 15 Hz: at least 3 s
+    assert time.time() - t0 >= 3.0
+    assert s["deadline_misses"] <= 45
+
+
+def test_external_agent_joins_by_hand(endpoint):
+    import subprocess
+    import sys
+
+    procs = []
+
+    def start_external(group, run_id):
+        procs.append(subprocess.Popen([sys.executable, "-m", "bench.cli", "agent", "--vehicle", "2", "--connect",
+                                       endpoint, "--run-id", run_id, "--policy", "rule"],
+                                      stdout=subprocess.DEVNULL, stderr=subprocess.DEVNULL))
+
+    try:
+        s = run(RunOptions(scenario="human_interference", policy="rule", external_agents=[2], max_steps=30,
+                           endpoint=endpoint), on_started=start_external)
+    finally:
+        for p in procs:
+            p.terminate()
+            p.wait(10)
+    assert s["steps"] == 30 and s["stand_ins"] == 0 and s["fallbacks"] == 0
+
+
+def test_faults_reported_as_missing(endpoint):
+    with pytest.raises(ConfigError, match="not implemented"):
+        run(RunOptions(scenario="human_interference", policy="rule", faults="x.yaml", endpoint=endpoint))
