@@ -48,7 +48,19 @@ def _train(args) -> int:
     return 0
 
 
+def _formation(args) -> int:
+    from bench import formation_report
+
+    return formation_report.main(args)
+
+
 def add_commands(sub) -> None:
+    f = sub.add_parser("formation", help="leader-breakdown reformation steps and routine headway (FSM vs DRL)")
+    f.add_argument("--policy", default="tricod")
+    f.add_argument("--seeds", type=int, default=3)
+    f.add_argument("--json", action="store_true")
+    f.set_defaults(func=_formation)
+
     r = sub.add_parser("run", help="run the distributed bench (router, world, agents, coordinator)")
     r.add_argument("--scenario", default="traffic_accident")
     r.add_argument("--variant", default=None)

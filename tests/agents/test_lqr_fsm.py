@@ -87,3 +87,12 @@ def test_fsm_run_switches_and_events():
 
     r = run_inprocess("hil_static_obstruction", seed=0, policy="rule", max_steps=200)
     assert r["mode_switches"] >= 1 and r["s1_steps"] > 0
+
+
+def test_leader_breakdown_dissolves_then_reforms():
+    from bench.formation_report import breakdown_case
+
+    c = breakdown_case("tricod", seed=0)
+    assert not c["collision"]
+    assert c["breakdown_step"] is not None and c["repositioned_step"] is not None
+    assert c["restored_step"] is not None and c["restored_step"] > c["repositioned_step"] > c["breakdown_step"]
