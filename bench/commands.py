@@ -54,7 +54,34 @@ def _formation(args) -> int:
     return formation_report.main(args)
 
 
+def _plot(args) -> int:
+    from dashboards.plots import plot
+
+    for p in plot(args.runs, args.out):
+        print(f"bench plot: wrote {p}")
+    return 0
+
+
+def _compare(args) -> int:
+    from bench import compare
+
+    return compare.main(args)
+
+
 def add_commands(sub) -> None:
+    c = sub.add_parser("compare", help="DRL comparison table (reward, speed, headway) of the shipped policies")
+    c.add_argument("--episodes", type=int, default=10)
+    c.add_argument("--seed", type=int, default=1000)
+    c.add_argument("--duration", type=float, default=20.0)
+    c.add_argument("--out", default=None, help="also write the markdown table here")
+    c.add_argument("--json", action="store_true")
+    c.set_defaults(func=_compare)
+
+    pl = sub.add_parser("plot", help="training curves (reward vs steps, mean +- std over seeds) to PNG")
+    pl.add_argument("--runs", default="runs/train", help="folder of <algo>_<scenario>_s<seed> runs")
+    pl.add_argument("--out", default="docs/training")
+    pl.set_defaults(func=_plot)
+
     f = sub.add_parser("formation", help="leader-breakdown reformation steps and routine headway (FSM vs DRL)")
     f.add_argument("--policy", default="tricod")
     f.add_argument("--seeds", type=int, default=3)

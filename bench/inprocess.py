@@ -22,6 +22,10 @@ def run_inprocess(scenario: str, seed: int = 0, episodes: int = 1, policy: str =
                   n_cavs=None, max_steps=None, checkpoint=None, keep_trace: bool = False) -> dict:
     env = PlatoonEnv(scenario=scenario, density=density, variant=variant, n_cavs=n_cavs)
     n = env.n_cavs
+    if policy == "tricod" and checkpoint is None:
+        from agents.checkpoints import resolve_checkpoint
+
+        checkpoint = str(resolve_checkpoint(None, scenario))
     agents = [AgentLogic(v, policy, seed, checkpoint) for v in range(n)]
     decider = make_decider(n, projection, horizon, seed, fsm)
     eps, traces, counters = [], [], {"replaced": 0, "mode_switches": 0, "s1_steps": 0, "steps": 0}
