@@ -68,7 +68,28 @@ def _compare(args) -> int:
     return compare.main(args)
 
 
+def _analyze(args) -> int:
+    from dashboards import analyze
+
+    return analyze.main(args)
+
+
+def _replay(args) -> int:
+    from dashboards import replay
+
+    return replay.main(args)
+
+
 def add_commands(sub) -> None:
+    an = sub.add_parser("analyze", help="recompute metrics from recordings, compare runs, export CSV/PNG")
+    an.add_argument("recordings", nargs="+")
+    an.add_argument("--csv", default=None)
+    an.add_argument("--png", default=None)
+    an.set_defaults(func=_analyze)
+    rp = sub.add_parser("replay", help="re-drive the world from a recording's commands and check the states")
+    rp.add_argument("recording")
+    rp.set_defaults(func=_replay)
+
     c = sub.add_parser("compare", help="DRL comparison table (reward, speed, headway) of the shipped policies")
     c.add_argument("--episodes", type=int, default=10)
     c.add_argument("--seed", type=int, default=1000)

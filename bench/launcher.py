@@ -327,6 +327,7 @@ def summarize(work: Path, n: int) -> dict:
         "latency_p99_ms": float(np.percentile(lat, 99)) if lat.size else None,
         "latency_max_ms": float(lat.max()) if lat.size else None,
         "latency_ms": lat.tolist(),
+        "log_ms_per_tick_p50": float(np.percentile(world["log_ms"], 50)) if world.get("log_ms") else None,
         "faults_injected": injected,
         "per_episode": eps,
     })

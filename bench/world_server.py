@@ -87,7 +87,7 @@ def main(argv=None) -> int:
 
     box = CommandBox()
     stats = {"fallbacks": 0, "fallback_steps": 0, "deadline_misses": 0, "latency_ms": [], "episodes": [],
-             "steps": 0, "retransmits": 0}
+             "steps": 0, "retransmits": 0, "log_ms": []}
     try:
         bus.watch_alive(on_alive)
         bus.subscribe(bus.key("coord", "command"), P.Command, box.put)
@@ -114,7 +114,12 @@ def main(argv=None) -> int:
             obs, info = env.reset(seed=args.seed + ep)
             total_reward, step = 0.0, 0
             if rr is not None:
+                if ep == 0:
+                    rr.log_config(args.scenario, args.variant, args.density, args.n_cavs)
+                rr.log_episode_start(tick, ep, args.seed + ep, env)
+                t_log = time.perf_counter()
                 rr.log_world(env, tick, ep, 0, None)
+                stats["log_ms"].append((time.perf_counter() - t_log) * 1e3)
             next_tick = time.perf_counter()
             while not stop:
                 scene = TwinScene.from_env(env)
@@ -161,14 +166,18 @@ def main(argv=None) -> int:
                         else:
                             stats["fallbacks"] += 1
                             commands.append(FALLBACK_COMMAND)
+                if rr is not None:
+                    rr.log_command(tick, commands)
                 obs, r, term, trunc, info = env.step_commands(commands)
                 total_reward += r
                 step += 1
                 stats["steps"] += 1
                 tick += 1
                 if rr is not None:
+                    t_log = time.perf_counter()
                     rr.log_world(env, tick, ep, step, cmd,
                                  frame=bool(args.frame_every) and step % args.frame_every == 0)
+                    stats["log_ms"].append((time.perf_counter() - t_log) * 1e3)
                 if args.max_steps and step >= args.max_steps:
                     trunc = True
                 if term or trunc:

@@ -10,7 +10,9 @@ Entity paths::
     world/lanes               lane lines (static)
     world/vehicles            boxes coloured by role (CAV blue, HDV grey, stalled red, broken orange)
     world/state               AnyValues: x, y, vx, lane, crashed, active (for ``bench analyze``)
-    world/meta                AnyValues (static): role, length, cav_cols, hazard
+    world/meta                AnyValues per episode: role, length, cav_cols, hazard
+    world/episode, world/command, world/config   seeds, applied commands, scenario (replay)
+    world/episode_metrics     the metrics the run reported
     world/frame               rendered frames (optional)
     world/twin/trajectories   predicted trajectories of the chosen joint action
     cav/<i>/speed|gap|action  per-CAV series
@@ -51,14 +53,39 @@ class RunLogger:
         x0, x1 = 0.0, 3000.0
         strips = [[[x0, -2.0 + 4.0 * k], [x1, -2.0 + 4.0 * k]] for k in range(lanes + 1)]
         self.rec.log("world/lanes", rr.LineStrips2D(strips, colors=[(200, 200, 200)]), static=True)
+        from dashboards.blueprint import default_blueprint
+
+        self.rec.send_blueprint(default_blueprint(env.n_cavs), make_active=True, make_default=True)
+        self._static_done = True
+
+    def log_config(self, scenario: str, variant: str | None, density, n_cavs: int | None) -> None:
+        """What ``bench replay`` needs to rebuild the world (static)."""
+        self.rec.log("world/config", rr.AnyValues(scenario=[scenario], variant=[variant or ""],
+                                                  density=[str(density) if density is not None else ""],
+                                                  n_cavs=np.array([n_cavs if n_cavs else 0], dtype=np.int64)),
+                     static=True)
+
+    def log_episode_start(self, tick: int, episode: int, seed: int, env) -> None:
+        """Episode id, seed and the entity table (roles, lengths, hazard) of the new scene."""
+        self._t(tick)
+        self.rec.log("world/episode", rr.AnyValues(episode=np.array([episode], dtype=np.int64),
+                                                   seed=np.array([seed], dtype=np.int64)))
         ents = env.road.vehicles + env.road.objects
+        hz = env.scene.hazard_x, env.scene.hazard_end_x
         self.rec.log("world/meta", rr.AnyValues(
             role=np.array([getattr(e, "role", 2) for e in ents], dtype=np.int64),
             length=np.array([e.LENGTH for e in ents], dtype=float),
             cav_cols=np.arange(env.n_cavs, dtype=np.int64),
-            hazard=np.array([np.nan if env.scene.hazard_x is None else env.scene.hazard_x,
-                             np.nan if env.scene.hazard_end_x is None else env.scene.hazard_end_x])), static=True)
-        self._static_done = True
+            hazard=np.array([np.nan if h is None else h for h in hz], dtype=float)))
+
+    def log_command(self, tick: int, commands) -> None:
+        """The commands the world applied between state ``tick`` and ``tick + 1``."""
+        self._t(tick)
+        kinds = {"meta": 0, "accel": 1, "fallback": 2}
+        self.rec.log("world/command", rr.AnyValues(
+            kind=np.array([kinds[c.kind] for c in commands], dtype=np.int64),
+            action=np.array([c.action for c in commands], dtype=np.int64),
+            accel=np.array([c.accel for c in commands], dtype=float)))
 
     def log_world(self, env, tick: int, episode: int, step: int, cmd=None, frame: bool = False) -> None:
         """One world state: ``tick`` is the global step timeline, ``step`` the step in ``episode``."""
@@ -82,14 +109,20 @@ class RunLogger:
             crashed=tr["crashed"][-1].astype(np.int64), active=tr["active"][-1].astype(np.int64),
             time=np.array([env.time]), episode=np.array([episode], dtype=np.int64),
             ep_step=np.array([step], dtype=np.int64)))
-        from world.metrics import headways
+        from world.metrics import drac_series, headways, ttc_series
 
-        hw = headways(_last(env))[0]
+        one = _last(env)
+        hw = headways(one)[0]
+        ttc = ttc_series(one)[0]
+        drac = drac_series(one)[0]
         for c in env.cavs:
             i = c.cav_index
             self.rec.log(f"cav/{i}/speed", rr.Scalars(float(c.speed)))
             if np.isfinite(hw[i]):
                 self.rec.log(f"cav/{i}/gap", rr.Scalars(float(hw[i])))
+            if c.active:
+                self.rec.log(f"cav/{i}/ttc", rr.Scalars(float(ttc[i])))
+                self.rec.log(f"cav/{i}/drac", rr.Scalars(float(drac[i])))
             if c.last_action is not None:
                 self.rec.log(f"cav/{i}/action", rr.Scalars(float(c.last_action)))
         if frame:
@@ -101,6 +134,8 @@ class RunLogger:
         self._t(step)
         text = ", ".join(f"{k}={v:.3g}" if isinstance(v, float) else f"{k}={v}" for k, v in metrics.items())
         self.rec.log("world/summary", rr.TextLog(text, level="INFO"))
+        nums = {k: np.array([float(v)]) for k, v in metrics.items() if isinstance(v, (int, float, bool, np.number))}
+        self.rec.log("world/episode_metrics", rr.AnyValues(**nums))
 
     # ------------------------------------------------------- coordinator
     def log_decision(self, step: int, cmd, decision, scene) -> None:

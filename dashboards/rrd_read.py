@@ -1,7 +1,8 @@
 """Read a run back from ``.rrd`` files with rerun 0.41's chunk API (no datafusion needed).
 
-``load_run(paths)`` returns the world states per step (the columns ``bench`` logged to
-``world/state``), the static metadata, and the coordinator's event log.
+``load_run(paths)`` returns the world states per tick (the columns ``bench`` logged to
+``world/state``), the applied commands, episode starts (seeds), the metrics the run
+reported live, the static metadata and config, and the coordinator's event log.
 """
 
 from __future__ import annotations
@@ -13,68 +14,98 @@ import numpy as np
 from rerun.chunk import LazyChunkStream, RrdReader
 
 STATE_COLUMNS = ("x", "y", "vx", "lane", "crashed", "active", "time", "episode", "ep_step")
+TABLES = ("/world/state", "/world/command", "/world/episode", "/world/episode_metrics", "/world/meta")
+STATICS = ("/world/config",)
 
 
 @dataclass
 class RecordedRun:
     steps: np.ndarray  # global ticks with a world state, sorted
-    state: dict[str, np.ndarray]  # column -> (T, M) (or (T,) for time, episode, ep_step)
-    meta: dict[str, np.ndarray]
+    rows: dict[int, dict]  # tick -> state columns
+    metas: dict[int, dict]  # tick of an episode start -> roles, lengths, cav_cols, hazard
+    config: dict = field(default_factory=dict)
+    commands: dict[int, dict] = field(default_factory=dict)  # tick -> {kind, action, accel}
+    episodes: dict[int, dict] = field(default_factory=dict)  # tick -> {episode, seed}
+    live_metrics: list[dict] = field(default_factory=list)  # per episode, as the run reported them
     events: list[tuple[int, str]] = field(default_factory=list)  # (tick, text)
     entities: set[str] = field(default_factory=set)
+    blueprints: int = 0
+
+    def _stack(self, ticks) -> dict[str, np.ndarray]:
+        out = {}
+        for k in STATE_COLUMNS:
+            vals = [self.rows[t].get(k) for t in ticks]
+            if vals and all(v is not None for v in vals):
+                arr = np.array(vals)
+                out[k] = arr.reshape(len(ticks), -1) if k not in ("time", "episode", "ep_step") else arr.reshape(-1)
+        return out
+
+    @property
+    def state(self) -> dict[str, np.ndarray]:
+        """All ticks stacked (episodes of one scene size)."""
+        return self._stack(self.steps)
+
+    def meta(self, ep: int) -> dict[str, np.ndarray]:
+        start = min(t for t in self.steps if int(self.rows[t]["episode"].reshape(-1)[0]) == ep)
+        if start not in self.metas:
+            raise ValueError(f"episode {ep} has no world/meta at tick {start}: not a bench run recording "
+                             "(or one from an older version)")
+        return self.metas[start]
+
+    def episode_ids(self) -> list[int]:
+        return sorted({int(self.rows[t]["episode"].reshape(-1)[0]) for t in self.steps})
 
     def episode(self, ep: int) -> dict[str, np.ndarray]:
-        sel = self.state["episode"] == ep
-        return {k: v[sel] for k, v in self.state.items()}
+        ticks = [t for t in self.steps if int(self.rows[t]["episode"].reshape(-1)[0]) == ep]
+        return self._stack(ticks) | {"ticks": np.array(ticks)}
 
 
-def _chunks(paths):
-    streams = [RrdReader(str(p)).stream() for p in paths]
-    return LazyChunkStream.merge(*streams).collect().stream()
-
-
-def _col(rb, name):
+def _cols(rb) -> dict[str, list]:
+    out = {}
     for i, n in enumerate(rb.schema.names):
-        if n == name or n.endswith(":" + name):
-            return rb.column(i).to_pylist()
-    return None
+        if "RowId" in n or n == "log_time":
+            continue
+        out[n.split(":")[-1]] = rb.column(i).to_pylist()
+    return out
 
 
 def load_run(paths: list[str | Path] | str | Path) -> RecordedRun:
     if isinstance(paths, (str, Path)):
         paths = [paths]
+    readers = []
     for p in paths:
         if not Path(p).is_file():
             raise FileNotFoundError(f"recording {p}: no such file")
-    rows: dict[int, dict] = {}
-    meta: dict[str, np.ndarray] = {}
+        readers.append(RrdReader(str(p)))
+    tables: dict[str, dict[int, dict]] = {t: {} for t in TABLES}
+    statics: dict[str, dict] = {s: {} for s in STATICS}
     events: list[tuple[int, str]] = []
     entities: set[str] = set()
-    for c in _chunks(paths):
+    for c in LazyChunkStream.merge(*(r.stream() for r in readers)).collect().stream():
         path = c.entity_path
         entities.add(path)
-        rb = c.to_record_batch()
-        if path == "/world/state":
-            steps = _col(rb, "step")
-            cols = {k: _col(rb, k) for k in STATE_COLUMNS}
-            for i, s in enumerate(steps):
-                rows[int(s)] = {k: (np.asarray(v[i]) if v is not None and v[i] is not None else None)
-                                for k, v in cols.items()}
-        elif path == "/world/meta":
-            for k in ("role", "length", "cav_cols", "hazard"):
-                v = _col(rb, k)
-                if v:
-                    meta[k] = np.asarray(v[-1])
+        cols = _cols(c.to_record_batch())
+        if path in tables and "step" in cols:
+            for i, s in enumerate(cols["step"]):
+                tables[path][int(s)] = {k: (np.asarray(v[i]) if v[i] is not None else None)
+                                        for k, v in cols.items() if k != "step"}
+        elif path in statics:
+            for k, v in cols.items():
+                if v and v[-1] is not None:
+                    statics[path][k] = np.asarray(v[-1])
         elif path == "/coord/events":
-            steps, texts = _col(rb, "step"), _col(rb, "text")
-            for s, t in zip(steps, texts):
+            for s, t in zip(cols["step"], cols["text"]):
                 events.append((int(s), t[0] if isinstance(t, list) else t))
+    rows = tables["/world/state"]
     ticks = np.array(sorted(rows), dtype=np.int64)
-    state = {}
-    for k in STATE_COLUMNS:
-        vals = [rows[t][k] for t in ticks]
-        if vals and all(v is not None for v in vals):
-            arr = np.array(vals)
-            state[k] = arr.reshape(len(ticks), -1) if k not in ("time", "episode", "ep_step") else arr.reshape(-1)
+    cfg = {k: (v.tolist()[0] if v.size else None) for k, v in statics["/world/config"].items()}
+    live = [{k: float(v.reshape(-1)[0]) for k, v in m.items() if v is not None}
+            for _, m in sorted(tables["/world/episode_metrics"].items())]
+    episodes = {t: {"episode": int(v["episode"].reshape(-1)[0]), "seed": int(v["seed"].reshape(-1)[0])}
+                for t, v in tables["/world/episode"].items()}
+    commands = {t: {k: v for k, v in d.items()} for t, d in tables["/world/command"].items()}
     events.sort()
-    return RecordedRun(steps=ticks, state=state, meta=meta, events=events, entities=entities)
+    blueprints = sum(len(r.blueprints()) for r in readers)
+    return RecordedRun(steps=ticks, rows=rows, metas=tables["/world/meta"], config=cfg, commands=commands,
+                       episodes=episodes, live_metrics=live, events=events, entities=entities,
+                       blueprints=blueprints)

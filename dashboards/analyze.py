@@ -1,0 +1,140 @@
+"""``bench analyze RUN.rrd [MORE.rrd ...]``: metrics recomputed from the recorded states.
+
+For every episode of every recording the metrics of ``world.metrics`` are computed from
+the logged states alone and compared with the metrics the run reported live; runs are
+shown side by side; ``--csv`` exports the per-episode table and ``--png`` a picture of
+each run (top view at a few instants, per-CAV speed and gap series).
+"""
+
+from __future__ import annotations
+
+import csv
+from pathlib import Path
+
+import numpy as np
+
+from dashboards.rrd_read import RecordedRun, load_run
+from world.metrics import Trace, episode_metrics
+
+KEYS = ("avg_speed", "avg_headway", "min_ttc", "max_drac", "collision", "passed")
+
+
+def episode_trace(run: RecordedRun, ep: int) -> tuple[Trace, dict]:
+    st, meta = run.episode(ep), run.meta(ep)
+    trace = Trace(x=st["x"], y=st["y"], vx=st["vx"], lane=st["lane"].astype(int), crashed=st["crashed"].astype(bool),
+                  active=st["active"].astype(bool), role=meta["role"].astype(int), length=meta["length"],
+                  cav_cols=meta["cav_cols"].astype(int))
+    hz = meta.get("hazard", np.array([np.nan, np.nan]))
+    broken = [c for c in trace.cav_cols if not trace.active[-1, c] and not trace.crashed[-1, c]]
+    kw = {"hazard_x": None if np.isnan(hz[0]) else float(hz[0]),
+          "hazard_end_x": None if np.isnan(hz[1]) else float(hz[1]),
+          "broken_col": int(broken[0]) if broken else None}
+    return trace, kw
+
+
+def analyze_run(path) -> list[dict]:
+    run = load_run(path)
+    out = []
+    for ep in run.episode_ids():
+        trace, kw = episode_trace(run, ep)
+        m = episode_metrics(trace, **kw)
+        live = run.live_metrics[ep] if ep < len(run.live_metrics) else {}
+        row = {"run": str(path), "episode": ep, **{k: float(m[k]) for k in KEYS}}
+        row.update({f"live_{k}": live.get(k) for k in KEYS})
+        row["matches_live"] = all(live.get(k) is not None and float(m[k]) == live[k] for k in KEYS)
+        out.append(row)
+    return out
+
+
+def side_by_side(results: dict[str, list[dict]]) -> str:
+    names = list(results)
+    lines = [f"{'metric':<14}" + "".join(f"{Path(n).name[:22]:>24}" for n in names)]
+    for k in KEYS + ("matches_live",):
+        cells = []
+        for n in names:
+            vals = [r[k] for r in results[n]]
+            cells.append(f"{np.mean(vals):>24.3f}" if k != "matches_live" else f"{str(all(vals)):>24}")
+        lines.append(f"{k:<14}" + "".join(cells))
+    lines.append(f"{'episodes':<14}" + "".join(f"{len(results[n]):>24}" for n in names))
+    return "\n".join(lines)
+
+
+def write_csv(rows: list[dict], path: str | Path) -> None:
+    with open(path, "w", newline="") as f:
+        w = csv.DictWriter(f, fieldnames=list(rows[0]))
+        w.writeheader()
+        w.writerows(rows)
+
+
+def picture(path, out, episode: int = 0) -> str:
+    """A PNG of one recorded episode: top view at four instants and per-CAV speed/gap series."""
+    import matplotlib
+
+    matplotlib.use("Agg")
+    import matplotlib.pyplot as plt
+    from matplotlib.patches import Rectangle
+
+    from world.metrics import headways
+
+    run = load_run(path)
+    trace, _ = episode_trace(run, episode)
+    t_n = trace.steps
+    fig = plt.figure(figsize=(13, 7.5))
+    gs = fig.add_gridspec(3, 2, height_ratios=[1, 1, 1.1])
+    colors = {0: "0.6", 1: "tab:blue", 2: "tab:red"}
+    instants = np.linspace(0, t_n - 1, 4).astype(int)
+    ax_top = fig.add_subplot(gs[0:2, :])
+    lanes = 3
+    for k, t in enumerate(instants):
+        off = -k * (4 * lanes + 3)
+        x0 = trace.x[t, trace.cav_cols].mean()
+        for ln in range(lanes + 1):
+            ax_top.plot([-120, 180], [off + 4 * ln - 2] * 2, color="0.8", lw=0.8)
+        for j in range(trace.x.shape[1]):
+            dx = trace.x[t, j] - x0
+            if not -118 < dx < 178:
+                continue
+            c = "magenta" if trace.crashed[t, j] else colors.get(int(trace.role[j]), "0.6")
+            if trace.role[j] == 1 and not trace.active[t, j] and not trace.crashed[t, j]:
+                c = "orange"
+            ax_top.add_patch(Rectangle((dx - trace.length[j] / 2, off + trace.y[t, j] - 1), trace.length[j], 2,
+                                       color=c))
+        ax_top.text(-118, off + 4 * lanes - 1.2, f"step {t}", fontsize=9)
+    ax_top.set_xlim(-120, 180)
+    ax_top.set_ylim(-(len(instants) - 1) * (4 * lanes + 3) - 3, 4 * lanes)
+    ax_top.set_aspect("equal")
+    ax_top.set_title(f"{Path(path).name}, episode {episode}: top view (CAV blue, HDV grey, stalled red, "
+                     "broken orange, crashed magenta)")
+    ax_top.set_xlabel("x relative to the platoon centre [m] (one row per instant)")
+    ax_top.set_yticks([])
+    ax_v = fig.add_subplot(gs[2, 0])
+    ax_g = fig.add_subplot(gs[2, 1])
+    hw = headways(trace)
+    for i, c in enumerate(trace.cav_cols):
+        ax_v.plot(trace.vx[:, c], label=f"CAV{i}")
+        ax_g.plot(hw[:, i], label=f"CAV{i}")
+    ax_v.set_ylabel("speed [m/s]")
+    ax_g.set_ylabel("gap ahead [m]")
+    for a in (ax_v, ax_g):
+        a.set_xlabel("step")
+        a.grid(alpha=0.3)
+        a.legend(fontsize=8)
+    fig.tight_layout()
+    Path(out).parent.mkdir(parents=True, exist_ok=True)
+    fig.savefig(out, dpi=100)
+    plt.close(fig)
+    return str(out)
+
+
+def main(args) -> int:
+    results = {p: analyze_run(p) for p in args.recordings}
+    print(side_by_side(results))
+    rows = [r for rs in results.values() for r in rs]
+    if args.csv:
+        write_csv(rows, args.csv)
+        print(f"wrote {args.csv}")
+    if args.png:
+        for i, p in enumerate(args.recordings):
+            out = Path(args.png) if len(args.recordings) == 1 else Path(args.png).with_suffix(f".{i}.png")
+            print(f"wrote {picture(p, out)}")
+    return 0 if all(r["matches_live"] for r in rows) else 1

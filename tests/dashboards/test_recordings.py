@@ -1,0 +1,61 @@
+"""A real distributed run is recorded, then analysed and replayed from the .rrd alone."""
+
+import numpy as np
+import pytest
+
+from bench.launcher import RunOptions, run
+from dashboards.analyze import analyze_run, picture
+from dashboards.replay import replay
+from dashboards.rrd_read import load_run
+
+
+@pytest.fixture(scope="module")
+def recording(tmp_path_factory):
+    path = tmp_path_factory.mktemp("rec") / "run.rrd"
+    s = run(RunOptions(scenario="hil_leader_breakdown", variant="breakdown_early", policy="rule", episodes=2,
+                       max_steps=120, record=str(path), endpoint="tcp/127.0.0.1:17440", seed=2))
+    return path, s
+
+
+def test_blueprint_is_in_the_recording(recording):
+    r = load_run(recording[0])
+    assert r.blueprints == 1
+
+
+def test_analysis_equals_live_metrics(recording):
+    path, summary = recording
+    rows = analyze_run(path)
+    assert len(rows) == 2
+    for row, live in zip(rows, summary["per_episode"]):
+        assert row["matches_live"]
+        for k in ("avg_speed", "avg_headway", "min_ttc", "max_drac"):
+            assert row[k] == live[k]
+        assert bool(row["collision"]) == live["collision"] and bool(row["passed"]) == live["passed"]
+
+
+def test_replay_of_lockstep_recording_matches(recording):
+    r = replay(recording[0])
+    assert r["match"] and r["checked_steps"] == 2 * 121
+
+
+def test_replay_names_first_divergence(recording, monkeypatch):
+    import dashboards.replay as rp
+
+    real = rp.load_run
+
+    def tampered(path):
+        run_ = real(path)
+        t = sorted(run_.commands)[30]
+        run_.commands[t] = {k: np.array(v, copy=True) for k, v in run_.commands[t].items()}
+        run_.commands[t]["accel"] = run_.commands[t]["accel"] - 3.0
+        run_.commands[t]["kind"] = np.ones_like(run_.commands[t]["kind"])
+        return run_
+
+    monkeypatch.setattr(rp, "load_run", tampered)
+    r = rp.replay(recording[0])
+    assert not r["match"] and r["episode"] == 0 and r["step"] == 31
+
+
+def test_picture_png(recording, tmp_path):
+    out = picture(recording[0], tmp_path / "pic.png")
+    assert open(out, "rb").read()[:4] == b"\x89PNG"
