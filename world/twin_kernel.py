@@ -82,13 +82,21 @@ def _idm(s, e, f, x, ch, sh, v, kind, v0, a_i, b_i, t_i, s0_i, d_i, limit):
 
 @njit(cache=True, error_model="numpy", fastmath=True)
 def _steer(y, h, v, length, tlane, lane_w):
+    """highway-env's lateral controller; returns the slip angle beta and sin(beta) it produces.
+
+    The steering angle is atan(2 tan(slip)) and the bicycle model's beta = atan(tan(steer)/2),
+    so unless the steering saturates, beta = slip and sin(beta) = the arcsin argument."""
     lat = y - tlane * lane_w
     hc = np.arcsin(min(max(-KP_LATERAL * lat / _nz(v), -1.0), 1.0))
     href = min(max(hc, -np.pi / 4), np.pi / 4)
     rate = KP_HEADING * _wrap(href - h)
-    slip = np.arcsin(min(max(length / 2 / _nz(v) * rate, -1.0), 1.0))
-    st = np.arctan(2 * np.tan(slip))
-    return min(max(st, -MAX_STEERING), MAX_STEERING)
+    arg = min(max(length / 2 / _nz(v) * rate, -1.0), 1.0)
+    slip = np.arcsin(arg)
+    st = np.arctan(2 * np.tan(slip)) if abs(arg) > 0.85 else 0.0  # saturation needs |slip| > 1.0 rad
+    if abs(st) > MAX_STEERING:
+        beta = np.arctan(0.5 * np.tan(MAX_STEERING if st > 0 else -MAX_STEERING))
+        return beta, np.sin(beta)
+    return slip, arg
 
 
 @njit(cache=True, error_model="numpy", fastmath=True)
@@ -150,7 +158,7 @@ def _run_one(b, x0, y0, h0, v0s, lane0, kind, crashed0, length, width, a_i, b_i,
     tv = tv_c[b].copy()
     timer = timer0.copy()
     crashed = crashed0.copy()
-    acc, st = np.zeros(m), np.zeros(m)
+    acc, st, sb = np.zeros(m), np.zeros(m), np.zeros(m)  # acceleration, slip angle beta, sin(beta)
     if True:
         for t in range(steps):
             # --- decide (all on the state at the start of the step) ---
@@ -158,13 +166,14 @@ def _run_one(b, x0, y0, h0, v0s, lane0, kind, crashed0, length, width, a_i, b_i,
                 k = kind[i]
                 acc[i] = 0.0
                 st[i] = 0.0
+                sb[i] = 0.0
                 if k == KIND_STATIC:
                     continue
                 if crashed[i]:
                     acc[i] = -v[i]
                     continue
                 if k == KIND_GHOST:  # beyond the window: its current acceleration, held
-                    st[i] = _steer(y[i], h[i], v[i], length[i], tl[i], lane_w)
+                    st[i], sb[i] = _steer(y[i], h[i], v[i], length[i], tl[i], lane_w)
                     acc[i] = accel0[i]
                     continue
                 if k == KIND_HDV:
@@ -186,7 +195,7 @@ def _run_one(b, x0, y0, h0, v0s, lane0, kind, crashed0, length, width, a_i, b_i,
                             jerk = self_pa - self_a + pol[i] * (nr_pa - nr_a + or_pa - or_a)
                             if jerk >= gain[i]:
                                 tl[i] = side
-                    st[i] = _steer(y[i], h[i], v[i], length[i], tl[i], lane_w)
+                    st[i], sb[i] = _steer(y[i], h[i], v[i], length[i], tl[i], lane_w)
                     f, _r = _neighbours(i, lane[i], x, y, ow, m)
                     a = _idm(i, i, f, x, ch, sh, v, kind, tv, a_i, b_i, t_i, s0_i, d_i, limit)
                     if lane[i] != tl[i]:
@@ -194,7 +203,7 @@ def _run_one(b, x0, y0, h0, v0s, lane0, kind, crashed0, length, width, a_i, b_i,
                         a = min(a, _idm(i, i, f2, x, ch, sh, v, kind, tv, a_i, b_i, t_i, s0_i, d_i, limit))
                     acc[i] = min(max(a, -accmax[i]), accmax[i])
                 else:  # CAV, broken CAV
-                    st[i] = _steer(y[i], h[i], v[i], length[i], tl[i], lane_w)
+                    st[i], sb[i] = _steer(y[i], h[i], v[i], length[i], tl[i], lane_w)
                     if k == KIND_BROKEN:
                         a = -min(brake_dec[i], max(v[i], 0.0) / dt)
                     else:
@@ -207,12 +216,13 @@ def _run_one(b, x0, y0, h0, v0s, lane0, kind, crashed0, length, width, a_i, b_i,
                 a = acc[i]
                 if crashed[i]:
                     st[i] = 0.0
+                    sb[i] = 0.0
                 if v[i] > MAX_SPEED:
                     a = min(a, MAX_SPEED - v[i])
-                beta = np.arctan(0.5 * np.tan(st[i]))
+                beta = st[i]
                 x[i] += v[i] * np.cos(h[i] + beta) * dt
                 y[i] += v[i] * np.sin(h[i] + beta) * dt
-                h[i] += v[i] * np.sin(beta) / (length[i] / 2) * dt
+                h[i] += v[i] * sb[i] / (length[i] / 2) * dt
                 v[i] += a * dt
                 if kind[i] == KIND_HDV or kind[i] == KIND_GHOST:
                     timer[i] += dt
