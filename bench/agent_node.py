@@ -82,13 +82,14 @@ def main(argv=None) -> int:
         else:
             prop = logic.propose(msg.episode, msg.step, np.asarray(msg.obs, dtype=np.float32))
             last.update(key=k, prop=prop)
-        bus.publish(out_key, P.stamp(prop, bus.next_seq("proposal")))
+        bus.publish(out_key, prop)
         counters["proposals"] += 1
         if rr is not None:
             rr.log_proposal(msg.step, prop)
 
     try:
         bus.subscribe(bus.key("world", "obs", args.vehicle), P.LocalObs, on_obs)
+        bus.watch_stream_ends()
         bus.declare_alive()
         print(f"agent {args.vehicle}: policy {args.policy}, joined run {args.run_id} at {args.connect}",
               file=sys.stderr, flush=True)
@@ -97,7 +98,8 @@ def main(argv=None) -> int:
         return 0
     finally:
         write_stats(args.stats, {**counters, "rejected": dict(bus.rejected),
-                                 "faults_injected": bus.faults.injected() if bus.faults else {}})
+                                 "faults_injected": bus.faults.injected() if bus.faults else {},
+                                 "faults_detected": bus.tracker.detected()})
         bus.close()
         if rr is not None:
             rr.close()

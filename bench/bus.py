@@ -47,6 +47,10 @@ class Bus:
         self.rejected: Counter = Counter()
         self.received: Counter = Counter()
         self.faults = faults  # bench.faults.FaultInjector or None
+        from bench.faults import SequenceTracker
+
+        self.tracker = SequenceTracker()
+        self._tracked: set[str] = set()
         self._pubs: dict[str, zenoh.Publisher] = {}
         self._subs: list = []
         self._seq: Counter = Counter()
@@ -64,13 +68,20 @@ class Bus:
             return self._seq[key]
 
     def publish(self, key: str, msg) -> None:
-        """Encode ``msg`` (a protocol record) and put it on ``key`` (through fault injection)."""
-        payload = protocol.encode(msg)
+        """Stamp ``msg`` with this key's next sequence number and the send time, encode it and put
+        it on ``key`` (through fault injection)."""
+        payload = protocol.encode(protocol.stamp(msg, self.next_seq(key)))
         if self.faults is not None:
-            for delivery in self.faults.apply(key, payload):
-                self._put(key, delivery)
+            self.faults.apply(key, payload, lambda p: self._put(key, p),
+                              lambda delay, p: threading.Timer(delay, self._put_safe, (key, p)).start())
         else:
             self._put(key, payload)
+
+    def _put_safe(self, key: str, payload: bytes) -> None:
+        try:
+            self._put(key, payload)
+        except Exception:  # the session may be closing
+            pass
 
     def _put(self, key: str, payload: bytes) -> None:
         pub = self._pubs.get(key)
@@ -92,9 +103,13 @@ class Bus:
                 msg = protocol.decode(sample.payload.to_bytes(), expect=expect)
             except protocol.DecodeError as exc:
                 self.rejected[exc.reason] += 1
+                self.tracker.corrupt(k)
                 log.warning("%s/%s rejected a message on %s: %s", self.role, self.ident, k, exc)
                 return
             self.received[type(msg).__name__] += 1
+            self._tracked.add(k)
+            if self.tracker.observe(k, msg.seq) == "duplicate":
+                return
             try:
                 callback(msg, k)
             except Exception:  # a handler bug must not kill the session thread
@@ -127,8 +142,30 @@ class Bus:
         self._subs.append(self.session.liveliness().declare_subscriber(self.key("alive", "**"), handler,
                                                                        history=True))
 
+    def watch_stream_ends(self) -> None:
+        """Count losses at the end of streams from the publishers' StreamEnd messages."""
+
+        def on_end(msg, _k):
+            for key, last in msg.last_seq.items():
+                if key in self._tracked:
+                    self.tracker.end_of_stream(key, last)
+
+        self.subscribe(self.key("streams", "**"), protocol.StreamEnd, on_end)
+
+    def announce_end(self) -> None:
+        if self.faults is not None:
+            self.faults.flush(self._put)
+        with self._lock:
+            last = {k: v for k, v in self._seq.items() if "/" in k}
+        end = protocol.StreamEnd(source=f"{self.role}/{self.ident}", last_seq=last)
+        self._put(self.key("streams", self.role, self.ident), protocol.encode(protocol.stamp(end, 1)))
+
     def close(self) -> None:
         try:
+            try:
+                self.announce_end()
+            except Exception:
+                pass
             if self._token is not None:
                 self._token.undeclare()
             for s in self._subs:

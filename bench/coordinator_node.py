@@ -99,6 +99,7 @@ def main(argv=None) -> int:
 
     try:
         bus.watch_alive(on_alive)
+        bus.watch_stream_ends()
         bus.subscribe(bus.key("agent", "*", "proposal"), P.Proposal, box.put)
         bus.subscribe(bus.key("world", "state"), P.WorldState, lambda m, k: states.put(m))
         bus.declare_alive()
@@ -109,8 +110,7 @@ def main(argv=None) -> int:
                 continue
             if st.done or (st.episode, st.step) in decided:
                 if (st.episode, st.step) in decided:  # retransmitted tick: repeat the command
-                    bus.publish(bus.key("coord", "command"), P.stamp(decided[(st.episode, st.step)],
-                                                                     bus.next_seq("command")))
+                    bus.publish(bus.key("coord", "command"), decided[(st.episode, st.step)])
                 continue
             if st.episode != episode_seen:
                 episode_seen = st.episode
@@ -124,7 +124,7 @@ def main(argv=None) -> int:
                             stand_ins=d.stand_ins, decision_ms=d.decision_ms,
                             actions=[{"kind": c.kind, "action": int(c.action), "accel": float(c.accel)}
                                      for c in d.commands])
-            bus.publish(bus.key("coord", "command"), P.stamp(cmd, bus.next_seq("command")))
+            bus.publish(bus.key("coord", "command"), cmd)
             decided.clear()
             decided[(st.episode, st.step)] = cmd
             counters["ticks"] += 1
@@ -143,6 +143,7 @@ def main(argv=None) -> int:
         counters["rejected"] = dict(bus.rejected)
         counters["duplicate_proposals"] = box.duplicates
         counters["faults_injected"] = bus.faults.injected() if bus.faults else {}
+        counters["faults_detected"] = bus.tracker.detected()
         write_stats(args.stats, counters)
         bus.close()
         if rr is not None:
@@ -150,9 +151,8 @@ def main(argv=None) -> int:
 
 
 def _event(bus, step, typ, cav, detail, episode=0):
-    bus.publish(bus.key("events"), P.stamp(P.Event(episode=max(episode, 0), step=max(step, 0), event=typ,
-                                                   source="coordinator", cav=cav, detail=detail),
-                                           bus.next_seq("events")))
+    bus.publish(bus.key("events"), P.Event(episode=max(episode, 0), step=max(step, 0), event=typ,
+                                                   source="coordinator", cav=cav, detail=detail))
 
 
 if __name__ == "__main__":

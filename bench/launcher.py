@@ -104,19 +104,24 @@ class ProcessGroup:
             p.wait(5)
 
     def stop_all(self) -> None:
-        order = [n for n in self.procs if n != "router"] + (["router"] if "router" in self.procs else [])
-        for n in order:
-            p = self.procs[n]
-            if p.poll() is None:
-                p.send_signal(signal.SIGTERM)
-        deadline = time.time() + 5.0
-        for n in order:
-            p = self.procs[n]
-            try:
-                p.wait(max(0.1, deadline - time.time()))
-            except subprocess.TimeoutExpired:
-                p.kill()
-                p.wait(5)
+        """SIGTERM in waves - agents, then the coordinator and the world, then the rest, then the
+        router - so that each closing process's end-of-stream message still finds its receivers."""
+        names = list(self.procs)
+        waves = [[n for n in names if n.startswith("agent")], [n for n in names if n in ("coordinator", "world")],
+                 [n for n in names if not n.startswith("agent") and n not in ("coordinator", "world", "router")],
+                 [n for n in names if n == "router"]]
+        for wave in waves:
+            for n in wave:
+                if self.procs[n].poll() is None:
+                    self.procs[n].send_signal(signal.SIGTERM)
+            deadline = time.time() + 5.0
+            for n in wave:
+                p = self.procs[n]
+                try:
+                    p.wait(max(0.1, deadline - time.time()))
+                except subprocess.TimeoutExpired:
+                    p.kill()
+                    p.wait(5)
 
     def pids(self) -> list[int]:
         return [p.pid for p in self.procs.values()]
@@ -160,8 +165,9 @@ def validate(opts: RunOptions) -> None:
 
         resolve_checkpoint(opts.checkpoint, opts.scenario)
     if opts.faults:
-        raise ConfigError("--faults: fault injection is not implemented yet (see the faults issue); "
-                          "nothing was started")
+        from bench.faults import load_faults
+
+        load_faults(opts.faults)
     n = sf.variants[sorted(sf.variants)[0]].n_cavs
     for a in opts.external_agents:
         if not 0 <= a < n:
@@ -308,9 +314,12 @@ def summarize(work: Path, n: int) -> dict:
         for k, v in (part.get("rejected") or {}).items():
             rejected[k] = rejected.get(k, 0) + v
     injected: dict = {}
+    detected: dict = {}
     for part in [world, coord, *agents]:
         for k, v in (part.get("faults_injected") or {}).items():
             injected[k] = injected.get(k, 0) + v
+        for k, v in (part.get("faults_detected") or {}).items():
+            detected[k] = detected.get(k, 0) + v
     s.update({
         "fallbacks": int(world.get("fallbacks", 0)),
         "fallback_steps": int(world.get("fallback_steps", 0)),
@@ -329,6 +338,7 @@ def summarize(work: Path, n: int) -> dict:
         "latency_ms": lat.tolist(),
         "log_ms_per_tick_p50": float(np.percentile(world["log_ms"], 50)) if world.get("log_ms") else None,
         "faults_injected": injected,
+        "faults_detected": detected,
         "per_episode": eps,
     })
     return s

@@ -66,4 +66,6 @@ def init_rerun(args, role: str, ident: str):
 def make_faults(args, role: str, ident: str):
     if not args.faults:
         return None
-    raise SystemExit(f"{role}: --faults is not implemented yet (see the faults issue)")
+    from bench.faults import FaultInjector, load_faults
+
+    return FaultInjector(load_faults(args.faults), seed_key=f"{args.run_id}/{role}/{ident}")

@@ -14,6 +14,7 @@ Key expressions (``key``), all under ``tricod/<run_id>``::
     coord/command          Command         coordinator -> world
     events                 Event           anyone -> recorder, launcher
     world/summary          EpisodeSummary  world -> launcher
+    streams/<role>/<id>    StreamEnd       anyone -> anyone (last sequence numbers at close)
     alive/<role>/<id>      liveliness tokens
 
 Units: times [s] (``t_send`` is Unix time), distances [m], speeds [m/s], accelerations [m/s^2].
@@ -131,7 +132,18 @@ class EpisodeSummary:
     t_send: float = 0.0
 
 
-MESSAGE_TYPES = {c.__name__: c for c in (WorldState, LocalObs, Proposal, Command, Event, EpisodeSummary)}
+@dataclass(frozen=True)
+class StreamEnd:
+    """A publisher's last sequence number per key, sent when it closes (loss at the end of a stream)."""
+
+    source: str
+    last_seq: dict  # full key -> last sequence number
+    seq: int = 0
+    t_send: float = 0.0
+
+
+MESSAGE_TYPES = {c.__name__: c for c in (WorldState, LocalObs, Proposal, Command, Event, EpisodeSummary,
+                                          StreamEnd)}
 
 
 # ------------------------------------------------------------------ encoding
@@ -268,7 +280,15 @@ def _validate_summary(d):
         raise DecodeError("invalid-field", "metrics and counters must be objects")
 
 
-VALIDATORS = {"WorldState": _validate_world_state, "LocalObs": _validate_local_obs, "Proposal": _validate_proposal,
+def _validate_stream_end(d):
+    if not isinstance(d["source"], str) or not isinstance(d["last_seq"], dict):
+        raise DecodeError("invalid-field", "source must be a string and last_seq an object")
+    for k, v in d["last_seq"].items():
+        if isinstance(v, bool) or not isinstance(v, int) or v < 0:
+            raise DecodeError("out-of-range", f"last_seq[{k!r}] = {v!r}")
+
+
+VALIDATORS = {"StreamEnd": _validate_stream_end, "WorldState": _validate_world_state, "LocalObs": _validate_local_obs, "Proposal": _validate_proposal,
               "Command": _validate_command, "Event": _validate_event, "EpisodeSummary": _validate_summary}
 
 

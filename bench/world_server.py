@@ -90,6 +90,7 @@ def main(argv=None) -> int:
              "steps": 0, "retransmits": 0, "log_ms": []}
     try:
         bus.watch_alive(on_alive)
+        bus.watch_stream_ends()
         bus.subscribe(bus.key("coord", "command"), P.Command, box.put)
         bus.declare_alive()
         t0 = time.perf_counter()
@@ -126,10 +127,10 @@ def main(argv=None) -> int:
                 state = P.WorldState(episode=ep, step=step, time=env.time, n_cavs=n, lanes=env.cfg.lanes,
                                      speed_limit=env.cfg.speed_limit, dt=env.cfg.dt, scene=scene.to_arrays())
                 t_pub = time.perf_counter()
-                bus.publish(bus.key("world", "state"), P.stamp(state, bus.next_seq("state")))
+                bus.publish(bus.key("world", "state"), state)
                 for vid in range(n):
                     o = P.LocalObs(episode=ep, step=step, vid=vid, obs=obs[vid].astype(float).tolist())
-                    bus.publish(bus.key("world", "obs", vid), P.stamp(o, bus.next_seq(f"obs{vid}")))
+                    bus.publish(bus.key("world", "obs", vid), o)
                 if args.mode == "lockstep":
                     until = t_pub + args.deadline
                 else:
@@ -145,10 +146,10 @@ def main(argv=None) -> int:
                 while cmd is None and args.mode == "lockstep" and time.perf_counter() < until and not give_up():
                     # lockstep: re-send the same tick (receivers de-duplicate) until the command comes
                     stats["retransmits"] += 1
-                    bus.publish(bus.key("world", "state"), P.stamp(state, bus.next_seq("state")))
+                    bus.publish(bus.key("world", "state"), state)
                     for vid in range(n):
                         o = P.LocalObs(episode=ep, step=step, vid=vid, obs=obs[vid].astype(float).tolist())
-                        bus.publish(bus.key("world", "obs", vid), P.stamp(o, bus.next_seq(f"obs{vid}")))
+                        bus.publish(bus.key("world", "obs", vid), o)
                     cmd = box.wait((ep, step), min(until, time.perf_counter() + args.retransmit), give_up)
                 commands = []
                 if cmd is None:
@@ -185,15 +186,14 @@ def main(argv=None) -> int:
                 if args.mode == "realtime":
                     time.sleep(max(0.0, next_tick - time.perf_counter()))
             final = TwinScene.from_env(env)
-            bus.publish(bus.key("world", "state"), P.stamp(P.WorldState(
+            bus.publish(bus.key("world", "state"), P.WorldState(
                 episode=ep, step=step, time=env.time, n_cavs=n, lanes=env.cfg.lanes, speed_limit=env.cfg.speed_limit,
-                dt=env.cfg.dt, scene=final.to_arrays(), done=True), bus.next_seq("state")))
+                dt=env.cfg.dt, scene=final.to_arrays(), done=True))
             m = env.episode_metrics()
             m["reward"] = total_reward
             m["seed"] = args.seed + ep
             stats["episodes"].append(m)
-            bus.publish(bus.key("world", "summary"), P.stamp(P.EpisodeSummary(episode=ep, metrics=_plain(m)),
-                                                             bus.next_seq("summary")))
+            bus.publish(bus.key("world", "summary"), P.EpisodeSummary(episode=ep, metrics=_plain(m)))
             tick += 1
             if rr is not None:
                 rr.log_episode_end(tick, m)
@@ -202,6 +202,7 @@ def main(argv=None) -> int:
         stats["rejected"] = dict(bus.rejected)
         stats["duplicate_commands"] = box.duplicates
         stats["faults_injected"] = bus.faults.injected() if bus.faults is not None else {}
+        stats["faults_detected"] = bus.tracker.detected()
         write_stats(args.stats, stats)
         if args.summary:
             write_stats(args.summary, stats)
@@ -211,8 +212,8 @@ def main(argv=None) -> int:
 
 
 def _event(bus, ep, step, typ, cav, detail):
-    bus.publish(bus.key("events"), P.stamp(P.Event(episode=ep, step=step, event=typ, source="world", cav=cav,
-                                                   detail=detail), bus.next_seq("events")))
+    bus.publish(bus.key("events"), P.Event(episode=ep, step=step, event=typ, source="world", cav=cav,
+                                                   detail=detail))
 
 
 def _plain(d: dict) -> dict:

@@ -164,6 +164,6 @@ def test_external_agent_joins_by_hand(endpoint):
     assert s["steps"] == 30 and s["stand_ins"] == 0 and s["fallbacks"] == 0
 
 
-def test_faults_reported_as_missing(endpoint):
-    with pytest.raises(ConfigError, match="not implemented"):
+def test_missing_fault_plan_fails_before_start(endpoint):
+    with pytest.raises(ConfigError, match="x.yaml"):
         run(RunOptions(scenario="human_interference", policy="rule", faults="x.yaml", endpoint=endpoint))
