@@ -18,6 +18,7 @@ import socket
 import subprocess
 import sys
 import tempfile
+import threading
 import time
 import uuid
 from dataclasses import dataclass, field
@@ -75,15 +76,31 @@ class ProcessGroup:
         self.logdir = logdir
         self.procs: dict[str, subprocess.Popen] = {}
         self.cmds: dict[str, list[str]] = {}
+        self.restarting: set[str] = set()
 
     def start(self, name: str, cmd: list[str]) -> subprocess.Popen:
         log = open(self.logdir / f"{name}.log", "w")
         env = dict(os.environ, PYTHONUNBUFFERED="1", PYGAME_HIDE_SUPPORT_PROMPT="1")
+        # PR_SET_PDEATHSIG fires when the forking *thread* ends: only use it from the main thread
+        main = threading.current_thread() is threading.main_thread()
         p = subprocess.Popen(cmd, stdout=log, stderr=subprocess.STDOUT, stdin=subprocess.DEVNULL, env=env,
-                             preexec_fn=_pdeathsig)
+                             preexec_fn=_pdeathsig if main else None)
         log.close()
         self.procs[name], self.cmds[name] = p, cmd
         return p
+
+    def restart(self, name: str, down_s: float = 0.0, sig=signal.SIGKILL) -> subprocess.Popen:
+        """Kill a process and start it again with the same command (a process fault, not a failure)."""
+        self.restarting.add(name)
+        try:
+            p = self.procs[name]
+            if p.poll() is None:
+                p.send_signal(sig)
+                p.wait(10)
+            time.sleep(down_s)
+            return self.start(name, self.cmds[name])
+        finally:
+            self.restarting.discard(name)
 
     def tail(self, name: str, n: int = 15) -> str:
         try:
@@ -240,10 +257,12 @@ def run(opts: RunOptions, on_started=None) -> dict:
             on_started(group, run_id)
         wp = group.procs["world"]
         while wp.poll() is None:
-            for name in ("router", "coordinator"):
-                p = group.procs[name]
-                if p.poll() is not None and name == "router":
-                    raise LaunchError(f"{name} exited with code {p.returncode}:\n{group.tail(name)}")
+            p = group.procs["router"]
+            if "router" not in group.restarting and p.poll() is not None:
+                time.sleep(0.2)  # a restart may be swapping it right now
+                p = group.procs["router"]
+                if "router" not in group.restarting and p.poll() is not None:
+                    raise LaunchError(f"router exited with code {p.returncode}:\n{group.tail('router')}")
             time.sleep(0.1)
         if wp.returncode != 0:
             raise LaunchError(f"world server exited with code {wp.returncode}:\n{group.tail('world')}")

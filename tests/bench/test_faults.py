@@ -1,3 +1,5 @@
+import threading
+
 import pytest
 
 from bench.faults import FaultInjector, FaultPlan, FaultRule, SequenceTracker, load_faults
@@ -53,3 +55,115 @@ def test_injected_faults_are_detected_exactly(endpoint, plan):
     assert s["steps"] == 80
     assert s["faults_injected"] and s["faults_injected"] == s["faults_detected"]
     assert s["collision_rate"] == 0.0
+
+
+def _watch(endpoint, run_id, on_state):
+    from bench import protocol as P
+    from bench.bus import Bus
+
+    bus = Bus(endpoint, run_id, "test", "0")
+    bus.subscribe(bus.key("world", "state"), P.WorldState, on_state)
+    return bus
+
+
+def test_agent_killed_then_restarted_rejoins(endpoint):
+    import os
+    import signal
+    import subprocess
+
+    from bench.launcher import agent_command
+
+    opts = RunOptions(scenario="hil_static_obstruction", policy="rule", max_steps=150, endpoint=endpoint)
+    state, extra = {}, []
+
+    def hook(group, run_id):
+        def on_state(msg, _k):
+            if msg.step == 30 and "killed" not in state:
+                state["killed"] = True
+                os.kill(group.procs["agent1"].pid, signal.SIGKILL)
+            if msg.step == 80 and "restarted" not in state:
+                state["restarted"] = True
+                cmd = agent_command(1, opts, run_id) + ["--connect", endpoint, "--run-id", run_id]
+                extra.append(subprocess.Popen(cmd, stdout=subprocess.DEVNULL, stderr=subprocess.DEVNULL))
+        state["bus"] = _watch(endpoint, run_id, on_state)
+
+    try:
+        s = run(opts, on_started=hook)
+    finally:
+        state["bus"].close()
+        for p in extra:
+            p.terminate()
+            p.wait(10)
+    assert s["steps"] == 150 and s["collision_rate"] == 0.0
+    assert s["agents_lost"] >= 1 and s["agents_joined"] >= 4  # three at start, agent 1 again
+    assert 0 < s["stand_ins"] < 150  # stood in while it was away, not after it rejoined
+
+
+def test_coordinator_killed_in_accident_scenario_world_falls_back(endpoint):
+    import os
+    import signal
+
+    state = {}
+
+    def hook(group, run_id):
+        def on_state(msg, _k):
+            if msg.step == 20 and "killed" not in state:
+                state["killed"] = True
+                os.kill(group.procs["coordinator"].pid, signal.SIGKILL)
+        state["bus"] = _watch(endpoint, run_id, on_state)
+
+    try:
+        s = run(RunOptions(scenario="traffic_accident", variant="block_left_two", policy="rule", endpoint=endpoint),
+                on_started=hook)
+    finally:
+        state["bus"].close()
+    assert state["killed"]
+    assert s["fallback_steps"] > 100  # the world drove the platoon itself after the coordinator died
+    assert s["collision_rate"] == 0.0
+
+
+def test_agent_sigstop_then_sigcont(endpoint):
+    import os
+    import signal
+
+    state = {}
+
+    def hook(group, run_id):
+        pid = group.procs["agent2"].pid
+
+        def on_state(msg, _k):
+            if msg.step == 30 and "stopped" not in state:
+                state["stopped"] = True
+                os.kill(pid, signal.SIGSTOP)
+            if msg.step == 45 and "cont" not in state:
+                state["cont"] = True
+                os.kill(pid, signal.SIGCONT)
+        state["bus"] = _watch(endpoint, run_id, on_state)
+
+    try:
+        s = run(RunOptions(scenario="hil_static_obstruction", policy="rule", max_steps=120, endpoint=endpoint),
+                on_started=hook)
+    finally:
+        state["bus"].close()
+    assert state.get("cont") and s["steps"] == 120 and s["collision_rate"] == 0.0
+    assert s["stand_ins"] > 0 and s["fallbacks"] == 0  # the coordinator stood in; the world never had to
+
+
+def test_router_restart_mid_episode(endpoint):
+    state = {}
+
+    def hook(group, run_id):
+        def on_state(msg, _k):
+            if msg.step == 40 and "go" not in state:
+                state["go"] = True
+                threading.Thread(target=lambda: state.update(new=group.restart("router", down_s=0.5)),
+                                 daemon=True).start()
+        state["bus"] = _watch(endpoint, run_id, on_state)
+
+    try:
+        s = run(RunOptions(scenario="hil_static_obstruction", policy="rule", max_steps=150, endpoint=endpoint),
+                on_started=hook)
+    finally:
+        state["bus"].close()
+    assert "new" in state and state["new"].pid != 0
+    assert s["steps"] == 150 and s["collision_rate"] == 0.0  # everybody reconnected and the episode went on
