@@ -80,7 +80,28 @@ def _replay(args) -> int:
     return replay.main(args)
 
 
+def _deploy(args) -> int:
+    from bench import deploy
+
+    return deploy.main(args)
+
+
+def _validate(args) -> int:
+    from bench.validate import validate_file
+
+    print(validate_file(args.file))
+    return 0
+
+
 def add_commands(sub) -> None:
+    d = sub.add_parser("deploy", help="run the bench with every process on its own emulated host (needs root)")
+    d.add_argument("topology")
+    d.add_argument("--json", action="store_true")
+    d.set_defaults(func=_deploy)
+    v = sub.add_parser("validate", help="check a topology, scenario, fault or training file before anything starts")
+    v.add_argument("file")
+    v.set_defaults(func=_validate)
+
     an = sub.add_parser("analyze", help="recompute metrics from recordings, compare runs, export CSV/PNG")
     an.add_argument("recordings", nargs="+")
     an.add_argument("--csv", default=None)

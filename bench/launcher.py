@@ -58,6 +58,8 @@ class RunOptions:
     join_timeout: float = 60.0
     frame_every: int = 0
     log_level: str = "WARNING"
+    exec_prefix: dict = field(default_factory=dict)  # role -> command prefix (e.g. ip netns exec NS)
+    probe_prefix: list = field(default_factory=list)  # where to probe the router's port from
 
 
 class LaunchError(RuntimeError):
@@ -72,18 +74,20 @@ def _pdeathsig():  # runs in the child between fork and exec: no Zenoh there
 
 
 class ProcessGroup:
-    def __init__(self, logdir: Path):
+    def __init__(self, logdir: Path, prefixes: dict | None = None):
         self.logdir = logdir
+        self.prefixes = prefixes or {}
         self.procs: dict[str, subprocess.Popen] = {}
         self.cmds: dict[str, list[str]] = {}
         self.restarting: set[str] = set()
 
     def start(self, name: str, cmd: list[str]) -> subprocess.Popen:
+        full = list(self.prefixes.get(name, [])) + list(cmd)  # e.g. ip netns exec HOST ...
         log = open(self.logdir / f"{name}.log", "w")
         env = dict(os.environ, PYTHONUNBUFFERED="1", PYGAME_HIDE_SUPPORT_PROMPT="1")
         # PR_SET_PDEATHSIG fires when the forking *thread* ends: only use it from the main thread
         main = threading.current_thread() is threading.main_thread()
-        p = subprocess.Popen(cmd, stdout=log, stderr=subprocess.STDOUT, stdin=subprocess.DEVNULL, env=env,
+        p = subprocess.Popen(full, stdout=log, stderr=subprocess.STDOUT, stdin=subprocess.DEVNULL, env=env,
                              preexec_fn=_pdeathsig if main else None)
         log.close()
         self.procs[name], self.cmds[name] = p, cmd
@@ -206,16 +210,25 @@ def run(opts: RunOptions, on_started=None) -> dict:
     work = Path(tempfile.mkdtemp(prefix=f"tricod-{run_id}-"))
     parts = work / "rrd"
     parts.mkdir()
-    group = ProcessGroup(work)
+    group = ProcessGroup(work, opts.exec_prefix)
     viewer_url = None
-    if _port_open(opts.endpoint) and opts.endpoint.startswith("tcp/"):
+
+    def router_up() -> bool:
+        if not opts.probe_prefix:
+            return _port_open(opts.endpoint)
+        probe = "import socket,sys; h,p=sys.argv[1].rsplit(':',1); socket.create_connection((h,int(p)),0.3)"
+        res = subprocess.run(list(opts.probe_prefix) + [PY, "-c", probe, opts.endpoint.split("/", 1)[1]],
+                             capture_output=True)
+        return res.returncode == 0
+
+    if not opts.exec_prefix and _port_open(opts.endpoint) and opts.endpoint.startswith("tcp/"):
         raise LaunchError(f"endpoint {opts.endpoint} is already in use; pick another with --endpoint")
     try:
         if opts.viewer:
             viewer_url = _start_viewer(group)
         group.start("router", [PY, "-m", "bench.router", "--listen", opts.endpoint])
         t0 = time.time()
-        while not _port_open(opts.endpoint):
+        while not router_up():
             if group.procs["router"].poll() is not None:
                 raise LaunchError(f"router failed to start:\n{group.tail('router')}")
             if time.time() - t0 > 15:

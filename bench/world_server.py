@@ -107,6 +107,10 @@ def main(argv=None) -> int:
                 return 3
             time.sleep(0.02)
         time.sleep(0.2)  # let subscriptions settle
+        if args.summary:  # tells the launcher that the episodes begin (partitions are timed from here)
+            from pathlib import Path
+
+            Path(args.summary).with_suffix(".started").write_text(str(time.time()))
         period = env.cfg.dt
         tick = 0  # global tick across episodes (the Rerun "step" timeline)
         for ep in range(args.episodes):

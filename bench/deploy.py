@@ -1,0 +1,233 @@
+"""``bench deploy configs/deploy/<topology>.yaml``: every process on its own emulated host.
+
+Each host is a Linux network namespace with one veth to a bridge in a "switch"
+namespace; Zenoh runs over TCP between the hosts' addresses.  A partition takes a host's
+link down and up again mid-run.  Everything made (namespaces, hence their links) is
+removed on success, on failure and on Ctrl-C.  Needs root; ``bench validate FILE``
+checks a topology without touching the system.
+"""
+
+from __future__ import annotations
+
+import ipaddress
+import os
+import signal
+import subprocess
+import sys
+import threading
+import time
+import uuid
+from dataclasses import dataclass, field
+from pathlib import Path
+
+from world.typed_config import ConfigError, load_dataclass, read_yaml
+
+
+@dataclass(frozen=True)
+class Host:
+    name: str
+    address: str
+    roles: tuple[str, ...]
+
+
+@dataclass(frozen=True)
+class Partition:
+    host: str
+    at_s: float = field(default=5.0, metadata={"range": (0.0, 3600.0)})  # after the first tick [s]
+    duration_s: float = field(default=2.0, metadata={"range": (0.0, 3600.0)})
+
+
+@dataclass(frozen=True)
+class RunSpec:
+    scenario: str = "traffic_accident"
+    variant: str | None = None
+    policy: str = "rule"
+    episodes: int = field(default=1, metadata={"range": (1, 10000)})
+    max_steps: int | None = None
+    seed: int = 0
+    mode: str = field(default="lockstep", metadata={"choices": ("lockstep", "realtime")})
+    faults: str | None = None
+
+
+@dataclass(frozen=True)
+class Topology:
+    name: str
+    subnet: str = "10.77.0.0/24"
+    port: int = field(default=7447, metadata={"range": (1, 65535)})
+    hosts: tuple[Host, ...] = ()
+    run: RunSpec = RunSpec()
+    partitions: tuple[Partition, ...] = ()
+
+    def validate(self) -> None:
+        try:
+            net = ipaddress.ip_network(self.subnet)
+        except ValueError:
+            raise ConfigError(f"key 'subnet': {self.subnet!r} is not a network") from None
+        names, addrs, roles = set(), set(), []
+        for h in self.hosts:
+            if h.name in names:
+                raise ConfigError(f"key 'hosts': host name {h.name!r} used twice")
+            names.add(h.name)
+            try:
+                a = ipaddress.ip_address(h.address)
+            except ValueError:
+                raise ConfigError(f"key 'hosts.{h.name}.address': {h.address!r} is not an address") from None
+            if a not in net or a in (net.network_address, net.broadcast_address):
+                raise ConfigError(f"key 'hosts.{h.name}.address': {h.address} is not a host of {self.subnet}")
+            if h.address in addrs:
+                raise ConfigError(f"key 'hosts.{h.name}.address': {h.address} used twice")
+            addrs.add(h.address)
+            roles += list(h.roles)
+        for r in roles:
+            if r not in ("router", "world", "coordinator") and not (r.startswith("agent") and r[5:].isdigit()):
+                raise ConfigError(f"key 'hosts': unknown role {r!r} (router, world, coordinator, agent<i>)")
+        for need in ("router", "world", "coordinator"):
+            if roles.count(need) != 1:
+                raise ConfigError(f"key 'hosts': role {need!r} must be on exactly one host, found {roles.count(need)}")
+        if len(roles) != len(set(roles)):
+            raise ConfigError(f"key 'hosts': a role is placed twice: {sorted(roles)}")
+        for p in self.partitions:
+            if p.host not in names:
+                raise ConfigError(f"key 'partitions': unknown host {p.host!r}")
+
+    def host_of(self, role: str) -> Host:
+        return next(h for h in self.hosts if role in h.roles)
+
+
+def load_topology(path: str | Path) -> Topology:
+    p = Path(path)
+    topo = load_dataclass(Topology, read_yaml(p), source=p)
+    from bench.launcher import n_cavs_of, RunOptions
+
+    n = n_cavs_of(RunOptions(scenario=topo.run.scenario))
+    agents = sorted(r for h in topo.hosts for r in h.roles if r.startswith("agent"))
+    want = [f"agent{i}" for i in range(n)]
+    if sorted(agents, key=lambda r: int(r[5:])) != want:
+        raise ConfigError(f"{p}: key 'hosts': the scenario has {n} CAVs; place exactly {want}, found {agents}")
+    return topo
+
+
+def _ip(*args: str) -> None:
+    res = subprocess.run(["ip", *args], capture_output=True, text=True)
+    if res.returncode != 0:
+        raise RuntimeError(f"ip {' '.join(args)}: {res.stderr.strip()}")
+
+
+class Network:
+    """The namespaces, bridge and links of one deployment; ``teardown`` removes all of them."""
+
+    def __init__(self, topo: Topology):
+        self.topo = topo
+        self.tag = uuid.uuid4().hex[:4]
+        self.switch = f"tc{self.tag}-sw"
+        self.ns = {h.name: f"tc{self.tag}-{i}" for i, h in enumerate(topo.hosts)}
+        self.port = {h.name: f"vs{self.tag}{i}" for i, h in enumerate(topo.hosts)}
+        self.made: list[str] = []
+
+    def setup(self) -> None:
+        plen = ipaddress.ip_network(self.topo.subnet).prefixlen
+        _ip("netns", "add", self.switch)
+        self.made.append(self.switch)
+        _ip("-n", self.switch, "link", "add", "br0", "type", "bridge")
+        _ip("-n", self.switch, "link", "set", "br0", "up")
+        for i, h in enumerate(self.topo.hosts):
+            ns, vs, vh = self.ns[h.name], self.port[h.name], f"vh{self.tag}{i}"
+            _ip("netns", "add", ns)
+            self.made.append(ns)
+            _ip("link", "add", vh, "type", "veth", "peer", "name", vs)
+            _ip("link", "set", vh, "netns", ns)
+            _ip("link", "set", vs, "netns", self.switch)
+            _ip("-n", ns, "link", "set", vh, "name", "eth0")
+            _ip("-n", ns, "addr", "add", f"{h.address}/{plen}", "dev", "eth0")
+            _ip("-n", ns, "link", "set", "eth0", "up")
+            _ip("-n", ns, "link", "set", "lo", "up")
+            _ip("-n", self.switch, "link", "set", vs, "master", "br0")
+            _ip("-n", self.switch, "link", "set", vs, "up")
+
+    def link(self, host: str, up: bool) -> None:
+        _ip("-n", self.switch, "link", "set", self.port[host], "up" if up else "down")
+
+    def prefix(self, host: str) -> list[str]:
+        return ["ip", "netns", "exec", self.ns[host]]
+
+    def teardown(self) -> None:
+        for ns in reversed(self.made):
+            subprocess.run(["ip", "netns", "del", ns], capture_output=True)
+        self.made.clear()
+
+
+def leftovers(tag_prefix: str = "tc") -> list[str]:
+    out = subprocess.run(["ip", "netns", "list"], capture_output=True, text=True).stdout.split()
+    return [n for n in out if n.startswith(tag_prefix) and "-" in n]
+
+
+def deploy(path: str | Path) -> dict:
+    topo = load_topology(path)
+    if os.geteuid() != 0:
+        raise PermissionError("bench deploy needs root to create network namespaces (run it as root or with sudo)")
+    from bench.launcher import RunOptions, run
+
+    net = Network(topo)
+    old = {s: signal.getsignal(s) for s in (signal.SIGTERM,)}
+
+    def on_term(*_):
+        raise KeyboardInterrupt
+
+    signal.signal(signal.SIGTERM, on_term)
+    events: list[str] = []
+    try:
+        net.setup()
+        router = topo.host_of("router")
+        endpoint = f"tcp/{router.address}:{topo.port}"
+        prefixes = {role: net.prefix(h.name) for h in topo.hosts for role in h.roles}
+        r = topo.run
+        opts = RunOptions(scenario=r.scenario, variant=r.variant, policy=r.policy, episodes=r.episodes,
+                          max_steps=r.max_steps, seed=r.seed, mode=r.mode, faults=r.faults, endpoint=endpoint,
+                          exec_prefix=prefixes, probe_prefix=net.prefix(topo.host_of("world").name))
+
+        def partitions(group, run_id):
+            started = group.logdir / "summary.started"
+
+            def cut(p: Partition):
+                while not started.exists() and group.procs["world"].poll() is None:
+                    time.sleep(0.05)
+                time.sleep(p.at_s)
+                net.link(p.host, False)
+                events.append(f"t={p.at_s:.1f}s: link of {p.host} down")
+                time.sleep(p.duration_s)
+                net.link(p.host, True)
+                events.append(f"t={p.at_s + p.duration_s:.1f}s: link of {p.host} up")
+            for p in topo.partitions:
+                threading.Thread(target=cut, args=(p,), daemon=True).start()
+
+        summary = run(opts, on_started=partitions)
+        summary["partitions"] = events
+        summary["hosts"] = {h.name: {"address": h.address, "roles": list(h.roles), "netns": net.ns[h.name]}
+                            for h in topo.hosts}
+        return summary
+    finally:
+        net.teardown()
+        for s, h in old.items():
+            signal.signal(s, h)
+
+
+def main(args) -> int:
+    import json
+
+    from bench.launcher import LaunchError, format_summary
+
+    try:
+        s = deploy(args.topology)
+    except PermissionError as exc:
+        print(f"bench deploy: {exc}", file=sys.stderr)
+        return 2
+    except LaunchError as exc:
+        print(f"bench deploy: {exc}", file=sys.stderr)
+        return 1
+    if args.json:
+        print(json.dumps({k: v for k, v in s.items() if k != "latency_ms"}, default=float))
+    else:
+        print(format_summary(s))
+        for e in s["partitions"]:
+            print(f"partition: {e}")
+    return 0

@@ -1,0 +1,62 @@
+import os
+import shutil
+
+import pytest
+
+from bench import deploy as D
+from bench.validate import validate_file
+from world.typed_config import ConfigError
+
+ROOT = os.geteuid() == 0 and shutil.which("ip") is not None
+needs_root = pytest.mark.skipif(not ROOT, reason="needs root and iproute2 (network namespaces)")
+TOPO = "configs/deploy/five_hosts.yaml"
+
+
+def test_validate_topology_and_errors(tmp_path):
+    assert "OK" in validate_file(TOPO)
+    text = open(TOPO).read()
+    bad = tmp_path / "t.yaml"
+    for old, new, words in [
+        ("10.77.0.12", "10.77.0.11", ["used twice"]),
+        ("10.77.0.12", "10.99.0.12", ["not a host of"]),
+        ("roles: [agent2]", "roles: [agent7]", ["agent7"]),
+        ("roles: [coordinator]", "roles: [agent2]", ["coordinator"]),
+        ("host: h-agent1", "host: h-nowhere", ["h-nowhere"]),
+        ("subnet: 10.77.0.0/24", "subnett: 10.77.0.0/24", ["subnett"]),
+    ]:
+        bad.write_text(text.replace(old, new))
+        with pytest.raises(ConfigError) as exc:
+            validate_file(bad)
+        assert all(w in str(exc.value) for w in words), str(exc.value)
+
+
+def test_deploy_needs_root_says_so(monkeypatch):
+    monkeypatch.setattr(D.os, "geteuid", lambda: 1000)
+    with pytest.raises(PermissionError, match="root"):
+        D.deploy(TOPO)
+
+
+@needs_root
+def test_deploy_six_namespaces_with_partition_leaves_nothing_behind():
+    before = set(D.leftovers())
+    s = D.deploy(TOPO)
+    assert s["steps"] == 450 and s["collision_rate"] == 0.0
+    assert len({h["netns"] for h in s["hosts"].values()}) == 6
+    assert len(s["partitions"]) == 2 and s["stand_ins"] > 0  # agent 1 was cut off for 2 s
+    assert set(D.leftovers()) == before
+    assert "br0" not in os.popen("ip link").read()
+
+
+@needs_root
+def test_deploy_cleans_up_on_failure(monkeypatch):
+    before = set(D.leftovers())
+    import bench.launcher as L
+
+    def boom(*a, **k):
+        assert len(set(D.leftovers()) - before) == 7  # six hosts and the switch exist now
+        raise KeyboardInterrupt
+
+    monkeypatch.setattr(L, "run", boom)
+    with pytest.raises(KeyboardInterrupt):
+        D.deploy(TOPO)
+    assert set(D.leftovers()) == before
