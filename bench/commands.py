@@ -93,7 +93,23 @@ def _validate(args) -> int:
     return 0
 
 
+def _campaign(args) -> int:
+    from bench import campaign
+
+    return campaign.main(args)
+
+
 def add_commands(sub) -> None:
+    fa = sub.add_parser("faults", help="fault campaigns")
+    fsub = fa.add_subparsers(dest="faults_cmd", required=True)
+    ca = fsub.add_parser("campaign", help="grid of network and process faults -> JSON + markdown report")
+    ca.add_argument("--scenarios", default="traffic_accident,human_interference")
+    ca.add_argument("--seeds", default="0")
+    ca.add_argument("--max-steps", type=int, default=150)
+    ca.add_argument("--workers", type=int, default=None)
+    ca.add_argument("--out", default="docs/faults")
+    ca.set_defaults(func=_campaign)
+
     d = sub.add_parser("deploy", help="run the bench with every process on its own emulated host (needs root)")
     d.add_argument("topology")
     d.add_argument("--json", action="store_true")
