@@ -73,7 +73,7 @@ def main(argv=None) -> int:
     lock = threading.Lock()
     states: queue.Queue = queue.Queue()
     box = ProposalBox()
-    counters = {"ticks": 0, "stand_ins": 0, "replaced": 0, "mode_switches": 0, "agents_lost": 0,
+    counters = {"ticks": 0, "stale_states_skipped": 0, "stand_ins": 0, "replaced": 0, "mode_switches": 0, "agents_lost": 0,
                 "agents_joined": 0, "decision_ms": []}
     episode_seen = None
     decided: dict = {}
@@ -108,6 +108,12 @@ def main(argv=None) -> int:
                 st: P.WorldState = states.get(timeout=0.2)
             except queue.Empty:
                 continue
+            while True:  # only the newest state matters (after a stall, skip the backlog)
+                try:
+                    st = states.get_nowait()
+                    counters["stale_states_skipped"] += 1
+                except queue.Empty:
+                    break
             if st.done or (st.episode, st.step) in decided:
                 if (st.episode, st.step) in decided:  # retransmitted tick: repeat the command
                     bus.publish(bus.key("coord", "command"), decided[(st.episode, st.step)])

@@ -167,3 +167,42 @@ def test_router_restart_mid_episode(endpoint):
         state["bus"].close()
     assert "new" in state and state["new"].pid != 0
     assert s["steps"] == 150 and s["collision_rate"] == 0.0  # everybody reconnected and the episode went on
+
+
+def test_coordinator_sigstop_then_sigcont(endpoint):
+    import os
+    import signal
+
+    state = {}
+
+    def hook(group, run_id):
+        pid = group.procs["coordinator"].pid
+
+        def on_state(msg, _k):
+            if msg.step == 30 and "stopped" not in state:
+                state["stopped"] = True
+                os.kill(pid, signal.SIGSTOP)
+                threading.Timer(4.0, lambda: (os.kill(pid, signal.SIGCONT), state.update(cont=True))).start()
+        state["bus"] = _watch(endpoint, run_id, on_state)
+
+    try:
+        s = run(RunOptions(scenario="traffic_accident", variant="block_left_two", policy="rule", max_steps=200,
+                           endpoint=endpoint), on_started=hook)
+    finally:
+        state["bus"].close()
+    assert state.get("cont") and s["steps"] == 200 and s["collision_rate"] == 0.0
+    assert s["fallback_steps"] > 0  # the world drove while the coordinator was frozen ...
+    assert s["fallback_steps"] < 150  # ... and the coordinator took over again after SIGCONT
+
+
+def test_campaign_case_reports_criteria(endpoint):
+    from bench.campaign import cases, run_case
+
+    grid = cases(["human_interference"], [0])
+    assert len(grid) == 19 and {c["kind"] for c in grid} == {"drop", "agent_kill", "coordinator_kill", "partition"}
+    case = next(c for c in grid if c["case"] == "drop obs 10%")
+    r = run_case(case, int(endpoint.rsplit(":", 1)[1]), 40)
+    assert r["status"] == "pass"
+    names = {c["name"]: c for c in r["criteria"]}
+    assert names["collisions"]["status"] == "pass" and names["faults detected = injected"]["status"] == "pass"
+    assert names["faults detected = injected"]["expected"]["drop"] > 0
