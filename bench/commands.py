@@ -167,7 +167,8 @@ def add_commands(sub) -> None:
     r.add_argument("--run-id", default=None)
     r.add_argument("--faults", default=None, help="fault-injection YAML")
     r.add_argument("--max-steps", type=int, default=None)
-    r.add_argument("--deadline", type=float, default=2.0, help="lockstep command deadline [s]")
+    r.add_argument("--deadline", type=float, default=10.0,
+                   help="lockstep command deadline [s]; without a live coordinator the world falls back at once")
     r.add_argument("--join-timeout", type=float, default=60.0)
     r.add_argument("--frame-every", type=int, default=0, help="log a rendered frame every N steps")
     r.set_defaults(func=_run)

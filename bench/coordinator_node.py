@@ -68,6 +68,10 @@ def main(argv=None) -> int:
     stop = StopFlag()
     rr = init_rerun(args, "coordinator", "0")
     decider = make_decider(args.n_cavs, args.projection, args.horizon, args.seed, args.fsm, record=rr is not None)
+    if args.projection != "identity":
+        from world.twin import warm_up
+
+        warm_up()  # the first decision must not pay for loading the kernel
     bus = Bus(args.connect, args.run_id, "coordinator", "0", faults=make_faults(args, "coordinator", "0"))
     alive_agents: set[int] = set()
     lock = threading.Lock()

@@ -54,7 +54,7 @@ class RunOptions:
     run_id: str | None = None
     faults: str | None = None
     max_steps: int | None = None
-    deadline: float = 2.0
+    deadline: float = 10.0  # lockstep command deadline [s] (no coordinator alive: fallback at once)
     join_timeout: float = 60.0
     frame_every: int = 0
     log_level: str = "WARNING"

@@ -31,7 +31,7 @@ def parse(argv):
     p.add_argument("--seed", type=int, default=0)
     p.add_argument("--max-steps", type=int, default=None, help="cut episodes after this many steps")
     p.add_argument("--mode", choices=["lockstep", "realtime"], default="lockstep")
-    p.add_argument("--deadline", type=float, default=2.0, help="lockstep: wait this long for a command [s]")
+    p.add_argument("--deadline", type=float, default=10.0, help="lockstep: wait this long for a command [s]")
     p.add_argument("--join-timeout", type=float, default=60.0, help="wait this long for agents/coordinator [s]")
     p.add_argument("--retransmit", type=float, default=0.25, help="lockstep: re-send a tick after [s]")
     p.add_argument("--frame-every", type=int, default=0, help="log a rendered frame every N steps (0: never)")

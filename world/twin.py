@@ -197,3 +197,21 @@ class TwinScene:
             sub["target_speed"], sub["timer"], sub["lc_enabled"], sub["brake_decel"], sub["accel0"], tl, tv, cav_rows,
             self.n_lanes, self.lane_width, self.speed_limit, self.dt, steps, record)
         return margin, collided, (traj if record else None), rows
+
+
+def warm_up() -> None:
+    """Load (or compile) the numba kernel now, not at the first decision: one CAV, one HDV ahead."""
+    a = {k: np.zeros(2) for k in FIELDS_F}
+    a.update({k: np.zeros(2, dtype=np.int64) for k in FIELDS_I})
+    a.update({k: np.zeros(2, dtype=bool) for k in FIELDS_B})
+    a["x"][:] = (0.0, 30.0)
+    a["speed"][:] = 25.0
+    a["target_speed"][:] = 25.0
+    a["length"][:], a["width"][:] = 5.0, 2.0
+    a["a"][:], a["b"][:], a["t_wanted"][:], a["s0"][:], a["delta"][:] = 3.0, -5.0, 1.5, 10.0, 4.0
+    a["acc_max"][:] = 6.0
+    a["kind"][:] = (KIND_CAV, KIND_HDV)
+    a["cav_index"][:] = (0, -1)
+    scene = TwinScene(a, n_lanes=3)
+    scene.predict(np.array([[4]]), 2)
+    scene.predict(np.array([[4]]), 2, record=True)
