@@ -90,6 +90,7 @@ def main(argv=None) -> int:
     try:
         bus.subscribe(bus.key("world", "obs", args.vehicle), P.LocalObs, on_obs)
         bus.watch_stream_ends()
+        bus.prepare(out_key)
         bus.declare_alive()
         print(f"agent {args.vehicle}: policy {args.policy}, joined run {args.run_id} at {args.connect}",
               file=sys.stderr, flush=True)

@@ -83,6 +83,13 @@ class Bus:
         except Exception:  # the session may be closing
             pass
 
+    def prepare(self, *keys: str) -> None:
+        """Declare publishers ahead of the first message (a first put must not race its declaration)."""
+        for key in keys:
+            if key not in self._pubs:
+                self._pubs[key] = self.session.declare_publisher(
+                    key, congestion_control=zenoh.CongestionControl.BLOCK)
+
     def _put(self, key: str, payload: bytes) -> None:
         pub = self._pubs.get(key)
         if pub is None:

@@ -106,6 +106,7 @@ def main(argv=None) -> int:
         bus.watch_stream_ends()
         bus.subscribe(bus.key("agent", "*", "proposal"), P.Proposal, box.put)
         bus.subscribe(bus.key("world", "state"), P.WorldState, lambda m, k: states.put(m))
+        bus.prepare(bus.key("coord", "command"), bus.key("events"))
         bus.declare_alive()
         while not stop:
             try:

@@ -92,6 +92,8 @@ def main(argv=None) -> int:
         bus.watch_alive(on_alive)
         bus.watch_stream_ends()
         bus.subscribe(bus.key("coord", "command"), P.Command, box.put)
+        bus.prepare(bus.key("world", "state"), bus.key("events"), bus.key("world", "summary"),
+                    *[bus.key("world", "obs", v) for v in range(n)])
         bus.declare_alive()
         t0 = time.perf_counter()
         while not stop:
