@@ -119,6 +119,23 @@ def make_model_policy(algo: str, model, env=None) -> ModelPolicy:
     return ModelPolicy(algo, model)
 
 
+def play_episodes(env, policy: ModelPolicy, seeds) -> list[dict]:
+    """Run ``policy`` in ``env`` once per seed; the episode metrics of each, with ``reward``."""
+    out = []
+    for seed in seeds:
+        env.reset(seed=seed)
+        policy.reset()
+        total, done = 0.0, False
+        while not done:
+            _, r, term, trunc, info = env.step(policy.act(env))
+            total += r
+            done = term or trunc
+        m = dict(info["episode_metrics"])
+        m["reward"] = total
+        out.append(m)
+    return out
+
+
 AGENT_POLICIES = {"cruise": CruisePolicy, "rule": RuleBasedPolicy, "random": RandomPolicy}
 
 

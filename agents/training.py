@@ -160,22 +160,13 @@ def model_class(algo: str):
 
 def evaluate_policy_fn(algo: str, scenario: str, density, cfg: TrainConfig, n_cavs=None):
     """A function model -> {mean_reward, std_reward, collision_rate} over ``cfg.eval_episodes``."""
-    from agents.policies import make_model_policy
+    from agents.policies import make_model_policy, play_episodes
 
     def evaluate(model) -> dict:
         env = make_env(scenario, density, 0, cfg, n_cavs)
-        pol = make_model_policy(algo, model, env)
-        rewards, coll = [], []
-        for ep in range(cfg.eval_episodes):
-            obs, _ = env.reset(seed=100_000 + ep)
-            pol.reset()
-            total, done = 0.0, False
-            while not done:
-                obs, r, term, trunc, info = env.step(pol.act(env))
-                total += r
-                done = term or trunc
-            rewards.append(total)
-            coll.append(info["episode_metrics"]["collision"])
+        eps = play_episodes(env, make_model_policy(algo, model, env), range(100_000, 100_000 + cfg.eval_episodes))
+        rewards = [e["reward"] for e in eps]
+        coll = [e["collision"] for e in eps]
         return {"mean_reward": round(float(np.mean(rewards)), 4), "std_reward": round(float(np.std(rewards)), 4),
                 "collision_rate": round(float(np.mean(coll)), 4)}
 

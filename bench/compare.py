@@ -10,7 +10,7 @@ from __future__ import annotations
 import numpy as np
 
 from agents.checkpoints import load_model, shipped
-from agents.policies import make_model_policy
+from agents.policies import make_model_policy, play_episodes
 from bench.inprocess import run_inprocess
 from world.env import PlatoonEnv
 
@@ -31,20 +31,7 @@ def eval_baseline(algo: str, scenario: str, episodes: int, seed: int, duration: 
         return None
     env = PlatoonEnv(scenario=scenario, overrides={"duration": duration})
     model = load_model(path, algo, env=env)
-    pol = make_model_policy(algo, model)
-    eps = []
-    for ep in range(episodes):
-        env.reset(seed=seed + ep)
-        pol.reset()
-        total, done = 0.0, False
-        while not done:
-            _, r, term, trunc, info = env.step(pol.act(env))
-            total += r
-            done = term or trunc
-        m = info["episode_metrics"]
-        m["reward"] = total
-        eps.append(m)
-    return _agg(eps)
+    return _agg(play_episodes(env, make_model_policy(algo, model), range(seed, seed + episodes)))
 
 
 def eval_tricod(scenario: str, episodes: int, seed: int, duration: float) -> dict | None:
