@@ -106,7 +106,7 @@ def perf_twin(vehicles=(20, 40, 60), horizons=(15, 30), reps: int = 20, baseline
     import copy
 
     from bench.perf_world import scene_env
-    from world.actions import CRUISE, TO_HIGHWAY_INDEX, all_joint_actions
+    from world.actions import CRUISE, HIGHWAY_ACTION, all_joint_actions
     from world.projection import project_exhaustive, project_priority
     from world.stock import stock_env_like
     from world.twin import TwinScene
@@ -130,15 +130,17 @@ def perf_twin(vehicles=(20, 40, 60), horizons=(15, 30), reps: int = 20, baseline
                 for _ in range(reps):
                     res = fn()
                 ms = (time.perf_counter() - t) / reps * 1e3
-                # baseline: deepcopy the stock env and step it hz steps per candidate
+                # baseline: deepcopy the stock road and step it hz steps per candidate (no observations)
                 n_cand = res.candidates
                 t = time.perf_counter()
                 for c in range(baseline_candidates):
-                    e = copy.deepcopy(stock)
+                    road = copy.deepcopy(stock.road)
                     acts = table[c * 7 % len(table)]
-                    e.step(tuple(TO_HIGHWAY_INDEX[a] for a in acts))
-                    for _ in range(hz - 1):
-                        e.step(tuple(TO_HIGHWAY_INDEX[CRUISE] for _ in acts))
+                    for v, a in zip(road.vehicles[:3], acts):
+                        v.act(HIGHWAY_ACTION[a])
+                    for _ in range(hz):
+                        road.act()
+                        road.step(1 / 15)
                 per_cand = (time.perf_counter() - t) / baseline_candidates * 1e3
                 base = per_cand * n_cand
                 rows.append({"vehicles": len(env.road.vehicles) + len(env.road.objects), "horizon": hz,
@@ -170,7 +172,8 @@ def perf_twin_scaling(ns=(3, 4, 6, 8, 10), reps: int = 10) -> list[dict]:
 
 
 def format_twin(rows, scaling) -> str:
-    lines = ["twin-world projection (ours) vs deepcopy-and-step stock highway-env look-ahead, same scene, same run",
+    lines = ["twin-world projection (ours) vs deepcopy-and-step of the stock highway-env road per candidate "
+             "(measured on 3 candidates, times the count), same scene, same run",
              f"{'vehicles':>8} {'T_n':>4} {'mode':>10} {'cands':>6} {'ours ms':>9} {'baseline ms':>12} {'ratio':>8}"]
     for r in rows:
         lines.append(f"{r['vehicles']:>8} {r['horizon']:>4} {r['mode']:>10} {r['candidates']:>6} {r['ms']:>9.2f} "
