@@ -182,17 +182,19 @@ def test_coordinator_sigstop_then_sigcont(endpoint):
             if msg.step == 30 and "stopped" not in state:
                 state["stopped"] = True
                 os.kill(pid, signal.SIGSTOP)
-                threading.Timer(4.0, lambda: (os.kill(pid, signal.SIGCONT), state.update(cont=True))).start()
+            if msg.step == 80 and "cont" not in state:  # the world went on without it meanwhile
+                state["cont"] = True
+                os.kill(pid, signal.SIGCONT)
         state["bus"] = _watch(endpoint, run_id, on_state)
 
     try:
-        s = run(RunOptions(scenario="traffic_accident", variant="block_left_two", policy="rule", max_steps=200,
+        s = run(RunOptions(scenario="traffic_accident", variant="block_left_two", policy="rule", max_steps=300,
                            endpoint=endpoint), on_started=hook)
     finally:
         state["bus"].close()
-    assert state.get("cont") and s["steps"] == 200 and s["collision_rate"] == 0.0
-    assert s["fallback_steps"] > 0  # the world drove while the coordinator was frozen ...
-    assert s["fallback_steps"] < 150  # ... and the coordinator took over again after SIGCONT
+    assert state.get("cont") and s["steps"] == 300 and s["collision_rate"] == 0.0
+    assert s["fallback_steps"] >= 40  # the world drove while the coordinator was frozen ...
+    assert s["fallback_steps"] < 200  # ... and the coordinator took over again after SIGCONT
 
 
 def test_campaign_case_reports_criteria(endpoint):
