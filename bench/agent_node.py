@@ -100,7 +100,8 @@ def main(argv=None) -> int:
     finally:
         write_stats(args.stats, {**counters, "rejected": dict(bus.rejected),
                                  "faults_injected": bus.faults.injected() if bus.faults else {},
-                                 "faults_detected": bus.tracker.detected()})
+                                 "faults_detected": bus.tracker.detected(),
+                                 "faults_delayed": bus.faults.delayed() if bus.faults else 0})
         bus.close()
         if rr is not None:
             rr.close()

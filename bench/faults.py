@@ -127,7 +127,11 @@ class FaultInjector:
             send_for_key(key, self._held.pop(key))
 
     def injected(self) -> dict:
-        return dict(self.counts)
+        """Counts per kind that receivers can detect (a delay is reported apart: ``delayed``)."""
+        return {k: v for k, v in self.counts.items() if k != "delay" and v}
+
+    def delayed(self) -> int:
+        return int(self.counts.get("delay", 0))
 
 
 class SequenceTracker:

@@ -49,12 +49,15 @@ def test_bad_fault_plans(tmp_path):
         load_faults(p)
 
 
-@pytest.mark.parametrize("plan", ["configs/faults/drop_obs_10.yaml", "configs/faults/mixed.yaml"])
+@pytest.mark.parametrize("plan", ["configs/faults/drop_obs_10.yaml", "configs/faults/mixed.yaml",
+                                  "configs/faults/delay_proposals.yaml"])
 def test_injected_faults_are_detected_exactly(endpoint, plan):
     s = run(RunOptions(scenario="human_interference", policy="rule", max_steps=80, faults=plan, endpoint=endpoint))
     assert s["steps"] == 80
     assert s["faults_injected"] and s["faults_injected"] == s["faults_detected"]
     assert s["collision_rate"] == 0.0
+    if "delay" in plan:
+        assert s["faults_delayed"] > 0 and s["latency_p50_ms"] > 20.0  # every proposal came 20 ms late
 
 
 def _watch(endpoint, run_id, on_state):
