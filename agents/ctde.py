@@ -197,10 +197,16 @@ class PlatoonAgentsVecEnv(VecEnv):
         return [indices] if isinstance(indices, int) else indices
 
 
-def make_vec_env(scenario, density, seed, cfg, n_cavs=None) -> PlatoonAgentsVecEnv:
+def make_vec_env(scenario, density, seed, cfg, n_cavs=None):
+    """In-process with one platoon env; with ``n_envs > 1`` each platoon env in its own worker process."""
+    if cfg.n_envs > 1:
+        from agents.ctde_vec import SubprocPlatoonVecEnv
+
+        return SubprocPlatoonVecEnv(scenario, density, n_cavs, cfg.duration, cfg.n_envs, seed=seed,
+                                    use_mask=cfg.mask, horizon=cfg.mask_horizon)
     from agents.training import make_env
 
-    envs = [make_env(scenario, density, seed, cfg, n_cavs) for _ in range(cfg.n_envs)]
+    envs = [make_env(scenario, density, seed, cfg, n_cavs)]
     return PlatoonAgentsVecEnv(envs, seed=seed, use_mask=cfg.mask, horizon=cfg.mask_horizon)
 
 

@@ -208,4 +208,5 @@ def train(algo: str, scenario: str, seed: int, steps: int | None, out: Path | No
         model.learn(total_timesteps=remaining * k, callback=cb, reset_num_timesteps=False)
     model.save(out / "checkpoint.zip")
     model.save(out / "final.zip")
+    model.get_env().close()
     return out

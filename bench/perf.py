@@ -185,21 +185,22 @@ def format_twin(rows, scaling) -> str:
 
 
 # --------------------------------------------------------------- perf train
-def perf_train(steps: int = 2048) -> dict:
+def perf_train(steps: int = 2048, n_envs: int | None = None) -> dict:
     from agents.ctde import make_tricod_model, make_vec_env
     from agents.train_config import load_train_config
     import torch
 
     torch.set_num_threads(1)
-    cfg = load_train_config()
+    cfg = load_train_config(n_envs=n_envs)
     vec = make_vec_env("traffic_accident", None, 0, cfg)
     model = make_tricod_model(vec, cfg, 0)
     model.learn(cfg.n_steps * vec.num_envs)  # warm-up (numba compile, first update)
     t = time.perf_counter()
     model.learn(steps * vec.n_cavs, reset_num_timesteps=False)
     sec = time.perf_counter() - t
+    vec.close()
     return {"algo": "tricod", "steps": steps, "seconds": round(sec, 2), "steps_per_s": round(steps / sec, 1),
-            "minutes_per_1e5": round(1e5 / (steps / sec) / 60, 1)}
+            "minutes_per_1e5": round(1e5 / (steps / sec) / 60, 1), "n_envs": cfg.n_envs}
 
 
 def main(args) -> int:

@@ -10,7 +10,7 @@ gamma: 0.8              # discount factor
 gae_lambda: 0.95
 target_kl: 0.01
 net_arch: [128, 128]
-n_envs: 1
+n_envs: 2               # platoon environments, each in its own worker process (256 steps each per update)
 eval_every: 10000
 eval_episodes: 3
 checkpoint_every: 10000

@@ -9,7 +9,8 @@ from agents.training import train
 from world.env import PlatoonEnv
 from world.typed_config import ConfigError
 
-TINY = dict(n_steps=32, batch_size=32, eval_every=100, checkpoint_every=100, eval_episodes=1, duration=3.0)
+TINY = dict(n_steps=32, batch_size=32, eval_every=100, checkpoint_every=100, eval_episodes=1, duration=3.0,
+            n_envs=1)
 
 
 @pytest.mark.parametrize("algo", ["tricod", "dqn", "a2c", "ppo", "rppo"])
@@ -75,3 +76,16 @@ def test_bad_checkpoints_fail_clearly(tmp_path):
         load_model(out / "final.zip", "ppo", env=env4)
     with pytest.raises(ConfigError, match="not a TriCoD policy"):
         ActorPolicy(load_model(out / "final.zip", "ppo"), out / "final.zip")
+
+
+def test_tricod_with_platoon_envs_in_worker_processes(tmp_path):
+    cfg = load_train_config(**{**TINY, "n_envs": 2})
+    vec = make_vec_env("human_interference", None, 0, cfg)
+    try:
+        obs = vec.reset()
+        assert obs.shape == (6, vec.observation_space.shape[0])  # 2 platoons x 3 CAVs
+        assert np.all(obs[:, -5:].sum(axis=1) >= 1)  # every CAV has an allowed action
+    finally:
+        vec.close()
+    out = train("tricod", "human_interference", 0, 100, tmp_path / "sub", cfg)
+    assert load_model(out / "final.zip", "tricod").num_timesteps // 3 >= 100

@@ -1,0 +1,134 @@
+"""The CTDE vector env with each platoon environment in its own worker process.
+
+Same observations, rewards and episode handling as ``PlatoonAgentsVecEnv`` (the workers
+build the per-CAV vectors, twin-world mask included), but P platoons step in parallel on
+P cores.  Workers are started with the ``spawn`` method (nothing is forked).
+"""
+
+from __future__ import annotations
+
+import multiprocessing as mp
+
+import numpy as np
+from gymnasium import spaces
+from stable_baselines3.common.vec_env import VecEnv
+
+from world.actions import N_ACTIONS
+
+
+def _worker(conn, scenario, density, n_cavs, duration, seed_base, use_mask, horizon):
+    import torch
+
+    torch.set_num_threads(1)
+    from agents.ctde import agent_vectors, env_mask
+    from world.env import PlatoonEnv
+
+    env = PlatoonEnv(scenario=scenario, density=density, n_cavs=n_cavs, overrides={"duration": duration})
+    episode = 0
+
+    def vectors():
+        return agent_vectors(env.observation(), env_mask(env, use_mask, horizon))
+
+    def reset():
+        nonlocal episode
+        env.reset(seed=seed_base + episode)
+        episode += 1
+
+    try:
+        while True:
+            cmd, arg = conn.recv()
+            if cmd == "spec":
+                conn.send((env.n_cavs, int(np.prod(env.observation_space.shape[1:]))))
+            elif cmd == "reset":
+                reset()
+                conn.send(vectors())
+            elif cmd == "step":
+                _, r, term, trunc, info = env.step(arg)
+                final, metrics = None, None
+                if term or trunc:
+                    final, metrics = vectors(), info.get("episode_metrics", {})
+                    reset()
+                conn.send((vectors(), float(r), bool(term), bool(trunc), final, metrics))
+            elif cmd == "close":
+                break
+    finally:
+        conn.close()
+
+
+class SubprocPlatoonVecEnv(VecEnv):
+    def __init__(self, scenario, density, n_cavs, duration, n_envs: int, seed: int = 0, use_mask: bool = True,
+                 horizon: int = 15):
+        ctx = mp.get_context("spawn")
+        self.conns, self.procs = [], []
+        for p in range(n_envs):
+            a, b = ctx.Pipe()
+            proc = ctx.Process(target=_worker, args=(b, scenario, density, n_cavs, duration,
+                                                     seed * 100_003 + p * 1_000_000, use_mask, horizon), daemon=True)
+            proc.start()
+            b.close()
+            self.conns.append(a)
+            self.procs.append(proc)
+        self.conns[0].send(("spec", None))
+        self.n_cavs, k_obs = self.conns[0].recv()
+        self.local_dim, self.global_dim = k_obs, k_obs * self.n_cavs
+        dim = self.local_dim + self.global_dim + N_ACTIONS
+        super().__init__(n_envs * self.n_cavs, spaces.Box(-1.0, 1.0, shape=(dim,), dtype=np.float32),
+                         spaces.Discrete(N_ACTIONS))
+        self._actions = None
+
+    def reset(self):
+        for c in self.conns:
+            c.send(("reset", None))
+        return np.concatenate([c.recv() for c in self.conns]).astype(np.float32)
+
+    def step_async(self, actions):
+        a = np.asarray(actions).reshape(-1)
+        n = self.n_cavs
+        for p, c in enumerate(self.conns):
+            c.send(("step", a[p * n:(p + 1) * n]))
+
+    def step_wait(self):
+        n = self.n_cavs
+        obs = np.zeros((self.num_envs, self.observation_space.shape[0]), np.float32)
+        rews = np.zeros(self.num_envs, np.float32)
+        dones = np.zeros(self.num_envs, bool)
+        infos = [{} for _ in range(self.num_envs)]
+        for p, c in enumerate(self.conns):
+            vec, r, term, trunc, final, metrics = c.recv()
+            sl = slice(p * n, (p + 1) * n)
+            obs[sl], rews[sl] = vec, r
+            if final is not None:
+                dones[sl] = True
+                for k in range(n):
+                    infos[p * n + k] = {"terminal_observation": final[k], "TimeLimit.truncated": trunc and not term,
+                                        "episode_metrics": metrics}
+        return obs, rews, dones, infos
+
+    def close(self):
+        for c in self.conns:
+            try:
+                c.send(("close", None))
+            except (BrokenPipeError, OSError):
+                pass
+        for p in self.procs:
+            p.join(5)
+
+    def get_attr(self, attr_name, indices=None):
+        return [None for _ in self._idx(indices)]
+
+    def set_attr(self, attr_name, value, indices=None):
+        pass
+
+    def env_method(self, method_name, *args, indices=None, **kwargs):
+        return [None for _ in self._idx(indices)]
+
+    def env_is_wrapped(self, wrapper_class, indices=None):
+        return [False for _ in self._idx(indices)]
+
+    def seed(self, seed=None):
+        return [seed] * self.num_envs
+
+    def _idx(self, indices):
+        if indices is None:
+            return range(self.num_envs)
+        return [indices] if isinstance(indices, int) else indices
