@@ -46,7 +46,7 @@ def _wrap(x):
     return x
 
 
-@njit(cache=True, error_model="numpy", fastmath=True)
+@njit(cache=True, inline="always", error_model="numpy", fastmath=True)
 def _neighbours(i, lane, x, y, onlane_w, n):
     """Front and rear entity of i in ``lane`` (membership by |y - y_lane| <= w/2 + 1)."""
     yl = lane * onlane_w[0]
@@ -64,7 +64,7 @@ def _neighbours(i, lane, x, y, onlane_w, n):
     return front, rear
 
 
-@njit(cache=True, error_model="numpy", fastmath=True)
+@njit(cache=True, inline="always", error_model="numpy", fastmath=True)
 def _idm(s, e, f, x, ch, sh, v, kind, v0, a_i, b_i, t_i, s0_i, d_i, limit):
     """highway-env IDMVehicle.acceleration of ego e (front f) with the parameters of vehicle s."""
     if e < 0 or kind[e] == KIND_STATIC:
@@ -80,7 +80,7 @@ def _idm(s, e, f, x, ch, sh, v, kind, v0, a_i, b_i, t_i, s0_i, d_i, limit):
     return acc
 
 
-@njit(cache=True, error_model="numpy", fastmath=True)
+@njit(cache=True, inline="always", error_model="numpy", fastmath=True)
 def _steer(y, h, v, length, tlane, lane_w):
     """highway-env's lateral controller; returns the slip angle beta and sin(beta) it produces.
 
@@ -99,7 +99,7 @@ def _steer(y, h, v, length, tlane, lane_w):
     return slip, arg
 
 
-@njit(cache=True, error_model="numpy", fastmath=True)
+@njit(cache=True, inline="always", error_model="numpy", fastmath=True)
 def _collide(i, j, x, y, h, length, width):
     if abs(x[i] - x[j]) > (length[i] + length[j]) / 2 + 0.5 or abs(y[i] - y[j]) > (length[i] + length[j]) / 2:
         return False
