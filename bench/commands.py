@@ -99,7 +99,23 @@ def _campaign(args) -> int:
     return campaign.main(args)
 
 
+def _eval(args) -> int:
+    from bench import evaluate
+
+    return evaluate.main(args)
+
+
 def add_commands(sub) -> None:
+    ev = sub.add_parser("eval", help="the paper's performance table for tricod, a DRL baseline, suplc, siplc")
+    ev.add_argument("--scenarios", default="all")
+    ev.add_argument("--policies", default="tricod,ppo,suplc,siplc")
+    ev.add_argument("--episodes", type=int, default=100)
+    ev.add_argument("--seed", type=int, default=0)
+    ev.add_argument("--workers", type=int, default=None)
+    ev.add_argument("--out", default=None, help="write eval.md, eval.csv, eval.json here")
+    ev.add_argument("--cross-density", action="store_true")
+    ev.set_defaults(func=_eval)
+
     fa = sub.add_parser("faults", help="fault campaigns")
     fsub = fa.add_subparsers(dest="faults_cmd", required=True)
     ca = fsub.add_parser("campaign", help="grid of network and process faults -> JSON + markdown report")
