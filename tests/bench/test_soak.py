@@ -1,0 +1,27 @@
+"""Long runs, skipped by default (`pytest -m slow`)."""
+
+import pytest
+
+from bench.launcher import RunOptions, run
+
+
+@pytest.mark.slow
+@pytest.mark.parametrize("scenario", ["human_interference", "traffic_accident", "flow_oscillation"])
+def test_soak_five_full_episodes_with_faults(endpoint, scenario):
+    s = run(RunOptions(scenario=scenario, policy="tricod", episodes=5, endpoint=endpoint,
+                       faults="configs/faults/mixed.yaml"))
+    assert s["episodes"] == 5
+    assert s["faults_injected"] == s["faults_detected"]
+    assert s["rejected_messages"] == s["faults_detected"].get("corrupt", 0)
+
+
+@pytest.mark.slow
+def test_full_tricod_training_improves_on_the_untrained_policy(tmp_path):
+    from agents.train_config import load_train_config
+    from agents.training import train
+
+    out = train("tricod", "traffic_accident", 5, 100_000, tmp_path / "t", load_train_config())
+    import pandas as pd
+
+    ev = pd.read_csv(out / "eval.csv")
+    assert ev["mean_reward"].iloc[-3:].mean() > ev["mean_reward"].iloc[0]
