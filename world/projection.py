@@ -95,7 +95,7 @@ def project_priority(scene: TwinScene, probs: np.ndarray, steps: int = 15, min_m
     res.margins = margins
     if record:
         m, c, traj, rows = scene.predict(joint[None, :], steps, record=True)
-        res.trajectories, res.rows = traj[0], rows
+        res.trajectories, res.rows = traj[0, :, :, :2], rows
     return res
 
 

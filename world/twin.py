@@ -153,49 +153,58 @@ class TwinScene:
                 out.append(beyond[np.argmin(x[beyond])])
         return np.array(sorted(set(out)), dtype=np.int64)
 
-    def candidate_targets(self, actions: np.ndarray) -> tuple[np.ndarray, np.ndarray]:
-        """Target lanes and speeds (B, M) of every row when the CAVs take ``actions`` (B, N)."""
+    def candidate_targets(self, actions: np.ndarray, rows: np.ndarray | None = None) -> tuple[np.ndarray, np.ndarray]:
+        """Target lanes and speeds (B, M) of every row (or of ``rows``) when the CAVs take ``actions`` (B, N)."""
         actions = np.asarray(actions, dtype=np.int64)
+        rows = np.arange(self.size) if rows is None else rows
         nb = actions.shape[0]
-        tl = np.tile(self["target_lane"], (nb, 1))
-        tv = np.tile(self["target_speed"], (nb, 1))
+        tl = np.tile(self["target_lane"][rows], (nb, 1))
+        tv = np.tile(self["target_speed"][rows], (nb, 1))
+        col = np.full(self.size, -1)
+        col[rows] = np.arange(len(rows))
         v = self["speed"]
         for k, r in enumerate(self.cav_rows()):
-            if r < 0 or self["kind"][r] != KIND_CAV:
+            if r < 0 or self["kind"][r] != KIND_CAV or col[r] < 0:
                 continue
-            act = actions[:, k]
-            tl[act == LEFT, r] = max(self["target_lane"][r] - 1, 0)
-            tl[act == RIGHT, r] = min(self["target_lane"][r] + 1, self.n_lanes - 1)
+            act, c, lane = actions[:, k], col[r], self["target_lane"][r]
+            tl[act == LEFT, c] = max(lane - 1, 0)
+            tl[act == RIGHT, c] = min(lane + 1, self.n_lanes - 1)
             idx = int(np.clip(np.round(v[r] / CAV_SPEEDS[-1] * (len(CAV_SPEEDS) - 1)), 0, len(CAV_SPEEDS) - 1))
-            tv[act == ACCELERATE, r] = CAV_SPEEDS[min(idx + 1, len(CAV_SPEEDS) - 1)]
-            tv[act == DECELERATE, r] = CAV_SPEEDS[max(idx - 1, 0)]
+            tv[act == ACCELERATE, c] = CAV_SPEEDS[min(idx + 1, len(CAV_SPEEDS) - 1)]
+            tv[act == DECELERATE, c] = CAV_SPEEDS[max(idx - 1, 0)]
         return tl, tv
+
+    def _prepared(self, steps: int):
+        """The simulated rows (window + ghosts) and the kernel's per-entity arguments, once per horizon.
+        A scene is a snapshot: its arrays are not changed after the first prediction."""
+        cache = self.__dict__.setdefault("_prep", {})
+        if steps not in cache:
+            core = self.window(steps * self.dt)
+            ghost = self.ghosts(core)
+            rows = np.concatenate([core, ghost]).astype(np.int64)
+            sub = {k: np.ascontiguousarray(v[rows]) for k, v in self.arrays.items()}
+            movable = (np.arange(len(rows)) >= len(core)) & (sub["kind"] == KIND_HDV)
+            sub["kind"] = np.where(movable, KIND_GHOST, sub["kind"])
+            cav_rows = np.full(self.n_cavs, -1, dtype=np.int64)
+            for r_new, ci in enumerate(sub["cav_index"]):
+                if ci >= 0:
+                    cav_rows[ci] = r_new
+            args = tuple(sub[k] for k in ("x", "y", "heading", "speed", "lane", "target_lane", "kind", "crashed",
+                                          "length", "width", "a", "b", "t_wanted", "s0", "delta", "politeness",
+                                          "lc_gain", "lc_max_brake", "acc_max", "target_speed", "timer",
+                                          "lc_enabled", "brake_decel", "accel0"))
+            cache[steps] = rows, args, cav_rows
+        return cache[steps]
 
     def predict(self, actions: np.ndarray, steps: int = 15, record: bool = False):
         """Simulate candidates ``actions`` (B, N) for ``steps`` steps.
 
-        Returns (margin (B, N) [m], collided (B, N), positions (B, steps, M', 2) or None, rows (M',)).
+        Returns (margin (B, N) [m], collided (B, N), x/y/speed (B, steps, M', 3) or None, rows (M',)).
         """
-        core = self.window(steps * self.dt)
-        ghost = self.ghosts(core)
-        rows = np.concatenate([core, ghost]).astype(np.int64)
-        sub = {k: v[rows] for k, v in self.arrays.items()}
-        is_ghost = np.zeros(len(rows), bool)
-        is_ghost[len(core):] = True
-        movable = is_ghost & (sub["kind"] == KIND_HDV)
-        sub["kind"] = np.where(movable, KIND_GHOST, sub["kind"])
-        tl, tv = self.candidate_targets(actions)
-        tl, tv = tl[:, rows], tv[:, rows]
-        cav_rows = np.full(self.n_cavs, -1, dtype=np.int64)
-        for r_new, ci in enumerate(sub["cav_index"]):
-            if ci >= 0:
-                cav_rows[ci] = r_new
-        margin, collided, traj = simulate(
-            sub["x"], sub["y"], sub["heading"], sub["speed"], sub["lane"], sub["target_lane"], sub["kind"],
-            sub["crashed"], sub["length"], sub["width"], sub["a"], sub["b"], sub["t_wanted"], sub["s0"],
-            sub["delta"], sub["politeness"], sub["lc_gain"], sub["lc_max_brake"], sub["acc_max"],
-            sub["target_speed"], sub["timer"], sub["lc_enabled"], sub["brake_decel"], sub["accel0"], tl, tv, cav_rows,
-            self.n_lanes, self.lane_width, self.speed_limit, self.dt, steps, record)
+        rows, args, cav_rows = self._prepared(steps)
+        tl, tv = self.candidate_targets(actions, rows)
+        margin, collided, traj = simulate(*args, tl, tv, cav_rows, self.n_lanes, self.lane_width, self.speed_limit,
+                                          self.dt, steps, record)
         return margin, collided, (traj if record else None), rows
 
 

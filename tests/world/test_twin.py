@@ -101,6 +101,7 @@ def test_safety_mask_blocks_unsafe_actions_only():
 
 
 def test_fidelity_against_highway_env():
+    """The twin's 15-step prediction against highway-env stepping the same scene: position and speed error."""
     errs_p, errs_v = [], []
     for sc_name, seed in (("human_interference", 0), ("flow_oscillation", 1), ("traffic_accident", 2)):
         env = PlatoonEnv(scenario=sc_name, density="medium")
@@ -113,7 +114,30 @@ def test_fidelity_against_highway_env():
         for k in range(15):
             ref.step([CRUISE] * 3)
             ents = ref.road.vehicles + ref.road.objects
-            errs_p.append([np.linalg.norm(ents[r].position - traj[0, k, r_i]) for r_i, r in enumerate(rows)])
-            errs_v.append([0.0])
-    e = np.concatenate([np.ravel(x) for x in errs_p])
+            errs_p += [np.linalg.norm(ents[r].position - traj[0, k, r_i, :2]) for r_i, r in enumerate(rows)]
+            errs_v += [abs(ents[r].speed - traj[0, k, r_i, 2]) for r_i, r in enumerate(rows)]
+    e, ev = np.array(errs_p), np.array(errs_v)
+    print(f"position error median {np.median(e):.4f} m p90 {np.percentile(e, 90):.4f} m; "
+          f"speed error median {np.median(ev):.4f} m/s p90 {np.percentile(ev, 90):.4f} m/s over {len(e)} samples")
     assert np.median(e) < 0.05 and np.percentile(e, 90) < 0.5, (np.median(e), np.percentile(e, 90))
+    assert np.median(ev) < 0.05 and np.percentile(ev, 90) < 0.5, (np.median(ev), np.percentile(ev, 90))
+
+
+def test_steering_saturation_matches_highway_env():
+    """A slow CAV told to change lanes steers at full lock: the twin must saturate where highway-env does."""
+    env, sc = empty_scene()
+    keep = sc["cav_index"] == 0  # the leader alone on the road
+    sc = TwinScene({k: v[keep].copy() for k, v in sc.arrays.items()}, 3)
+    sc.arrays["speed"][0] = 11.0  # sin(slip) = 0.74 at the first step: beyond pi/3 of steering, below the old 0.85 cut
+    veh = env.cavs[0]
+    veh.speed = 11.0
+    _, _, traj, _ = sc.predict(np.array([[LEFT]]), 10, record=True)
+    veh.act("LANE_LEFT")
+    ys, steer = [], []
+    for _ in range(10):
+        veh.act()
+        steer.append(abs(veh.action["steering"]))
+        veh.step(1 / 15)
+        ys.append(veh.position[1])
+    assert max(steer) >= np.pi / 3 - 1e-9  # the case saturates in highway-env
+    assert np.allclose(traj[0, :, 0, 1], ys, atol=1e-6), traj[0, :, 0, 1] - np.array(ys)
