@@ -32,6 +32,10 @@ def build_parser() -> argparse.ArgumentParser:
     pp.add_argument("--hdvs", default="20,40,60", help="perf world: HDV counts")
     pp.add_argument("--steps", type=int, default=300, help="perf world: steps per measurement")
     pp.add_argument("--ticks", type=int, default=1000, help="perf loop: ticks")
+    pp.add_argument("--vehicles", default="20,40,60", help="perf twin: scene sizes (vehicles + obstacles)")
+    pp.add_argument("--horizons", default="15,30", help="perf twin: look-ahead steps T_n")
+    pp.add_argument("--reps", type=int, default=20, help="perf twin: projections timed per row")
+    pp.add_argument("--no-scaling", action="store_true", help="perf twin: skip the N = 3..10 scaling rows")
     pp.add_argument("--train-steps", type=int, default=2048, help="perf train: environment steps")
     pp.set_defaults(func=_perf)
 

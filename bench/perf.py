@@ -178,7 +178,8 @@ def format_twin(rows, scaling) -> str:
     for r in rows:
         lines.append(f"{r['vehicles']:>8} {r['horizon']:>4} {r['mode']:>10} {r['candidates']:>6} {r['ms']:>9.2f} "
                      f"{r['baseline_ms']:>12.1f} {r['ratio']:>7.0f}x")
-    lines.append("priority mode scaling with N CAVs (40 vehicles, T_n = 15):")
+    if scaling:
+        lines.append("priority mode scaling with N CAVs (40 vehicles, T_n = 15):")
     for s in scaling:
         lines.append(f"  N={s['n_cavs']:>2}: {s['ms']:.2f} ms, {s['candidates']} candidates (5^N = {s['joint_space']})")
     return "\n".join(lines)
@@ -203,13 +204,23 @@ def perf_train(steps: int = 2048, n_envs: int | None = None) -> dict:
             "minutes_per_1e5": round(1e5 / (steps / sec) / 60, 1), "n_envs": cfg.n_envs}
 
 
+def _ints(text: str, option: str) -> list[int]:
+    try:
+        vals = [int(v) for v in text.split(",") if v.strip()]
+    except ValueError:
+        raise SystemExit(f"bench perf: {option} takes comma-separated integers, got {text!r}")
+    if not vals or min(vals) <= 0:
+        raise SystemExit(f"bench perf: {option} needs positive integers, got {text!r}")
+    return vals
+
+
 def main(args) -> int:
     if args.what == "loop":
         r = perf_loop(args.ticks)
         print(json.dumps(r) if args.json else format_loop(r))
     elif args.what == "twin":
-        rows = perf_twin()
-        scaling = perf_twin_scaling()
+        rows = perf_twin(_ints(args.vehicles, "--vehicles"), _ints(args.horizons, "--horizons"), reps=args.reps)
+        scaling = [] if args.no_scaling else perf_twin_scaling()
         print(json.dumps(rows) if args.json else format_twin(rows, scaling))
     elif args.what == "train":
         r = perf_train(args.train_steps)

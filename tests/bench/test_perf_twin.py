@@ -1,0 +1,26 @@
+"""``bench perf twin --json``: the rows the issue asks for, ours against the highway-env look-ahead."""
+
+import json
+import subprocess
+import sys
+
+
+def bench(*args):
+    return subprocess.run([sys.executable, "-m", "bench.cli", *args], capture_output=True, text=True, timeout=600)
+
+
+def test_perf_twin_json_rows():
+    out = bench("perf", "twin", "--json", "--vehicles", "20", "--horizons", "15", "--reps", "2", "--no-scaling")
+    assert out.returncode == 0, out.stderr
+    rows = json.loads(out.stdout)
+    assert [(r["vehicles"], r["horizon"], r["mode"]) for r in rows] == [(20, 15, "priority"), (20, 15, "exhaustive")]
+    for r in rows:
+        assert {"vehicles", "horizon", "mode", "ms", "baseline_ms", "ratio"} <= set(r)
+        assert r["ms"] > 0 and r["baseline_ms"] > 0
+        assert abs(r["ratio"] - r["baseline_ms"] / r["ms"]) <= 0.01 * r["ratio"] + 0.1
+    assert rows[1]["candidates"] == 125 and rows[0]["candidates"] == 15  # 3 CAVs: 5 per CAV vs 5^3
+
+
+def test_perf_twin_rejects_bad_lists():
+    out = bench("perf", "twin", "--vehicles", "20,forty")
+    assert out.returncode != 0 and "--vehicles" in out.stderr and "forty" in out.stderr
