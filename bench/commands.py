@@ -107,13 +107,19 @@ def _eval(args) -> int:
 
 def add_commands(sub) -> None:
     ev = sub.add_parser("eval", help="the paper's performance table for tricod, a DRL baseline, suplc, siplc")
-    ev.add_argument("--scenarios", default="all")
-    ev.add_argument("--policies", default="tricod,ppo,suplc,siplc")
+    ev.add_argument("--scenarios", default=None,
+                    help="comma-separated or all (the default; with --cross-density: traffic_accident)")
+    ev.add_argument("--policies", default=None,
+                    help="default tricod,ppo,suplc,siplc (with --cross-density: tricod,ppo)")
     ev.add_argument("--episodes", type=int, default=100)
     ev.add_argument("--seed", type=int, default=0)
     ev.add_argument("--workers", type=int, default=None)
     ev.add_argument("--out", default=None, help="write eval.md, eval.csv, eval.json here")
-    ev.add_argument("--cross-density", action="store_true")
+    ev.add_argument("--seeds", default=None, help="A-B or a comma-separated list (instead of --episodes/--seed)")
+    ev.add_argument("--distributed", type=int, default=0, metavar="K",
+                    help="also run TriCoD's first K seeds through bench run; exit 1 unless equal to in-process")
+    ev.add_argument("--cross-density", action="store_true",
+                    help="trained at simple/medium/hard x applied at each (tricod and a DRL baseline, one scenario)")
     ev.set_defaults(func=_eval)
 
     fa = sub.add_parser("faults", help="fault campaigns")

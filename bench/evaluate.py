@@ -71,8 +71,28 @@ def run_episodes(policy: str, scenario: str, seeds: list[int], density=None, che
 
 
 def _task(args):
-    policy, scenario, seeds, density, checkpoint = args
-    return policy, scenario, seeds, run_episodes(policy, scenario, seeds, density, checkpoint)
+    key, policy, scenario, seeds, density, checkpoint = args
+    return key, seeds, run_episodes(policy, scenario, seeds, density, checkpoint)
+
+
+def run_parallel(cells: dict, seeds: list[int], workers: int | None = None, progress: bool = True,
+                 desc: str = "eval") -> dict:
+    """Episodes of every cell {key: (policy, scenario, density, checkpoint)} on ``seeds``, spread over
+    worker processes; returns {key: [episode metrics in seed order]}."""
+    from tqdm import tqdm
+
+    workers = workers or os.cpu_count() or 2
+    chunk = max(1, int(np.ceil(len(seeds) / workers)))
+    tasks = [(key, p, sc, seeds[i:i + chunk], dens, ck) for key, (p, sc, dens, ck) in cells.items()
+             for i in range(0, len(seeds), chunk)]
+    got: dict = {key: {} for key in cells}
+    with ProcessPoolExecutor(workers, mp_context=get_context("spawn")) as ex, \
+            tqdm(total=len(cells) * len(seeds), desc=desc, unit="episode", disable=not progress) as bar:
+        for f in as_completed([ex.submit(_task, t) for t in tasks]):
+            key, ss, eps = f.result()
+            got[key].update(zip(ss, eps))
+            bar.update(len(ss))
+    return {key: [got[key][s] for s in seeds] for key in cells}
 
 
 def summarize(eps: list[dict]) -> dict:
@@ -85,31 +105,28 @@ def summarize(eps: list[dict]) -> dict:
     return out
 
 
-def evaluate(policies, scenarios, episodes: int, seed: int = 0, workers: int | None = None, density=None,
-             progress: bool = True) -> dict:
-    """{scenario: {policy: summary}} with per-episode results under ``"episodes"``."""
-    from tqdm import tqdm
+def evaluate(policies, scenarios, episodes: int | None = None, seed: int = 0, workers: int | None = None,
+             density=None, progress: bool = True, seeds: list[int] | None = None) -> dict:
+    """{scenario: {policy: summary}} with per-episode results under ``"per_episode"``."""
+    seeds = list(range(seed, seed + episodes)) if seeds is None else list(seeds)
+    cells = {(sc, p): (p, sc, density, None) for sc in scenarios for p in policies}
+    eps = run_parallel(cells, seeds, workers, progress)
+    return {sc: {p: summarize(eps[sc, p]) | {"per_episode": eps[sc, p]} for p in policies} for sc in scenarios}
 
-    seeds = list(range(seed, seed + episodes))
-    workers = workers or os.cpu_count() or 2
-    chunk = max(1, int(np.ceil(episodes / workers)))
-    tasks = [(p, sc, seeds[i:i + chunk], density, None) for sc in scenarios for p in policies
-             for i in range(0, len(seeds), chunk)]
-    results: dict = {sc: {p: {} for p in policies} for sc in scenarios}
-    with ProcessPoolExecutor(workers, mp_context=get_context("spawn")) as ex, \
-            tqdm(total=len(tasks) * chunk, desc="eval", unit="episode", disable=not progress) as bar:
-        for f in as_completed([ex.submit(_task, t) for t in tasks]):
-            p, sc, ss, eps = f.result()
-            for s, e in zip(ss, eps):
-                results[sc][p][s] = e
-            bar.update(len(ss))
-    table = {}
-    for sc in scenarios:
-        table[sc] = {}
-        for p in policies:
-            eps = [results[sc][p][s] for s in seeds]
-            table[sc][p] = summarize(eps) | {"per_episode": eps}
-    return table
+
+def parse_seeds(text: str) -> list[int]:
+    """``"0-99"`` or ``"3,5,8"`` -> seeds."""
+    try:
+        if "-" in text.strip("-"):
+            lo, hi = (int(v) for v in text.split("-"))
+            seeds = list(range(lo, hi + 1))
+        else:
+            seeds = [int(v) for v in text.split(",") if v.strip()]
+    except ValueError:
+        raise SystemExit(f"bench eval: --seeds takes A-B or a comma-separated list of integers, got {text!r}")
+    if not seeds:
+        raise SystemExit(f"bench eval: --seeds {text!r} names no seed")
+    return seeds
 
 
 def to_markdown(table: dict, command: str) -> str:
@@ -142,24 +159,54 @@ def write_csv(table: dict, path: Path) -> None:
 
 
 def main(args) -> int:
-    scenarios = SCENARIOS if args.scenarios == "all" else tuple(args.scenarios.split(","))
-    policies = tuple(args.policies.split(","))
+    names = args.scenarios or ("traffic_accident" if args.cross_density else "all")
+    scenarios = SCENARIOS if names == "all" else tuple(names.split(","))
+    default = "tricod,ppo" if args.cross_density else "tricod,ppo,suplc,siplc"
+    policies = tuple((args.policies or default).split(","))
+    unknown = [p for p in policies if p not in ("tricod", "rule", "suplc", "siplc") + DRL]
+    if unknown:
+        raise SystemExit(f"bench eval: --policies: unknown {unknown}; choose among tricod, rule, suplc, siplc, "
+                         f"{', '.join(DRL)}")
+    from world.scenario_config import load_scenario_file
+
+    for sc in scenarios:
+        load_scenario_file(sc)  # a clear error naming an unknown scenario, before any worker starts
+    if args.cross_density and len(scenarios) != 1:
+        raise SystemExit("bench eval --cross-density: name one scenario with --scenarios (e.g. traffic_accident)")
+    if args.distributed and "tricod" not in policies:
+        raise SystemExit("bench eval: --distributed runs TriCoD through bench run; add tricod to --policies")
+    seeds = parse_seeds(args.seeds) if args.seeds else list(range(args.seed, args.seed + args.episodes))
+    what = f"--seeds {args.seeds}" if args.seeds else f"--episodes {args.episodes} --seed {args.seed}"
+    out = Path(args.out) if args.out else None
     if args.cross_density:
-        print("bench eval --cross-density: needs TriCoD and the DRL baseline trained at each density level "
-              "(agents/trained/<algo>_<scenario>_<level>.zip); only the default (medium) policies are shipped",
-              flush=True)
-        return 2
-    table = evaluate(policies, scenarios, args.episodes, args.seed, args.workers)
-    cmd = (f"bench eval --scenarios {args.scenarios} --policies {args.policies} --episodes {args.episodes} "
-           f"--seed {args.seed}")
+        from bench import cross_density as cd
+
+        sc = scenarios[0]
+        table = cd.cross_density(policies, sc, seeds, args.workers)
+        md = cd.to_markdown(table, policies, sc, f"bench eval --cross-density --scenarios {sc} --policies "
+                                                 f"{','.join(policies)} {what}")
+        print(md)
+        if out:
+            cd.write(table, out, md)
+        return 0
+    table = evaluate(policies, scenarios, seeds=seeds, workers=args.workers)
+    cmd = f"bench eval --scenarios {names} --policies {','.join(policies)} {what}"
+    if args.distributed:
+        cmd += f" --distributed {args.distributed}"
     md = to_markdown(table, cmd)
+    ok = True
+    if args.distributed:
+        from bench.eval_distributed import compare_subset, to_markdown as dist_md
+
+        rows = compare_subset(table, scenarios, seeds[:args.distributed])
+        md += "\n\n" + dist_md(rows, cmd)
+        ok = not any(r["differs"] for r in rows)
     print(md)
-    if args.out:
-        out = Path(args.out)
+    if out:
         out.mkdir(parents=True, exist_ok=True)
         (out / "eval.md").write_text(md + "\n")
         write_csv(table, out / "eval.csv")
         (out / "eval.json").write_text(json.dumps(
             {sc: {p: {k: v for k, v in s.items() if k != "per_episode"} for p, s in r.items()}
              for sc, r in table.items()}, indent=1))
-    return 0
+    return 0 if ok else 1

@@ -1,4 +1,11 @@
+import subprocess
+import sys
+
+import pytest
+
 from bench.evaluate import evaluate, run_episodes, to_markdown
+from world.scenario_config import DENSITY_LEVELS
+from world.typed_config import ConfigError
 
 
 def test_fixed_policy_fixed_seeds_reproducible_to_the_last_digit():
@@ -14,3 +21,52 @@ def test_eval_table_in_parallel_equals_serial():
     assert t["traffic_accident"]["rule"]["per_episode"] == serial
     md = to_markdown(t, "bench eval ...")
     assert "| traffic_accident | suplc |" in md and "[" in md  # the paper's value beside ours
+
+
+def test_seeds_option_parses_ranges_and_lists():
+    from bench.evaluate import parse_seeds
+
+    assert parse_seeds("0-4") == [0, 1, 2, 3, 4] and parse_seeds("3,5,8") == [3, 5, 8]
+    with pytest.raises(SystemExit, match="--seeds"):
+        parse_seeds("a-b")
+
+
+def test_bad_eval_arguments_named_before_any_episode():
+    for args, words in ((["--policies", "tricod,ppx"], "ppx"), (["--scenarios", "nowhere"], "nowhere"),
+                        (["--cross-density", "--scenarios", "traffic_accident,flow_oscillation"], "one scenario"),
+                        (["--policies", "ppo", "--distributed", "1"], "add tricod")):
+        out = subprocess.run([sys.executable, "-m", "bench.cli", "eval", *args], capture_output=True, text=True,
+                             timeout=120)
+        assert out.returncode != 0 and words in out.stderr + out.stdout, (args, out.stderr)
+
+
+def test_missing_density_level_policy_is_named_with_the_command_to_train_it():
+    from bench.cross_density import level_checkpoint
+
+    with pytest.raises(ConfigError, match=r"dqn_traffic_accident_hard\.zip.*bench train --algo dqn"):
+        level_checkpoint("dqn", "traffic_accident", "hard")
+    assert level_checkpoint("dqn", "traffic_accident", "medium").name == "dqn_traffic_accident.zip"
+
+
+def test_cross_density_cells_use_the_level_policy_at_the_applied_density():
+    from bench.cross_density import LEVELS, cross_density, level_checkpoint, to_markdown
+
+    t = cross_density(("ppo",), "traffic_accident", [0, 1], workers=2, progress=False)
+    assert set(t) == {("ppo", tr, ap) for tr in LEVELS for ap in LEVELS}
+    for (p, tr, ap), s in t.items():
+        assert s["checkpoint"] == str(level_checkpoint(p, "traffic_accident", tr))
+        assert {e["density"] for e in s["per_episode"]} == {DENSITY_LEVELS[ap]}
+    # a cell is the serial evaluation of that policy at that density, to the last digit
+    ck = str(level_checkpoint("ppo", "traffic_accident", "hard"))
+    assert t["ppo", "hard", "simple"]["per_episode"] == run_episodes("ppo", "traffic_accident", [0, 1], "simple", ck)
+    md = to_markdown(t, ("tricod", "ppo"), "traffic_accident", "bench eval --cross-density")
+    assert md.count("\n| ") == 10 and "[54.73]" in md  # header + 9 cells; the paper's value beside ours
+
+
+def test_distributed_subset_equals_inprocess(endpoint):
+    from bench.eval_distributed import compare_subset
+
+    t = evaluate(("tricod",), ("traffic_accident",), seeds=[3], workers=1, progress=False)
+    rows = compare_subset(t, ("traffic_accident",), [3], endpoint=endpoint)
+    assert rows[0]["differs"] == [], rows
+    assert rows[0]["distributed"]["reward"] == t["traffic_accident"]["tricod"]["per_episode"][0]["reward"]
