@@ -66,11 +66,11 @@ def to_markdown(table: dict, policies, scenario: str, command: str) -> str:
         for ap in LEVELS:
             paper = PAPER[tr, ap]
             cells = []
-            for col, (metric, p) in enumerate(((("reward", ours)), ("reward", drl), ("collision", ours),
+            for col, (metric, p) in enumerate((("reward", ours), ("reward", drl), ("collision", ours),
                                                ("collision", drl))):
                 s = table.get((p, tr, ap))
-                cells.append("-" if s is None or s[metric] is None else
-                             f"{s[metric]:.2f} +- {s[metric + '_ci95']:.2f} [{paper[col]:.2f}]")
+                ours_txt = "-" if s is None or s[metric] is None else f"{s[metric]:.2f} +- {s[metric + '_ci95']:.2f}"
+                cells.append(f"{ours_txt} [{paper[col]:.2f}]")
             lines.append(f"| {tr} | {ap} | " + " | ".join(cells) + " |")
     return "\n".join(lines)
 
