@@ -56,6 +56,10 @@ class Bus:
         self._seq: Counter = Counter()
         self._token = None
         self._lock = threading.Lock()
+        self._pub_lock = threading.RLock()  # sequence order == put order, whichever thread publishes
+        from bench.faults import DelayLine
+
+        self._delays = DelayLine(self._put_safe)
 
     # ---------------------------------------------------------------- keys
     def key(self, *parts: str) -> str:
@@ -70,16 +74,18 @@ class Bus:
     def publish(self, key: str, msg) -> None:
         """Stamp ``msg`` with this key's next sequence number and the send time, encode it and put
         it on ``key`` (through fault injection)."""
-        payload = protocol.encode(protocol.stamp(msg, self.next_seq(key)))
-        if self.faults is not None:
-            self.faults.apply(key, payload, lambda p: self._put(key, p),
-                              lambda delay, p: threading.Timer(delay, self._put_safe, (key, p)).start())
-        else:
-            self._put(key, payload)
+        with self._pub_lock:
+            payload = protocol.encode(protocol.stamp(msg, self.next_seq(key)))
+            if self.faults is not None:
+                self.faults.apply(key, payload, lambda p: self._put(key, p),
+                                  lambda delay, p: self._delays.put(delay, key, p))
+            else:
+                self._put(key, payload)
 
     def _put_safe(self, key: str, payload: bytes) -> None:
         try:
-            self._put(key, payload)
+            with self._pub_lock:
+                self._put(key, payload)
         except Exception:  # the session may be closing
             pass
 
@@ -160,6 +166,7 @@ class Bus:
         self.subscribe(self.key("streams", "**"), protocol.StreamEnd, on_end)
 
     def announce_end(self) -> None:
+        self._delays.drain()  # delayed messages are late, not lost
         if self.faults is not None:
             self.faults.flush(self._put)
         with self._lock:

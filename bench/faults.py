@@ -21,7 +21,9 @@ end of a stream so that a loss at the very end is detected too.
 from __future__ import annotations
 
 import fnmatch
+import heapq
 import threading
+import time
 import zlib
 from collections import Counter
 from dataclasses import dataclass, field
@@ -57,6 +59,54 @@ class FaultPlan:
 def load_faults(path: str | Path) -> FaultPlan:
     p = Path(path)
     return load_dataclass(FaultPlan, read_yaml(p), source=p)
+
+
+class DelayLine:
+    """Delayed delivery that keeps the order of sending: one thread sends each message when it is
+    due, never before one queued earlier and due no later (a timer thread per message could let a
+    later message overtake an earlier one: a reordering nobody injected)."""
+
+    def __init__(self, send):
+        self._send = send  # send(key, payload)
+        self._heap: list = []
+        self._n = 0
+        self._cv = threading.Condition()
+        self._closed = False
+        self._thread: threading.Thread | None = None
+
+    def put(self, delay_s: float, key: str, payload: bytes) -> None:
+        with self._cv:
+            if self._closed:
+                self._send(key, payload)
+                return
+            heapq.heappush(self._heap, (time.monotonic() + delay_s, self._n, key, payload))
+            self._n += 1
+            if self._thread is None:
+                self._thread = threading.Thread(target=self._run, name="delay-line", daemon=True)
+                self._thread.start()
+            self._cv.notify()
+
+    def _run(self) -> None:
+        while True:
+            with self._cv:
+                while not self._closed and (not self._heap or self._heap[0][0] > time.monotonic()):
+                    self._cv.wait(None if not self._heap else self._heap[0][0] - time.monotonic())
+                if self._closed:
+                    return
+                _, _, key, payload = heapq.heappop(self._heap)
+            self._send(key, payload)
+
+    def drain(self) -> None:
+        """At close: whatever is still queued goes out now, in order, after any send in progress."""
+        with self._cv:
+            self._closed = True
+            self._cv.notify()
+        if self._thread is not None:
+            self._thread.join(5.0)
+        with self._cv:
+            items, self._heap = sorted(self._heap), []
+        for _, _, key, payload in items:
+            self._send(key, payload)
 
 
 class FaultInjector:

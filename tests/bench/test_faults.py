@@ -39,6 +39,26 @@ def test_tracker_counts_exactly():
     assert t.detected() == {"drop": 3, "duplicate": 1, "reorder": 1, "corrupt": 1}
 
 
+def test_delay_line_keeps_order_and_drains_at_close():
+    import time
+
+    from bench.faults import DelayLine
+
+    got = []
+    line = DelayLine(lambda k, p: got.append(p))
+    for i in range(300):
+        line.put(0.002, "k", i)
+    time.sleep(0.3)
+    assert got == list(range(300))  # late, in order
+    for i in range(300, 310):
+        line.put(10.0, "k", i)  # not due before close
+    t = time.monotonic()
+    line.drain()
+    assert got == list(range(310)) and time.monotonic() - t < 2.0  # sent at close, not lost
+    line.put(1.0, "k", 310)  # after close: at once
+    assert got[-1] == 310
+
+
 def test_bad_fault_plans(tmp_path):
     p = tmp_path / "f.yaml"
     p.write_text("rules:\n  - {key: 'world/obs/*', drop: 1.5}\n")
@@ -76,7 +96,10 @@ def test_agent_killed_then_restarted_rejoins(endpoint):
 
     from bench.launcher import agent_command
 
-    opts = RunOptions(scenario="hil_static_obstruction", policy="rule", max_steps=150, endpoint=endpoint)
+    # realtime (15 Hz): the 70 ticks between kill and restart take 4.7 s, time for a process to start
+    # (in lockstep the world would race through them while the coordinator stands in)
+    opts = RunOptions(scenario="hil_static_obstruction", policy="rule", max_steps=150, endpoint=endpoint,
+                      mode="realtime")
     state, extra = {}, []
 
     def hook(group, run_id):
