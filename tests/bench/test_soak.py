@@ -16,12 +16,14 @@ def test_soak_five_full_episodes_with_faults(endpoint, scenario):
 
 
 @pytest.mark.slow
+@pytest.mark.timeout(2400)  # 1e5 steps take about 14 min on 2 cores
 def test_full_tricod_training_improves_on_the_untrained_policy(tmp_path):
     from agents.train_config import load_train_config
     from agents.training import train
 
     out = train("tricod", "traffic_accident", 5, 100_000, tmp_path / "t", load_train_config())
-    import pandas as pd
+    import csv
 
-    ev = pd.read_csv(out / "eval.csv")
-    assert ev["mean_reward"].iloc[-3:].mean() > ev["mean_reward"].iloc[0]
+    with open(out / "eval.csv") as f:
+        rewards = [float(r["mean_reward"]) for r in csv.DictReader(f)]
+    assert sum(rewards[-3:]) / 3 > rewards[0], rewards
