@@ -10,7 +10,7 @@ from __future__ import annotations
 
 import math
 
-METRICS = ("avg_speed", "avg_headway", "min_ttc", "max_drac", "collision", "passed", "reward")
+from bench.evaluate import METRICS
 
 
 def _same(a, b) -> bool:

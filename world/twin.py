@@ -153,25 +153,33 @@ class TwinScene:
                 out.append(beyond[np.argmin(x[beyond])])
         return np.array(sorted(set(out)), dtype=np.int64)
 
-    def candidate_targets(self, actions: np.ndarray, rows: np.ndarray | None = None) -> tuple[np.ndarray, np.ndarray]:
-        """Target lanes and speeds (B, M) of every row (or of ``rows``) when the CAVs take ``actions`` (B, N)."""
-        actions = np.asarray(actions, dtype=np.int64)
-        rows = np.arange(self.size) if rows is None else rows
-        nb = actions.shape[0]
-        tl = np.tile(self["target_lane"][rows], (nb, 1))
-        tv = np.tile(self["target_speed"][rows], (nb, 1))
-        col = np.full(self.size, -1)
-        col[rows] = np.arange(len(rows))
-        v = self["speed"]
+    def _cav_targets(self, rows: np.ndarray) -> list[tuple[int, int, int, int, float, float]]:
+        """Per steerable CAV within ``rows``: (CAV index, column, lane for LEFT, lane for RIGHT,
+        speed for ACCELERATE, speed for DECELERATE)."""
+        col = {int(r): c for c, r in enumerate(rows)}
+        out = []
+        top = len(CAV_SPEEDS) - 1
         for k, r in enumerate(self.cav_rows()):
-            if r < 0 or self["kind"][r] != KIND_CAV or col[r] < 0:
+            if r < 0 or self["kind"][r] != KIND_CAV or int(r) not in col:
                 continue
-            act, c, lane = actions[:, k], col[r], self["target_lane"][r]
-            tl[act == LEFT, c] = max(lane - 1, 0)
-            tl[act == RIGHT, c] = min(lane + 1, self.n_lanes - 1)
-            idx = int(np.clip(np.round(v[r] / CAV_SPEEDS[-1] * (len(CAV_SPEEDS) - 1)), 0, len(CAV_SPEEDS) - 1))
-            tv[act == ACCELERATE, c] = CAV_SPEEDS[min(idx + 1, len(CAV_SPEEDS) - 1)]
-            tv[act == DECELERATE, c] = CAV_SPEEDS[max(idx - 1, 0)]
+            lane = int(self["target_lane"][r])
+            idx = int(np.clip(np.round(self["speed"][r] / CAV_SPEEDS[-1] * top), 0, top))
+            out.append((k, col[int(r)], max(lane - 1, 0), min(lane + 1, self.n_lanes - 1),
+                        CAV_SPEEDS[min(idx + 1, top)], CAV_SPEEDS[max(idx - 1, 0)]))
+        return out
+
+    def candidate_targets(self, actions: np.ndarray, steps: int = 15) -> tuple[np.ndarray, np.ndarray]:
+        """Target lanes and speeds (B, M') of the simulated rows when the CAVs take ``actions`` (B, N)."""
+        actions = np.asarray(actions, dtype=np.int64)
+        rows, _args, _cav_rows, cav_targets = self._prepared(steps)
+        tl = np.tile(self["target_lane"][rows], (actions.shape[0], 1))
+        tv = np.tile(self["target_speed"][rows], (actions.shape[0], 1))
+        for k, c, left, right, faster, slower in cav_targets:
+            act = actions[:, k]
+            tl[act == LEFT, c] = left
+            tl[act == RIGHT, c] = right
+            tv[act == ACCELERATE, c] = faster
+            tv[act == DECELERATE, c] = slower
         return tl, tv
 
     def _prepared(self, steps: int):
@@ -193,7 +201,7 @@ class TwinScene:
                                           "length", "width", "a", "b", "t_wanted", "s0", "delta", "politeness",
                                           "lc_gain", "lc_max_brake", "acc_max", "target_speed", "timer",
                                           "lc_enabled", "brake_decel", "accel0"))
-            cache[steps] = rows, args, cav_rows
+            cache[steps] = rows, args, cav_rows, self._cav_targets(rows)
         return cache[steps]
 
     def predict(self, actions: np.ndarray, steps: int = 15, record: bool = False):
@@ -201,8 +209,8 @@ class TwinScene:
 
         Returns (margin (B, N) [m], collided (B, N), x/y/speed (B, steps, M', 3) or None, rows (M',)).
         """
-        rows, args, cav_rows = self._prepared(steps)
-        tl, tv = self.candidate_targets(actions, rows)
+        rows, args, cav_rows, _ = self._prepared(steps)
+        tl, tv = self.candidate_targets(actions, steps)
         margin, collided, traj = simulate(*args, tl, tv, cav_rows, self.n_lanes, self.lane_width, self.speed_limit,
                                           self.dt, steps, record)
         return margin, collided, (traj if record else None), rows

@@ -148,30 +148,37 @@ def test_coordinator_killed_in_accident_scenario_world_falls_back(endpoint):
     assert s["collision_rate"] == 0.0
 
 
-def test_agent_sigstop_then_sigcont(endpoint):
+def _stop_then_continue(endpoint, proc, stop_step, cont_step, opts):
+    """Run ``opts`` with process ``proc`` frozen (SIGSTOP) from ``stop_step`` to ``cont_step`` (SIGCONT)."""
     import os
     import signal
 
     state = {}
 
     def hook(group, run_id):
-        pid = group.procs["agent2"].pid
+        pid = group.procs[proc].pid
 
         def on_state(msg, _k):
-            if msg.step == 30 and "stopped" not in state:
+            if msg.step == stop_step and "stopped" not in state:
                 state["stopped"] = True
                 os.kill(pid, signal.SIGSTOP)
-            if msg.step == 45 and "cont" not in state:
+            if msg.step == cont_step and "cont" not in state:
                 state["cont"] = True
                 os.kill(pid, signal.SIGCONT)
         state["bus"] = _watch(endpoint, run_id, on_state)
 
     try:
-        s = run(RunOptions(scenario="hil_static_obstruction", policy="rule", max_steps=120, endpoint=endpoint),
-                on_started=hook)
+        s = run(opts, on_started=hook)
     finally:
         state["bus"].close()
-    assert state.get("cont") and s["steps"] == 120 and s["collision_rate"] == 0.0
+    assert state.get("cont")
+    return s
+
+
+def test_agent_sigstop_then_sigcont(endpoint):
+    s = _stop_then_continue(endpoint, "agent2", 30, 45, RunOptions(
+        scenario="hil_static_obstruction", policy="rule", max_steps=120, endpoint=endpoint))
+    assert s["steps"] == 120 and s["collision_rate"] == 0.0
     assert s["stand_ins"] > 0 and s["fallbacks"] == 0  # the coordinator stood in; the world never had to
 
 
@@ -196,29 +203,10 @@ def test_router_restart_mid_episode(endpoint):
 
 
 def test_coordinator_sigstop_then_sigcont(endpoint):
-    import os
-    import signal
-
-    state = {}
-
-    def hook(group, run_id):
-        pid = group.procs["coordinator"].pid
-
-        def on_state(msg, _k):
-            if msg.step == 30 and "stopped" not in state:
-                state["stopped"] = True
-                os.kill(pid, signal.SIGSTOP)
-            if msg.step == 80 and "cont" not in state:  # the world went on without it meanwhile
-                state["cont"] = True
-                os.kill(pid, signal.SIGCONT)
-        state["bus"] = _watch(endpoint, run_id, on_state)
-
-    try:
-        s = run(RunOptions(scenario="traffic_accident", variant="block_left_two", policy="rule", max_steps=300,
-                           endpoint=endpoint), on_started=hook)
-    finally:
-        state["bus"].close()
-    assert state.get("cont") and s["steps"] == 300 and s["collision_rate"] == 0.0
+    # between steps 30 and 80 the world goes on without the coordinator
+    s = _stop_then_continue(endpoint, "coordinator", 30, 80, RunOptions(
+        scenario="traffic_accident", variant="block_left_two", policy="rule", max_steps=300, endpoint=endpoint))
+    assert s["steps"] == 300 and s["collision_rate"] == 0.0
     assert s["fallback_steps"] >= 40  # the world drove while the coordinator was frozen ...
     assert s["fallback_steps"] < 200  # ... and the coordinator took over again after SIGCONT
 
