@@ -101,6 +101,7 @@ def main(argv=None) -> int:
         write_stats(args.stats, {**counters, "rejected": dict(bus.rejected),
                                  "faults_injected": bus.faults.injected() if bus.faults else {},
                                  "faults_detected": bus.tracker.detected(),
+                                 "faults_detected_by_key": bus.tracker.detected_by_key(),
                                  "faults_delayed": bus.faults.delayed() if bus.faults else 0})
         bus.close()
         if rr is not None:

@@ -167,12 +167,13 @@ class Bus:
 
     def announce_end(self) -> None:
         self._delays.drain()  # delayed messages are late, not lost
-        if self.faults is not None:
-            self.faults.flush(self._put)
-        with self._lock:
-            last = {k: v for k, v in self._seq.items() if "/" in k}
-        end = protocol.StreamEnd(source=f"{self.role}/{self.ident}", last_seq=last)
-        self._put(self.key("streams", self.role, self.ident), protocol.encode(protocol.stamp(end, 1)))
+        with self._pub_lock:  # no publish from another thread in between
+            if self.faults is not None:
+                self.faults.flush(self._put)
+            with self._lock:
+                last = {k: v for k, v in self._seq.items() if "/" in k}
+            end = protocol.StreamEnd(source=f"{self.role}/{self.ident}", last_seq=last)
+            self._put(self.key("streams", self.role, self.ident), protocol.encode(protocol.stamp(end, 1)))
 
     def close(self) -> None:
         try:

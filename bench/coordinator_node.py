@@ -155,6 +155,7 @@ def main(argv=None) -> int:
         counters["duplicate_proposals"] = box.duplicates
         counters["faults_injected"] = bus.faults.injected() if bus.faults else {}
         counters["faults_detected"] = bus.tracker.detected()
+        counters["faults_detected_by_key"] = bus.tracker.detected_by_key()
         counters["faults_delayed"] = bus.faults.delayed() if bus.faults else 0
         write_stats(args.stats, counters)
         bus.close()

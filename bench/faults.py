@@ -71,17 +71,19 @@ class DelayLine:
         self._heap: list = []
         self._n = 0
         self._cv = threading.Condition()
-        self._closed = False
+        self._closed = False  # draining: the thread stops, drain() sends the rest
+        self._drained = False  # drain() done: later messages go out at once
         self._thread: threading.Thread | None = None
 
     def put(self, delay_s: float, key: str, payload: bytes) -> None:
         with self._cv:
-            if self._closed:
+            if self._drained:  # everything queued before has gone out: nothing to overtake
                 self._send(key, payload)
                 return
-            heapq.heappush(self._heap, (time.monotonic() + delay_s, self._n, key, payload))
+            due = float("inf") if self._closed else time.monotonic() + delay_s  # while draining: last
+            heapq.heappush(self._heap, (due, self._n, key, payload))
             self._n += 1
-            if self._thread is None:
+            if self._thread is None and not self._closed:
                 self._thread = threading.Thread(target=self._run, name="delay-line", daemon=True)
                 self._thread.start()
             self._cv.notify()
@@ -103,9 +105,12 @@ class DelayLine:
             self._cv.notify()
         if self._thread is not None:
             self._thread.join(5.0)
-        with self._cv:
-            items, self._heap = sorted(self._heap), []
-        for _, _, key, payload in items:
+        while True:  # a message put while draining queues behind the rest (sending it at once would overtake them)
+            with self._cv:
+                if not self._heap:
+                    self._drained = True
+                    return
+                _, _, key, payload = heapq.heappop(self._heap)
             self._send(key, payload)
 
 
@@ -191,25 +196,32 @@ class SequenceTracker:
         self.last: dict[str, int] = {}
         self.seen: dict[str, set] = {}
         self.counts: Counter = Counter()
+        self.per_key: dict[str, Counter] = {}  # the same counts, per key
         self.unexplained: Counter = Counter()  # corrupt messages per key: they leave a gap too
+        self.announced: dict[str, int] = {}  # the publishers' final sequence numbers
         self._lock = threading.Lock()
 
     def corrupt(self, key: str) -> None:
         with self._lock:
-            self.counts["corrupt"] += 1
+            self._count(key, "corrupt", 1)
             self.unexplained[key] += 1
+
+    def _count(self, key: str, kind: str, n: int) -> None:
+        self.counts[kind] += n
+        self.per_key.setdefault(key, Counter())[kind] += n
 
     def _gap(self, key: str, gap: int) -> None:
         explained = min(gap, self.unexplained[key])
         self.unexplained[key] -= explained
-        self.counts["drop"] += gap - explained
+        if gap > explained:
+            self._count(key, "drop", gap - explained)
 
     def observe(self, key: str, seq: int) -> str:
         with self._lock:
             seen = self.seen.setdefault(key, set())
             last = self.last.get(key)
             if seq in seen:
-                self.counts["duplicate"] += 1
+                self._count(key, "duplicate", 1)
                 return "duplicate"
             seen.add(seq)
             if last is None:
@@ -221,17 +233,34 @@ class SequenceTracker:
                 self._gap(key, seq - last - 1)
                 self.last[key] = seq
                 return "ok"
-            self.counts["reorder"] += 1  # it was counted as a drop when the gap opened
-            self.counts["drop"] -= 1
+            self._count(key, "reorder", 1)  # it was counted as a drop when the gap opened
+            self._count(key, "drop", -1)
             return "reordered"
 
     def end_of_stream(self, key: str, last_seq: int) -> None:
-        """The publisher's final sequence number: messages after our last one were lost."""
+        """The publisher's final sequence number: what has not arrived by the time the counts are read
+        was lost.  (The announcement comes on another key, so through another subscriber's thread: it
+        may be handled before the stream's last messages are.)"""
         with self._lock:
-            last = self.last.get(key, 0)
-            if last_seq > last:
-                self._gap(key, last_seq - last)
-                self.last[key] = last_seq
+            self.announced[key] = max(last_seq, self.announced.get(key, 0))
+
+    def _with_tails(self) -> dict[str, Counter]:
+        out = {k: Counter(c) for k, c in self.per_key.items()}
+        for key, final in self.announced.items():
+            tail = final - self.last.get(key, 0) - self.unexplained[key]
+            if tail > 0:
+                out.setdefault(key, Counter())["drop"] += tail
+        return out
 
     def detected(self) -> dict:
-        return {k: v for k, v in self.counts.items() if v}
+        total: Counter = Counter()
+        with self._lock:
+            for c in self._with_tails().values():
+                total.update(c)
+        return {k: v for k, v in total.items() if v}
+
+    def detected_by_key(self) -> dict:
+        """``{key relative to the run prefix: {kind: count}}`` for keys with a detected fault."""
+        with self._lock:
+            out = {k.split("/", 2)[-1]: {kind: n for kind, n in c.items() if n} for k, c in self._with_tails().items()}
+        return {k: v for k, v in out.items() if v}

@@ -371,6 +371,10 @@ def summarize(work: Path, n: int) -> dict:
         "log_ms_per_tick_p50": float(np.percentile(world["log_ms"], 50)) if world.get("log_ms") else None,
         "faults_injected": injected,
         "faults_detected": detected,
+        "faults_detected_by_process": {name: part["faults_detected_by_key"] for name, part in
+                                       [("world", world), ("coordinator", coord)] +
+                                       [(f"agent{v}", a) for v, a in enumerate(agents)]
+                                       if part.get("faults_detected_by_key")},
         "faults_delayed": int(sum(int(part.get("faults_delayed", 0) or 0) for part in [world, coord, *agents])),
         "per_episode": eps,
     })

@@ -209,6 +209,7 @@ def main(argv=None) -> int:
         stats["duplicate_commands"] = box.duplicates
         stats["faults_injected"] = bus.faults.injected() if bus.faults is not None else {}
         stats["faults_detected"] = bus.tracker.detected()
+        stats["faults_detected_by_key"] = bus.tracker.detected_by_key()
         stats["faults_delayed"] = bus.faults.delayed() if bus.faults is not None else 0
         write_stats(args.stats, stats)
         if args.summary:

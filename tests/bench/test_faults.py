@@ -37,6 +37,20 @@ def test_tracker_counts_exactly():
     t.observe("k", 9)
     t.end_of_stream("k", 11)  # 10 and 11 lost at the end
     assert t.detected() == {"drop": 3, "duplicate": 1, "reorder": 1, "corrupt": 1}
+    t.observe("tricod/run/world/obs/2", 2)  # 1 lost on another key
+    assert t.detected_by_key() == {"k": {"drop": 3, "duplicate": 1, "reorder": 1, "corrupt": 1},
+                                   "world/obs/2": {"drop": 1}}
+
+
+def test_end_of_stream_handled_before_the_last_message_is_no_fault():
+    # the announcement comes through another subscriber's thread: it can overtake the stream's tail
+    t = SequenceTracker()
+    t.observe("k", 1)
+    t.end_of_stream("k", 3)
+    assert t.detected() == {"drop": 2}  # read now, 2 and 3 are missing
+    t.observe("k", 2)
+    t.observe("k", 3)
+    assert t.detected() == {} and t.detected_by_key() == {}
 
 
 def test_delay_line_keeps_order_and_drains_at_close():
@@ -59,6 +73,31 @@ def test_delay_line_keeps_order_and_drains_at_close():
     assert got[-1] == 310
 
 
+def test_delay_line_message_put_while_draining_does_not_overtake():
+    import time
+
+    from bench.faults import DelayLine
+
+    got, release = [], threading.Event()
+
+    def send(_k, p):
+        got.append(p)
+        if p == 0:
+            release.wait(5.0)  # the drain is stuck sending the first queued message
+
+    line = DelayLine(send)
+    for i in range(3):
+        line.put(10.0, "k", i)
+    drainer = threading.Thread(target=line.drain)
+    drainer.start()
+    while not got:
+        time.sleep(0.001)
+    line.put(0.02, "k", 3)  # another thread publishes while the line drains
+    release.set()
+    drainer.join(5.0)
+    assert got == [0, 1, 2, 3]
+
+
 def test_bad_fault_plans(tmp_path):
     p = tmp_path / "f.yaml"
     p.write_text("rules:\n  - {key: 'world/obs/*', drop: 1.5}\n")
@@ -74,7 +113,9 @@ def test_bad_fault_plans(tmp_path):
 def test_injected_faults_are_detected_exactly(endpoint, plan):
     s = run(RunOptions(scenario="human_interference", policy="rule", max_steps=80, faults=plan, endpoint=endpoint))
     assert s["steps"] == 80
-    assert s["faults_injected"] and s["faults_injected"] == s["faults_detected"]
+    assert s["faults_injected"] and s["faults_injected"] == s["faults_detected"], s["faults_detected_by_process"]
+    by_process = [c for keys in s["faults_detected_by_process"].values() for c in keys.values()]
+    assert {k: sum(c.get(k, 0) for c in by_process) for k in s["faults_detected"]} == s["faults_detected"]
     assert s["collision_rate"] == 0.0
     if "delay" in plan:
         assert s["faults_delayed"] > 0 and s["latency_p50_ms"] > 20.0  # every proposal came 20 ms late
