@@ -56,6 +56,8 @@ def plot(root: str | Path, out: str | Path) -> list[str]:
             top = max(s[-1] for s, _ in seeds)
             grid = np.linspace(0, top, 200)
             ys = np.array([smooth_on_grid(s, r, grid) for s, r in seeds])
+            some = ~np.all(np.isnan(ys), axis=0)  # before the first smoothed point of any seed: nothing to draw
+            grid, ys = grid[some], ys[:, some]
             mean, std = np.nanmean(ys, axis=0), np.nanstd(ys, axis=0)
             ax.plot(grid, mean, label=f"{LABELS[algo]} ({len(seeds)} seed{'s' if len(seeds) > 1 else ''})")
             ax.fill_between(grid, mean - std, mean + std, alpha=0.2)

@@ -1,3 +1,5 @@
+import warnings
+
 import numpy as np
 
 from dashboards.plots import load_runs, plot
@@ -15,6 +17,8 @@ def test_plot_writes_png_with_mean_and_std_over_seeds(tmp_path):
             (d / "progress.csv").write_text("\n".join(lines))
     runs = load_runs(tmp_path / "runs")
     assert len(runs["traffic_accident"]["tricod"]) == 2 and len(runs["traffic_accident"]["ppo"]) == 1
-    out = plot(tmp_path / "runs", tmp_path / "png")
+    with warnings.catch_warnings():
+        warnings.simplefilter("error")  # no mean of an empty slice where no seed has a point yet
+        out = plot(tmp_path / "runs", tmp_path / "png")
     data = open(out[0], "rb").read()
     assert data[:8] == b"\x89PNG\r\n\x1a\n" and len(data) > 10_000
