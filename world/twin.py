@@ -197,9 +197,9 @@ class TwinScene:
             for r_new, ci in enumerate(sub["cav_index"]):
                 if ci >= 0:
                     cav_rows[ci] = r_new
-            args = tuple(sub[k] for k in ("x", "y", "heading", "speed", "lane", "target_lane", "kind", "crashed",
+            args = tuple(sub[k] for k in ("x", "y", "heading", "speed", "lane", "kind", "crashed",
                                           "length", "width", "a", "b", "t_wanted", "s0", "delta", "politeness",
-                                          "lc_gain", "lc_max_brake", "acc_max", "target_speed", "timer",
+                                          "lc_gain", "lc_max_brake", "acc_max", "timer",
                                           "lc_enabled", "brake_decel", "accel0"))
             cache[steps] = rows, args, cav_rows, self._cav_targets(rows)
         return cache[steps]

@@ -151,8 +151,8 @@ def _collide(i, j, x, y, ch, sh, length, width):
 
 
 @njit(**J)
-def simulate(x0, y0, h0, v0s, lane0, tlane0, kind, crashed0, length, width,
-             a_i, b_i, t_i, s0_i, d_i, pol, gain, brake_imp, accmax, v0des, timer0, lc_en, brake_dec, accel0,
+def simulate(x0, y0, h0, v0s, lane0, kind, crashed0, length, width,
+             a_i, b_i, t_i, s0_i, d_i, pol, gain, brake_imp, accmax, timer0, lc_en, brake_dec, accel0,
              tl_c, tv_c, cav_rows, n_lanes, lane_w, limit, dt, steps, record):
     """Simulate B candidates for ``steps`` steps.
 
