@@ -50,7 +50,6 @@ class Bus:
         from bench.faults import SequenceTracker
 
         self.tracker = SequenceTracker()
-        self._tracked: set[str] = set()
         self._pubs: dict[str, zenoh.Publisher] = {}
         self._subs: list = []
         self._seq: Counter = Counter()
@@ -120,7 +119,6 @@ class Bus:
                 log.warning("%s/%s rejected a message on %s: %s", self.role, self.ident, k, exc)
                 return
             self.received[type(msg).__name__] += 1
-            self._tracked.add(k)
             if self.tracker.observe(k, msg.seq) == "duplicate":
                 return
             try:
@@ -159,9 +157,8 @@ class Bus:
         """Count losses at the end of streams from the publishers' StreamEnd messages."""
 
         def on_end(msg, _k):
-            for key, last in msg.last_seq.items():
-                if key in self._tracked:
-                    self.tracker.end_of_stream(key, last)
+            for key, last in msg.last_seq.items():  # kept even before the stream's first message is handled
+                self.tracker.end_of_stream(key, last)
 
         self.subscribe(self.key("streams", "**"), protocol.StreamEnd, on_end)
 

@@ -247,7 +247,9 @@ class SequenceTracker:
     def _with_tails(self) -> dict[str, Counter]:
         out = {k: Counter(c) for k, c in self.per_key.items()}
         for key, final in self.announced.items():
-            tail = final - self.last.get(key, 0) - self.unexplained[key]
+            if key not in self.last:  # a stream this receiver never had a message of: not its to judge
+                continue
+            tail = final - self.last[key] - self.unexplained[key]
             if tail > 0:
                 out.setdefault(key, Counter())["drop"] += tail
         return out

@@ -51,6 +51,11 @@ def test_end_of_stream_handled_before_the_last_message_is_no_fault():
     t.observe("k", 2)
     t.observe("k", 3)
     assert t.detected() == {} and t.detected_by_key() == {}
+    t.end_of_stream("j", 3)  # before the first message of "j" is handled
+    assert t.detected() == {}  # a stream without a message here is not judged
+    t.observe("j", 1)
+    t.observe("j", 2)
+    assert t.detected() == {"drop": 1} and t.detected_by_key() == {"j": {"drop": 1}}
 
 
 def test_delay_line_keeps_order_and_drains_at_close():
