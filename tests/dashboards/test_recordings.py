@@ -10,10 +10,10 @@ from dashboards.rrd_read import load_run
 
 
 @pytest.fixture(scope="module")
-def recording(tmp_path_factory):
+def recording(tmp_path_factory, new_endpoint):
     path = tmp_path_factory.mktemp("rec") / "run.rrd"
     s = run(RunOptions(scenario="hil_leader_breakdown", variant="breakdown_early", policy="rule", episodes=2,
-                       max_steps=120, record=str(path), endpoint="tcp/127.0.0.1:17440", seed=2))
+                       max_steps=120, record=str(path), endpoint=new_endpoint(), seed=2))
     return path, s
 
 
