@@ -93,21 +93,32 @@ def free_lanes(scene: TwinScene, lane: int, x_from: float, cfg: LCConfig) -> lis
 
 
 @dataclass
-class SuPLC:
+class _Planner:
+    """A centralized planner: every member keeps its lane and its time gap unless the plan says otherwise."""
+
     cfg: LCConfig = field(default_factory=LCConfig)
-    name = "suplc"
 
     def __post_init__(self):
         self.reset()
 
     def reset(self) -> None:
-        self.target: int | None = None
         self.log: list[tuple[int, int]] = []  # (step, cav) of each lane-change start
 
-    def decide(self, scene: TwinScene, step: int = 0) -> list[CavCommand]:
+    def _keeping(self, scene: TwinScene) -> tuple[list[int], dict[int, int]]:
+        """The members front to back, and each one's lane-keeping action."""
         rows = _members(scene)
-        order = sorted(rows, key=lambda r: -scene["x"][r])
-        acts = {r: keep_lane_action(scene, r, self.cfg) for r in rows}
+        return sorted(rows, key=lambda r: -scene["x"][r]), {r: keep_lane_action(scene, r, self.cfg) for r in rows}
+
+
+class SuPLC(_Planner):
+    name = "suplc"
+
+    def reset(self) -> None:
+        super().reset()
+        self.target: int | None = None
+
+    def decide(self, scene: TwinScene, step: int = 0) -> list[CavCommand]:
+        order, acts = self._keeping(scene)
         if order:
             lead = order[0]
             lane = int(scene["lane"][lead])
@@ -161,22 +172,15 @@ def assign_lanes(scene: TwinScene, rows: list[int], lanes: list[int], cfg: LCCon
     return {r: lanes[int(np.argmax(xs[i]))] for i, r in enumerate(rows)}
 
 
-@dataclass
-class SiPLC:
-    cfg: LCConfig = field(default_factory=LCConfig)
+class SiPLC(_Planner):
     name = "siplc"
 
-    def __post_init__(self):
-        self.reset()
-
     def reset(self) -> None:
+        super().reset()
         self.plan: dict[int, int] | None = None
-        self.log: list[tuple[int, int]] = []
 
     def decide(self, scene: TwinScene, step: int = 0) -> list[CavCommand]:
-        rows = _members(scene)
-        acts = {r: keep_lane_action(scene, r, self.cfg) for r in rows}
-        order = sorted(rows, key=lambda r: -scene["x"][r])
+        order, acts = self._keeping(scene)
         if order and self.plan is None:
             lead = order[0]
             lane = int(scene["lane"][lead])
@@ -187,7 +191,7 @@ class SiPLC:
                     for r in order:
                         acts[r] = _toward(int(scene["lane"][r]), plan[r])
                         self.log.append((step, int(scene["cav_index"][r])))
-        elif self.plan is not None and all(scene["lane"][r] == self.plan.get(r, scene["lane"][r]) for r in rows):
+        elif self.plan is not None and all(scene["lane"][r] == self.plan.get(r, scene["lane"][r]) for r in order):
             self.plan = None
         return _commands(scene, acts)
 
