@@ -32,7 +32,12 @@ DRL = ("ppo", "a2c", "dqn", "rppo")
 
 
 def run_episodes(policy: str, scenario: str, seeds: list[int], density=None, checkpoint=None) -> list[dict]:
-    """Episode metrics of ``policy`` on ``scenario`` for each seed (one process, in order)."""
+    """Episode metrics of ``policy`` on ``scenario`` for each seed (one process, in order), each with its ``seed``."""
+    eps = _episodes(policy, scenario, seeds, density, checkpoint)
+    return [m | {"seed": int(s)} for s, m in zip(seeds, eps)]
+
+
+def _episodes(policy: str, scenario: str, seeds: list[int], density=None, checkpoint=None) -> list[dict]:
     import torch
 
     torch.set_num_threads(1)

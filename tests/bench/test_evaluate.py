@@ -1,9 +1,10 @@
+import csv
 import subprocess
 import sys
 
 import pytest
 
-from bench.evaluate import evaluate, run_episodes, to_markdown
+from bench.evaluate import evaluate, run_episodes, to_markdown, write_csv
 from world.scenario_config import DENSITY_LEVELS
 from world.typed_config import ConfigError
 
@@ -15,10 +16,14 @@ def test_fixed_policy_fixed_seeds_reproducible_to_the_last_digit():
     assert run_episodes("siplc", "traffic_accident", [3]) == run_episodes("siplc", "traffic_accident", [3])
 
 
-def test_eval_table_in_parallel_equals_serial():
+def test_eval_table_in_parallel_equals_serial(tmp_path):
     t = evaluate(("suplc", "rule"), ("traffic_accident",), episodes=2, seed=10, workers=2, progress=False)
     serial = run_episodes("rule", "traffic_accident", [10, 11])
     assert t["traffic_accident"]["rule"]["per_episode"] == serial
+    write_csv(t, tmp_path / "eval.csv")
+    with open(tmp_path / "eval.csv") as f:
+        rows = list(csv.DictReader(f))
+    assert [(r["policy"], r["seed"]) for r in rows] == [("suplc", "10"), ("suplc", "11"), ("rule", "10"), ("rule", "11")]
     md = to_markdown(t, "bench eval ...")
     assert "| traffic_accident | suplc |" in md and "[" in md  # the paper's value beside ours
 
@@ -56,6 +61,7 @@ def test_cross_density_cells_use_the_level_policy_at_the_applied_density():
     for (p, tr, ap), s in t.items():
         assert s["checkpoint"] == str(level_checkpoint(p, "traffic_accident", tr))
         assert [e["density"] for e in s["per_episode"]] == pytest.approx([DENSITY_LEVELS[ap]] * 2, abs=0.5)
+        assert [e["seed"] for e in s["per_episode"]] == [0, 1]  # the CSV names each episode's seed
     # a cell is the serial evaluation of that policy at that density, to the last digit
     ck = str(level_checkpoint("ppo", "traffic_accident", "hard"))
     assert t["ppo", "hard", "simple"]["per_episode"] == run_episodes("ppo", "traffic_accident", [0, 1], "simple", ck)
