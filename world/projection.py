@@ -7,7 +7,10 @@ held at their decisions and the others at their proposals.  The proposal stands 
 i's predicted trajectory is collision-free and its safety margin d_sm (the gap ahead,
 and ahead/behind in the target lane while changing lanes, minimised over T_n steps)
 stays at or above ``min_margin``; otherwise it is replaced by the alternative that
-maximises min_k d_sm (ties: the more probable action).
+maximises min_k d_sm (ties: the more probable action).  Ours, beyond the paper: a second
+pass re-assesses, in the same order, each CAV still below ``min_margin`` against the
+decisions of all the others (a CAV assessed early judged its options against the
+others' proposals; their replacements since may have opened a safe one for it).
 
 Exhaustive mode: all 5^N joint actions; the chosen one maximises the platoon's minimum
 margin, ties broken by the joint probability of the proposals.
@@ -91,6 +94,25 @@ def project_priority(scene: TwinScene, probs: np.ndarray, steps: int = 15, min_m
             res.replaced.append(Replacement(i, int(ranked[i, 0]), int(ranked[i, best]), float(m_i[0]),
                                             float(m_i[best]), bool(collided[0, i])))
             joint[i] = ranked[i, best]
+        margins[i] = m_i[best]
+    # a second look at the CAVs left below the threshold: a CAV assessed early judged its options
+    # against the others' proposals, and their replacements since may have opened a safe one
+    for i in order:
+        if margins[i] >= min_margin:
+            continue
+        cands = np.tile(joint, (N_ACTIONS, 1))
+        cands[:, i] = ranked[i]
+        margin, collided, _, _ = scene.predict(cands, steps)
+        res.candidates += N_ACTIONS
+        m_i = np.where(collided[:, i], -1.0, margin[:, i])
+        best = int(np.argmax(m_i))
+        if m_i[best] <= margins[i] or ranked[i, best] == joint[i]:
+            continue
+        res.replaced = [r for r in res.replaced if r.cav != i]
+        if best != 0:
+            res.replaced.append(Replacement(i, int(ranked[i, 0]), int(ranked[i, best]), float(m_i[0]),
+                                            float(m_i[best]), bool(collided[0, i])))
+        joint[i] = ranked[i, best]
         margins[i] = m_i[best]
     res.margins = margins
     if record:
