@@ -1,9 +1,10 @@
 import copy
+from pathlib import Path
 
 import numpy as np
 import pytest
 
-from world.actions import CRUISE, DECELERATE, LEFT, RIGHT
+from world.actions import ACCELERATE, CRUISE, DECELERATE, LEFT, RIGHT
 from world.env import PlatoonEnv
 from world.projection import (joint_is_safe, project_exhaustive, project_priority, safe_joint_exists,
                               safety_mask, safety_priority)
@@ -141,3 +142,18 @@ def test_steering_saturation_matches_highway_env():
         ys.append(veh.position[1])
     assert max(steer) >= np.pi / 3 - 1e-9  # the case saturates in highway-env
     assert np.allclose(traj[0, :, 0, 1], ys, atol=1e-6), traj[0, :, 0, 1] - np.array(ys)
+
+
+def test_second_pass_finds_the_safe_action_an_early_cav_missed():
+    # human_interference seed 4, step 418 of the shipped TriCoD policy: CAV 1 (assessed first) had
+    # no safe action against CAV 2's proposal (a lane change behind it); CAV 2's replacement
+    # then made CAV 1's DECELERATE safe, which a single pass never looked at again
+    d = np.load(Path(__file__).parent / "data" / "priority_second_pass.npz")
+    scene = TwinScene.from_arrays({k: d[k] for k in d.files}, int(d["n_lanes"]), float(d["speed_limit"]),
+                                  float(d["dt"]))
+    res = project_priority(scene, d["probs"], 15)
+    assert res.order[0] == 1 and d["probs"][1].argmax() == ACCELERATE
+    assert res.actions[1] == DECELERATE and res.margins[1] >= 0.0
+    margin, collided, _, _ = scene.predict(res.actions[None, :], 15)
+    assert not collided.any() and margin.min() > 0.0
+    assert {r.cav for r in res.replaced} >= {1, 2}
