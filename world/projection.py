@@ -80,40 +80,38 @@ def project_priority(scene: TwinScene, probs: np.ndarray, steps: int = 15, min_m
     active = np.ones(n, bool) if active is None else np.asarray(active, bool)
     order = [int(k) for k in np.argsort(-safety_priority(scene, rng), kind="stable") if active[k]]
     res = ProjectionResult(actions=joint, order=order)
-    for i in order:
+
+    def options(i: int):
+        """CAV i's ranked actions simulated with the others at ``joint``: margins (-1 if colliding)."""
         cands = np.tile(joint, (N_ACTIONS, 1))
         cands[:, i] = ranked[i]
         margin, collided, _, _ = scene.predict(cands, steps)
         res.candidates += N_ACTIONS
-        m_i = np.where(collided[:, i], -1.0, margin[:, i])
-        if not collided[0, i] and m_i[0] >= min_margin:
-            margins[i] = m_i[0]
-            continue
-        best = int(np.argmax(m_i))  # first maximum = most probable among equals
+        return np.where(collided[:, i], -1.0, margin[:, i]), bool(collided[0, i])
+
+    def take(i: int, m_i: np.ndarray, collided0: bool, best: int) -> None:
+        res.replaced = [r for r in res.replaced if r.cav != i]
         if best != 0:
             res.replaced.append(Replacement(i, int(ranked[i, 0]), int(ranked[i, best]), float(m_i[0]),
-                                            float(m_i[best]), bool(collided[0, i])))
-            joint[i] = ranked[i, best]
+                                            float(m_i[best]), collided0))
+        joint[i] = ranked[i, best]
         margins[i] = m_i[best]
+
+    for i in order:
+        m_i, collided0 = options(i)
+        if not collided0 and m_i[0] >= min_margin:
+            margins[i] = m_i[0]
+            continue
+        take(i, m_i, collided0, int(np.argmax(m_i)))  # first maximum = most probable among equals
     # a second look at the CAVs left below the threshold: a CAV assessed early judged its options
     # against the others' proposals, and their replacements since may have opened a safe one
     for i in order:
         if margins[i] >= min_margin:
             continue
-        cands = np.tile(joint, (N_ACTIONS, 1))
-        cands[:, i] = ranked[i]
-        margin, collided, _, _ = scene.predict(cands, steps)
-        res.candidates += N_ACTIONS
-        m_i = np.where(collided[:, i], -1.0, margin[:, i])
+        m_i, collided0 = options(i)
         best = int(np.argmax(m_i))
-        if m_i[best] <= margins[i] or ranked[i, best] == joint[i]:
-            continue
-        res.replaced = [r for r in res.replaced if r.cav != i]
-        if best != 0:
-            res.replaced.append(Replacement(i, int(ranked[i, 0]), int(ranked[i, best]), float(m_i[0]),
-                                            float(m_i[best]), bool(collided[0, i])))
-        joint[i] = ranked[i, best]
-        margins[i] = m_i[best]
+        if m_i[best] > margins[i] and ranked[i, best] != joint[i]:
+            take(i, m_i, collided0, best)
     res.margins = margins
     if record:
         m, c, traj, rows = scene.predict(joint[None, :], steps, record=True)
