@@ -195,8 +195,7 @@ class SequenceTracker:
     def __init__(self):
         self.last: dict[str, int] = {}
         self.seen: dict[str, set] = {}
-        self.counts: Counter = Counter()
-        self.per_key: dict[str, Counter] = {}  # the same counts, per key
+        self.per_key: dict[str, Counter] = {}  # counts per kind, per key
         self.unexplained: Counter = Counter()  # corrupt messages per key: they leave a gap too
         self.announced: dict[str, int] = {}  # the publishers' final sequence numbers
         self._lock = threading.Lock()
@@ -207,7 +206,6 @@ class SequenceTracker:
             self.unexplained[key] += 1
 
     def _count(self, key: str, kind: str, n: int) -> None:
-        self.counts[kind] += n
         self.per_key.setdefault(key, Counter())[kind] += n
 
     def _gap(self, key: str, gap: int) -> None:
@@ -256,10 +254,9 @@ class SequenceTracker:
 
     def detected(self) -> dict:
         total: Counter = Counter()
-        with self._lock:
-            for c in self._with_tails().values():
-                total.update(c)
-        return {k: v for k, v in total.items() if v}
+        for c in self.detected_by_key().values():
+            total.update(c)
+        return dict(total)
 
     def detected_by_key(self) -> dict:
         """``{key relative to the run prefix: {kind: count}}`` for keys with a detected fault."""
