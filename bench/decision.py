@@ -1,7 +1,10 @@
 """The coordinator's decision for one tick, as pure computation (no transport).
 
 proposals -> stand-ins for the missing -> FSM mode -> (S2) twin-world projection of the
-ranked probabilities, or (S1) the LQR accelerations -> joint command.  The in-process
+ranked probabilities, or (S1) the LQR accelerations, checked by the same shield (a joint
+LQR command the twin world does not find safe for every CAV is replaced, for this tick, by
+the projection of the stand-in proposals) -> joint command.  The shield's ``BRAKE`` goes
+out as a ``brake`` command.  The in-process
 runner and the coordinator process call the same ``Decider.decide``, which is what makes
 a lockstep distributed run reproduce the in-process run exactly.
 """
@@ -13,8 +16,9 @@ from dataclasses import dataclass, field
 
 import numpy as np
 
-from world.env import CavCommand
-from world.projection import MIN_MARGIN, project_exhaustive, project_priority
+from world.env import CavCommand, commands_for
+from world.projection import project_exhaustive, project_priority
+from world.shield import DEFAULT_SHIELD, ShieldConfig
 from world.twin import TwinScene
 
 PROJECTIONS = ("identity", "priority", "exhaustive")
@@ -42,10 +46,10 @@ class Decision:
 
 class Decider:
     def __init__(self, n_cavs: int, projection: str = "priority", horizon: int = 15,
-                 min_margin: float = MIN_MARGIN, seed: int = 0, fsm=None, record_trajectories: bool = False):
+                 shield: ShieldConfig = DEFAULT_SHIELD, seed: int = 0, fsm=None, record_trajectories: bool = False):
         if projection not in PROJECTIONS:
             raise ValueError(f"unknown projection {projection!r}; choose one of {PROJECTIONS}")
-        self.n, self.projection, self.horizon, self.min_margin = n_cavs, projection, horizon, min_margin
+        self.n, self.projection, self.horizon, self.shield = n_cavs, projection, horizon, shield
         self.seed = seed
         self.fsm = fsm  # agents.fsm.PlatoonFSM or None (always S2)
         self.record = record_trajectories
@@ -66,13 +70,12 @@ class Decider:
                 events.append(("mode_switch", -1, {"mode": mode}))
         active = np.array([scene["kind"][r] == 1 if r >= 0 else False for r in scene.cav_rows()])
         if mode == "S1":
-            cmds = []
-            for i, p in enumerate(props):
-                if i in stand_ins:  # no proposal: keep the lane and follow safely
-                    cmds.append(CavCommand("fallback"))
-                else:
-                    cmds.append(CavCommand("accel", 4, float(p.accel)))
-            return Decision(cmds, "S1", [], stand_ins, events, decision_ms=(time.perf_counter() - t0) * 1e3)
+            cmds = [CavCommand("fallback") if i in stand_ins else CavCommand("accel", 4, float(p.accel))
+                    for i, p in enumerate(props)]  # no proposal: keep the lane and follow safely
+            if self.projection == "identity" or self._s1_safe(scene, cmds, active):
+                return Decision(cmds, "S1", [], stand_ins, events, decision_ms=(time.perf_counter() - t0) * 1e3)
+            events.append(("s1_vetoed", -1, {}))
+            props = [AgentProposal() for _ in props]  # this tick: the projection of the stand-ins
         probs = np.array([p.probs if p.kind == "probs" else STAND_IN_PROBS for p in props], dtype=float)
         rng = np.random.default_rng([self.seed, episode, step])
         traj = rows = None
@@ -80,17 +83,23 @@ class Decider:
         if self.projection == "identity":
             actions = np.argsort(-probs, axis=1, kind="stable")[:, 0]
         elif self.projection == "priority":
-            res = project_priority(scene, probs, self.horizon, self.min_margin, rng=rng, record=self.record,
+            res = project_priority(scene, probs, self.horizon, self.shield, rng=rng, record=self.record,
                                    active=active)
             actions, replaced, traj, rows = res.actions, res.replaced, res.trajectories, res.rows
         else:
-            res = project_exhaustive(scene, probs, self.horizon, active=active)
+            res = project_exhaustive(scene, probs, self.horizon, self.shield, active=active)
             actions, replaced = res.actions, res.replaced
         rep = [{"cav": r.cav, "old": r.old, "new": r.new, "old_margin": _num(r.old_margin),
                 "new_margin": _num(r.new_margin)} for r in replaced]
         events += [("replaced_action", r["cav"], r) for r in rep]
-        cmds = [CavCommand("meta", int(a)) for a in actions]
-        return Decision(cmds, "S2", rep, stand_ins, events, traj, rows, (time.perf_counter() - t0) * 1e3)
+        return Decision(commands_for(actions), "S2", rep, stand_ins, events, traj, rows, (time.perf_counter() - t0) * 1e3)
+
+    def _s1_safe(self, scene: TwinScene, cmds: list[CavCommand], active: np.ndarray) -> bool:
+        """The joint LQR command keeps every active CAV collision-free and at or above the shield's margin."""
+        accels = np.array([[c.accel if c.kind == "accel" else np.nan for c in cmds]])
+        actions = np.full((1, self.n), 4, dtype=np.int64)  # CRUISE: target lanes held
+        margin, collided, _, _ = scene.predict(actions, self.horizon, shield=self.shield, accels=accels)
+        return bool(((~collided[0]) & (margin[0] >= 0.0))[active].all())
 
 
 def _num(x: float) -> float:

@@ -19,7 +19,9 @@ from pathlib import Path
 import numpy as np
 
 SCENARIOS = ("human_interference", "traffic_accident", "flow_oscillation")
-METRICS = ("avg_speed", "avg_headway", "min_ttc", "max_drac", "collision", "passed", "reward")
+METRICS = ("avg_speed", "avg_headway", "min_ttc", "max_drac", "collision", "collision_at_fault", "passed", "reward")
+TABLE = ("avg_speed", "avg_headway", "min_ttc", "max_drac", "collision", "collision_at_fault", "passed")
+PAPER_COLUMNS = ("avg_speed", "avg_headway", "min_ttc", "max_drac", "collision", "passed")  # order of PAPER
 PAPER = {  # Table "Performance metrics comparison of multiple metrics ..." (speed, HWD, TTC, DRAC, coll., pass)
     "human_interference": {"suplc": (22.58, 9.68, 0.00, 6.00, 1.00, 0.00), "siplc": (22.58, 9.68, 0.00, 6.00, 1.00, 0.00),
                            "drl": (20.46, 10.00, 5.80, 0.25, 0.00, 1.00), "tricod": (20.57, 9.93, 7.15, 0.13, 0.00, 1.00)},
@@ -137,17 +139,18 @@ def parse_seeds(text: str) -> list[int]:
 def to_markdown(table: dict, command: str) -> str:
     lines = [f"# Evaluation\n\nMade with `{command}`; mean +- 95 % confidence half-width over episodes; "
              "the paper's value in brackets.\n",
-             "| scenario | model | avg speed m/s | avg HWD m | min TTC s | max DRAC m/s^2 | collision rate | pass rate |",
-             "|---|---|---|---|---|---|---|---|"]
+             "| scenario | model | avg speed m/s | avg HWD m | min TTC s | max DRAC m/s^2 | collision rate "
+             "| at fault | pass rate |",
+             "|---|---|---|---|---|---|---|---|---|"]
     for sc, rows in table.items():
         for p, s in rows.items():
             paper = PAPER.get(sc, {}).get("drl" if p in DRL else p)
             cells = []
-            for i, k in enumerate(("avg_speed", "avg_headway", "min_ttc", "max_drac", "collision", "passed")):
+            for k in TABLE:
                 v = s[k]
                 txt = "-" if v is None else f"{v:.2f} +- {s[k + '_ci95']:.2f}"
-                if paper:
-                    txt += f" [{paper[i]:.2f}]"
+                if paper and k in PAPER_COLUMNS:
+                    txt += f" [{paper[PAPER_COLUMNS.index(k)]:.2f}]"
                 cells.append(txt)
             lines.append(f"| {sc} | {p} | " + " | ".join(cells) + " |")
     return "\n".join(lines)

@@ -29,11 +29,12 @@ import time
 from dataclasses import dataclass, field
 from typing import Any
 
+from world.actions import COMMAND_KINDS, SHIELD_ACTIONS
+
 SCHEMA_VERSION = 1
 MAX_CAVS = 10
 MAX_ENTITIES = 2000
 REASONS = ("malformed", "version", "unknown-type", "unexpected-type", "invalid-field", "out-of-range")
-COMMAND_KINDS = ("meta", "accel", "fallback")
 MODES = ("S1", "S2")
 ACCEL_LIMIT = 20.0  # [m/s^2] largest acceleration a message may carry
 
@@ -260,7 +261,7 @@ def _validate_command(d):
     for a in acts:
         if not isinstance(a, dict) or a.get("kind") not in COMMAND_KINDS:
             raise DecodeError("invalid-field", f"command entry {a!r} has no valid kind")
-        _check_int(a, "action", 0, 4)
+        _check_int(a, "action", 0, SHIELD_ACTIONS - 1)  # BRAKE with kind brake
         _check_num(a, "accel", -ACCEL_LIMIT, ACCEL_LIMIT)
     if d["mode"] not in MODES:
         raise DecodeError("invalid-field", f"mode must be one of {MODES}, got {d['mode']!r}")

@@ -11,9 +11,9 @@ from __future__ import annotations
 import numpy as np
 
 from dashboards.rrd_read import load_run
+from world.actions import COMMAND_KINDS
 from world.env import CavCommand, PlatoonEnv
 
-KINDS = ("meta", "accel", "fallback")
 
 
 def replay(path) -> dict:
@@ -42,7 +42,7 @@ def replay(path) -> dict:
             if cmd is None:
                 return {"match": False, "episode": ep, "step": int(st["ep_step"][k]), "column": "command missing",
                         "checked_steps": checked}
-            env.step_commands([CavCommand(KINDS[int(kd)], int(a), float(acc))
+            env.step_commands([CavCommand(COMMAND_KINDS[int(kd)], int(a), float(acc))
                                for kd, a, acc in zip(cmd["kind"], cmd["action"], cmd["accel"])])
     return {"match": True, "checked_steps": checked, "episodes": len(run.episodes)}
 

@@ -26,6 +26,8 @@ from __future__ import annotations
 import numpy as np
 import rerun as rr
 
+from world.actions import COMMAND_KINDS
+
 COLORS = {0: (150, 150, 150), 1: (40, 110, 255), 2: (220, 40, 40), 3: (255, 150, 0)}
 MODE_COLORS = {"S1": (20, 190, 90), "S2": (40, 110, 255)}
 STEP = "step"
@@ -81,9 +83,8 @@ class RunLogger:
     def log_command(self, tick: int, commands) -> None:
         """The commands the world applied between state ``tick`` and ``tick + 1``."""
         self._t(tick)
-        kinds = {"meta": 0, "accel": 1, "fallback": 2}
         self.rec.log("world/command", rr.AnyValues(
-            kind=np.array([kinds[c.kind] for c in commands], dtype=np.int64),
+            kind=np.array([COMMAND_KINDS.index(c.kind) for c in commands], dtype=np.int64),
             action=np.array([c.action for c in commands], dtype=np.int64),
             accel=np.array([c.accel for c in commands], dtype=float)))
 

@@ -29,6 +29,16 @@ FROM_HIGHWAY_INDEX: tuple[int, ...] = tuple(TO_HIGHWAY_INDEX.index(i) for i in r
 
 LANE_CHANGE_ACTIONS = (LEFT, RIGHT)
 
+# The shield's own sixth action (never a policy output): the minimal-risk emergency brake,
+# braking at the CAV's maximum deceleration to standstill in the lane it is committed to.
+BRAKE = N_ACTIONS
+SHIELD_ACTIONS = N_ACTIONS + 1
+SHIELD_ACTION_NAMES: tuple[str, ...] = ACTION_NAMES + ("BRAKE",)
+
+# What the world executes per CAV and step (``world.env.CavCommand.kind``); the index is the code
+# on the wire and in recordings: append only.
+COMMAND_KINDS: tuple[str, ...] = ("meta", "accel", "fallback", "brake")
+
 
 def joint_size(n_cavs: int) -> int:
     return N_ACTIONS**n_cavs
@@ -57,8 +67,9 @@ def decode_joint(code: int, n_cavs: int) -> tuple[int, ...]:
     return tuple(reversed(out))
 
 
-def all_joint_actions(n_cavs: int) -> np.ndarray:
-    """Every joint action as rows of per-CAV actions, in joint-index order: (5**N, N)."""
-    idx = np.arange(joint_size(n_cavs))
-    digits = [(idx // N_ACTIONS ** (n_cavs - 1 - i)) % N_ACTIONS for i in range(n_cavs)]
+def all_joint_actions(n_cavs: int, n_actions: int = N_ACTIONS) -> np.ndarray:
+    """Every joint action as rows of per-CAV actions, in joint-index order: (n_actions**N, N)
+    (``SHIELD_ACTIONS`` for the shield's table, BRAKE included)."""
+    idx = np.arange(n_actions**n_cavs)
+    digits = [(idx // n_actions ** (n_cavs - 1 - i)) % n_actions for i in range(n_cavs)]
     return np.stack(digits, axis=1).astype(np.int64)

@@ -17,7 +17,7 @@ import numpy as np
 from gymnasium import spaces
 from highway_env.envs.common.abstract import AbstractEnv
 
-from world.actions import N_ACTIONS
+from world.actions import BRAKE, N_ACTIONS
 from world.metrics import ROLE_CAV, ROLE_STALLED, Trace, episode_metrics
 from world.observation import FEATURES, Snapshot, global_observation, local_observations
 from world.reward import platoon_reward
@@ -30,9 +30,14 @@ from world.typed_config import ConfigError
 class CavCommand:
     """What one CAV is told to do for one decision step."""
 
-    kind: str = "meta"  # meta | accel | fallback
+    kind: str = "meta"  # one of COMMAND_KINDS; brake = the shield's emergency brake
     action: int = 4  # paper meta-action (kind == meta)
     accel: float = 0.0  # [m/s^2] (kind == accel)
+
+
+def commands_for(actions) -> list[CavCommand]:
+    """The commands that execute a shield's joint action (meta-actions; ``BRAKE`` as a ``brake`` command)."""
+    return [CavCommand("brake", BRAKE) if int(a) == BRAKE else CavCommand("meta", int(a)) for a in actions]
 
 
 CRUISE_COMMAND = CavCommand("meta", 4)
@@ -166,6 +171,8 @@ class PlatoonEnv(AbstractEnv):
                 cav.command_accel(cmd.accel)
             elif cmd.kind == "fallback":
                 cav.command_fallback()
+            elif cmd.kind == "brake":
+                cav.command_brake()
             else:
                 raise ValueError(f"unknown command kind {cmd.kind!r}")
         self.road.act()
@@ -226,7 +233,7 @@ class PlatoonEnv(AbstractEnv):
     def episode_metrics(self) -> dict:
         broken = [c.cav_index for c in self.cavs if c.broken]
         m = episode_metrics(self.trace(), self.scene.hazard_x, self.scene.hazard_end_x,
-                            broken[0] if broken else None)
+                            broken[0] if broken else None, self.cfg.frequency)
         m["hdv_only_crashes"] = self.hdv_only_crashes
         m["density"] = self.density
         m["variant"] = self.cfg.variant

@@ -8,13 +8,19 @@ Definitions (per episode; the bench averages them over episodes):
 * ``min_ttc`` [s]: minimum time to collision between a member and an HDV (or stalled
   vehicle) adjacent in the same lane, for closing pairs only, capped at ``TTC_CAP``.
 * ``max_drac`` [m/s^2]: maximum deceleration rate to avoid a crash, (v_f - v_l)^2 / (2 gap),
-  of a member behind any closing vehicle in its lane.
+  of a member behind any closing vehicle in its lane, over the steps before the first
+  contact of a member (at contact the gap tends to zero and the rate to infinity).
 * ``collision``: some member was in a crash (an HDV-only crash does not count; it is
   reported apart as ``hdv_only_crashes``).
+* ``collision_at_fault``: some member's crash is attributed to the platoon
+  (``attribute_collisions``): a CAV ran into a vehicle ahead that stayed within the
+  shield's assumptions, changed lanes into a vehicle, or hit a platoon mate.  Not at
+  fault: rear-ended in its lane, hit while standing, an HDV braking beyond the assumed
+  maximum or moving into the CAV's lane without the gap the shield assumes it leaves.
 * ``passed``: no collision, and every active member either got beyond the hazard
-  (stalled vehicles or the broken-down leader) or halted safely before it
-  (speed < ``HALT_SPEED``, the paper counts a safe halt as a pass); in scenarios without
-  such a hazard, no collision up to the time limit.
+  (stalled vehicles or the broken-down leader) or halted safely before it or before one
+  of its stalled vehicles (speed < ``HALT_SPEED``, the paper counts a safe halt as a
+  pass); in scenarios without such a hazard, no collision up to the time limit.
 """
 
 from __future__ import annotations
@@ -23,9 +29,14 @@ from dataclasses import dataclass
 
 import numpy as np
 
+from world.shield import DEFAULT_SHIELD, ShieldConfig, required_gap
+
 TTC_CAP = 30.0  # [s]
 HEADWAY_RANGE = 200.0  # [m]
 HALT_SPEED = 0.5  # [m/s]
+BLAME_WINDOW = 2.0  # [s] looked back from a contact to attribute it
+LATERAL_MOVE = 1.0  # [m] a partner moving this much toward a CAV in the window moved into it
+BRAKE_TOLERANCE = 0.5  # [m/s^2] above the assumed HDV maximum: beyond the assumptions
 ROLE_HDV, ROLE_CAV, ROLE_STALLED = 0, 1, 2
 
 
@@ -109,6 +120,63 @@ def drac_series(trace: Trace) -> np.ndarray:
     return np.where(ok, closing**2 / (2 * np.where(ok, gap, 1.0)), 0.0)
 
 
+def first_contact(trace: Trace) -> int:
+    """Step of the first crash of a member (``trace.steps`` if none)."""
+    hit = trace.crashed[:, trace.cav_cols].any(axis=1)
+    return int(np.argmax(hit)) if hit.any() else trace.steps
+
+
+def attribute_collisions(trace: Trace, frequency: float = 15.0, shield: ShieldConfig = DEFAULT_SHIELD) -> list[dict]:
+    """One record per crashed member: its partner (the nearest entity crashing at the same step, else the
+    nearest entity), the step, ``at_fault`` and the reason (see the module docstring)."""
+    out = []
+    w = max(int(round(BLAME_WINDOW * frequency)), 1)
+    for k, c in enumerate(trace.cav_cols):
+        hit = trace.crashed[:, c]
+        if not hit.any():
+            continue
+        t = int(np.argmax(hit))
+        t0 = max(t - w, 0)
+        new = trace.crashed[t] & (~trace.crashed[t - 1] if t > 0 else True)
+        new[c] = False
+        dist = np.hypot(trace.x[t] - trace.x[t, c], trace.y[t] - trace.y[t, c])
+        dist[c] = np.inf
+        p = int(np.argmin(np.where(new, dist, np.inf))) if new.any() else int(np.argmin(dist))
+        out.append({"cav": k, "partner": p, "step": t} | _blame(trace, c, p, t, t0, frequency, shield))
+    return out
+
+
+def _blame(trace: Trace, c: int, p: int, t: int, t0: int, frequency: float, shield: ShieldConfig) -> dict:
+    x, y, v = trace.x, trace.y, trace.vx
+    if trace.role[p] == ROLE_CAV:
+        return {"at_fault": True, "reason": "platoon mate"}
+    own_move = abs(y[t, c] - y[t0, c])
+    toward = abs(y[t0, p] - y[t0, c]) - abs(y[t, p] - y[t, c])
+    reach = (trace.length[c] + trace.length[p]) / 2
+    if toward > LATERAL_MOVE and abs(y[t, p] - y[t0, p]) > LATERAL_MOVE and own_move < LATERAL_MOVE:
+        # the partner moved into the CAV: judged by the gap when it began to move
+        ys = y[t0:t + 1, p]
+        start = t0 + int(np.argmax(np.abs(ys - ys[0]) > 0.2))
+        gap = x[start, p] - x[start, c] - reach
+        need = required_gap(v[start, c], v[start, p], shield.response_hdv, shield.cav_brake_max,
+                            shield.hdv_brake_max, shield.d_min)
+        if gap < need:
+            return {"at_fault": False, "reason": "moved into the CAV without the assumed gap"}
+        return {"at_fault": True, "reason": "did not keep the margin to a vehicle that moved in with a gap"}
+    if v[t, c] < HALT_SPEED:
+        return {"at_fault": False, "reason": "hit while standing"}
+    if x[t, p] < x[t, c]:
+        if own_move >= LATERAL_MOVE:
+            return {"at_fault": True, "reason": "changed lanes in front of the vehicle behind"}
+        return {"at_fault": False, "reason": "rear-ended"}
+    decel = -np.diff(v[t0:t + 1, p]) * frequency
+    if trace.role[p] == ROLE_HDV and decel.size and decel.max() > shield.hdv_brake_max + BRAKE_TOLERANCE:
+        return {"at_fault": False, "reason": "HDV braked beyond the assumed maximum"}
+    if own_move >= LATERAL_MOVE:
+        return {"at_fault": True, "reason": "changed lanes into a vehicle"}
+    return {"at_fault": True, "reason": "ran into a vehicle ahead"}
+
+
 def collided(trace: Trace) -> bool:
     return bool(trace.crashed[:, trace.cav_cols].any())
 
@@ -126,12 +194,13 @@ def passed(trace: Trace, hazard_x: float | None = None, hazard_end_x: float | No
     if hazard_x is None:
         return True
     end = hazard_end_x if hazard_end_x is not None else hazard_x
-    return all(trace.x[last, c] > end or (trace.x[last, c] < hazard_x and trace.vx[last, c] < HALT_SPEED)
+    # a hazard spread over several stalled cars: halting behind any of them not yet passed is a safe halt
+    return all(trace.x[last, c] > end or trace.vx[last, c] < HALT_SPEED
                for c in members)
 
 
 def episode_metrics(trace: Trace, hazard_x: float | None = None, hazard_end_x: float | None = None,
-                    broken_col: int | None = None) -> dict:
+                    broken_col: int | None = None, frequency: float = 15.0) -> dict:
     act = trace.active[:, trace.cav_cols]
     speeds = trace.vx[:, trace.cav_cols][act]
     hw = headways(trace)
@@ -140,8 +209,9 @@ def episode_metrics(trace: Trace, hazard_x: float | None = None, hazard_end_x: f
         "avg_speed": float(speeds.mean()) if speeds.size else 0.0,
         "avg_headway": float(np.nanmean(hw)) if np.isfinite(hw).any() else float("nan"),
         "min_ttc": float(ttc_series(trace).min()) if trace.steps else TTC_CAP,
-        "max_drac": float(drac_series(trace).max()) if trace.steps else 0.0,
+        "max_drac": float(drac_series(trace)[:max(first_contact(trace), 1)].max()) if trace.steps else 0.0,
         "collision": collided(trace),
+        "collision_at_fault": any(r["at_fault"] for r in attribute_collisions(trace, frequency)),
         "passed": passed(trace, hazard_x, hazard_end_x, broken_col),
     }
 
@@ -152,6 +222,8 @@ def aggregate(episodes: list[dict]) -> dict:
         return {"episodes": 0}
     out = {"episodes": len(episodes)}
     out["collision_rate"] = float(np.mean([e["collision"] for e in episodes]))
+    if all("collision_at_fault" in e for e in episodes):
+        out["collision_at_fault_rate"] = float(np.mean([e["collision_at_fault"] for e in episodes]))
     out["pass_rate"] = float(np.mean([e["passed"] for e in episodes]))
     for k in ("avg_speed", "avg_headway", "min_ttc", "max_drac"):
         vals = np.array([e[k] for e in episodes], dtype=float)

@@ -1,19 +1,32 @@
-"""Twin-world safety projection (the paper's Algorithm 1), its exhaustive variant, the safety mask.
+"""Twin-world safety shield: the paper's Algorithm 1 made strict, its exhaustive variant, the mask.
 
-Priority mode: CAVs are assessed in order of safety priority p_i = -ln(headway_i / v_i)
-+ sigma_i (small headway time first).  For CAV i the twin world simulates each of its
-five actions (ranked by the DRL's probabilities, A_pro) with the CAVs assessed before it
-held at their decisions and the others at their proposals.  The proposal stands if CAV
-i's predicted trajectory is collision-free and its safety margin d_sm (the gap ahead,
-and ahead/behind in the target lane while changing lanes, minimised over T_n steps)
-stays at or above ``min_margin``; otherwise it is replaced by the alternative that
-maximises min_k d_sm (ties: the more probable action).  Ours, beyond the paper: a second
-pass re-assesses, in the same order, each CAV still below ``min_margin`` against the
-decisions of all the others (a CAV assessed early judged its options against the
-others' proposals; their replacements since may have opened a safe one for it).
+A candidate action of CAV i is *safe* when the twin world, run T_n steps ahead, shows
+no collision of i and keeps i's shield margin (``world.shield``: the gap to stop if the
+vehicle ahead in any lane i's body overlaps brakes at its hardest, and, while changing
+lanes, the gap the vehicle behind in the target lane needs) at or above zero at every
+step, without taking any other CAV that was safe below zero.
 
-Exhaustive mode: all 5^N joint actions; the chosen one maximises the platoon's minimum
-margin, ties broken by the joint probability of the proposals.
+Priority mode: CAVs in order of safety priority p_i = -ln(headway_i / v_i) + sigma_i.
+CAV i's options are its five meta-actions ranked by the DRL's probabilities (A_pro),
+then the emergency brake (``BRAKE``), each simulated with the other CAVs at their current
+joint action.  The choice is strict:
+
+1. the most probable safe option that does not abort a lane change;
+2. else a safe abort of the lane change under way;
+3. else the emergency brake (in-lane braking before any swerve) if it is collision-free;
+4. else the collision-free option with the largest margin; else the emergency brake.
+
+Lane-change discipline: a CAV whose change is under way (more than ``lane_change_done``
+from its target lane's centre) is committed to it: the action that would re-target a
+further lane is never taken, the one back is an abort (tier 2); starting a change while
+another CAV's change is under way or chosen must leave every other CAV safe (the shield's
+proof that the joint change is safe).  A second pass re-assesses, in the same order, every
+CAV that is not safe under the final joint action (a CAV assessed early judged its options
+against the others' proposals; their replacements since may have opened a safe option, or
+closed its own).
+
+Exhaustive mode: all 6^N joint actions; the most probable all-safe one, else the fewest
+collisions, then the fewest unsafe CAVs not braking, then the largest minimum margin.
 """
 
 from __future__ import annotations
@@ -22,11 +35,13 @@ from dataclasses import dataclass, field
 
 import numpy as np
 
-from world.actions import N_ACTIONS, all_joint_actions
+from world.actions import BRAKE, LEFT, N_ACTIONS, RIGHT, SHIELD_ACTIONS, all_joint_actions
+from world.shield import DEFAULT_SHIELD, ShieldConfig
 from world.twin import TwinScene
+from world.twin_kernel import KIND_CAV
 
-MIN_MARGIN = 2.0  # [m] default safety-margin threshold
 HEADWAY_CAP = 500.0  # [m] headway used when nothing is ahead
+LOG_P_MIN = np.log(1e-12)  # log-probability of the shield's own BRAKE in exhaustive mode
 
 
 @dataclass
@@ -41,13 +56,32 @@ class Replacement:
 
 @dataclass
 class ProjectionResult:
-    actions: np.ndarray  # (N,) safe joint action (paper order)
+    actions: np.ndarray  # (N,) safe joint action (paper order; BRAKE = the emergency brake)
     replaced: list[Replacement] = field(default_factory=list)
     order: list[int] = field(default_factory=list)  # CAVs by decreasing safety priority
     margins: np.ndarray | None = None  # (N,) predicted min margin of the chosen actions [m]
+    safe: np.ndarray | None = None  # (N,) the chosen action of each CAV is safe
     trajectories: np.ndarray | None = None  # (steps, M', 2) of the chosen joint action
     rows: np.ndarray | None = None  # twin rows of the trajectories
     candidates: int = 0  # joint candidates simulated
+
+
+def lane_changes(scene: TwinScene, shield: ShieldConfig = DEFAULT_SHIELD) -> np.ndarray:
+    """(N,) direction of each CAV's lane change under way: +1 toward RIGHT, -1 toward LEFT, 0 none."""
+    out = np.zeros(scene.n_cavs, dtype=np.int64)
+    for k, r in enumerate(scene.cav_rows()):
+        if r >= 0 and scene["kind"][r] == KIND_CAV:
+            off = scene["target_lane"][r] * scene.lane_width - scene["y"][r]
+            out[k] = 0 if abs(off) <= shield.lane_change_done else int(np.sign(off))
+    return out
+
+
+def _lateral(a) -> bool:
+    return a == LEFT or a == RIGHT
+
+
+def _same_dir(a: int, d: int) -> bool:
+    return (a == RIGHT and d > 0) or (a == LEFT and d < 0)
 
 
 def safety_priority(scene: TwinScene, rng: np.random.Generator | None = None, sigma: float = 1e-3) -> np.ndarray:
@@ -68,114 +102,144 @@ def _ranked(probs: np.ndarray) -> np.ndarray:
     return np.argsort(-np.asarray(probs, dtype=float), axis=-1, kind="stable")
 
 
-def project_priority(scene: TwinScene, probs: np.ndarray, steps: int = 15, min_margin: float = MIN_MARGIN,
-                     rng: np.random.Generator | None = None, record: bool = False,
-                     active: np.ndarray | None = None) -> ProjectionResult:
-    """Algorithm 1. ``probs`` (N, 5): each CAV's action probabilities (paper order)."""
+def project_priority(scene: TwinScene, probs: np.ndarray, steps: int = 15,
+                     shield: ShieldConfig = DEFAULT_SHIELD, rng: np.random.Generator | None = None,
+                     record: bool = False, active: np.ndarray | None = None) -> ProjectionResult:
+    """The strict Algorithm 1 (module docstring). ``probs`` (N, 5): action probabilities (paper order)."""
     probs = np.asarray(probs, dtype=float)
     n = probs.shape[0]
-    ranked = _ranked(probs)
-    joint = ranked[:, 0].copy()
-    margins = np.full(n, np.inf)
     active = np.ones(n, bool) if active is None else np.asarray(active, bool)
+    changing = lane_changes(scene, shield)
+    opts = np.concatenate([_ranked(probs), np.full((n, 1), BRAKE)], axis=1)  # (N, 6) options in rank order
+    feasible = np.array([[not _same_dir(a, changing[i]) for a in opts[i]] for i in range(n)])
+    proposal = np.array([opts[i][feasible[i]][0] for i in range(n)])
+    joint = proposal.copy()
     order = [int(k) for k in np.argsort(-safety_priority(scene, rng), kind="stable") if active[k]]
     res = ProjectionResult(actions=joint, order=order)
 
-    def options(i: int):
-        """CAV i's ranked actions simulated with the others at ``joint``: margins (-1 if colliding)."""
-        cands = np.tile(joint, (N_ACTIONS, 1))
-        cands[:, i] = ranked[i]
-        margin, collided, _, _ = scene.predict(cands, steps)
-        res.candidates += N_ACTIONS
-        return np.where(collided[:, i], -1.0, margin[:, i]), bool(collided[0, i])
+    def predict(cands):
+        margin, collided, _, _ = scene.predict(cands, steps, shield=shield)
+        res.candidates += len(cands)
+        ok = (~collided) & (margin >= 0.0)
+        return margin, collided, ok
 
-    def take(i: int, m_i: np.ndarray, collided0: bool, best: int) -> None:
-        res.replaced = [r for r in res.replaced if r.cav != i]
-        if best != 0:
-            res.replaced.append(Replacement(i, int(ranked[i, 0]), int(ranked[i, best]), float(m_i[0]),
-                                            float(m_i[best]), collided0))
-        joint[i] = ranked[i, best]
-        margins[i] = m_i[best]
+    first: dict[int, float] = {}
+
+    def assess(i: int) -> int:
+        """CAV i's choice against the others at ``joint``."""
+        cands = np.tile(joint, (SHIELD_ACTIONS, 1))
+        cands[:, i] = opts[i]
+        margin, collided, ok = predict(cands)
+        first.setdefault(i, float(np.where(collided[0, i], -1.0, margin[0, i])))  # the proposal's margin
+        base = ok[int(np.flatnonzero(opts[i] == joint[i])[0])]
+        others = active.copy()
+        others[i] = False
+        keep = others & base  # other CAVs that are safe now stay safe
+        others_ok = ok[:, keep].all(axis=1)
+        starting = np.array([_lateral(a) and changing[i] == 0 for a in opts[i]])
+        busy = any(changing[j] != 0 or (_lateral(joint[j]) and changing[j] == 0) for j in np.flatnonzero(others))
+        if busy:  # a second lane change at once: only when every other CAV stays safe
+            others_ok &= ~starting | ok[:, others].all(axis=1)
+        safe = feasible[i] & ok[:, i] & others_ok
+        abort = np.array([_lateral(a) and changing[i] != 0 for a in opts[i]])
+        free = feasible[i] & ~collided[:, i]
+        for tier in (safe & ~abort, safe):
+            if tier.any():
+                return int(opts[i, int(np.argmax(tier))])
+        if free[-1] or not free.any():  # BRAKE is the last option
+            return BRAKE
+        return int(opts[i, int(np.argmax(np.where(free, margin[:, i], -np.inf)))])
 
     for i in order:
-        m_i, collided0 = options(i)
-        if not collided0 and m_i[0] >= min_margin:
-            margins[i] = m_i[0]
-            continue
-        take(i, m_i, collided0, int(np.argmax(m_i)))  # first maximum = most probable among equals
-    # a second look at the CAVs left below the threshold: a CAV assessed early judged its options
-    # against the others' proposals, and their replacements since may have opened a safe one
+        joint[i] = assess(i)
+    margin, collided, ok = predict(joint[None, :])
+    for i in order:  # second pass: every CAV not safe, or not at its proposal, under the final joint action
+        if not ok[0, i] or joint[i] != proposal[i]:
+            joint[i] = assess(i)
+    margin, collided, ok = predict(joint[None, :])
     for i in order:
-        if margins[i] >= min_margin:
-            continue
-        m_i, collided0 = options(i)
-        best = int(np.argmax(m_i))
-        if m_i[best] > margins[i] and ranked[i, best] != joint[i]:
-            take(i, m_i, collided0, best)
-    res.margins = margins
+        if joint[i] != opts[i, 0]:
+            res.replaced.append(Replacement(i, int(opts[i, 0]), int(joint[i]), first[i], float(margin[0, i]),
+                                            bool(collided[0, i])))
+    res.margins, res.safe = np.where(collided[0], -1.0, margin[0]), ok[0] & active
     if record:
-        m, c, traj, rows = scene.predict(joint[None, :], steps, record=True)
+        m, c, traj, rows = scene.predict(joint[None, :], steps, record=True, shield=shield)
         res.trajectories, res.rows = traj[0, :, :, :2], rows
     return res
 
 
 def project_exhaustive(scene: TwinScene, probs: np.ndarray, steps: int = 15,
-                       active: np.ndarray | None = None) -> ProjectionResult:
-    """Search all 5^N joint actions for the one with the largest platoon minimum margin."""
+                       shield: ShieldConfig = DEFAULT_SHIELD, active: np.ndarray | None = None) -> ProjectionResult:
+    """All 6^N joint actions; the order of choice is in the module docstring."""
     probs = np.asarray(probs, dtype=float)
     n = probs.shape[0]
-    table = all_joint_actions(n)
-    margin, collided, _, _ = scene.predict(table, steps)
     active = np.ones(n, bool) if active is None else np.asarray(active, bool)
+    changing = lane_changes(scene, shield)
+    table = all_joint_actions(n, SHIELD_ACTIONS)
+    margin, collided, _, _ = scene.predict(table, steps, shield=shield)
+    feasible = ~((table == RIGHT) & (changing > 0) | (table == LEFT) & (changing < 0))
+    ok = feasible & ~collided & (margin >= 0.0)
+    logp = np.log(np.clip(np.concatenate([probs, np.zeros((n, 1))], axis=1), 1e-12, None))
+    logp[:, BRAKE] = LOG_P_MIN
+    joint_logp = logp[np.arange(n)[None, :], table][:, active].sum(axis=1)
     m = np.where(collided, -1.0, margin)[:, active]
-    score = m.min(axis=1) if m.shape[1] else np.zeros(len(table))
-    logp = np.log(np.clip(probs, 1e-12, None))
-    joint_logp = logp[np.arange(n)[None, :], table][:, active].sum(axis=1) if active.any() else np.zeros(len(table))
-    best_score = score.max()
-    best = np.flatnonzero(score >= best_score - 1e-9)
-    choice = best[np.argmax(joint_logp[best])]
+    unsafe = (~ok[:, active]).any(axis=1)
+    worst = m.min(axis=1) if m.shape[1] else np.zeros(len(table))
+    key = (  # np.lexsort: the last key sorts first
+        -joint_logp,
+        np.where(unsafe, -worst, 0.0),  # among all-safe joints the margin does not matter
+        (~ok[:, active] & (table[:, active] != BRAKE)).sum(axis=1),  # unsafe and not braking
+        (collided[:, active] | ~feasible[:, active]).sum(axis=1),  # collisions
+        unsafe,
+    )
+    choice = int(np.lexsort(key)[0])
     proposal = _ranked(probs)[:, 0]
     res = ProjectionResult(actions=table[choice].copy(), candidates=len(table))
     res.margins = np.where(collided[choice], -1.0, margin[choice])
+    res.safe = ok[choice] & active
     for k in range(n):
         if table[choice, k] != proposal[k]:
             res.replaced.append(Replacement(k, int(proposal[k]), int(table[choice, k]), float("nan"),
-                                            float(res.margins[k]), False))
+                                            float(res.margins[k]), not ok[choice, k]))
     return res
 
 
-def safe_joint_exists(scene: TwinScene, steps: int = 15, min_margin: float = MIN_MARGIN,
+def safe_joint_exists(scene: TwinScene, steps: int = 15, shield: ShieldConfig = DEFAULT_SHIELD,
                       active: np.ndarray | None = None) -> bool:
-    n = scene.n_cavs
-    table = all_joint_actions(n)
-    margin, collided, _, _ = scene.predict(table, steps)
-    active = np.ones(n, bool) if active is None else np.asarray(active, bool)
-    ok = (~collided[:, active]) & (margin[:, active] >= min_margin)
+    """Some joint of the five meta-actions is safe for every (active) CAV."""
+    table = all_joint_actions(scene.n_cavs, SHIELD_ACTIONS)
+    table = table[(table < N_ACTIONS).all(axis=1)]
+    margin, collided, _, _ = scene.predict(table, steps, shield=shield)
+    active = np.ones(scene.n_cavs, bool) if active is None else np.asarray(active, bool)
+    ok = (~collided[:, active]) & (margin[:, active] >= 0.0)
     return bool(ok.all(axis=1).any())
 
 
-def joint_is_safe(scene: TwinScene, joint: np.ndarray, steps: int = 15, min_margin: float = MIN_MARGIN,
+def joint_is_safe(scene: TwinScene, joint: np.ndarray, steps: int = 15, shield: ShieldConfig = DEFAULT_SHIELD,
                   active: np.ndarray | None = None) -> bool:
-    margin, collided, _, _ = scene.predict(np.asarray(joint)[None, :], steps)
+    margin, collided, _, _ = scene.predict(np.asarray(joint)[None, :], steps, shield=shield)
     active = np.ones(scene.n_cavs, bool) if active is None else np.asarray(active, bool)
-    return bool(((~collided[0]) & (margin[0] >= min_margin))[active].all())
+    return bool(((~collided[0]) & (margin[0] >= 0.0))[active].all())
 
 
 def safety_mask(scene: TwinScene, others: np.ndarray | None = None, steps: int = 15,
-                min_margin: float = MIN_MARGIN) -> np.ndarray:
-    """(N, 5) bool: which actions the twin world finds safe for each CAV (others at ``others``,
-    default cruise).  A CAV with no safe action keeps its best-margin action(s) allowed."""
+                shield: ShieldConfig = DEFAULT_SHIELD) -> np.ndarray:
+    """(N, 5) bool: which meta-actions the shield finds safe for each CAV (others at ``others``,
+    default cruise; a lane change under way is never re-targeted).  A CAV with no safe action
+    keeps its best-margin action(s) allowed."""
     n = scene.n_cavs
     base = np.full(n, 4, dtype=np.int64) if others is None else np.asarray(others, dtype=np.int64)
+    changing = lane_changes(scene, shield)
     cands = np.tile(base, (n * N_ACTIONS, 1))
     for i in range(n):
         cands[i * N_ACTIONS:(i + 1) * N_ACTIONS, i] = np.arange(N_ACTIONS)
-    margin, collided, _, _ = scene.predict(cands, steps)
+    margin, collided, _, _ = scene.predict(cands, steps, shield=shield)
     mask = np.zeros((n, N_ACTIONS), dtype=bool)
     for i in range(n):
         sl = slice(i * N_ACTIONS, (i + 1) * N_ACTIONS)
-        m_i = np.where(collided[sl, i], -1.0, margin[sl, i])
-        mask[i] = m_i >= min_margin
+        feasible = np.array([not _same_dir(a, changing[i]) for a in range(N_ACTIONS)])
+        m_i = np.where(collided[sl, i] | ~feasible, -np.inf, margin[sl, i])
+        mask[i] = m_i >= 0.0
         if not mask[i].any():
             mask[i] = m_i >= m_i.max() - 1e-9
     return mask

@@ -14,6 +14,7 @@ from dataclasses import dataclass, field, replace
 from pathlib import Path
 from typing import Literal, Mapping
 
+from world.shield import DEFAULT_SHIELD, SHIELD_FILE
 from world.typed_config import ConfigError, deep_merge, load_dataclass, read_yaml
 
 CONFIG_DIR = Path(__file__).resolve().parent.parent / "configs"
@@ -188,6 +189,10 @@ class ScenarioConfig:
                         )
         if d.accident is not None and len(set(d.accident.lanes)) >= self.lanes:
             raise ConfigError("key 'disturbances.accident.lanes': blocks every lane; nothing can pass")
+        if d.emergency_brake is not None and d.emergency_brake.decel > DEFAULT_SHIELD.hdv_brake_max:
+            raise ConfigError(f"key 'disturbances.emergency_brake.decel': value {d.emergency_brake.decel} exceeds "
+                              f"the most an HDV brakes in the shield's assumptions ({DEFAULT_SHIELD.hdv_brake_max}, "
+                              f"hdv_brake_max in {SHIELD_FILE})")
         if d.cut_in is not None and self.lanes < 2:
             raise ConfigError("key 'disturbances.cut_in': needs at least two lanes")
 

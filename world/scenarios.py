@@ -17,6 +17,7 @@ from highway_env.road.road import RoadNetwork
 
 from world.fastroad import FastRoad
 from world.scenario_config import ScenarioConfig
+from world.shield import DEFAULT_SHIELD, ShieldConfig, required_gap
 from world.vehicles import HDV, STYLE_NAMES, PlatoonVehicle, StalledVehicle
 
 LANE_WIDTH = StraightLane.DEFAULT_WIDTH  # [m]
@@ -224,6 +225,9 @@ def build_scene(cfg: ScenarioConfig, rng: np.random.Generator) -> Scene:
     road.vehicles = list(scene.cavs) + scene.hdvs
     road.objects = list(scene.stalled)
     _cap_initial_speeds(road)
+    for v in _unsurvivable_fronts(road, scene.cavs):
+        road.vehicles.remove(v)
+        scene.hdvs.remove(v)
     for k, v in enumerate(road.vehicles + road.objects):
         v.vid = k
     road.invalidate()
@@ -245,6 +249,27 @@ def _cap_initial_speeds(road: FastRoad) -> None:
             vmax = float(np.sqrt(max(front.speed, 0.0) ** 2 + 2 * SPAWN_BRAKE * max(gap, 0.0)))
             if back.speed > vmax:
                 back.speed = vmax
+
+
+def _unsurvivable_fronts(road: FastRoad, cavs: list[PlatoonVehicle], shield: ShieldConfig = DEFAULT_SHIELD) -> list:
+    """Background HDVs spawned so close ahead of a CAV that it could not stop if they braked at the most the
+    shield assumes (``world.shield.required_gap``): removed, so that no scene starts unsurvivable."""
+    out = []
+    for cav in cavs:
+        lane = cav.lane_index[2]
+        ahead = sorted((e for e in road.vehicles + road.objects
+                        if e.lane_index[2] == lane and e.position[0] > cav.position[0] and e not in cavs),
+                       key=lambda e: e.position[0])
+        for e in ahead:
+            gap = e.position[0] - cav.position[0] - (e.LENGTH + cav.LENGTH) / 2
+            b = shield.hdv_brake_max if isinstance(e, HDV) else 1.0
+            v_e = e.speed if isinstance(e, HDV) else 0.0
+            if gap >= required_gap(cav.speed, v_e, shield.response_hdv, shield.cav_brake_max, b, shield.d_min):
+                break
+            if not isinstance(e, HDV) or e.scripted:
+                break  # a stalled car or a scripted disturbance is the scenario's point: kept
+            out.append(e)
+    return list(dict.fromkeys(out))
 
 
 def realized_density(road: FastRoad, segment: tuple[float, float], lanes: int) -> float:

@@ -14,8 +14,9 @@ from dataclasses import dataclass, field
 
 import numpy as np
 
-from world.actions import ACCELERATE, DECELERATE, LEFT, RIGHT
-from world.twin_kernel import KIND_BROKEN, KIND_CAV, KIND_GHOST, KIND_HDV, KIND_STATIC, simulate
+from world.actions import ACCELERATE, BRAKE, DECELERATE, LEFT, RIGHT
+from world.shield import DEFAULT_SHIELD, ShieldConfig
+from world.twin_kernel import FREE, KIND_BROKEN, KIND_CAV, KIND_GHOST, KIND_HDV, KIND_STATIC, simulate
 
 FIELDS_F = ("x", "y", "heading", "speed", "length", "width", "a", "b", "t_wanted", "s0", "delta", "politeness",
             "lc_gain", "lc_max_brake", "acc_max", "target_speed", "timer", "brake_decel", "accel0")
@@ -168,19 +169,28 @@ class TwinScene:
                         CAV_SPEEDS[min(idx + 1, top)], CAV_SPEEDS[max(idx - 1, 0)]))
         return out
 
-    def candidate_targets(self, actions: np.ndarray, steps: int = 15) -> tuple[np.ndarray, np.ndarray]:
-        """Target lanes and speeds (B, M') of the simulated rows when the CAVs take ``actions`` (B, N)."""
+    def candidate_targets(self, actions: np.ndarray, steps: int = 15, accels: np.ndarray | None = None,
+                          brake: float | None = None):
+        """Target lanes, speeds and fixed accelerations (B, M') of the simulated rows when the CAVs take
+        ``actions`` (B, N; ``BRAKE`` = -``brake`` [m/s^2] to standstill).  ``accels`` (B, N), where not
+        NaN, gives a CAV a commanded acceleration instead (the LQR's) with its target lane held."""
         actions = np.asarray(actions, dtype=np.int64)
         rows, _args, _cav_rows, cav_targets = self._prepared(steps)
         tl = np.tile(self["target_lane"][rows], (actions.shape[0], 1))
         tv = np.tile(self["target_speed"][rows], (actions.shape[0], 1))
+        ac = np.full(tl.shape, 2 * FREE)
+        brake = DEFAULT_SHIELD.cav_brake_max if brake is None else brake
         for k, c, left, right, faster, slower in cav_targets:
             act = actions[:, k]
             tl[act == LEFT, c] = left
             tl[act == RIGHT, c] = right
             tv[act == ACCELERATE, c] = faster
             tv[act == DECELERATE, c] = slower
-        return tl, tv
+            ac[act == BRAKE, c] = -brake
+            if accels is not None:
+                fixed = np.isfinite(accels[:, k])
+                ac[fixed, c] = accels[fixed, k]
+        return tl, tv, ac
 
     def _prepared(self, steps: int):
         """The simulated rows (window + ghosts) and the kernel's per-entity arguments, once per horizon.
@@ -204,15 +214,18 @@ class TwinScene:
             cache[steps] = rows, args, cav_rows, self._cav_targets(rows)
         return cache[steps]
 
-    def predict(self, actions: np.ndarray, steps: int = 15, record: bool = False):
-        """Simulate candidates ``actions`` (B, N) for ``steps`` steps.
+    def predict(self, actions: np.ndarray, steps: int = 15, record: bool = False,
+                shield: ShieldConfig | None = None, accels: np.ndarray | None = None):
+        """Simulate candidates ``actions`` (B, N) for ``steps`` steps (see ``candidate_targets``).
 
-        Returns (margin (B, N) [m], collided (B, N), x/y/speed (B, steps, M', 3) or None, rows (M',)).
+        Returns (margin (B, N) [m]: the shield's margin, min over the steps, -1 after a collision;
+        collided (B, N); x/y/speed (B, steps, M', 3) or None; rows (M',)).
         """
+        shield = DEFAULT_SHIELD if shield is None else shield
         rows, args, cav_rows, _ = self._prepared(steps)
-        tl, tv = self.candidate_targets(actions, steps)
-        margin, collided, traj = simulate(*args, tl, tv, cav_rows, self.n_lanes, self.lane_width, self.speed_limit,
-                                          self.dt, steps, record)
+        tl, tv, ac = self.candidate_targets(actions, steps, accels, shield.cav_brake_max)
+        margin, collided, traj = simulate(*args, tl, tv, ac, cav_rows, shield.kernel_params(), self.n_lanes,
+                                          self.lane_width, self.speed_limit, self.dt, steps, record)
         return margin, collided, (traj if record else None), rows
 
 

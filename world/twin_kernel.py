@@ -7,11 +7,15 @@ control, everybody moves with the kinematic bicycle model, crashed vehicles brak
 stop.  IDM terms use the *deciding* vehicle's parameters with the other vehicle's speed,
 as highway-env's ``IDMVehicle.acceleration`` does.
 
-Collision test: each car is covered by three circles of radius width/2 along its axis
-(centres at 0 and +-(length - width)/2); two cars collide when any pair of circles
-overlaps.  The paper's single circle of radius length/2 would flag cars side by side in
-adjacent 4 m lanes as colliding.
+Collision test: oriented rectangles (separating axes), as highway-env's own test on
+the vehicles' polygons: the whole body, corners included.
 
+Margin (``world.shield``): at every step, for each CAV, the bumper gap to the nearest
+entity ahead in every lane its body overlaps (and its target lane), minus the gap it needs
+to stop if that entity brakes at the most it can (RSS); while changing lanes also the gap
+the vehicle behind in the target lane needs.  A candidate may hold a fixed acceleration for
+a CAV (``ac_c``, NaN = track the target speed): the emergency brake is -cav_brake_max,
+stopping at standstill.
 Speed: each step the entities are kept sorted by x (insertion sort: the order barely
 changes between steps) and bucketed per lane, so a neighbour query scans one lane's few
 members, and the collision sweep only pairs entities closer in x than the longest car.
@@ -33,6 +37,9 @@ LANE_CHANGE_DELAY = 1.0  # [s]
 CAV_ACC_MAX = 5.0  # PlatoonVehicle.ACC_MAX
 CAV_BRAKE_MAX = 8.0  # PlatoonVehicle.BRAKE_MAX
 BIG = 1e9
+FREE = 1e8  # ac_c at or above this: the CAV tracks its target speed (no NaN: fastmath assumes none)
+# order of the shield parameters (world.shield.ShieldConfig.kernel_params)
+P_DMIN, P_RHO_HDV, P_RHO_MATE, P_B_HDV, P_B_CAV, P_B_REAR, P_RHO_REAR, P_LC_DONE = range(8)
 
 
 # |sin(slip)| above which highway-env's steering saturates: |arctan(2 tan(slip))| > MAX_STEERING
@@ -132,34 +139,130 @@ def _steer(y, h, v, length, tlane, lane_w):
 
 
 @njit(inline="always", **J)
+def _half_extent(ux, uy, ci, si, li, wi):
+    """Half the extent of a length x width rectangle with heading (ci, si) along axis (ux, uy)."""
+    return 0.5 * li * abs(ux * ci + uy * si) + 0.5 * wi * abs(-ux * si + uy * ci)
+
+
+@njit(inline="always", **J)
 def _collide(i, j, x, y, ch, sh, length, width):
-    """Three circles of radius width/2 along each car; any overlapping pair is a collision."""
-    reach = (length[i] + length[j]) / 2
-    if abs(x[i] - x[j]) > reach + 0.5 or abs(y[i] - y[j]) > reach:
+    """Oriented rectangles overlap (separating-axis test on the four edge normals)."""
+    dx, dy = x[j] - x[i], y[j] - y[i]
+    reach = 0.5 * (np.sqrt(length[i] ** 2 + width[i] ** 2) + np.sqrt(length[j] ** 2 + width[j] ** 2))
+    if abs(dx) > reach or abs(dy) > reach:
         return False
-    r2 = ((width[i] + width[j]) / 2) ** 2
-    oi = (length[i] - width[i]) / 2
-    oj = (length[j] - width[j]) / 2
-    for a in range(-1, 2):
-        xa, ya = x[i] + a * oi * ch[i], y[i] + a * oi * sh[i]
-        for b in range(-1, 2):
-            dx = xa - (x[j] + b * oj * ch[j])
-            dy = ya - (y[j] + b * oj * sh[j])
-            if dx * dx + dy * dy < r2:
-                return True
-    return False
+    for a in range(4):
+        if a == 0:
+            ux, uy = ch[i], sh[i]
+        elif a == 1:
+            ux, uy = -sh[i], ch[i]
+        elif a == 2:
+            ux, uy = ch[j], sh[j]
+        else:
+            ux, uy = -sh[j], ch[j]
+        r = (_half_extent(ux, uy, ch[i], sh[i], length[i], width[i])
+             + _half_extent(ux, uy, ch[j], sh[j], length[j], width[j]))
+        if abs(dx * ux + dy * uy) >= r:
+            return False
+    return True
+
+
+@njit(inline="always", **J)
+def _braked(v, b, t):
+    t = min(max(t, 0.0), v / b)
+    return v * t - 0.5 * b * t * t
+
+
+@njit(inline="always", **J)
+def _closing(v_f, v_l, rho, b_f, b_l):
+    """world.shield.closing_distance, compiled: the most a follower closes in before both stand."""
+    v_f = max(v_f, 0.0)
+    v_l = max(v_l, 0.0)
+    t_f = rho + v_f / b_f
+    t_l = v_l / b_l
+    best = 0.0
+    for c in range(4):
+        if c == 0:
+            t = rho
+        elif c == 1:
+            t = t_f
+        elif c == 2:
+            t = t_l
+        else:
+            if b_f <= b_l:
+                continue
+            t = (v_f - v_l + b_f * rho) / (b_f - b_l)
+            if t < rho or t > min(t_f, t_l):
+                continue
+        s_f = v_f * min(t, rho)
+        if t > rho:
+            s_f += _braked(v_f, b_f, t - rho)
+        best = max(best, s_f - _braked(v_l, b_l, t))
+    return best
+
+
+@njit(inline="always", **J)
+def _lead_margin(i, f, x, v, kind, crashed, length, brake_dec, sp):
+    """Gap from CAV i to the entity f ahead minus the gap i needs to stop if f brakes its hardest."""
+    gap = x[f] - x[i] - (length[f] + length[i]) / 2
+    k = kind[f]
+    if k == KIND_STATIC or crashed[f]:
+        need = _closing(v[i], 0.0, sp[P_RHO_HDV], sp[P_B_CAV], 1.0)
+    elif k == KIND_CAV:
+        need = _closing(v[i], v[f], sp[P_RHO_MATE], sp[P_B_CAV], sp[P_B_CAV])
+    elif k == KIND_BROKEN:  # brakes at its known breakdown deceleration
+        b_l = brake_dec[f] if brake_dec[f] > 0 else sp[P_B_CAV]
+        need = _closing(v[i], v[f], sp[P_RHO_MATE], sp[P_B_CAV], b_l)
+    else:
+        need = _closing(v[i], v[f], sp[P_RHO_HDV], sp[P_B_CAV], sp[P_B_HDV])
+    return gap - need - sp[P_DMIN]
+
+
+@njit(inline="always", **J)
+def _rear_margin(i, r, x, v, kind, length, sp):
+    """Gap from the vehicle r behind CAV i (in i's target lane) minus what r needs if i brakes."""
+    gap = x[i] - x[r] - (length[r] + length[i]) / 2
+    if kind[r] == KIND_STATIC:
+        return BIG
+    if kind[r] == KIND_CAV or kind[r] == KIND_BROKEN:
+        need = _closing(v[r], v[i], sp[P_RHO_MATE], sp[P_B_CAV], sp[P_B_CAV])
+    else:
+        need = _closing(v[r], v[i], sp[P_RHO_REAR], sp[P_B_REAR], sp[P_B_REAR])
+    return gap - need - sp[P_DMIN]
+
+
+@njit(inline="always", **J)
+def _cav_margin(i, x, y, v, ch, sh, kind, crashed, length, width, brake_dec, tl, n_lanes, lane_w,
+                members, count, sp):
+    """The shield's margin of CAV i now: the worst over the lanes its body overlaps and its target lane."""
+    ext = _half_extent(0.0, 1.0, ch[i], sh[i], length[i], width[i])
+    lo = max(int(np.ceil((y[i] - ext) / lane_w - 0.5)), 0)
+    hi = min(int(np.floor((y[i] + ext) / lane_w + 0.5)), n_lanes - 1)
+    d = BIG
+    for ln in range(min(lo, tl[i]), max(hi, tl[i]) + 1):
+        if ln != tl[i] and (ln < lo or ln > hi):
+            continue
+        f, _r = _neighbours(i, ln, x, members, count)
+        if f >= 0:
+            d = min(d, _lead_margin(i, f, x, v, kind, crashed, length, brake_dec, sp))
+    if abs(y[i] - tl[i] * lane_w) > sp[P_LC_DONE]:
+        _f, r = _neighbours(i, tl[i], x, members, count)
+        if r >= 0:
+            d = min(d, _rear_margin(i, r, x, v, kind, length, sp))
+    return d
 
 
 @njit(**J)
 def simulate(x0, y0, h0, v0s, lane0, kind, crashed0, length, width,
              a_i, b_i, t_i, s0_i, d_i, pol, gain, brake_imp, accmax, timer0, lc_en, brake_dec, accel0,
-             tl_c, tv_c, cav_rows, n_lanes, lane_w, limit, dt, steps, record):
+             tl_c, tv_c, ac_c, cav_rows, sp, n_lanes, lane_w, limit, dt, steps, record):
     """Simulate B candidates for ``steps`` steps.
 
-    tl_c, tv_c: (B, M) target lane and target (desired) speed of every row per candidate.
-    Returns margin (B, N) [m] (min over steps of the gap ahead, and in the target lane
-    ahead/behind while changing lanes; -1 after a collision), collided (B, N) and, if
-    ``record``, positions and speeds (B, steps, M, 3): x, y, speed.
+    tl_c, tv_c: (B, M) target lane and target (desired) speed of every row per candidate;
+    ac_c: (B, M) fixed acceleration of a CAV row (>= FREE: track the target speed); sp: the
+    shield's parameters (``P_*``).  Returns margin (B, N) [m] (min over steps of
+    ``_cav_margin``; -1 after a collision), collided (B, N) and, if ``record``, positions
+    and speeds (B, steps, M, 3): x, y, speed.
     """
     nb, m = tl_c.shape
     nc = cav_rows.shape[0]
@@ -177,15 +280,15 @@ def simulate(x0, y0, h0, v0s, lane0, kind, crashed0, length, width,
             np.empty(n_lanes, np.int64))
     for b in range(nb):
         _run_one(b, x0, y0, h0, v0s, lane0, kind, crashed0, length, width, a_i, b_i, t_i, s0_i, d_i, pol, gain,
-                 brake_imp, accmax, timer0, lc_en, brake_dec, accel0, tl_c, tv_c, cav_rows, cav_of, order0, n_lanes,
-                 lane_w, limit, dt, steps, record, margin, collided, traj, work)
+                 brake_imp, accmax, timer0, lc_en, brake_dec, accel0, tl_c, tv_c, ac_c, cav_rows, cav_of, order0, sp,
+                 n_lanes, lane_w, limit, dt, steps, record, margin, collided, traj, work)
     return margin, collided, traj
 
 
 @njit(**J)
 def _run_one(b, x0, y0, h0, v0s, lane0, kind, crashed0, length, width, a_i, b_i, t_i, s0_i, d_i, pol, gain,
-             brake_imp, accmax, timer0, lc_en, brake_dec, accel0, tl_c, tv_c, cav_rows, cav_of, order0, n_lanes,
-             lane_w, limit, dt, steps, record, margin, collided, traj, work):
+             brake_imp, accmax, timer0, lc_en, brake_dec, accel0, tl_c, tv_c, ac_c, cav_rows, cav_of, order0, sp,
+             n_lanes, lane_w, limit, dt, steps, record, margin, collided, traj, work):
     m = x0.shape[0]
     nc = cav_rows.shape[0]
     x, y, h, v, ch, sh, tv, timer, acc, st, sb, lane, tl, crashed, order, members, count = work
@@ -240,8 +343,11 @@ def _run_one(b, x0, y0, h0, v0s, lane0, kind, crashed0, length, width, a_i, b_i,
                 acc[i] = min(max(a, -accmax[i]), accmax[i])
             else:  # CAV, broken CAV
                 st[i], sb[i] = _steer(y[i], h[i], v[i], length[i], tl[i], lane_w)
+                fixed = ac_c[b, i]
                 if k == KIND_BROKEN:
                     a = -min(brake_dec[i], max(v[i], 0.0) / dt)
+                elif fixed < FREE:  # a commanded acceleration; braking stops at standstill
+                    a = max(fixed, -max(v[i], 0.0) / dt) if fixed < 0 else fixed
                 else:
                     a = KP_A * (tv[i] - v[i])
                 acc[i] = min(max(a, -CAV_BRAKE_MAX), CAV_ACC_MAX)
@@ -289,16 +395,8 @@ def _run_one(b, x0, y0, h0, v0s, lane0, kind, crashed0, length, width, a_i, b_i,
             if collided[b, k]:
                 margin[b, k] = -1.0
                 continue
-            f, _r = _neighbours(i, lane[i], x, members, count)
-            d = BIG
-            if f >= 0:
-                d = x[f] - x[i] - (length[f] + length[i]) / 2
-            if lane[i] != tl[i]:
-                f2, r2 = _neighbours(i, tl[i], x, members, count)
-                if f2 >= 0:
-                    d = min(d, x[f2] - x[i] - (length[f2] + length[i]) / 2)
-                if r2 >= 0:
-                    d = min(d, x[i] - x[r2] - (length[r2] + length[i]) / 2)
+            d = _cav_margin(i, x, y, v, ch, sh, kind, crashed, length, width, brake_dec, tl, n_lanes, lane_w,
+                            members, count, sp)
             margin[b, k] = min(margin[b, k], d)
         if record:
             for i in range(m):

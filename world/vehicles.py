@@ -18,6 +18,7 @@ from highway_env.vehicle.objects import Obstacle
 
 from world.actions import HIGHWAY_ACTION
 from world.fast_control import FastControlMixin, FastIDMMixin
+from world.shield import DEFAULT_SHIELD, ShieldConfig, required_gap
 
 ROLE_HDV, ROLE_CAV, ROLE_STALLED = 0, 1, 2
 
@@ -90,13 +91,30 @@ class HDVMixin:
             period, low, high, phase = self.speed_wave
             self.target_speed = low if ((t + phase) % period) < period / 2 else high
         if self.cut_in is not None and not self.cut_in_done and t >= self.cut_in[0]:
-            lane = self.cut_in[1]
-            self.target_lane_index = (self.lane_index[0], self.lane_index[1], lane)
-            self.enable_lane_change = False
-            self.cut_in_done = True
+            lane = (self.lane_index[0], self.lane_index[1], self.cut_in[1])
+            if self.cut_in_gap_ok(lane):
+                self.target_lane_index = lane
+                self.enable_lane_change = False
+                self.cut_in_done = True
         super().act()
         if self.brake is not None and self.brake[0] <= t < self.brake[1]:
             self.action["acceleration"] = -self.brake[2]
+
+    def cut_in_gap_ok(self, lane, shield: ShieldConfig = DEFAULT_SHIELD) -> bool:
+        """A cut-in starts only where it fits the shield's assumptions: the vehicle behind in ``lane`` could
+        still stop if this one braked at the most the shield assumes of an HDV, and this one could stop
+        behind the vehicle ahead there braking as hard (no cut-in beside or onto a car)."""
+        front, rear = self.road.neighbour_vehicles(self, lane)
+        b = shield.hdv_brake_max
+        for lead, follow, b_f in ((self, rear, shield.cav_brake_max), (front, self, b)):
+            if lead is None or follow is None:
+                continue
+            if getattr(follow, "role", None) != ROLE_CAV:
+                b_f = b
+            gap = lead.position[0] - follow.position[0] - (lead.LENGTH + follow.LENGTH) / 2
+            if gap < required_gap(follow.speed, lead.speed, shield.response_hdv, b_f, b, shield.d_min):
+                return False
+        return True
 
     @property
     def scripted(self) -> bool:
@@ -131,7 +149,7 @@ class CavMixin:
         self.vid = -1
         self.role = ROLE_CAV
         self.cav_index = -1
-        self.mode = "meta"  # meta | accel | fallback | broken
+        self.mode = "meta"  # meta | accel | brake | fallback | broken
         self.accel_command = 0.0
         self.breakdown: tuple[float, float] | None = None  # (time, decel)
         self.last_action: int | None = None
@@ -168,6 +186,16 @@ class CavMixin:
         self.speed_index = self.speed_to_index(self.speed)
         MDPVehicle.act(self)
 
+    def command_brake(self) -> None:
+        """The shield's emergency brake: ``BRAKE_MAX`` to standstill, the committed target lane held."""
+        if self.broken:
+            return
+        self.mode = "brake"
+        self.last_action = None
+        self.target_speed = self.speed  # a later CRUISE holds the speed reached, not the old target
+        self.speed_index = self.speed_to_index(self.speed)
+        MDPVehicle.act(self)
+
     def command_fallback(self) -> None:
         if self.broken:
             return
@@ -182,6 +210,8 @@ class CavMixin:
             dec = self.breakdown[1] if self.breakdown else self.BRAKE_MAX
             freq = getattr(self.road, "frequency", 15)
             return -min(dec, max(self.speed, 0.0) * freq)
+        if self.mode == "brake":
+            return -min(self.BRAKE_MAX, max(self.speed, 0.0) * getattr(self.road, "frequency", 15))
         if self.mode == "accel":
             a = self.accel_command
         elif self.mode == "fallback":

@@ -4,8 +4,8 @@ from pathlib import Path
 import numpy as np
 import pytest
 
-from world.actions import ACCELERATE, CRUISE, DECELERATE, LEFT, RIGHT
-from world.env import PlatoonEnv
+from world.actions import ACCELERATE, BRAKE, CRUISE, DECELERATE, LEFT, RIGHT
+from world.env import PlatoonEnv, commands_for
 from world.projection import (joint_is_safe, project_exhaustive, project_priority, safe_joint_exists,
                               safety_mask, safety_priority)
 from world.twin import TwinScene
@@ -88,7 +88,7 @@ def test_exhaustive_finds_a_safe_joint_and_priority_misses_are_counted():
                 found += joint_is_safe(sc, ex.actions)
                 pr = project_priority(sc, probs_for([CRUISE] * 3))
                 misses += not joint_is_safe(sc, pr.actions)
-            env.step(project_priority(sc, probs_for([CRUISE] * 3)).actions)
+            env.step_commands(commands_for(project_priority(sc, probs_for([CRUISE] * 3)).actions))
     assert scenes > 5 and found == scenes  # exhaustive always finds one where one exists
     print(f"priority mode missed a safe joint action in {misses} of {scenes} scenes")
 
@@ -147,13 +147,15 @@ def test_steering_saturation_matches_highway_env():
 def test_second_pass_finds_the_safe_action_an_early_cav_missed():
     # human_interference seed 4, step 418 of the shipped TriCoD policy: CAV 1 (assessed first) had
     # no safe action against CAV 2's proposal (a lane change behind it); CAV 2's replacement
-    # then made CAV 1's DECELERATE safe, which a single pass never looked at again
+    # then made CAV 1's DECELERATE safe, which a single pass never looked at again.  (The strict shield
+    # finds the scene past saving by its stopping-distance margin and brakes every CAV: still no
+    # collision, and CAV 1 no longer accelerates.)
     d = np.load(Path(__file__).parent / "data" / "priority_second_pass.npz")
     scene = TwinScene.from_arrays({k: d[k] for k in d.files}, int(d["n_lanes"]), float(d["speed_limit"]),
                                   float(d["dt"]))
     res = project_priority(scene, d["probs"], 15)
     assert res.order[0] == 1 and d["probs"][1].argmax() == ACCELERATE
-    assert res.actions[1] == DECELERATE and res.margins[1] >= 0.0
-    margin, collided, _, _ = scene.predict(res.actions[None, :], 15)
-    assert not collided.any() and margin.min() > 0.0
+    assert res.actions[1] in (DECELERATE, BRAKE)
+    _, collided, _, _ = scene.predict(res.actions[None, :], 15)
+    assert not collided.any()
     assert {r.cav for r in res.replaced} >= {1, 2}

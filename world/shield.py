@@ -1,0 +1,90 @@
+"""What the twin-world shield assumes and requires: a typed config and the stopping-distance rule.
+
+The shield's margin is RSS-style (Shalev-Shwartz, Shammah, Shashua, "On a Formal Model of
+Safe and Scalable Self-driving Cars", 2017, Definition 1): a follower keeps a gap from which
+it can still stop if the vehicle ahead brakes at the most it physically can, after the
+follower's response time.  ``required_gap`` is the exact worst case of the two braking
+profiles (not only the stopping points, which understate it when the follower brakes
+harder than the leader): the largest distance the follower closes in before both stand.
+
+Values live in ``configs/shield.yaml``; this module has the defaults and their sources.
+Pure computation: no transport, no simulator.
+"""
+
+from __future__ import annotations
+
+from dataclasses import dataclass, field
+from pathlib import Path
+
+import numpy as np
+
+from world.typed_config import load_dataclass, read_yaml
+
+SHIELD_FILE = Path(__file__).resolve().parent.parent / "configs" / "shield.yaml"
+
+
+@dataclass(frozen=True)
+class ShieldConfig:
+    """Assumptions (what others can do) and requirements (what a CAV keeps) of the shield.
+
+    Units: [m], [s], [m/s^2].
+    """
+
+    d_min: float = field(default=2.0, metadata={"range": (0.0, 20.0)})  # gap left when all have stopped
+    response_hdv: float = field(default=0.2, metadata={"range": (0.0, 3.0)})  # CAV's response to an HDV
+    response_mate: float = field(default=1 / 15, metadata={"range": (0.0, 3.0)})  # to a mate: next tick
+    hdv_brake_max: float = field(default=6.0, metadata={"range": (0.5, 15.0)})  # IDMVehicle.ACC_MAX
+    cav_brake_max: float = field(default=8.0, metadata={"range": (0.5, 15.0)})  # PlatoonVehicle.BRAKE_MAX
+    rear_brake: float = field(default=6.0, metadata={"range": (0.5, 15.0)})  # rear HDV brakes at least this
+    rear_response: float = field(default=0.2, metadata={"range": (0.0, 3.0)})  # ... after this
+    lane_change_done: float = field(default=0.5, metadata={"range": (0.01, 2.0)})  # |y - target| below: done
+
+    def validate(self) -> None:
+        pass
+
+    def kernel_params(self) -> np.ndarray:
+        """The array the numba kernel reads (order fixed by ``world.twin_kernel.P_*``)."""
+        return np.array([self.d_min, self.response_hdv, self.response_mate, self.hdv_brake_max,
+                         self.cav_brake_max, self.rear_brake, self.rear_response, self.lane_change_done],
+                        dtype=float)
+
+
+def load_shield(path: str | Path | None = None) -> ShieldConfig:
+    p = Path(path) if path else SHIELD_FILE
+    return load_dataclass(ShieldConfig, read_yaml(p), source=p)
+
+
+DEFAULT_SHIELD = load_shield()
+
+
+def closing_distance(v_f: float, v_l: float, rho: float, b_f: float, b_l: float) -> float:
+    """Most distance [m] a follower at ``v_f`` closes on a leader at ``v_l`` when the leader brakes
+    at ``b_l`` from now and the follower keeps its speed for ``rho`` then brakes at ``b_f``.
+
+    The gap's rate of change is piecewise linear in time, so its minimum lies at a breakpoint
+    (end of the response, either stop) or where the speeds meet; the maximum over those.
+    """
+    v_f, v_l = max(v_f, 0.0), max(v_l, 0.0)
+    t_f = rho + v_f / b_f
+    t_l = v_l / b_l
+    times = [rho, t_f, t_l]
+    if b_f > b_l:
+        t_eq = (v_f - v_l + b_f * rho) / (b_f - b_l)
+        if rho <= t_eq <= min(t_f, t_l):
+            times.append(t_eq)
+    best = 0.0
+    for t in times:
+        s_f = v_f * min(t, rho) + (_braked(v_f, b_f, t - rho) if t > rho else 0.0)
+        best = max(best, s_f - _braked(v_l, b_l, t))
+    return best
+
+
+def _braked(v: float, b: float, t: float) -> float:
+    """Distance covered in ``t`` seconds braking at ``b`` from ``v`` (standing after the stop)."""
+    t = min(max(t, 0.0), v / b)
+    return v * t - 0.5 * b * t * t
+
+
+def required_gap(v_f: float, v_l: float, rho: float, b_f: float, b_l: float, d_min: float) -> float:
+    """The bumper gap [m] a follower needs (``closing_distance`` + ``d_min``)."""
+    return closing_distance(v_f, v_l, rho, b_f, b_l) + d_min
