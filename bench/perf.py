@@ -151,7 +151,7 @@ def perf_twin(vehicles=(20, 40, 60), horizons=(15, 30), reps: int = 20, baseline
 
 def perf_twin_scaling(ns=(3, 4, 6, 8, 10), reps: int = 10) -> list[dict]:
     from bench.perf_world import scene_env
-    from world.actions import CRUISE
+    from world.actions import CRUISE, SHIELD_ACTIONS
     from world.projection import project_priority
     from world.twin import TwinScene
 
@@ -167,7 +167,7 @@ def perf_twin_scaling(ns=(3, 4, 6, 8, 10), reps: int = 10) -> list[dict]:
         for _ in range(reps):
             res = project_priority(scene, probs, 15)
         out.append({"n_cavs": n, "ms": round((time.perf_counter() - t) / reps * 1e3, 3),
-                    "candidates": res.candidates, "joint_space": 5 ** n})
+                    "candidates": res.candidates, "joint_space": SHIELD_ACTIONS ** n})
     return out
 
 
@@ -181,7 +181,7 @@ def format_twin(rows, scaling) -> str:
     if scaling:
         lines.append("priority mode scaling with N CAVs (40 vehicles, T_n = 15):")
     for s in scaling:
-        lines.append(f"  N={s['n_cavs']:>2}: {s['ms']:.2f} ms, {s['candidates']} candidates (5^N = {s['joint_space']})")
+        lines.append(f"  N={s['n_cavs']:>2}: {s['ms']:.2f} ms, {s['candidates']} candidates (6^N = {s['joint_space']})")
     return "\n".join(lines)
 
 

@@ -95,4 +95,5 @@ def test_leader_breakdown_dissolves_then_reforms():
     c = breakdown_case("tricod", seed=0)
     assert not c["collision"]
     assert c["breakdown_step"] is not None and c["repositioned_step"] is not None
-    assert c["restored_step"] is not None and c["restored_step"] > c["repositioned_step"] > c["breakdown_step"]
+    # the followers may have left the leader's lane before it broke down (repositioned at the breakdown)
+    assert c["restored_step"] is not None and c["restored_step"] > c["repositioned_step"] >= c["breakdown_step"]

@@ -23,6 +23,9 @@ def write(tmp_path, text):
     ("base: [1, 2]\n", ["bad.yaml", "base"]),
     ("nam: x\n", ["bad.yaml", "nam"]),
     ("base:\n  drivers: {aggressive: 0.5, sleepy: 0.5}\n", ["bad.yaml", "drivers.sleepy"]),
+    # a scripted brake harder than the shield assumes an HDV can brake
+    ("variants:\n  v1:\n    disturbances: {emergency_brake: {decel: 7.5}}\n",
+     ["bad.yaml", "emergency_brake.decel", "7.5", "hdv_brake_max", "shield.yaml"]),
 ])
 def test_bad_yaml_names_file_key_value(tmp_path, text, words):
     p = write(tmp_path, text)

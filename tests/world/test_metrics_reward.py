@@ -94,3 +94,62 @@ def test_headway_term_uses_gap_to_target():
                        x=[100, 85, 68], lane=[1] * 3, length=[5] * 3, n_lanes=3, w=w)
     # gaps 10 and 12 -> |2| and |4| -> -3
     assert t.r_h == pytest.approx(-3.0)
+
+
+def crash_trace(x, y, vx, role, crash_step):
+    """(T, M) arrays; every entity crashes at ``crash_step`` (the pair in contact)."""
+    x, y, vx = (np.asarray(a, float) for a in (x, y, vx))
+    t, m = x.shape
+    crashed = np.zeros((t, m), bool)
+    crashed[crash_step:] = True
+    role = np.asarray(role, int)
+    cav = np.flatnonzero(role == ROLE_CAV)
+    active = np.zeros((t, m), bool)
+    active[:, cav] = True
+    return Trace(x=x, y=y, vx=vx, lane=np.round(y / 4.0).astype(int), crashed=crashed, active=active, role=role,
+                 length=np.full(m, 5.0), cav_cols=cav)
+
+
+def straight(x0, v, steps=31, dt=1 / 15):
+    return x0 + v * dt * np.arange(steps)
+
+
+def test_collisions_are_attributed():
+    from world.metrics import attribute_collisions
+
+    t = np.arange(31)
+    # the CAV (25 m/s) runs into a 15 m/s HDV ahead in its lane, which never braked
+    cav, hdv = straight(0.0, 25.0), straight(25.0, 15.0)  # centres 5 m apart at step 30
+    tr = crash_trace(np.c_[cav, hdv], np.zeros((31, 2)), np.c_[np.full(31, 25.0), np.full(31, 15.0)],
+                     [ROLE_CAV, ROLE_HDV], 30)
+    (rec,) = attribute_collisions(tr)
+    assert rec["at_fault"] and rec["partner"] == 1 and rec["reason"] == "ran into a vehicle ahead"
+    assert episode_metrics(tr)["collision_at_fault"] is True
+    # an HDV from behind runs into the CAV: rear-ended, not at fault
+    tr = crash_trace(np.c_[straight(25.0, 15.0), straight(0.0, 25.0)], np.zeros((31, 2)),
+                     np.c_[np.full(31, 15.0), np.full(31, 25.0)], [ROLE_CAV, ROLE_HDV], 30)
+    assert attribute_collisions(tr)[0]["reason"] == "rear-ended" and not episode_metrics(tr)["collision_at_fault"]
+    # an HDV moves from the next lane into the CAV beside it: no gap, not at fault
+    y_hdv = 4.0 - 2.5 * t / 30
+    tr = crash_trace(np.c_[straight(0.0, 25.0), straight(1.0, 25.0)], np.c_[np.zeros(31), y_hdv],
+                     np.full((31, 2), 25.0), [ROLE_CAV, ROLE_HDV], 30)
+    assert attribute_collisions(tr)[0]["at_fault"] is False
+    # the HDV ahead brakes at 9 m/s^2, beyond the 6 assumed: not at fault
+    v_hdv = np.maximum(25.0 - 9.0 * t / 15, 0.0)
+    x_hdv = 14.0 + np.concatenate([[0.0], np.cumsum(v_hdv[:-1] / 15)])
+    tr = crash_trace(np.c_[straight(0.0, 25.0), x_hdv], np.zeros((31, 2)), np.c_[np.full(31, 25.0), v_hdv],
+                     [ROLE_CAV, ROLE_HDV], 21)  # the gap closes after 1.4 s
+    assert attribute_collisions(tr)[0]["reason"] == "HDV braked beyond the assumed maximum"
+    # two mates: at fault
+    tr = crash_trace(np.c_[straight(10.0, 20.0), straight(0.0, 25.0)], np.zeros((31, 2)),
+                     np.c_[np.full(31, 20.0), np.full(31, 25.0)], [ROLE_CAV, ROLE_CAV], 30)
+    assert all(r["at_fault"] for r in attribute_collisions(tr))
+
+
+def test_max_drac_stops_at_the_first_contact():
+    # closing at 10 m/s; the gap shrinks to 1e-6 m at contact: DRAC over the steps before stays physical
+    x_lead = np.array([20.0, 15.0, 10.0, 5.0 + 1e-6, 5.0 + 1e-6])
+    tr = crash_trace(np.c_[np.zeros(5), x_lead], np.zeros((5, 2)), np.c_[np.full(5, 10.0), np.zeros(5)],
+                     [ROLE_CAV, ROLE_STALLED], 3)
+    m = episode_metrics(tr)
+    assert m["max_drac"] == pytest.approx(10.0**2 / (2 * 5.0))  # the gap of 5 m two steps before contact

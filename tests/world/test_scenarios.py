@@ -79,6 +79,45 @@ def test_cut_in_happens_in_front_of_the_platoon():
     assert seen
 
 
+def test_scripted_cut_in_waits_for_a_gap():
+    # the cutter alongside the leader when its time comes: it must not move over until a gap allows it
+    env = PlatoonEnv(scenario="human_interference", variant="cut_in_left")
+    env.reset(seed=0)
+    cutter, leader = env.scene.special["cut_in"], env.cavs[0]
+    lane = env.cfg.platoon_lane
+    at = env.cfg.disturbances.cut_in.at_s
+    for _ in range(int(at * 15) + 15):
+        cutter.position[0] = leader.position[0] - 1.0  # held beside the leader
+        cutter.speed = leader.speed
+        env.step([CRUISE] * 3)
+        assert not cutter.cut_in_done and cutter.target_lane_index[2] != lane
+    cutter.position[0] = leader.position[0] + 40.0  # now well ahead at the platoon's speed: room to cut in
+    env.step([CRUISE] * 3)
+    assert cutter.cut_in_done and cutter.target_lane_index[2] == lane
+
+
+@pytest.mark.parametrize("scenario", ["human_interference", "traffic_accident", "flow_oscillation"])
+def test_no_cav_spawns_within_its_stopping_distance(scenario):
+    """flow_oscillation seeds 3, 14, 18 spawned the leader at 25 m/s 10-15 m behind a 12 m/s HDV."""
+    from world.shield import DEFAULT_SHIELD as S, required_gap
+
+    env = PlatoonEnv(scenario=scenario)
+    for seed in list(range(20)):
+        env.reset(seed=seed)
+        ents = env.road.vehicles + env.road.objects
+        for cav in env.cavs:
+            ahead = [e for e in ents if e is not cav and e.lane_index[2] == cav.lane_index[2]
+                     and e.position[0] > cav.position[0]]
+            if not ahead:
+                continue
+            f = min(ahead, key=lambda e: e.position[0])
+            gap = f.position[0] - cav.position[0] - (f.LENGTH + cav.LENGTH) / 2
+            if f in env.cavs:
+                continue  # mates brake in the same tick
+            assert gap >= required_gap(cav.speed, f.speed, S.response_hdv, S.cav_brake_max, S.hdv_brake_max,
+                                       S.d_min), (seed, cav.cav_index, gap, f.speed)
+
+
 def test_emergency_brake_ahead():
     env = PlatoonEnv(scenario="human_interference", variant="emergency_brake")
     env.reset(seed=0)

@@ -1,0 +1,179 @@
+"""The shield's elements one by one: stopping-distance margin, emergency brake, whole-body contact,
+committed lane changes; each test fails on the shield of the paper's margin (2 m bumper gap over 1 s)."""
+
+import numpy as np
+import pytest
+from highway_env import utils
+
+from world.actions import BRAKE, CRUISE, DECELERATE, LEFT, RIGHT
+from world.env import CavCommand, PlatoonEnv
+from world.projection import lane_changes, project_priority, safety_mask
+from world.shield import DEFAULT_SHIELD, closing_distance, required_gap
+from world.twin import TwinScene
+from world.twin_kernel import KIND_HDV, KIND_STATIC, _collide
+
+S = DEFAULT_SHIELD
+
+
+def stepped_closing(v_f, v_l, rho, b_f, b_l, dt=1e-4):
+    """The same worst case integrated with a small step."""
+    x_f = x_l = best = t = 0.0
+    while v_f > 0 or v_l > 0:
+        a_f = -b_f if t >= rho else 0.0
+        x_f += max(v_f, 0.0) * dt
+        x_l += max(v_l, 0.0) * dt
+        v_f = max(v_f + a_f * dt, 0.0)
+        v_l = max(v_l - b_l * dt, 0.0)
+        t += dt
+        best = max(best, x_f - x_l)
+    return best
+
+
+@pytest.mark.parametrize("v_f,v_l,rho,b_f,b_l", [
+    (25, 20, 0.0, 8, 6),  # the follower brakes harder: the closest approach is before both stand
+    (25, 20, 0.2, 8, 6),
+    (25, 0, 0.2, 8, 6), (25, 25, 1 / 15, 8, 8), (20, 25, 0.2, 8, 6), (30, 10, 0.5, 6, 8), (12, 30, 0.2, 8, 6),
+])
+def test_closing_distance_is_the_worst_case_of_both_braking_profiles(v_f, v_l, rho, b_f, b_l):
+    assert closing_distance(v_f, v_l, rho, b_f, b_l) == pytest.approx(stepped_closing(v_f, v_l, rho, b_f, b_l),
+                                                                        abs=5e-3)
+    # where the follower brakes harder, comparing only the stopping points understates the need
+    stops = v_f * rho + v_f**2 / (2 * b_f) - v_l**2 / (2 * b_l)
+    if (v_f, v_l, rho) == (25, 20, 0.0):
+        assert closing_distance(v_f, v_l, rho, b_f, b_l) > stops + 0.4
+
+
+def scene_of(rows):
+    """A TwinScene of (kind, x, lane, speed, cav_index) rows on 3 lanes, 5 x 2 m cars."""
+    m = len(rows)
+    a = {k: np.zeros(m) for k in ("x", "y", "heading", "speed", "length", "width", "a", "b", "t_wanted", "s0",
+                                   "delta", "politeness", "lc_gain", "lc_max_brake", "acc_max", "target_speed",
+                                   "timer", "brake_decel", "accel0")}
+    a.update({k: np.zeros(m, dtype=np.int64) for k in ("vid", "kind", "lane", "target_lane", "cav_index")})
+    a.update({k: np.zeros(m, dtype=bool) for k in ("crashed", "lc_enabled")})
+    for r, (kind, x, lane, v, ci) in enumerate(rows):
+        a["vid"][r], a["kind"][r], a["x"][r], a["lane"][r], a["target_lane"][r] = r, kind, x, lane, lane
+        a["y"][r], a["speed"][r], a["target_speed"][r], a["cav_index"][r] = 4.0 * lane, v, v, ci
+        a["length"][r], a["width"][r] = 5.0, 2.0
+        a["a"][r], a["b"][r], a["t_wanted"][r], a["s0"][r], a["delta"][r] = 3.0, -5.0, 1.5, 10.0, 4.0
+        a["acc_max"][r], a["lc_max_brake"][r], a["politeness"][r], a["lc_gain"][r] = 6.0, 2.0, 0.3, 0.2
+    return TwinScene(a, 3)
+
+
+def probs(*actions):
+    p = np.full((len(actions), 5), 0.02)
+    for i, a in enumerate(actions):
+        p[i, a] = 0.92
+    return p
+
+
+CAV, HDV = 1, KIND_HDV
+
+
+def test_stopping_distance_margin_rejects_what_the_bumper_gap_allows():
+    # 25 m/s, a stopped car 40 m ahead: after 1 s of cruising 15 m of bumper gap remain (the old margin
+    # passed it), but stopping from 25 m/s at 8 m/s^2 after 0.2 s needs 44 m + d_min
+    sc = scene_of([(CAV, 0.0, 1, 25.0, 0), (KIND_STATIC, 45.0, 1, 0.0, -1)])
+    m, c, _, _ = sc.predict(np.array([[CRUISE]]), 15)
+    assert not c[0, 0] and m[0, 0] < 0
+    gap_after_1s = 45.0 - 5.0 - 25.0
+    assert gap_after_1s > 2.0  # what the 2 m bumper-gap rule accepted
+    need = 25.0 * S.response_hdv + 25.0**2 / (2 * S.cav_brake_max) + S.d_min
+    assert m[0, 0] == pytest.approx(gap_after_1s - need, abs=0.1)  # smallest at the end of the horizon
+    res = project_priority(sc, probs(CRUISE))
+    assert res.actions[0] == BRAKE
+
+
+def test_mates_keep_formation_gaps():
+    # 8 m behind a platoon mate at 25 m/s is safe (it brakes in the same tick as we do, no harder than we
+    # can); the margin is the gap less one tick of travel and d_min
+    need_mate = required_gap(25, 25, S.response_mate, S.cav_brake_max, S.cav_brake_max, S.d_min)
+    assert need_mate == pytest.approx(25 * S.response_mate + S.d_min, abs=1e-3) and need_mate < 8.0
+    mate = scene_of([(CAV, 13.0, 1, 25.0, 0), (CAV, 0.0, 1, 25.0, 1)])
+    m, c, _, _ = mate.predict(np.array([[CRUISE, CRUISE]]), 15)
+    assert not c.any() and m[0, 1] == pytest.approx(8.0 - need_mate, abs=0.05)
+
+
+def test_emergency_brake_is_chosen_when_nothing_else_is_safe_and_the_world_executes_it():
+    # a stopped car 30 m ahead, cars beside in both neighbouring lanes: no meta-action is safe
+    sc = scene_of([(CAV, 0.0, 1, 25.0, 0), (KIND_STATIC, 35.0, 1, 0.0, -1),
+                   (HDV, 0.0, 0, 25.0, -1), (HDV, 0.0, 2, 25.0, -1)])
+    margin, collided, _, _ = sc.predict(np.arange(6)[:, None], 15)
+    assert (collided[:5, 0] | (margin[:5, 0] < 0)).all()  # every meta-action unsafe
+    assert not collided[BRAKE, 0]  # the brake stops in time
+    res = project_priority(sc, probs(CRUISE))
+    assert res.actions[0] == BRAKE and res.replaced[0].new == BRAKE
+    # the world brakes at the CAV's limit to standstill, never backwards
+    env = PlatoonEnv(scenario="human_interference", variant="aggressive_crowd", density=1.0)
+    env.reset(seed=0)
+    cav = env.cavs[0]
+    speeds = [cav.speed]
+    for _ in range(70):
+        env.step_commands([CavCommand("brake", BRAKE)] + [CavCommand("meta", DECELERATE)] * (env.n_cavs - 1))
+        speeds.append(cav.speed)
+    dv = np.diff(speeds) * env.cfg.frequency
+    assert dv[0] == pytest.approx(-cav.BRAKE_MAX) and min(speeds) == 0.0 and speeds[-1] == 0.0
+
+
+def rect(x, y, h, length=5.0, width=2.0):
+    return dict(x=x, y=y, h=h, length=length, width=width)
+
+
+def collide(a, b):
+    x = np.array([a["x"], b["x"]])
+    y = np.array([a["y"], b["y"]])
+    h = np.array([a["h"], b["h"]])
+    return _collide(0, 1, x, y, np.cos(h), np.sin(h), np.array([a["length"], b["length"]]),
+                    np.array([a["width"], b["width"]]))
+
+
+def polygon(r):
+    c, s = np.cos(r["h"]), np.sin(r["h"])
+    pts = np.array([[-r["length"] / 2, -r["width"] / 2], [-r["length"] / 2, r["width"] / 2],
+                    [r["length"] / 2, r["width"] / 2], [r["length"] / 2, -r["width"] / 2]])
+    pts = pts @ np.array([[c, s], [-s, c]]) + [r["x"], r["y"]]
+    return np.vstack([pts, pts[:1]])
+
+
+def test_corner_contact_is_detected():
+    # front-right corner of one car in the rear-left corner of the other, 1.9 m apart laterally:
+    # the three circles of radius width/2 along each car do not touch (centres 3.06 m apart)
+    a, b = rect(0.0, 0.0, 0.0), rect(4.9, 1.9, 0.0)
+    assert np.hypot(3.9 - 1.5, 1.9) > 2.0  # circles apart
+    assert collide(a, b)
+    # and the test agrees with highway-env's polygon test on random pairs near contact
+    rng = np.random.default_rng(0)
+    for _ in range(2000):
+        a = rect(0.0, 0.0, rng.uniform(-0.4, 0.4))
+        b = rect(rng.uniform(-7, 7), rng.uniform(-3.5, 3.5), rng.uniform(-0.4, 0.4))
+        hw, _, _ = utils.are_polygons_intersecting(polygon(a), polygon(b), np.zeros(2), np.zeros(2))
+        assert collide(a, b) == hw, (a, b)
+
+
+def test_a_started_lane_change_stays_committed():
+    # CAV 0 half-way from lane 0 to lane 1: another RIGHT would re-target lane 2, LEFT would abort
+    sc = scene_of([(CAV, 0.0, 0, 25.0, 0)])
+    sc.arrays["y"][0], sc.arrays["target_lane"][0] = 2.0, 1
+    assert list(lane_changes(sc)) == [1]
+    assert project_priority(sc, probs(RIGHT)).actions[0] not in (LEFT, RIGHT)  # no second change
+    assert project_priority(sc, probs(LEFT)).actions[0] not in (LEFT, RIGHT)  # no abort while it is safe
+    assert not safety_mask(sc)[0, RIGHT]
+    # a car ahead in the target lane that makes going on unsafe: the abort is taken
+    blocked = scene_of([(CAV, 0.0, 0, 25.0, 0), (KIND_STATIC, 25.0, 1, 0.0, -1)])
+    blocked.arrays["y"][0], blocked.arrays["target_lane"][0] = 1.2, 1
+    assert project_priority(blocked, probs(LEFT)).actions[0] == LEFT
+
+
+def test_one_lane_change_at_a_time_unless_proven_safe():
+    # CAV 1, far behind, is changing lanes between two stalled cars (below its margin whatever it does);
+    # CAV 0's own change into the free left lane would be safe for CAV 0, but a second change at once
+    # needs every other CAV safe: refused while CAV 1 is not
+    rows = [(CAV, 0.0, 1, 25.0, 0), (CAV, -60.0, 1, 25.0, 1), (KIND_STATIC, -45.0, 2, 0.0, -1),
+            (KIND_STATIC, -45.0, 1, 0.0, -1)]
+    sc = scene_of(rows)
+    sc.arrays["y"][1], sc.arrays["target_lane"][1] = 5.0, 2
+    res = project_priority(sc, probs(LEFT, CRUISE))
+    assert res.actions[0] != LEFT and not res.safe[1]
+    # with CAV 1 cruising safely in its lane, nothing is under way: CAV 0 changes
+    calm = project_priority(scene_of(rows[:3]), probs(LEFT, CRUISE))
+    assert calm.safe.all() and calm.actions[0] == LEFT
