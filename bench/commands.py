@@ -13,7 +13,8 @@ def _run(args) -> int:
     opts = RunOptions(scenario=args.scenario, variant=args.variant, density=args.density, n_cavs=args.n_cavs,
                       episodes=args.episodes, seed=args.seed, mode=args.mode, record=args.record, viewer=args.viewer,
                       policy=args.policy, checkpoint=args.checkpoint, projection=args.projection,
-                      fsm=not args.no_fsm, horizon=args.horizon, external_agents=ext, endpoint=args.endpoint,
+                      fsm=not args.no_fsm, horizon=args.horizon, shield=args.shield, external_agents=ext,
+                      endpoint=args.endpoint,
                       run_id=args.run_id, faults=args.faults, max_steps=args.max_steps, deadline=args.deadline,
                       join_timeout=args.join_timeout, frame_every=args.frame_every)
     try:
@@ -118,6 +119,9 @@ def add_commands(sub) -> None:
     ev.add_argument("--seeds", default=None, help="A-B or a comma-separated list (instead of --episodes/--seed)")
     ev.add_argument("--distributed", type=int, default=0, metavar="K",
                     help="also run TriCoD's first K seeds through bench run; exit 1 unless equal to in-process")
+    ev.add_argument("--projection", default="priority", choices=["identity", "priority", "exhaustive"],
+                    help="TriCoD's projection (ablations)")
+    ev.add_argument("--shield", default=None, help="shield YAML for TriCoD (default configs/shield.yaml)")
     ev.add_argument("--cross-density", action="store_true",
                     help="trained at simple/medium/hard x applied at each (tricod and a DRL baseline, one scenario)")
     ev.set_defaults(func=_eval)
@@ -184,6 +188,7 @@ def add_commands(sub) -> None:
     r.add_argument("--projection", default="priority", choices=["identity", "priority", "exhaustive"])
     r.add_argument("--no-fsm", action="store_true", help="always S2 (DRL + projection), never LQR")
     r.add_argument("--horizon", type=int, default=15)
+    r.add_argument("--shield", default=None, help="shield YAML (default configs/shield.yaml)")
     r.add_argument("--external-agents", default="", help="vehicles whose agents are started by hand, e.g. 1,2")
     r.add_argument("--endpoint", default="tcp/127.0.0.1:7447", help="router endpoint")
     r.add_argument("--run-id", default=None)

@@ -11,6 +11,7 @@ from bench import protocol as P
 from bench.bus import Bus
 from bench.decision import PROJECTIONS, AgentProposal, Decider
 from bench.node_common import StopFlag, base_parser, init_rerun, make_faults, setup_logging, write_stats
+from world.shield import DEFAULT_SHIELD, ShieldConfig, load_shield
 from world.twin import TwinScene
 
 
@@ -22,16 +23,18 @@ def parse(argv):
     p.add_argument("--fsm", action="store_true", help="switch to LQR (S1) in routine traffic")
     p.add_argument("--deadline", type=float, default=1.0, help="wait this long for proposals [s]")
     p.add_argument("--seed", type=int, default=0)
+    p.add_argument("--shield", default=None, help="shield YAML (default configs/shield.yaml)")
     return p.parse_args(argv)
 
 
-def make_decider(n_cavs: int, projection: str, horizon: int, seed: int, fsm: bool, record: bool = False) -> Decider:
+def make_decider(n_cavs: int, projection: str, horizon: int, seed: int, fsm: bool, record: bool = False,
+                 shield: ShieldConfig = DEFAULT_SHIELD) -> Decider:
     machine = None
     if fsm:
         from agents.fsm import PlatoonFSM
 
         machine = PlatoonFSM()
-    return Decider(n_cavs, projection, horizon, seed=seed, fsm=machine, record_trajectories=record)
+    return Decider(n_cavs, projection, horizon, shield, seed=seed, fsm=machine, record_trajectories=record)
 
 
 class ProposalBox:
@@ -67,7 +70,8 @@ def main(argv=None) -> int:
     setup_logging(args.log_level, "coordinator")
     stop = StopFlag()
     rr = init_rerun(args, "coordinator", "0")
-    decider = make_decider(args.n_cavs, args.projection, args.horizon, args.seed, args.fsm, record=rr is not None)
+    decider = make_decider(args.n_cavs, args.projection, args.horizon, args.seed, args.fsm, record=rr is not None,
+                           shield=load_shield(args.shield) if args.shield else DEFAULT_SHIELD)
     if args.projection != "identity":
         from world.twin import warm_up
 

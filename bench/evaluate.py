@@ -33,20 +33,22 @@ PAPER = {  # Table "Performance metrics comparison of multiple metrics ..." (spe
 DRL = ("ppo", "a2c", "dqn", "rppo")
 
 
-def run_episodes(policy: str, scenario: str, seeds: list[int], density=None, checkpoint=None) -> list[dict]:
-    """Episode metrics of ``policy`` on ``scenario`` for each seed (one process, in order), each with its ``seed``."""
-    eps = _episodes(policy, scenario, seeds, density, checkpoint)
+def run_episodes(policy: str, scenario: str, seeds: list[int], density=None, checkpoint=None,
+                 shield: dict | None = None) -> list[dict]:
+    """Episode metrics of ``policy`` on ``scenario`` for each seed (one process, in order), each with its ``seed``.
+    ``shield``: ``run_inprocess`` options of the decision pipeline (``projection``, ``shield`` config)."""
+    eps = _episodes(policy, scenario, seeds, density, checkpoint, shield or {})
     return [m | {"seed": int(s)} for s, m in zip(seeds, eps)]
 
 
-def _episodes(policy: str, scenario: str, seeds: list[int], density=None, checkpoint=None) -> list[dict]:
+def _episodes(policy: str, scenario: str, seeds: list[int], density, checkpoint, shield: dict) -> list[dict]:
     import torch
 
     torch.set_num_threads(1)
     if policy in ("tricod", "rule"):
         from bench.inprocess import run_inprocess
 
-        return [run_inprocess(scenario, seed=s, policy=policy, density=density, checkpoint=checkpoint)
+        return [run_inprocess(scenario, seed=s, policy=policy, density=density, checkpoint=checkpoint, **shield)
                 ["per_episode"][0] for s in seeds]
     from world.env import PlatoonEnv
 
@@ -78,19 +80,19 @@ def _episodes(policy: str, scenario: str, seeds: list[int], density=None, checkp
 
 
 def _task(args):
-    key, policy, scenario, seeds, density, checkpoint = args
-    return key, seeds, run_episodes(policy, scenario, seeds, density, checkpoint)
+    key, policy, scenario, seeds, density, checkpoint, shield = args
+    return key, seeds, run_episodes(policy, scenario, seeds, density, checkpoint, shield)
 
 
 def run_parallel(cells: dict, seeds: list[int], workers: int | None = None, progress: bool = True,
-                 desc: str = "eval") -> dict:
+                 desc: str = "eval", shield: dict | None = None) -> dict:
     """Episodes of every cell {key: (policy, scenario, density, checkpoint)} on ``seeds``, spread over
-    worker processes; returns {key: [episode metrics in seed order]}."""
+    worker processes (``shield``: see ``run_episodes``); returns {key: [episode metrics in seed order]}."""
     from tqdm import tqdm
 
     workers = workers or os.cpu_count() or 2
     chunk = max(1, int(np.ceil(len(seeds) / workers)))
-    tasks = [(key, p, sc, seeds[i:i + chunk], dens, ck) for key, (p, sc, dens, ck) in cells.items()
+    tasks = [(key, p, sc, seeds[i:i + chunk], dens, ck, shield) for key, (p, sc, dens, ck) in cells.items()
              for i in range(0, len(seeds), chunk)]
     got: dict = {key: {} for key in cells}
     with ProcessPoolExecutor(workers, mp_context=get_context("spawn")) as ex, \
@@ -113,11 +115,11 @@ def summarize(eps: list[dict]) -> dict:
 
 
 def evaluate(policies, scenarios, episodes: int | None = None, seed: int = 0, workers: int | None = None,
-             density=None, progress: bool = True, seeds: list[int] | None = None) -> dict:
+             density=None, progress: bool = True, seeds: list[int] | None = None, shield: dict | None = None) -> dict:
     """{scenario: {policy: summary}} with per-episode results under ``"per_episode"``."""
     seeds = list(range(seed, seed + episodes)) if seeds is None else list(seeds)
     cells = {(sc, p): (p, sc, density, None) for sc in scenarios for p in policies}
-    eps = run_parallel(cells, seeds, workers, progress)
+    eps = run_parallel(cells, seeds, workers, progress, shield=shield)
     return {sc: {p: summarize(eps[sc, p]) | {"per_episode": eps[sc, p]} for p in policies} for sc in scenarios}
 
 
@@ -197,7 +199,13 @@ def main(args) -> int:
         if out:
             cd.write(table, out, md)
         return 0
-    table = evaluate(policies, scenarios, seeds=seeds, workers=args.workers)
+    shield = {}
+    if args.shield or args.projection != "priority":
+        from world.shield import load_shield
+
+        shield = {"projection": args.projection} | ({"shield": load_shield(args.shield)} if args.shield else {})
+        what += f" --projection {args.projection}" + (f" --shield {args.shield}" if args.shield else "")
+    table = evaluate(policies, scenarios, seeds=seeds, workers=args.workers, shield=shield)
     cmd = f"bench eval --scenarios {names} --policies {','.join(policies)} {what}"
     if args.distributed:
         cmd += f" --distributed {args.distributed}"

@@ -14,12 +14,13 @@ from bench.coordinator_node import make_decider
 from bench.decision import AgentProposal
 from world.env import PlatoonEnv
 from world.metrics import aggregate
+from world.shield import DEFAULT_SHIELD
 from world.twin import TwinScene
 
 
 def run_inprocess(scenario: str, seed: int = 0, episodes: int = 1, policy: str = "rule",
                   projection: str = "priority", fsm: bool = True, horizon: int = 15, variant=None, density=None,
-                  n_cavs=None, max_steps=None, checkpoint=None, keep_trace: bool = False) -> dict:
+                  n_cavs=None, max_steps=None, checkpoint=None, keep_trace: bool = False, shield=None) -> dict:
     env = PlatoonEnv(scenario=scenario, density=density, variant=variant, n_cavs=n_cavs)
     n = env.n_cavs
     if policy == "tricod" and checkpoint is None:
@@ -27,7 +28,7 @@ def run_inprocess(scenario: str, seed: int = 0, episodes: int = 1, policy: str =
 
         checkpoint = str(resolve_checkpoint(None, scenario))
     agents = [AgentLogic(v, policy, seed, checkpoint) for v in range(n)]
-    decider = make_decider(n, projection, horizon, seed, fsm)
+    decider = make_decider(n, projection, horizon, seed, fsm, shield=shield or DEFAULT_SHIELD)
     eps, traces, counters = [], [], {"replaced": 0, "mode_switches": 0, "s1_steps": 0, "steps": 0}
     for ep in range(episodes):
         obs, _ = env.reset(seed=seed + ep)

@@ -49,6 +49,7 @@ class RunOptions:
     projection: str = "priority"
     fsm: bool = True
     horizon: int = 15
+    shield: str | None = None  # shield YAML for the coordinator (default configs/shield.yaml)
     external_agents: list[int] = field(default_factory=list)
     endpoint: str = "tcp/127.0.0.1:7447"
     run_id: str | None = None
@@ -248,7 +249,8 @@ def run(opts: RunOptions, on_started=None) -> dict:
             return c
 
         coord = [PY, "-m", "bench.coordinator_node", "--n-cavs", str(n), "--projection", opts.projection,
-                 "--horizon", str(opts.horizon), "--seed", str(opts.seed)] + (["--fsm"] if opts.fsm else [])
+                 "--horizon", str(opts.horizon), "--seed", str(opts.seed)] + (["--fsm"] if opts.fsm else []) + \
+            (["--shield", opts.shield] if opts.shield else [])
         group.start("coordinator", coord + common("coordinator", 0))
         for v in range(n):
             if v in opts.external_agents:

@@ -1,7 +1,8 @@
-"""``bench validate FILE``: check a deployment topology, scenario, fault plan or training config."""
+"""``bench validate FILE``: check a deployment topology, scenario, fault plan, training or shield config."""
 
 from __future__ import annotations
 
+from dataclasses import fields
 from pathlib import Path
 
 from world.typed_config import ConfigError, read_yaml
@@ -30,4 +31,10 @@ def validate_file(path: str | Path) -> str:
 
         load_train_config(p)
         return f"{p}: training config OK"
-    raise ConfigError(f"{p}: not a topology (hosts), fault plan (rules), scenario (base/variants) or training file")
+    from world.shield import ShieldConfig, load_shield
+
+    if data and set(data) <= {f.name for f in fields(ShieldConfig)}:
+        sh = load_shield(p)
+        return f"{p}: shield OK: d_min {sh.d_min} m, HDVs brake <= {sh.hdv_brake_max} m/s^2, CAVs {sh.cav_brake_max}"
+    raise ConfigError(f"{p}: not a topology (hosts), fault plan (rules), scenario (base/variants), training or "
+                      f"shield file")

@@ -69,6 +69,8 @@ class ProjectionResult:
 def lane_changes(scene: TwinScene, shield: ShieldConfig = DEFAULT_SHIELD) -> np.ndarray:
     """(N,) direction of each CAV's lane change under way: +1 toward RIGHT, -1 toward LEFT, 0 none."""
     out = np.zeros(scene.n_cavs, dtype=np.int64)
+    if not shield.lane_change_discipline:
+        return out
     for k, r in enumerate(scene.cav_rows()):
         if r >= 0 and scene["kind"][r] == KIND_CAV:
             off = scene["target_lane"][r] * scene.lane_width - scene["y"][r]
@@ -111,7 +113,8 @@ def project_priority(scene: TwinScene, probs: np.ndarray, steps: int = 15,
     active = np.ones(n, bool) if active is None else np.asarray(active, bool)
     changing = lane_changes(scene, shield)
     opts = np.concatenate([_ranked(probs), np.full((n, 1), BRAKE)], axis=1)  # (N, 6) options in rank order
-    feasible = np.array([[not _same_dir(a, changing[i]) for a in opts[i]] for i in range(n)])
+    feasible = np.array([[not _same_dir(a, changing[i]) and (a != BRAKE or shield.emergency_brake)
+                          for a in opts[i]] for i in range(n)])
     proposal = np.array([opts[i][feasible[i]][0] for i in range(n)])
     joint = proposal.copy()
     order = [int(k) for k in np.argsort(-safety_priority(scene, rng), kind="stable") if active[k]]
@@ -138,7 +141,7 @@ def project_priority(scene: TwinScene, probs: np.ndarray, steps: int = 15,
         others_ok = ok[:, keep].all(axis=1)
         starting = np.array([_lateral(a) and changing[i] == 0 for a in opts[i]])
         busy = any(changing[j] != 0 or (_lateral(joint[j]) and changing[j] == 0) for j in np.flatnonzero(others))
-        if busy:  # a second lane change at once: only when every other CAV stays safe
+        if busy and shield.lane_change_discipline:  # a second lane change at once: only when every other CAV stays safe
             others_ok &= ~starting | ok[:, others].all(axis=1)
         safe = feasible[i] & ok[:, i] & others_ok
         abort = np.array([_lateral(a) and changing[i] != 0 for a in opts[i]])
@@ -147,7 +150,7 @@ def project_priority(scene: TwinScene, probs: np.ndarray, steps: int = 15,
             if tier.any():
                 return int(opts[i, int(np.argmax(tier))])
         if free[-1] or not free.any():  # BRAKE is the last option
-            return BRAKE
+            return BRAKE if shield.emergency_brake else int(opts[i, int(np.argmax(margin[:-1, i]))])
         return int(opts[i, int(np.argmax(np.where(free, margin[:, i], -np.inf)))])
 
     for i in order:
@@ -178,6 +181,7 @@ def project_exhaustive(scene: TwinScene, probs: np.ndarray, steps: int = 15,
     table = all_joint_actions(n, SHIELD_ACTIONS)
     margin, collided, _, _ = scene.predict(table, steps, shield=shield)
     feasible = ~((table == RIGHT) & (changing > 0) | (table == LEFT) & (changing < 0))
+    feasible &= (table != BRAKE) | shield.emergency_brake
     ok = feasible & ~collided & (margin >= 0.0)
     logp = np.log(np.clip(np.concatenate([probs, np.zeros((n, 1))], axis=1), 1e-12, None))
     logp[:, BRAKE] = LOG_P_MIN

@@ -15,6 +15,7 @@ from __future__ import annotations
 
 from dataclasses import dataclass, field
 from pathlib import Path
+from typing import Literal
 
 import numpy as np
 
@@ -38,6 +39,11 @@ class ShieldConfig:
     rear_brake: float = field(default=6.0, metadata={"range": (0.5, 15.0)})  # rear HDV brakes at least this
     rear_response: float = field(default=0.2, metadata={"range": (0.0, 3.0)})  # ... after this
     lane_change_done: float = field(default=0.5, metadata={"range": (0.01, 2.0)})  # |y - target| below: done
+    # the elements, each of which can be switched off for an ablation (docs/twin.md)
+    stopping_distance: bool = True  # off: the margin is the bare bumper gap less d_min
+    emergency_brake: bool = True  # off: BRAKE is not among the options
+    contact: Literal["rectangles", "circles"] = "rectangles"  # circles: three of radius width/2 per car
+    lane_change_discipline: bool = True  # off: lane changes may be re-targeted, several at once
 
     def validate(self) -> None:
         pass
@@ -45,13 +51,16 @@ class ShieldConfig:
     def kernel_params(self) -> np.ndarray:
         """The array the numba kernel reads (order fixed by ``world.twin_kernel.P_*``)."""
         return np.array([self.d_min, self.response_hdv, self.response_mate, self.hdv_brake_max,
-                         self.cav_brake_max, self.rear_brake, self.rear_response, self.lane_change_done],
-                        dtype=float)
+                         self.cav_brake_max, self.rear_brake, self.rear_response, self.lane_change_done,
+                         float(self.stopping_distance), float(self.contact == "rectangles")], dtype=float)
 
 
 def load_shield(path: str | Path | None = None) -> ShieldConfig:
-    p = Path(path) if path else SHIELD_FILE
-    return load_dataclass(ShieldConfig, read_yaml(p), source=p)
+    """``configs/shield.yaml``, overridden key by key by the file ``path`` if given."""
+    data = read_yaml(SHIELD_FILE)
+    if path is None:
+        return load_dataclass(ShieldConfig, data, source=SHIELD_FILE)
+    return load_dataclass(ShieldConfig, data | read_yaml(path), source=Path(path))
 
 
 DEFAULT_SHIELD = load_shield()

@@ -39,7 +39,7 @@ CAV_BRAKE_MAX = 8.0  # PlatoonVehicle.BRAKE_MAX
 BIG = 1e9
 FREE = 1e8  # ac_c at or above this: the CAV tracks its target speed (no NaN: fastmath assumes none)
 # order of the shield parameters (world.shield.ShieldConfig.kernel_params)
-P_DMIN, P_RHO_HDV, P_RHO_MATE, P_B_HDV, P_B_CAV, P_B_REAR, P_RHO_REAR, P_LC_DONE = range(8)
+P_DMIN, P_RHO_HDV, P_RHO_MATE, P_B_HDV, P_B_CAV, P_B_REAR, P_RHO_REAR, P_LC_DONE, P_STOPPING, P_RECT = range(10)
 
 
 # |sin(slip)| above which highway-env's steering saturates: |arctan(2 tan(slip))| > MAX_STEERING
@@ -145,12 +145,30 @@ def _half_extent(ux, uy, ci, si, li, wi):
 
 
 @njit(inline="always", **J)
-def _collide(i, j, x, y, ch, sh, length, width):
+def _collide_circles(i, j, x, y, ch, sh, length, width):
+    """The former test, for the ablation: three circles of radius width/2 along each car."""
+    r2 = ((width[i] + width[j]) / 2) ** 2
+    oi = (length[i] - width[i]) / 2
+    oj = (length[j] - width[j]) / 2
+    for a in range(-1, 2):
+        xa, ya = x[i] + a * oi * ch[i], y[i] + a * oi * sh[i]
+        for b in range(-1, 2):
+            dx = xa - (x[j] + b * oj * ch[j])
+            dy = ya - (y[j] + b * oj * sh[j])
+            if dx * dx + dy * dy < r2:
+                return True
+    return False
+
+
+@njit(inline="always", **J)
+def _collide(i, j, x, y, ch, sh, length, width, rect=True):
     """Oriented rectangles overlap (separating-axis test on the four edge normals)."""
     dx, dy = x[j] - x[i], y[j] - y[i]
     reach = 0.5 * (np.sqrt(length[i] ** 2 + width[i] ** 2) + np.sqrt(length[j] ** 2 + width[j] ** 2))
     if abs(dx) > reach or abs(dy) > reach:
         return False
+    if not rect:
+        return _collide_circles(i, j, x, y, ch, sh, length, width)
     for a in range(4):
         if a == 0:
             ux, uy = ch[i], sh[i]
@@ -215,7 +233,7 @@ def _lead_margin(i, f, x, v, kind, crashed, length, brake_dec, sp):
         need = _closing(v[i], v[f], sp[P_RHO_MATE], sp[P_B_CAV], b_l)
     else:
         need = _closing(v[i], v[f], sp[P_RHO_HDV], sp[P_B_CAV], sp[P_B_HDV])
-    return gap - need - sp[P_DMIN]
+    return gap - need * sp[P_STOPPING] - sp[P_DMIN]
 
 
 @njit(inline="always", **J)
@@ -228,7 +246,7 @@ def _rear_margin(i, r, x, v, kind, length, sp):
         need = _closing(v[r], v[i], sp[P_RHO_MATE], sp[P_B_CAV], sp[P_B_CAV])
     else:
         need = _closing(v[r], v[i], sp[P_RHO_REAR], sp[P_B_REAR], sp[P_B_REAR])
-    return gap - need - sp[P_DMIN]
+    return gap - need * sp[P_STOPPING] - sp[P_DMIN]
 
 
 @njit(inline="always", **J)
@@ -381,7 +399,7 @@ def _run_one(b, x0, y0, h0, v0s, lane0, kind, crashed0, length, width, a_i, b_i,
                     break
                 if kind[i] == KIND_STATIC and kind[j] == KIND_STATIC:
                     continue
-                if _collide(i, j, x, y, ch, sh, length, width):
+                if _collide(i, j, x, y, ch, sh, length, width, sp[P_RECT] > 0.5):
                     crashed[i] = crashed[i] or kind[i] != KIND_STATIC
                     crashed[j] = crashed[j] or kind[j] != KIND_STATIC
                     if cav_of[i] >= 0:

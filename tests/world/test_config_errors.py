@@ -48,3 +48,18 @@ def test_bad_override_density():
         PlatoonEnv(scenario="traffic_accident", density="impossible")
     with pytest.raises(ConfigError, match="n_cavs"):
         PlatoonEnv(scenario="traffic_accident", n_cavs=0)
+
+
+def test_shield_file_overrides_the_defaults_and_names_bad_keys(tmp_path):
+    from world.shield import DEFAULT_SHIELD, load_shield
+
+    p = write(tmp_path, "contact: circles\n")
+    sh = load_shield(p)
+    assert sh.contact == "circles" and sh.d_min == DEFAULT_SHIELD.d_min
+    for text, words in (("d_mni: 2\n", ["bad.yaml", "d_mni", "unknown key"]),
+                        ("hdv_brake_max: 40\n", ["bad.yaml", "hdv_brake_max", "40", "range"]),
+                        ("contact: spheres\n", ["bad.yaml", "contact", "spheres"])):
+        p = write(tmp_path, text)
+        with pytest.raises(ConfigError) as exc:
+            load_shield(p)
+        assert all(w in str(exc.value) for w in words), str(exc.value)
