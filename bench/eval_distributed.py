@@ -36,7 +36,7 @@ def compare_subset(table: dict, scenarios, seeds: list[int], endpoint: str = "tc
 def to_markdown(rows: list[dict], command: str) -> str:
     lines = [f"## The same episodes through the distributed bench\n\n`{command}` also ran the first seeds of "
              "TriCoD through `bench run` (router, world server, one agent process per CAV, coordinator; "
-             "lockstep). Equal = all seven metrics identical to the last digit.\n",
+             f"lockstep). Equal = all {len(METRICS)} metrics ({', '.join(METRICS)}) identical to the last digit.\n",
              "| scenario | seed | reward in-process | reward bench run | collision | passed | equal |",
              "|---|---|---|---|---|---|---|"]
     for r in rows:

@@ -330,9 +330,9 @@ def _run_one(b, x0, y0, h0, v0s, lane0, kind, crashed0, length, width, a_i, b_i,
             if crashed[i]:
                 acc[i] = -v[i]
                 continue
-            if k == KIND_GHOST:  # beyond the window: its current acceleration, held
+            if k == KIND_GHOST:  # beyond the window: its current acceleration, held (no reversing)
                 st[i], sb[i] = _steer(y[i], h[i], v[i], length[i], tl[i], lane_w)
-                acc[i] = accel0[i]
+                acc[i] = max(accel0[i], -max(v[i], 0.0) / dt)
                 continue
             if k == KIND_HDV:
                 of, orr = _neighbours(i, lane[i], x, members, count)
@@ -358,7 +358,7 @@ def _run_one(b, x0, y0, h0, v0s, lane0, kind, crashed0, length, width, a_i, b_i,
                 if lane[i] != tl[i]:
                     f2, _r2 = _neighbours(i, tl[i], x, members, count)
                     a = min(a, _idm(i, i, f2, x, ch, sh, v, kind, tv, a_i, b_i, t_i, s0_i, d_i, limit))
-                acc[i] = min(max(a, -accmax[i]), accmax[i])
+                acc[i] = max(min(max(a, -accmax[i]), accmax[i]), -max(v[i], 0.0) / dt)  # HDVs do not reverse
             else:  # CAV, broken CAV
                 st[i], sb[i] = _steer(y[i], h[i], v[i], length[i], tl[i], lane_w)
                 fixed = ac_c[b, i]

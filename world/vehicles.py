@@ -99,6 +99,10 @@ class HDVMixin:
         super().act()
         if self.brake is not None and self.brake[0] <= t < self.brake[1]:
             self.action["acceleration"] = -self.brake[2]
+        # no reversing on a highway: highway-env's IDM lets a car stopped close behind another roll
+        # backwards (and MOBIL then turn it into the next lane), an artefact no driver and no shield expects
+        freq = getattr(self.road, "frequency", 15)
+        self.action["acceleration"] = max(self.action["acceleration"], -max(self.speed, 0.0) * freq)
 
     def cut_in_gap_ok(self, lane, shield: ShieldConfig = DEFAULT_SHIELD) -> bool:
         """A cut-in starts only where it fits the shield's assumptions: the vehicle behind in ``lane`` could

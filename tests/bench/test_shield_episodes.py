@@ -21,3 +21,14 @@ def test_identity_projection_collides_where_the_shield_does_not():
     assert bare["per_episode"][0]["collision"] and bare["per_episode"][0]["collision_at_fault"]
     shielded = run_inprocess("human_interference", seed=12, policy="tricod", projection="priority")
     assert not shielded["per_episode"][0]["collision"]
+
+
+def test_no_hdv_reverses_into_a_standing_cav():
+    # traffic_accident seed 33: the leader stood behind stalled cars when an HDV, rolling backwards
+    # at -0.7 m/s as highway-env's IDM allows, turned into it; HDVs no longer reverse
+    from world.metrics import ROLE_HDV
+
+    r = run_inprocess("traffic_accident", seed=33, policy="tricod", keep_trace=True)
+    tr = r["traces"][0]
+    assert tr.vx[:, tr.role == ROLE_HDV].min() >= 0.0
+    assert not r["per_episode"][0]["collision"]
