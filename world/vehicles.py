@@ -224,7 +224,9 @@ class CavMixin:
             a = min(max(a, -self.FALLBACK_BRAKE_MAX), self.FALLBACK_ACC_MAX)
         else:
             a = self.KP_A * (target_speed - self.speed)
-        return float(min(max(a, -self.BRAKE_MAX), self.ACC_MAX))
+        a = min(max(a, -self.BRAKE_MAX), self.ACC_MAX)
+        # never backwards: IDM following (fallback) or a commanded deceleration at standstill would reverse
+        return float(max(a, -max(self.speed, 0.0) * getattr(self.road, "frequency", 15)))
 
 
 class PlatoonVehicle(CavMixin, FastControlMixin, MDPVehicle):

@@ -178,3 +178,13 @@ def test_one_lane_change_at_a_time_unless_proven_safe():
     # with CAV 1 cruising safely in its lane, nothing is under way: CAV 0 changes
     calm = project_priority(scene_of(rows[:3]), probs(LEFT, CRUISE))
     assert calm.safe.all() and calm.actions[0] == LEFT
+
+
+def test_no_cav_command_rolls_backwards():
+    # at standstill, the fallback's IDM following and a commanded deceleration used to reverse the CAV
+    env = PlatoonEnv(scenario="human_interference", variant="aggressive_crowd", density=1.0)
+    env.reset(seed=0)
+    for cmd in (CavCommand("brake", BRAKE), CavCommand("accel", CRUISE, -3.0), CavCommand("fallback")):
+        for _ in range(75):
+            env.step_commands([CavCommand("brake", BRAKE)] * (env.n_cavs - 1) + [cmd])
+        assert min(c.speed for c in env.cavs) >= 0.0, cmd
