@@ -10,8 +10,7 @@ from world.env import CavCommand, PlatoonEnv
 from world.projection import lane_changes, project_priority, safety_mask
 from world.shield import DEFAULT_SHIELD, closing_distance, required_gap
 from world.twin import TwinScene
-from world.twin_kernel import KIND_HDV, KIND_STATIC
-from world.twin_margin import _collide
+from world.twin_kernel import KIND_HDV, KIND_STATIC, _collide
 
 S = DEFAULT_SHIELD
 
