@@ -141,7 +141,7 @@ def project_priority(scene: TwinScene, probs: np.ndarray, steps: int = 15,
         others_ok = ok[:, keep].all(axis=1)
         starting = np.array([_lateral(a) and changing[i] == 0 for a in opts[i]])
         busy = any(changing[j] != 0 or (_lateral(joint[j]) and changing[j] == 0) for j in np.flatnonzero(others))
-        if busy and shield.lane_change_discipline:  # a second lane change at once: only when every other CAV stays safe
+        if busy and shield.lane_change_discipline:  # a second change at once: only if all others stay safe
             others_ok &= ~starting | ok[:, others].all(axis=1)
         safe = feasible[i] & ok[:, i] & others_ok
         abort = np.array([_lateral(a) and changing[i] != 0 for a in opts[i]])
