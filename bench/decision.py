@@ -92,7 +92,8 @@ class Decider:
         rep = [{"cav": r.cav, "old": r.old, "new": r.new, "old_margin": _num(r.old_margin),
                 "new_margin": _num(r.new_margin)} for r in replaced]
         events += [("replaced_action", r["cav"], r) for r in rep]
-        return Decision(commands_for(actions), "S2", rep, stand_ins, events, traj, rows, (time.perf_counter() - t0) * 1e3)
+        return Decision(commands_for(actions), "S2", rep, stand_ins, events, traj, rows,
+                        (time.perf_counter() - t0) * 1e3)
 
     def _s1_safe(self, scene: TwinScene, cmds: list[CavCommand], active: np.ndarray) -> bool:
         """The joint LQR command keeps every active CAV collision-free and at or above the shield's margin."""
