@@ -22,7 +22,8 @@ def messages(env, scene):
                      scene=scene.to_arrays()),
         P.LocalObs(episode=0, step=3, vid=1, obs=obs[1].astype(float).tolist()),
         P.Proposal(episode=0, step=3, vid=2, probs=[0.1, 0.1, 0.2, 0.2, 0.4], accel=-1.5, policy="rule"),
-        P.Command(episode=0, step=3, actions=[{"kind": "meta", "action": 4, "accel": 0.0}] * 3, mode="S2"),
+        P.Command(episode=0, step=3, actions=[{"kind": "meta", "action": 4, "accel": 0.0}] * 2
+                  + [{"kind": "brake", "action": 5, "accel": 0.0}], mode="S2"),  # the shield's emergency brake
         P.Event(episode=0, step=3, event="replaced_action", cav=1, detail={"old": 0, "new": 4}),
         P.EpisodeSummary(episode=0, metrics={"collision": False}),
     ]
@@ -87,6 +88,7 @@ def test_out_of_range_fields(scene):
         (_mutate(P.encode(pr), vid=42), "out-of-range"),
         (_mutate(P.encode(pr), accel=1e9), "out-of-range"),
         (_mutate(P.encode(cmd), actions=[{"kind": "meta", "action": 9, "accel": 0.0}]), "out-of-range"),
+        (_mutate(P.encode(cmd), actions=[{"kind": "brake", "action": 6, "accel": 0.0}]), "out-of-range"),
         (_mutate(P.encode(cmd), actions=[{"kind": "teleport", "action": 1, "accel": 0.0}]), "invalid-field"),
         (_mutate(P.encode(cmd), mode="S9"), "invalid-field"),
         (_mutate(P.encode(lo), obs=[[2.0] * 6]), "out-of-range"),
