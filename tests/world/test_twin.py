@@ -91,6 +91,7 @@ def test_exhaustive_finds_a_safe_joint_and_priority_misses_are_counted():
             env.step_commands(commands_for(project_priority(sc, probs_for([CRUISE] * 3)).actions))
     assert scenes > 5 and found == scenes  # exhaustive always finds one where one exists
     print(f"priority mode missed a safe joint action in {misses} of {scenes} scenes")
+    assert misses <= scenes // 10  # measured 1 of 30 with the shield's margin (docs/twin.md)
 
 
 def test_safety_mask_blocks_unsafe_actions_only():
