@@ -171,14 +171,8 @@ def _collide(i, j, x, y, ch, sh, length, width, rect=True):
     if not rect:
         return _collide_circles(i, j, x, y, ch, sh, length, width)
     for a in range(4):
-        if a == 0:
-            ux, uy = ch[i], sh[i]
-        elif a == 1:
-            ux, uy = -sh[i], ch[i]
-        elif a == 2:
-            ux, uy = ch[j], sh[j]
-        else:
-            ux, uy = -sh[j], ch[j]
+        k = i if a < 2 else j
+        ux, uy = (ch[k], sh[k]) if a % 2 == 0 else (-sh[k], ch[k])
         r = (_half_extent(ux, uy, ch[i], sh[i], length[i], width[i])
              + _half_extent(ux, uy, ch[j], sh[j], length[j], width[j]))
         if abs(dx * ux + dy * uy) >= r:
@@ -199,20 +193,11 @@ def _closing(v_f, v_l, rho, b_f, b_l):
     v_l = max(v_l, 0.0)
     t_f = rho + v_f / b_f
     t_l = v_l / b_l
+    t_eq = (v_f - v_l + b_f * rho) / (b_f - b_l) if b_f > b_l else -1.0  # where the speeds meet
+    if t_eq < rho or t_eq > min(t_f, t_l):
+        t_eq = rho
     best = 0.0
-    for c in range(4):
-        if c == 0:
-            t = rho
-        elif c == 1:
-            t = t_f
-        elif c == 2:
-            t = t_l
-        else:
-            if b_f <= b_l:
-                continue
-            t = (v_f - v_l + b_f * rho) / (b_f - b_l)
-            if t < rho or t > min(t_f, t_l):
-                continue
+    for t in (rho, t_f, t_l, t_eq):
         s_f = v_f * min(t, rho)
         if t > rho:
             s_f += _braked(v_f, b_f, t - rho)
