@@ -99,7 +99,7 @@ class Decider:
         """The joint LQR command keeps every active CAV collision-free and at or above the shield's margin."""
         accels = np.array([[c.accel if c.kind == "accel" else np.nan for c in cmds]])
         actions = np.full((1, self.n), 4, dtype=np.int64)  # CRUISE: target lanes held
-        margin, collided, _, _ = scene.predict(actions, self.horizon, shield=self.shield, accels=accels)
+        margin, collided, _, _ = scene.predict(actions, self.shield.s1_check_steps, shield=self.shield, accels=accels)
         return bool(((~collided[0]) & (margin[0] >= 0.0))[active].all())
 
 

@@ -32,3 +32,36 @@ def test_no_hdv_reverses_into_a_standing_cav():
     tr = r["traces"][0]
     assert tr.vx[:, tr.role == ROLE_HDV].min() >= 0.0
     assert not r["per_episode"][0]["collision"]
+
+
+def test_s1_commands_are_checked_over_the_configured_look_ahead():
+    # the leader's LQR brakes at 2.5 m/s^2 back to its set speed, the followers hold: held for 15 steps the
+    # mates' stopping margins go negative (vetoed); judged over one tick the command stands
+    from dataclasses import replace
+
+    import numpy as np
+
+    from bench.decision import AgentProposal, Decider
+    from world.env import PlatoonEnv
+    from world.shield import DEFAULT_SHIELD
+    from world.twin import TwinScene
+
+    class AlwaysS1:
+        def reset(self):
+            pass
+
+        def update(self, scene, step):
+            return "S1", False
+
+    env = PlatoonEnv(scenario="human_interference", variant="aggressive_crowd", density=1.0)
+    env.reset(seed=0)
+    sc = TwinScene.from_env(env)
+    keep = sc["cav_index"] >= 0
+    sc = TwinScene({k: v[keep].copy() for k, v in sc.arrays.items()}, 3)
+    sc.arrays["speed"][:] = 30.0
+    props = {i: AgentProposal("accel", (), a) for i, a in enumerate((-2.5, 0.0, 0.0))}
+    held = Decider(3, shield=DEFAULT_SHIELD, fsm=AlwaysS1()).decide(sc, props, 0, 0)
+    assert held.mode == "S2" and any(e[0] == "s1_vetoed" for e in held.events)
+    tick = Decider(3, shield=replace(DEFAULT_SHIELD, s1_check_steps=1), fsm=AlwaysS1()).decide(sc, props, 0, 0)
+    assert tick.mode == "S1" and [c.kind for c in tick.commands] == ["accel"] * 3
+    assert np.isclose(tick.commands[0].accel, -2.5)
