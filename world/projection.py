@@ -120,10 +120,12 @@ def project_priority(scene: TwinScene, probs: np.ndarray, steps: int = 15,
     order = [int(k) for k in np.argsort(-safety_priority(scene, rng), kind="stable") if active[k]]
     res = ProjectionResult(actions=joint, order=order)
 
-    def predict(cands):
-        margin, collided, _, _ = scene.predict(cands, steps, shield=shield)
+    def predict(cands, rec: bool = False):
+        margin, collided, traj, rows = scene.predict(cands, steps, record=rec, shield=shield)
         res.candidates += len(cands)
         ok = (~collided) & (margin >= 0.0)
+        if rec:
+            res.trajectories, res.rows = traj[0, :, :, :2], rows
         return margin, collided, ok
 
     first: dict[int, float] = {}
@@ -159,15 +161,12 @@ def project_priority(scene: TwinScene, probs: np.ndarray, steps: int = 15,
     for i in order:  # second pass: every CAV not safe, or not at its proposal, under the final joint action
         if not ok[0, i] or joint[i] != proposal[i]:
             joint[i] = assess(i)
-    margin, collided, ok = predict(joint[None, :])
+    margin, collided, ok = predict(joint[None, :], record)  # the final joint (its trajectories if recorded)
     for i in order:
         if joint[i] != opts[i, 0]:
             res.replaced.append(Replacement(i, int(opts[i, 0]), int(joint[i]), first[i], float(margin[0, i]),
                                             bool(collided[0, i])))
     res.margins, res.safe = np.where(collided[0], -1.0, margin[0]), ok[0] & active
-    if record:
-        m, c, traj, rows = scene.predict(joint[None, :], steps, record=True, shield=shield)
-        res.trajectories, res.rows = traj[0, :, :, :2], rows
     return res
 
 

@@ -14,6 +14,7 @@ Pure computation: no transport, no simulator.
 from __future__ import annotations
 
 from dataclasses import dataclass, field
+from functools import cached_property
 from pathlib import Path
 from typing import Literal
 
@@ -49,8 +50,9 @@ class ShieldConfig:
     def validate(self) -> None:
         pass
 
+    @cached_property
     def kernel_params(self) -> np.ndarray:
-        """The array the numba kernel reads (order fixed by ``world.twin_kernel.P_*``)."""
+        """The array the numba kernel reads (order fixed by ``world.twin_kernel.P_*``), built once."""
         return np.array([self.d_min, self.response_hdv, self.response_mate, self.hdv_brake_max,
                          self.cav_brake_max, self.rear_brake, self.rear_response, self.lane_change_done,
                          float(self.stopping_distance), float(self.contact == "rectangles")], dtype=float)

@@ -224,7 +224,7 @@ class TwinScene:
         shield = DEFAULT_SHIELD if shield is None else shield
         rows, args, cav_rows, _ = self._prepared(steps)
         tl, tv, ac = self.candidate_targets(actions, steps, accels, shield.cav_brake_max)
-        margin, collided, traj = simulate(*args, tl, tv, ac, cav_rows, shield.kernel_params(), self.n_lanes,
+        margin, collided, traj = simulate(*args, tl, tv, ac, cav_rows, shield.kernel_params, self.n_lanes,
                                           self.lane_width, self.speed_limit, self.dt, steps, record)
         return margin, collided, (traj if record else None), rows
 
