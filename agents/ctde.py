@@ -202,7 +202,9 @@ def make_vec_env(scenario, density, seed, cfg, n_cavs=None):
     if cfg.n_envs > 1:
         from agents.ctde_vec import SubprocPlatoonVecEnv
 
-        return SubprocPlatoonVecEnv(scenario, density, n_cavs, cfg.duration, cfg.n_envs, seed=seed,
+        from agents.training import env_overrides
+
+        return SubprocPlatoonVecEnv(scenario, density, n_cavs, env_overrides(cfg), cfg.n_envs, seed=seed,
                                     use_mask=cfg.mask, horizon=cfg.mask_horizon)
     from agents.training import make_env
 

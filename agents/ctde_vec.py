@@ -16,14 +16,14 @@ from stable_baselines3.common.vec_env import VecEnv
 from world.actions import N_ACTIONS
 
 
-def _worker(conn, scenario, density, n_cavs, duration, seed_base, use_mask, horizon):
+def _worker(conn, scenario, density, n_cavs, overrides, seed_base, use_mask, horizon):
     import torch
 
     torch.set_num_threads(1)
     from agents.ctde import agent_vectors, env_mask
     from world.env import PlatoonEnv
 
-    env = PlatoonEnv(scenario=scenario, density=density, n_cavs=n_cavs, overrides={"duration": duration})
+    env = PlatoonEnv(scenario=scenario, density=density, n_cavs=n_cavs, overrides=overrides)
     episode = 0
 
     def vectors():
@@ -56,13 +56,13 @@ def _worker(conn, scenario, density, n_cavs, duration, seed_base, use_mask, hori
 
 
 class SubprocPlatoonVecEnv(VecEnv):
-    def __init__(self, scenario, density, n_cavs, duration, n_envs: int, seed: int = 0, use_mask: bool = True,
-                 horizon: int = 15):
+    def __init__(self, scenario, density, n_cavs, overrides: dict, n_envs: int, seed: int = 0,
+                 use_mask: bool = True, horizon: int = 15):
         ctx = mp.get_context("spawn")
         self.conns, self.procs = [], []
         for p in range(n_envs):
             a, b = ctx.Pipe()
-            proc = ctx.Process(target=_worker, args=(b, scenario, density, n_cavs, duration,
+            proc = ctx.Process(target=_worker, args=(b, scenario, density, n_cavs, overrides,
                                                      seed * 100_003 + p * 1_000_000, use_mask, horizon), daemon=True)
             proc.start()
             b.close()

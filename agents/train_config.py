@@ -5,10 +5,11 @@ from __future__ import annotations
 from dataclasses import dataclass, field
 from pathlib import Path
 
-from world.scenario_config import CONFIG_DIR
+from world.scenario_config import CONFIG_DIR, RewardWeights
 from world.typed_config import load_dataclass, read_yaml
 
 TRAIN_DIR = CONFIG_DIR / "train"
+REWARD_DIR = CONFIG_DIR / "reward"
 ALGOS = ("tricod", "dqn", "a2c", "ppo", "rppo")
 
 
@@ -31,6 +32,7 @@ class TrainConfig:
     mask: bool = True  # tricod: twin-world safety mask on the action probabilities
     mask_horizon: int = field(default=15, metadata={"range": (1, 200)})  # T_n [steps]
     duration: float = field(default=20.0, metadata={"range": (1.0, 3600.0)})  # training episode length [s]
+    reward: str = "crash_never_pays"  # configs/reward/<name>.yaml or a path: the training reward
 
 
 def load_train_config(path: str | Path | None = None, **overrides) -> TrainConfig:
@@ -38,3 +40,14 @@ def load_train_config(path: str | Path | None = None, **overrides) -> TrainConfi
     data = read_yaml(p)
     data.update({k: v for k, v in overrides.items() if v is not None})
     return load_dataclass(TrainConfig, data, source=p)
+
+
+def reward_path(name_or_path: str) -> Path:
+    p = Path(name_or_path)
+    return p if p.suffix in (".yaml", ".yml") else REWARD_DIR / f"{name_or_path}.yaml"
+
+
+def load_reward(name_or_path: str) -> RewardWeights:
+    """Reward weights from ``configs/reward/<name>.yaml`` (paper | crash_never_pays) or a YAML path."""
+    p = reward_path(name_or_path)
+    return load_dataclass(RewardWeights, read_yaml(p), source=p)

@@ -14,6 +14,7 @@ from __future__ import annotations
 
 import csv
 import time
+from dataclasses import asdict
 from pathlib import Path
 
 import gymnasium as gym
@@ -21,10 +22,11 @@ import numpy as np
 from gymnasium import spaces
 from stable_baselines3.common.callbacks import BaseCallback
 
-from agents.train_config import ALGOS, TrainConfig
+from agents.train_config import ALGOS, TrainConfig, load_reward, reward_path
 from world.actions import decode_joint, joint_size
 from world.env import PlatoonEnv
 from world.typed_config import ConfigError
+from world.vehicles import PlatoonVehicle
 
 
 class JointActionEnv(gym.Wrapper):
@@ -47,8 +49,31 @@ class JointActionEnv(gym.Wrapper):
         return obs.reshape(-1), r, term, trunc, info
 
 
+def env_overrides(cfg: TrainConfig) -> dict:
+    """Scenario overrides of a training environment: episode length and the training reward."""
+    return {"duration": cfg.duration, "reward": asdict(load_reward(cfg.reward))}
+
+
 def make_env(scenario: str, density, seed: int, cfg: TrainConfig, n_cavs: int | None = None) -> PlatoonEnv:
-    return PlatoonEnv(scenario=scenario, density=density, n_cavs=n_cavs, overrides={"duration": cfg.duration})
+    return PlatoonEnv(scenario=scenario, density=density, n_cavs=n_cavs, overrides=env_overrides(cfg))
+
+
+def check_reward(cfg: TrainConfig, env: PlatoonEnv, log=print) -> float:
+    """Refuse a training reward under which a crash can pay (the paper's own weights excepted,
+    kept for comparison: they are trained with a warning).  Returns the crash margin."""
+    w = env.cfg.reward
+    margin = w.crash_margin(env.n_cavs, env.cfg.lanes, cfg.gamma, PlatoonVehicle.BRAKE_MAX)
+    if margin > 0:
+        return margin
+    lo, hi = w.step_bounds(env.cfg.lanes, PlatoonVehicle.BRAKE_MAX)
+    why = (f"reward {reward_path(cfg.reward)}: a crash can pay for {env.n_cavs} CAVs at gamma {cfg.gamma} "
+           f"(crash-free steps are worth as little as {lo:.2f}")
+    why += ("; cap gap_error_cap and speed_error_cap)" if lo == -float("inf") else
+            f"; collision must exceed {env.n_cavs * (hi - lo / (1 - cfg.gamma)):.2f}, is {w.collision})")
+    if cfg.reward != "paper":
+        raise ConfigError(why)
+    log(f"warning: {why}")
+    return margin
 
 
 def default_out(algo: str, scenario: str, seed: int, density=None) -> Path:
@@ -184,6 +209,7 @@ def train(algo: str, scenario: str, seed: int, steps: int | None, out: Path | No
     out = Path(out) if out else default_out(algo, scenario, seed, density)
     out.mkdir(parents=True, exist_ok=True)
     ckpt = out / "checkpoint.zip"
+    check_reward(cfg, make_env(scenario, density, seed, cfg, n_cavs))
     k = 1
     if algo == "tricod":
         from agents.ctde import make_tricod_model, make_vec_env

@@ -43,7 +43,7 @@ def _train(args) -> int:
     from agents.train_config import load_train_config
     from agents.training import train
 
-    cfg = load_train_config(args.config, n_envs=args.n_envs)
+    cfg = load_train_config(args.config, n_envs=args.n_envs, reward=args.reward)
     out = train(args.algo, args.scenario, args.seed, args.steps, args.out, cfg, density=args.density)
     print(f"bench train: wrote {out}")
     return 0
@@ -218,4 +218,7 @@ def add_commands(sub) -> None:
     t.add_argument("--out", default=None)
     t.add_argument("--config", default=None, help="training YAML (default configs/train/default.yaml)")
     t.add_argument("--n-envs", type=int, default=None)
+    t.add_argument("--reward", default=None,
+                   help="training reward: configs/reward/<name>.yaml or a path (default: the config's, "
+                        "crash_never_pays; paper = the paper's weights, under which a crash can pay)")
     t.set_defaults(func=_train)

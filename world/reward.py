@@ -9,6 +9,9 @@
     r_F = clip((v - v_min)/(v_max - v_min), 0, 1)
     r_A = 1 - |a / a_max|          r_S = -1/N sum_i |v_i - v_mean|
 
+With ``gap_error_cap`` / ``speed_error_cap`` set (configs/reward/crash_never_pays.yaml), the
+errors of r_H and r_S are clipped at the cap; unset (configs/reward/paper.yaml), as printed.
+
 ``d_{i,i+1}`` is the bumper-to-bumper gap between consecutive platoon members ordered by
 longitudinal position; ``v`` the longitudinal speed.  The sums run over the platoon's
 members that have not broken down.
@@ -71,11 +74,13 @@ def platoon_reward(
         xs = np.asarray(x, float)[order]
         ln = np.asarray(length, float)[order]
         gaps = xs[:-1] - xs[1:] - (ln[:-1] + ln[1:]) / 2
-        r_h = -float(np.mean(np.abs(gaps - w.target_gap)))
+        err = np.abs(gaps - w.target_gap)
+        r_h = -float(np.mean(err if w.gap_error_cap is None else np.minimum(err, w.gap_error_cap)))
     else:
         r_h = 0.0
     v = np.asarray(speed, float)
-    r_s = -float(np.mean(np.abs(v - v.mean())))
+    dv = np.abs(v - v.mean())
+    r_s = -float(np.mean(dv if w.speed_error_cap is None else np.minimum(dv, w.speed_error_cap)))
     r_sys = w.lanes_used * r_m + w.headway * r_h + w.speed_sync * r_s
     r_global = float(np.mean(r_ind)) + r_sys
     return RewardTerms(r_c, r_l, r_f, r_a, r_m, r_h, r_s, r_ind, r_sys, r_global)

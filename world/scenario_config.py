@@ -142,10 +142,42 @@ class RewardWeights:
     v_max: float = field(default=30.0, metadata={"range": (0.0, 40.0)})  # [m/s]
     a_max: float = field(default=5.0, metadata={"range": (0.1, 20.0)})  # [m/s^2]
     target_gap: float = field(default=8.0, metadata={"range": (0.5, 100.0)})  # d* [m], bumper to bumper
+    # Caps on the errors of r_H and r_S (None: uncapped, as in the paper).  Capped, every step's
+    # reward is bounded below, which is what lets a collision penalty outweigh any crash-free
+    # future (``crash_margin``); uncapped, a split platoon earns ever less per step and ending
+    # the episode by a crash can pay.
+    gap_error_cap: float | None = field(default=None, metadata={"range": (0.0, 1000.0)})  # [m]
+    speed_error_cap: float | None = field(default=None, metadata={"range": (0.0, 100.0)})  # [m/s]
 
     def validate(self) -> None:
         if self.v_max <= self.v_min:
             raise ConfigError(f"reward: v_max {self.v_max} must exceed v_min {self.v_min}")
+
+    def step_bounds(self, n_lanes: int, accel_bound: float) -> tuple[float, float]:
+        """Lowest and highest R_global of a crash-free step (-inf when a term is uncapped).
+
+        ``accel_bound``: the largest |acceleration| a CAV is commanded [m/s^2]."""
+        def span(w, lo, hi):
+            return min(w * lo, w * hi), max(w * lo, w * hi)
+
+        parts = [span(self.lane, -1.0, 0.0),  # |y - y_c| <= half a lane (4 m): cos in [0, 1]
+                 span(self.speed, 0.0, 1.0),
+                 span(self.accel, 1.0 - accel_bound / self.a_max, 1.0),
+                 span(self.lanes_used, 0.0, 1.0 - 1.0 / n_lanes)]
+        for w, cap in ((self.headway, self.gap_error_cap), (self.speed_sync, self.speed_error_cap)):
+            parts.append(span(w, -cap, 0.0) if cap is not None else (0.0, 0.0) if w == 0 else
+                         (-float("inf"), 0.0) if w > 0 else (0.0, float("inf")))
+        return sum(p[0] for p in parts), sum(p[1] for p in parts)
+
+    def crash_margin(self, n_cavs: int, n_lanes: int, gamma: float, accel_bound: float) -> float:
+        """How much lower the return of a crash is than that of the worst crash-free future.
+
+        A crash ends the episode: its return is at best the best step with one of the
+        ``n_cavs`` members crashed, ``hi - collision / n_cavs``; going on returns at least
+        ``lo / (1 - gamma)``.  Positive: a crash never pays, whatever the traffic."""
+        lo, hi = self.step_bounds(n_lanes, accel_bound)
+        future = lo / (1.0 - gamma) if gamma < 1.0 else (-float("inf") if lo < 0 else 0.0)
+        return future - (hi - self.collision / n_cavs)
 
 
 @dataclass(frozen=True)

@@ -17,3 +17,4 @@ checkpoint_every: 10000
 mask: true
 mask_horizon: 15
 duration: 20.0
+reward: crash_never_pays  # configs/reward/: a crash never pays (paper: the printed weights)
