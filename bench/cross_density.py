@@ -85,7 +85,7 @@ def write(table: dict, out: Path, md: str) -> None:
         w.writerow(["policy", "trained", "applied", "seed"] + list(METRICS))
         for (p, tr, ap), s in table.items():
             for e in s["per_episode"]:
-                w.writerow([p, tr, ap, e.get("seed", "")] + [e[k] for k in METRICS])
+                w.writerow([p, tr, ap, e.get("seed", "")] + [e.get(k, "") for k in METRICS])
     (out / "cross_density.json").write_text(json.dumps(
         [{"policy": p, "trained": tr, "applied": ap} | {k: v for k, v in s.items() if k != "per_episode"}
          for (p, tr, ap), s in table.items()], indent=1))

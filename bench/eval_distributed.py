@@ -14,7 +14,7 @@ from bench.evaluate import METRICS
 
 
 def _same(a, b) -> bool:
-    a, b = float(a), float(b)
+    a, b = float("nan" if a is None else a), float("nan" if b is None else b)
     return a == b or (math.isnan(a) and math.isnan(b))
 
 

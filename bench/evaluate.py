@@ -19,8 +19,10 @@ from pathlib import Path
 import numpy as np
 
 SCENARIOS = ("human_interference", "traffic_accident", "flow_oscillation")
-METRICS = ("avg_speed", "avg_headway", "min_ttc", "max_drac", "collision", "collision_at_fault", "passed", "reward")
-TABLE = ("avg_speed", "avg_headway", "min_ttc", "max_drac", "collision", "collision_at_fault", "passed")
+METRICS = ("avg_speed", "avg_headway", "leader_gap", "cohesion", "s1_share", "min_ttc", "max_drac", "collision",
+           "collision_at_fault", "passed", "reward")  # s1_share: only where an FSM decides (tricod, rule)
+TABLE = ("avg_speed", "avg_headway", "leader_gap", "cohesion", "s1_share", "min_ttc", "max_drac", "collision",
+         "collision_at_fault", "passed")
 PAPER_COLUMNS = ("avg_speed", "avg_headway", "min_ttc", "max_drac", "collision", "passed")  # order of PAPER
 PAPER = {  # Table "Performance metrics comparison of multiple metrics ..." (speed, HWD, TTC, DRAC, coll., pass)
     "human_interference": {"suplc": (22.58, 9.68, 0.00, 6.00, 1.00, 0.00), "siplc": (22.58, 9.68, 0.00, 6.00, 1.00, 0.00),
@@ -107,7 +109,7 @@ def run_parallel(cells: dict, seeds: list[int], workers: int | None = None, prog
 def summarize(eps: list[dict]) -> dict:
     out = {"episodes": len(eps)}
     for k in METRICS:
-        v = np.array([float(e[k]) for e in eps], dtype=float)
+        v = np.array([float(e.get(k, np.nan)) for e in eps], dtype=float)
         v = v[np.isfinite(v)]
         out[k] = float(v.mean()) if v.size else None
         out[k + "_ci95"] = float(1.96 * v.std(ddof=1) / np.sqrt(v.size)) if v.size > 1 else 0.0
@@ -141,9 +143,9 @@ def parse_seeds(text: str) -> list[int]:
 def to_markdown(table: dict, command: str) -> str:
     lines = [f"# Evaluation\n\nMade with `{command}`; mean +- 95 % confidence half-width over episodes; "
              "the paper's value in brackets.\n",
-             "| scenario | model | avg speed m/s | avg HWD m | min TTC s | max DRAC m/s^2 | collision rate "
-             "| at fault | pass rate |",
-             "|---|---|---|---|---|---|---|---|---|"]
+             "| scenario | model | avg speed m/s | avg HWD m | leader gap m | cohesion | S1 share | min TTC s "
+             "| max DRAC m/s^2 | collision rate | at fault | pass rate |",
+             "|---|---|---|---|---|---|---|---|---|---|---|---|"]
     for sc, rows in table.items():
         for p, s in rows.items():
             paper = PAPER.get(sc, {}).get("drl" if p in DRL else p)
@@ -165,7 +167,7 @@ def write_csv(table: dict, path: Path) -> None:
         for sc, rows in table.items():
             for p, s in rows.items():
                 for e in s["per_episode"]:
-                    w.writerow([sc, p, e.get("seed", "")] + [e[k] for k in METRICS])
+                    w.writerow([sc, p, e.get("seed", "")] + [e.get(k, "") for k in METRICS])
 
 
 def main(args) -> int:

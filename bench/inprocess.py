@@ -33,7 +33,7 @@ def run_inprocess(scenario: str, seed: int = 0, episodes: int = 1, policy: str =
     for ep in range(episodes):
         obs, _ = env.reset(seed=seed + ep)
         decider.reset()
-        step, total = 0, 0.0
+        step, total, s1_steps = 0, 0.0, 0
         while True:
             scene = TwinScene.from_env(env)
             props = {v: agents[v].propose(ep, step, np.asarray(obs[v], dtype=np.float32)) for v in range(n)}
@@ -43,6 +43,7 @@ def run_inprocess(scenario: str, seed: int = 0, episodes: int = 1, policy: str =
             counters["replaced"] += len(d.replaced)
             counters["mode_switches"] += sum(1 for e in d.events if e[0] == "mode_switch")
             counters["s1_steps"] += d.mode == "S1"
+            s1_steps += d.mode == "S1"
             obs, r, term, trunc, info = env.step_commands(d.commands)
             total += r
             step += 1
@@ -54,6 +55,7 @@ def run_inprocess(scenario: str, seed: int = 0, episodes: int = 1, policy: str =
         m = env.episode_metrics()
         m["reward"] = total
         m["seed"] = seed + ep
+        m["s1_share"] = s1_steps / max(step, 1)
         eps.append(m)
         if keep_trace:
             traces.append(env.trace())

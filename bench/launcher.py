@@ -384,7 +384,8 @@ def summarize(work: Path, n: int) -> dict:
 
 
 def format_summary(s: dict) -> str:
-    keys = ["episodes", "collision_rate", "pass_rate", "avg_speed", "avg_headway", "min_ttc", "max_drac", "reward",
+    keys = ["episodes", "collision_rate", "pass_rate", "avg_speed", "avg_headway", "leader_gap", "cohesion", "s1_share",
+            "min_ttc", "max_drac", "reward",
             "steps", "fallbacks", "rejected_messages", "replaced_actions", "stand_ins", "mode_switches",
             "agents_lost", "agents_joined", "latency_p50_ms", "latency_p99_ms"]
     lines = [f"{'metric':<20}{'value':>14}"]

@@ -119,7 +119,7 @@ def main(argv=None) -> int:
             if stop:
                 break
             obs, info = env.reset(seed=args.seed + ep)
-            total_reward, step = 0.0, 0
+            total_reward, step, s1_steps = 0.0, 0, 0
             if rr is not None:
                 if ep == 0:
                     rr.log_config(args.scenario, args.variant, args.density, args.n_cavs)
@@ -165,6 +165,7 @@ def main(argv=None) -> int:
                     commands = [FALLBACK_COMMAND] * n
                     _event(bus, ep, step, "fallback", -1, {"reason": "no command"})
                 else:
+                    s1_steps += cmd.mode == "S1"
                     stats["latency_ms"].append((box.recv_time.pop((ep, step), time.perf_counter()) - t_pub) * 1e3)
                     for i in range(n):
                         if i < len(cmd.actions):
@@ -198,6 +199,7 @@ def main(argv=None) -> int:
             m = env.episode_metrics()
             m["reward"] = total_reward
             m["seed"] = args.seed + ep
+            m["s1_share"] = s1_steps / max(step, 1)  # the coordinator's mode, as each command carries it
             stats["episodes"].append(m)
             bus.publish(bus.key("world", "summary"), P.EpisodeSummary(episode=ep, metrics=_plain(m)))
             tick += 1

@@ -16,7 +16,7 @@ import numpy as np
 from dashboards.rrd_read import RecordedRun, load_run
 from world.metrics import Trace, episode_metrics
 
-KEYS = ("avg_speed", "avg_headway", "min_ttc", "max_drac", "collision", "passed")
+KEYS = ("avg_speed", "avg_headway", "leader_gap", "cohesion", "min_ttc", "max_drac", "collision", "passed")
 
 
 def episode_trace(run: RecordedRun, ep: int) -> tuple[Trace, dict]:
@@ -41,9 +41,13 @@ def analyze_run(path) -> list[dict]:
         live = run.live_metrics[ep] if ep < len(run.live_metrics) else {}
         row = {"run": str(path), "episode": ep, **{k: float(m[k]) for k in KEYS}}
         row.update({f"live_{k}": live.get(k) for k in KEYS})
-        row["matches_live"] = all(live.get(k) is not None and float(m[k]) == live[k] for k in KEYS)
+        row["matches_live"] = all(live.get(k) is not None and _same(float(m[k]), float(live[k])) for k in KEYS)
         out.append(row)
     return out
+
+
+def _same(a: float, b: float) -> bool:
+    return a == b or (np.isnan(a) and np.isnan(b))
 
 
 def side_by_side(results: dict[str, list[dict]]) -> str:

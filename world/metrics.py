@@ -3,8 +3,12 @@
 Definitions (per episode; the bench averages them over episodes):
 
 * ``avg_speed`` [m/s]: mean longitudinal speed of the platoon's active members over steps.
-* ``avg_headway`` [m]: mean bumper-to-bumper gap from each active member to the vehicle
-  directly ahead in its lane (steps with no vehicle ahead within ``HEADWAY_RANGE`` skipped).
+* ``avg_headway`` [m] (the paper's HWD): mean bumper-to-bumper gap from each follower to
+  its platoon predecessor, the next active member ahead of it (in any lane), over steps.
+* ``leader_gap`` [m]: mean bumper-to-bumper gap from the frontmost active member to the
+  vehicle directly ahead in its lane (steps with none within ``HEADWAY_RANGE`` skipped).
+* ``cohesion``: share of steps at which all active members are in one lane, each within
+  ``FORMATION_GAP`` of its predecessor.
 * ``min_ttc`` [s]: minimum time to collision between a member and an HDV (or stalled
   vehicle) adjacent in the same lane, for closing pairs only, capped at ``TTC_CAP``.
 * ``max_drac`` [m/s^2]: maximum deceleration rate to avoid a crash, (v_f - v_l)^2 / (2 gap),
@@ -33,6 +37,7 @@ from world.shield import DEFAULT_SHIELD, ShieldConfig, required_gap
 
 TTC_CAP = 30.0  # [s]
 HEADWAY_RANGE = 200.0  # [m]
+FORMATION_GAP = 16.0  # [m] bumper gap within which a follower counts as in formation (2 x the target 8 m)
 HALT_SPEED = 0.5  # [m/s]
 BLAME_WINDOW = 2.0  # [s] looked back from a contact to attribute it
 LATERAL_MOVE = 1.0  # [m] a partner moving this much toward a CAV in the window moved into it
@@ -94,6 +99,46 @@ def headways(trace: Trace) -> np.ndarray:
     gap, _, valid = _pair(trace, cav, fa)
     ok = valid & trace.active[:, trace.cav_cols] & (gap <= HEADWAY_RANGE)
     return np.where(ok, gap, np.nan)
+
+
+def platoon_gaps(trace: Trace) -> tuple[np.ndarray, np.ndarray]:
+    """(T, N-1) bumper gap of each follower to its platoon predecessor, members ordered by x at
+    each step (NaN where fewer members are active), and (T,) whether all active members share a lane."""
+    cols = np.asarray(trace.cav_cols)
+    act = trace.active[:, cols]
+    x = np.where(act, trace.x[:, cols], -np.inf)
+    order = np.argsort(-x, axis=1, kind="stable")
+    xs = np.take_along_axis(x, order, axis=1)
+    half = trace.length[cols][order] / 2
+    ok = np.take_along_axis(act, order, axis=1)
+    with np.errstate(invalid="ignore"):
+        gaps = xs[:, :-1] - xs[:, 1:] - half[:, :-1] - half[:, 1:]
+    gaps = np.where(ok[:, :-1] & ok[:, 1:], gaps, np.nan)
+    lanes = np.where(act, trace.lane[:, cols], -1)
+    lo = np.where(act, lanes, np.iinfo(np.int64).max).min(axis=1)
+    one_lane = (np.where(act, lanes == lo[:, None], True)).all(axis=1) & act.any(axis=1)
+    return gaps, one_lane
+
+
+def leader_gaps(trace: Trace) -> np.ndarray:
+    """(T,) gap of the frontmost active member to the vehicle ahead in its lane (NaN if none)."""
+    hw = headways(trace)
+    x = np.where(trace.active[:, trace.cav_cols], trace.x[:, trace.cav_cols], -np.inf)
+    front = np.argmax(x, axis=1)
+    return hw[np.arange(trace.steps), front] if trace.steps else np.zeros(0)
+
+
+def cohesion(trace: Trace) -> float:
+    """Share of steps in formation: one lane, every follower within ``FORMATION_GAP``."""
+    if not trace.steps:
+        return 0.0
+    gaps, one_lane = platoon_gaps(trace)
+    close = np.where(np.isnan(gaps), True, gaps <= FORMATION_GAP).all(axis=1)
+    return float(np.mean(one_lane & close))
+
+
+def _mean(a: np.ndarray) -> float:
+    return float(np.nanmean(a)) if np.isfinite(a).any() else float("nan")
 
 
 def ttc_series(trace: Trace) -> np.ndarray:
@@ -203,11 +248,12 @@ def episode_metrics(trace: Trace, hazard_x: float | None = None, hazard_end_x: f
                     broken_col: int | None = None, frequency: float = 15.0) -> dict:
     act = trace.active[:, trace.cav_cols]
     speeds = trace.vx[:, trace.cav_cols][act]
-    hw = headways(trace)
     return {
         "steps": int(trace.steps),
         "avg_speed": float(speeds.mean()) if speeds.size else 0.0,
-        "avg_headway": float(np.nanmean(hw)) if np.isfinite(hw).any() else float("nan"),
+        "avg_headway": _mean(platoon_gaps(trace)[0]),
+        "leader_gap": _mean(leader_gaps(trace)),
+        "cohesion": cohesion(trace),
         "min_ttc": float(ttc_series(trace).min()) if trace.steps else TTC_CAP,
         "max_drac": float(drac_series(trace)[:max(first_contact(trace), 1)].max()) if trace.steps else 0.0,
         "collision": collided(trace),
@@ -225,7 +271,9 @@ def aggregate(episodes: list[dict]) -> dict:
     if all("collision_at_fault" in e for e in episodes):
         out["collision_at_fault_rate"] = float(np.mean([e["collision_at_fault"] for e in episodes]))
     out["pass_rate"] = float(np.mean([e["passed"] for e in episodes]))
-    for k in ("avg_speed", "avg_headway", "min_ttc", "max_drac"):
+    for k in ("avg_speed", "avg_headway", "leader_gap", "cohesion", "s1_share", "min_ttc", "max_drac"):
+        if not all(k in e for e in episodes):
+            continue
         vals = np.array([e[k] for e in episodes], dtype=float)
         out[k] = float(np.nanmean(vals)) if np.isfinite(vals).any() else None
     for k in ("reward", "hdv_only_crashes"):

@@ -89,3 +89,27 @@ def test_tricod_with_platoon_envs_in_worker_processes(tmp_path):
         vec.close()
     out = train("tricod", "human_interference", 0, 100, tmp_path / "sub", cfg)
     assert load_model(out / "final.zip", "tricod").num_timesteps // 3 >= 100
+
+
+def test_training_reward_is_crash_never_pays_and_a_paying_crash_is_refused(tmp_path, capsys):
+    from agents.training import check_reward, make_env
+
+    cfg = load_train_config(**TINY)
+    env = make_env("human_interference", None, 0, cfg)
+    assert cfg.reward == "crash_never_pays" and env.cfg.reward.gap_error_cap == 20.0
+    assert env.cfg.reward.collision == 20.0 and check_reward(cfg, env) > 0
+    # the paper's weights: trained for comparison, with a warning that names why
+    paper = load_train_config(**TINY, reward="paper")
+    env_p = make_env("human_interference", None, 0, paper)
+    assert env_p.cfg.reward.collision == 5.0 and env_p.cfg.reward.gap_error_cap is None
+    warned = []
+    assert check_reward(paper, env_p, log=warned.append) == -np.inf
+    assert "a crash can pay" in warned[0] and "gap_error_cap" in warned[0]
+    # capped but w_C too low: refused, naming the file and the collision weight needed
+    bad = tmp_path / "low.yaml"
+    bad.write_text("collision: 5.0\ngap_error_cap: 20.0\nspeed_error_cap: 5.0\n")
+    with pytest.raises(ConfigError, match=r"low.yaml: a crash can pay .* collision must exceed 12.85, is 5.0"):
+        train("tricod", "human_interference", 0, 10, tmp_path / "x", load_train_config(**TINY, reward=str(bad)))
+    with pytest.raises(ConfigError, match="nope.yaml: no such file"):
+        load_train_config(**TINY, reward="nope") and make_env("human_interference", None, 0,
+                                                               load_train_config(**TINY, reward="nope"))

@@ -26,6 +26,11 @@ def test_eval_table_in_parallel_equals_serial(tmp_path):
     assert [(r["policy"], r["seed"]) for r in rows] == [("suplc", "10"), ("suplc", "11"), ("rule", "10"), ("rule", "11")]
     md = to_markdown(t, "bench eval ...")
     assert "| traffic_accident | suplc |" in md and "[" in md  # the paper's value beside ours
+    # the FSM's S1 share exists only where an FSM decides: a number for rule, a dash for suplc
+    rule, suplc = t["traffic_accident"]["rule"], t["traffic_accident"]["suplc"]
+    assert all(0.0 <= e["s1_share"] <= 1.0 for e in rule["per_episode"]) and rule["s1_share"] is not None
+    assert suplc["s1_share"] is None and all(r["s1_share"] == "" for r in rows if r["policy"] == "suplc")
+    assert all(0.0 <= e["cohesion"] <= 1.0 and e["avg_headway"] > 0 for e in rule["per_episode"])
 
 
 def test_seeds_option_parses_ranges_and_lists():
@@ -75,4 +80,5 @@ def test_distributed_subset_equals_inprocess(endpoint):
     t = evaluate(("tricod",), ("traffic_accident",), seeds=[3], workers=1, progress=False)
     rows = compare_subset(t, ("traffic_accident",), [3], endpoint=endpoint)
     assert rows[0]["differs"] == [], rows
+    assert "s1_share" in rows[0]["distributed"]  # the world server counts the coordinator's S1 commands
     assert rows[0]["distributed"]["reward"] == t["traffic_accident"]["tricod"]["per_episode"][0]["reward"]

@@ -28,7 +28,7 @@ def test_analysis_equals_live_metrics(recording):
     assert len(rows) == 2
     for row, live in zip(rows, summary["per_episode"]):
         assert row["matches_live"]
-        for k in ("avg_speed", "avg_headway", "min_ttc", "max_drac"):
+        for k in ("avg_speed", "avg_headway", "cohesion", "min_ttc", "max_drac"):
             assert row[k] == live[k]
         assert bool(row["collision"]) == live["collision"] and bool(row["passed"]) == live["passed"]
 

@@ -1,7 +1,8 @@
 import numpy as np
 import pytest
 
-from world.metrics import ROLE_CAV, ROLE_HDV, ROLE_STALLED, TTC_CAP, Trace, aggregate, episode_metrics
+from world.metrics import (FORMATION_GAP, ROLE_CAV, ROLE_HDV, ROLE_STALLED, TTC_CAP, Trace, aggregate,
+                           episode_metrics, platoon_gaps)
 from world.reward import platoon_reward
 from world.scenario_config import RewardWeights
 
@@ -26,13 +27,38 @@ def test_hand_computed_metrics():
                     [ROLE_CAV, ROLE_CAV, ROLE_HDV, ROLE_HDV])
     m = episode_metrics(tr)
     assert m["avg_speed"] == pytest.approx(21.0)
-    # headways: CAV0 -> HDV at 130: 30 - 5 = 25; CAV1 -> CAV0: 15 - 5 = 10
-    assert m["avg_headway"] == pytest.approx(17.5)
+    # HWD over the followers: CAV1 -> CAV0: 15 - 5 = 10; the leader's gap to the HDV at 130: 30 - 5 = 25
+    assert m["avg_headway"] == pytest.approx(10.0)
+    assert m["leader_gap"] == pytest.approx(25.0)
+    assert m["cohesion"] == 1.0  # one lane, 10 m <= FORMATION_GAP
     # TTC: CAV0 vs HDV ahead: 25 / 5 = 5 s; HDV behind vs CAV1: gap 20, closing 8 -> 2.5 s
     assert m["min_ttc"] == pytest.approx(2.5)
     # DRAC: CAV0: 5^2 / (2*25) = 0.5; CAV1 behind CAV0: closing 2, gap 10 -> 0.2
     assert m["max_drac"] == pytest.approx(0.5)
     assert m["collision"] is False and m["passed"] is True
+
+
+def test_headway_follows_platoon_order_across_lanes_and_cohesion_needs_one_close_lane():
+    # step 0: CAVs at 100, 80 (lane 1) and 120 (lane 2, ahead of the others): order 120, 100, 80
+    # step 1: all in lane 1 at 100, 87, 74 (8 m gaps); step 2: the same, the tail 30 m back
+    x = [[100, 80, 120, 200], [100, 87, 74, 200], [100, 87, 52, 200]]
+    lane = [[1, 1, 2, 1], [1, 1, 1, 1], [1, 1, 1, 1]]
+    tr = make_trace(x, 25, lane, [ROLE_CAV, ROLE_CAV, ROLE_CAV, ROLE_HDV])
+    gaps, one_lane = platoon_gaps(tr)
+    assert gaps.tolist() == [[15.0, 15.0], [8.0, 8.0], [8.0, 30.0]]
+    assert one_lane.tolist() == [False, True, True]
+    m = episode_metrics(tr)
+    assert m["avg_headway"] == pytest.approx((15 + 15 + 8 + 8 + 8 + 30) / 6)
+    assert 30.0 > FORMATION_GAP and m["cohesion"] == pytest.approx(1 / 3)
+    # leader gap: the frontmost member (x 120 in lane 2: nothing ahead; then x 100 -> HDV at 200: 95 m)
+    assert m["leader_gap"] == pytest.approx(95.0)
+
+
+def test_a_broken_member_leaves_the_order():
+    tr = make_trace([[100, 87, 74]], 25, [1, 1, 1], [ROLE_CAV] * 3)
+    tr.active[0, 1] = False
+    gaps, _ = platoon_gaps(tr)
+    assert gaps[0, 0] == pytest.approx(21.0) and np.isnan(gaps[0, 1])
 
 
 def test_other_lanes_and_cav_pairs_do_not_count_for_ttc():
@@ -153,3 +179,19 @@ def test_max_drac_stops_at_the_first_contact():
                      [ROLE_CAV, ROLE_STALLED], 3)
     m = episode_metrics(tr)
     assert m["max_drac"] == pytest.approx(10.0**2 / (2 * 5.0))  # the gap of 5 m two steps before contact
+
+
+def test_capped_errors_bound_the_step_and_a_crash_never_pays():
+    paper = RewardWeights()
+    capped = RewardWeights(collision=20, gap_error_cap=20, speed_error_cap=5)
+    far = dict(crashed=[False, False], y=[4.0, 4.0], lane_center_y=[4.0, 4.0], speed=[25, 5], accel=[0, 0],
+               x=[500, 100], lane=[1, 1], length=[5, 5], n_lanes=3)
+    assert platoon_reward(**far, w=paper).r_h == pytest.approx(-387.0)
+    assert platoon_reward(**far, w=capped).r_h == -20.0 and platoon_reward(**far, w=capped).r_s == -5.0
+    lo, hi = capped.step_bounds(3, 8.0)
+    assert lo == pytest.approx(-0.71) and hi == pytest.approx(0.1 + 0.4 + 0.1 + 0.2 * 2 / 3)
+    assert platoon_reward(**far, w=capped).r_global >= lo
+    assert paper.step_bounds(3, 8.0)[0] == -np.inf and paper.crash_margin(3, 3, 0.8, 8.0) == -np.inf
+    assert capped.crash_margin(3, 3, 0.8, 8.0) == pytest.approx(-0.71 / 0.2 - hi + 20 / 3)
+    assert capped.crash_margin(3, 3, 0.8, 8.0) > 0 > capped.crash_margin(5, 3, 0.8, 8.0)
+    assert RewardWeights(collision=5, gap_error_cap=20, speed_error_cap=5).crash_margin(3, 3, 0.8, 8.0) < 0
