@@ -1,13 +1,22 @@
 """The adaptive switching mechanism (the paper's Algorithm 2) as a two-state machine.
 
-S1 (LQR formation keeping) when the scene is routine: every active CAV is in the same
-lane and not changing lanes, and no other traffic participant is in that lane within
-``l_safe`` ahead of the leader or behind the tail, nor changing lanes into it there.
-S2 (safety-enhanced DRL) otherwise.
+S1 (LQR formation keeping) while the scene is routine, S2 (safety-enhanced DRL) otherwise.
+Routine is the paper's L_safe idea judged by time, not by an empty lane (at 20 veh/km/lane
+there is a vehicle every 50 m, so an empty stretch of lane rarely exists):
 
-Against chattering: S2 -> S1 only after the routine condition has held for
-``enter_dwell`` consecutive steps; S1 -> S2 after it has failed for ``exit_dwell`` steps
-(default 1: leaving the routine state is never delayed, for safety).
+* every active CAV is in one lane, not changing lanes, each within ``join_gap`` of its
+  platoon predecessor (the range in which the LQR sees it), with no other vehicle between;
+* no vehicle is changing lanes into the platoon's lane beside it (from ``side_range``
+  behind the tail to the leader);
+* the vehicle ahead of the leader in that lane (or changing into it) is at least ``time_gap`` seconds away and,
+  if the leader closes on it, at least ``ttc`` seconds to collision; the vehicle behind
+  the tail closes on it no faster than ``ttc_behind`` allows.
+
+Hysteresis: entering S1 needs the ``*_enter`` thresholds for ``enter_dwell`` consecutive
+steps (at an episode's first step, with no mode to flap from, they are enough at once); S1 holds while the looser ``*_hold`` thresholds do and is left at the first step
+they fail (leaving is never delayed).  The coordinator's shield checks every S1 command;
+a veto (``veto``) leaves S1 too and restarts the entry dwell, so S1 never flaps faster
+than ``enter_dwell``.
 """
 
 from __future__ import annotations
@@ -22,8 +31,15 @@ from world.twin_kernel import KIND_CAV
 
 @dataclass
 class PlatoonFSM:
-    l_safe: float = 50.0  # [m]
-    enter_dwell: int = 30  # [steps] 2 s at 15 Hz
+    time_gap_enter: float = 1.0  # [s] leader's gap to the vehicle ahead / own speed
+    time_gap_hold: float = 0.6  # [s]
+    ttc_enter: float = 6.0  # [s] to the vehicle ahead of the leader
+    ttc_hold: float = 4.0  # [s]
+    ttc_behind_enter: float = 4.0  # [s] from the vehicle behind the tail (it sees the platoon and brakes)
+    ttc_behind_hold: float = 2.5  # [s]
+    join_gap: float = 60.0  # [m] bumper gap of a follower to its predecessor (the LQR's sensing range)
+    side_range: float = 30.0  # [m] lane changes into the platoon's lane watched this far behind its tail
+    enter_dwell: int = 15  # [steps] 1 s at 15 Hz
     exit_dwell: int = 1  # [steps]
 
     def __post_init__(self):
@@ -32,27 +48,68 @@ class PlatoonFSM:
     def reset(self) -> None:
         self.mode = "S2"
         self._count = 0
+        self._first = True
+        self.last_threat = ""
 
-    def routine(self, scene: TwinScene) -> bool:
+    def routine(self, scene: TwinScene, hold: bool = False) -> bool:
+        """Whether the scene is routine, with the thresholds of entering (or of holding) S1."""
+        return not self.threat(scene, hold)
+
+    def threat(self, scene: TwinScene, hold: bool = False) -> str:
+        """Why the scene is not routine ("" if it is): split, spread, intruder, cut_in, ahead, behind."""
         kind, lane, tlane, x = scene["kind"], scene["lane"], scene["target_lane"], scene["x"]
-        rows = [r for r in scene.cav_rows() if r >= 0 and kind[r] == KIND_CAV]
-        if not rows:
-            return False
-        lanes = {int(lane[r]) for r in rows} | {int(tlane[r]) for r in rows}
-        if len(lanes) != 1:
-            return False
-        pl = lanes.pop()
-        lo = min(x[r] for r in rows) - self.l_safe
-        hi = max(x[r] for r in rows) + self.l_safe
+        rows = np.array([r for r in scene.cav_rows() if r >= 0 and kind[r] == KIND_CAV], dtype=int)
+        if rows.size == 0:
+            return "no_platoon"
+        if len(set(lane[rows].tolist()) | set(tlane[rows].tolist())) != 1:
+            return "split"
+        pl = int(lane[rows[0]])
+        half = scene["length"] / 2
+        rows = rows[np.argsort(-x[rows], kind="stable")]
+        lead, tail = rows[0], rows[-1]
+        gaps = x[rows[:-1]] - x[rows[1:]] - half[rows[:-1]] - half[rows[1:]]
+        if (gaps > self.join_gap).any():
+            return "spread"
         others = np.ones(scene.size, bool)
         others[rows] = False
-        near = others & (x >= lo) & (x <= hi) & ((lane == pl) | (tlane == pl))
-        return not near.any()
+        in_lane = others & (lane == pl)
+        if (in_lane & (x < x[lead]) & (x > x[tail])).any():
+            return "intruder"
+        changing_in = others & (tlane == pl) & (lane != pl)
+        if (changing_in & (x > x[tail] - self.side_range) & (x <= x[lead])).any():
+            return "cut_in"
+        if not self.clear_ahead(scene, lead, others, hold):
+            return "ahead"
+        v = scene["speed"]
+        behind = np.flatnonzero(in_lane & (x < x[tail]))
+        if behind.size:
+            b = behind[np.argmax(x[behind])]
+            gap = x[tail] - x[b] - half[tail] - half[b]
+            if gap < (self.ttc_behind_hold if hold else self.ttc_behind_enter) * (v[b] - v[tail]):
+                return "behind"
+        return ""
+
+    def clear_ahead(self, scene: TwinScene, row: int, others: np.ndarray, hold: bool = False) -> bool:
+        """The nearest of ``others`` ahead of ``row`` in its lane is far enough, in time gap and in TTC."""
+        x, v, half = scene["x"], scene["speed"], scene["length"] / 2
+        lane = scene["lane"][row]
+        ahead = np.flatnonzero(others & ((scene["lane"] == lane) | (scene["target_lane"] == lane)) & (x > x[row]))
+        if not ahead.size:
+            return True
+        a = ahead[np.argmin(x[ahead])]
+        gap = x[a] - x[row] - half[a] - half[row]
+        tg, ttc = (self.time_gap_hold, self.ttc_hold) if hold else (self.time_gap_enter, self.ttc_enter)
+        return not (gap < tg * max(v[row], 1.0) or gap < ttc * (v[row] - v[a]))
 
     def update(self, scene: TwinScene, step: int = 0) -> tuple[str, bool]:
         """Advance one step; returns (mode, switched)."""
-        ok = self.routine(scene)
-        want = "S1" if ok else "S2"
+        self.last_threat = self.threat(scene, hold=self.mode == "S1")
+        want = "S2" if self.last_threat else "S1"
+        if self._first:  # nothing to flap from yet: the first step takes the mode the scene calls for
+            self._first = False
+            if want != self.mode:
+                self.mode, self._count = want, 0
+                return self.mode, True
         if want == self.mode:
             self._count = 0
             return self.mode, False
@@ -62,3 +119,7 @@ class PlatoonFSM:
             self.mode, self._count = want, 0
             return self.mode, True
         return self.mode, False
+
+    def veto(self) -> None:
+        """The shield rejected this tick's S1 command: back to S2, the entry dwell starts again."""
+        self.mode, self._count = "S2", 0

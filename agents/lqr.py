@@ -15,7 +15,10 @@ State of follower i (predecessor p)::
     a'  = (u - a) / tau    (actuator lag; tau = one control period in our world)
 
 discretised with zero-order hold at T = 1/15 s; u = -K x, K = dlqr(Ad, Bd, Q, R).
-The leader tracks its cruise speed: u = k_v (v_ref - v).
+The leader tracks its cruise speed: u = k_v (v_ref - v).  Behind a vehicle that is not a
+platoon member (an HDV: its commands are unknown) a CAV keeps the time headway ``h_traffic``
+of an ACC instead, with the gain designed for it, and never exceeds the cruise command:
+u = min(-K_traffic x, k_v (v_ref - v)).
 """
 
 from __future__ import annotations
@@ -31,7 +34,8 @@ from world.observation import V_RANGE, X_RANGE
 @dataclass(frozen=True)
 class LQRConfig:
     d0: float = 2.0  # standstill gap [m]
-    h: float = 0.2  # time headway [s]
+    h: float = 0.2  # time headway to a platoon mate [s]
+    h_traffic: float = 1.2  # time headway to a vehicle outside the platoon [s]
     tau: float = 1 / 15  # actuator lag [s]
     dt: float = 1 / 15  # sampling period [s]
     q: tuple[float, float, float] = (1.0, 1.0, 0.1)  # diagonal of Q
@@ -43,17 +47,18 @@ class LQRConfig:
     lane_tolerance: float = 2.0  # |dy| below this counts as the same lane [m]
 
 
-def design(cfg: LQRConfig = LQRConfig()) -> np.ndarray:
-    """The LQR gain K (1 x 3)."""
-    a = np.array([[0.0, 1.0, -cfg.h], [0.0, 0.0, -1.0], [0.0, 0.0, -1.0 / cfg.tau]])
+def design(cfg: LQRConfig = LQRConfig(), h: float | None = None) -> np.ndarray:
+    """The LQR gain K (1 x 3) for time headway ``h`` (default ``cfg.h``)."""
+    h = cfg.h if h is None else h
+    a = np.array([[0.0, 1.0, -h], [0.0, 0.0, -1.0], [0.0, 0.0, -1.0 / cfg.tau]])
     b = np.array([[0.0], [0.0], [1.0 / cfg.tau]])
     sysd = control.c2d(control.ss(a, b, np.eye(3), np.zeros((3, 1))), cfg.dt, method="zoh")
     k, _, _ = control.dlqr(sysd.A, sysd.B, np.diag(cfg.q), np.array([[cfg.r]]))
     return np.asarray(k)
 
 
-def reference_gap(v: float, cfg: LQRConfig = LQRConfig()) -> float:
-    return cfg.d0 + cfg.h * v
+def reference_gap(v: float, cfg: LQRConfig = LQRConfig(), mate: bool = True) -> float:
+    return cfg.d0 + (cfg.h if mate else cfg.h_traffic) * v
 
 
 @dataclass
@@ -65,6 +70,7 @@ class FormationController:
 
     def __post_init__(self):
         self.k = design(self.cfg)
+        self.k_traffic = design(self.cfg, self.cfg.h_traffic)
         self.reset()
 
     def reset(self) -> None:
@@ -79,17 +85,21 @@ class FormationController:
         self.prev_v = v
         lo, hi = self.cfg.accel_limit
         pred = predecessor(obs, self.cfg)
+        cruise = self.cfg.leader_gain * (self.cfg.v_ref - v)
         if pred is None:
-            u = self.cfg.leader_gain * (self.cfg.v_ref - v)
+            u = cruise
         else:
-            gap, dv = pred
-            x = np.array([gap - reference_gap(v, self.cfg), dv, self.a])
-            u = float(-(self.k @ x)[0])
+            gap, dv, mate = pred
+            x = np.array([gap - reference_gap(v, self.cfg, mate), dv, self.a])
+            u = float(-((self.k if mate else self.k_traffic) @ x)[0])
+            if not mate:
+                u = min(u, cruise)
         return float(min(max(u, lo), hi))
 
 
-def predecessor(obs: np.ndarray, cfg: LQRConfig = LQRConfig()) -> tuple[float, float] | None:
-    """(bumper gap [m], relative speed [m/s]) to the nearest vehicle ahead in the lane, if any."""
+def predecessor(obs: np.ndarray, cfg: LQRConfig = LQRConfig()) -> tuple[float, float, bool] | None:
+    """(bumper gap [m], relative speed [m/s], whether it is a platoon mate) of the nearest vehicle
+    ahead in the lane, if any within ``sense_range``."""
     rel = np.asarray(obs[1:], dtype=float)
     present = rel[:, 0] > 0.5
     dx = rel[:, 1] * X_RANGE
@@ -101,4 +111,4 @@ def predecessor(obs: np.ndarray, cfg: LQRConfig = LQRConfig()) -> tuple[float, f
     gap = dx[j] - 5.0
     if gap > cfg.sense_range:
         return None
-    return gap, float(rel[j, 3] * V_RANGE)
+    return gap, float(rel[j, 3] * V_RANGE), bool(rel[j, 5] > 0.5)

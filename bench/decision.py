@@ -75,8 +75,17 @@ class Decider:
             if self.projection == "identity" or self._s1_safe(scene, cmds, active):
                 return Decision(cmds, "S1", [], stand_ins, events, decision_ms=(time.perf_counter() - t0) * 1e3)
             events.append(("s1_vetoed", -1, {}))
+            self.fsm.veto()
+            events.append(("mode_switch", -1, {"mode": "S2"}))
             props = [AgentProposal() for _ in props]  # this tick: the projection of the stand-ins
         probs = np.array([p.probs if p.kind == "probs" else STAND_IN_PROBS for p in props], dtype=float)
+        if self.fsm is not None and mode == "S2":
+            from agents.reform import rejoin_probs
+
+            reform = rejoin_probs(scene, self.fsm)
+            if reform is not None:
+                probs = reform
+                events.append(("reform", -1, {"why": self.fsm.last_threat}))
         rng = np.random.default_rng([self.seed, episode, step])
         traj = rows = None
         replaced = []

@@ -1,3 +1,5 @@
+from pathlib import Path
+
 import numpy as np
 import pytest
 
@@ -5,7 +7,7 @@ from agents.fsm import PlatoonFSM
 from agents.lqr import FormationController, LQRConfig, design, reference_gap
 from world.env import CavCommand, PlatoonEnv
 from world.twin import TwinScene
-from world.twin_kernel import KIND_HDV
+from world.twin_kernel import KIND_CAV, KIND_HDV
 
 
 def test_lqr_gain_is_stabilizing():
@@ -60,26 +62,73 @@ def _scene(extra=None):
     return TwinScene(a, 3)
 
 
-def test_fsm_transitions_with_dwell():
-    fsm = PlatoonFSM(l_safe=50.0, enter_dwell=5, exit_dwell=1)
+def test_fsm_synthetic_transitions():
+    fsm = PlatoonFSM(enter_dwell=5, exit_dwell=1)
     clear = _scene()
     lead = clear["x"][clear.cav_rows()[0]]
-    busy = _scene((lead + 30.0, 1, 1))  # an HDV 30 m ahead in the platoon's lane
-    assert fsm.update(busy) == ("S2", False)
+    v = clear["speed"][clear.cav_rows()[0]]
+    near = _scene((lead + 0.5 * v, 1, 1))  # an HDV half a second ahead in the platoon's lane, same speed
+    assert fsm.threat(near) == "ahead"
+    assert fsm.update(near) == ("S2", False)  # the first step: not routine, stays S2
     modes = [fsm.update(clear) for _ in range(6)]
     assert [m for m, _ in modes] == ["S2"] * 4 + ["S1", "S1"]  # S1 only after 5 routine steps
-    assert modes[4][1] is True and modes[5][1] is False
-    assert fsm.update(busy) == ("S2", True)  # leaving S1 is immediate
-    # a car in another lane far away is routine; one changing into the platoon lane nearby is not
-    fsm2 = PlatoonFSM(enter_dwell=1)
-    assert fsm2.routine(_scene((lead + 30.0, 0, 0)))
-    assert not fsm2.routine(_scene((lead + 30.0, 0, 1)))
-    assert fsm2.routine(_scene((lead + 80.0, 1, 1)))
-    # platoon split over two lanes is not routine
+    assert fsm.update(near) == ("S2", True)  # leaving S1 is immediate
+    # a car at the same speed 1.5 s ahead is ordinary traffic, not a threat (the old L_safe of 50 m said it was)
+    assert PlatoonFSM().routine(_scene((lead + 1.5 * v + 5.0, 1, 1)))
+    assert PlatoonFSM().threat(_scene((lead - 20.0, 0, 1))) == "cut_in"  # changing into the lane beside it
+    assert PlatoonFSM().threat(_scene((lead + 10.0, 0, 1))) == "ahead"  # ... or just ahead of the leader
+    assert PlatoonFSM().routine(_scene((lead + 30.0, 0, 0)))  # one in another lane
     split = _scene()
-    r = split.cav_rows()[2]
-    split["lane"][r] = 0
-    assert not fsm2.routine(split)
+    split["lane"][split.cav_rows()[2]] = 0
+    assert PlatoonFSM().threat(split) == "split"
+    # hysteresis: 0.8 s ahead keeps S1 (hold 0.6 s) but does not enter it (enter 1.0 s)
+    mid = _scene((lead + 0.8 * v + 5.0, 1, 1))
+    assert PlatoonFSM().threat(mid) == "ahead" and PlatoonFSM().threat(mid, hold=True) == ""
+    # the first step of an episode takes S1 at once when the scene is routine; a veto leaves it
+    f = PlatoonFSM()
+    assert f.update(clear) == ("S1", True)
+    f.veto()
+    assert f.mode == "S2" and [f.update(clear)[0] for _ in range(f.enter_dwell)][-2:] == ["S2", "S1"]
+
+
+def _recorded():
+    from world.twin import FIELDS_B, FIELDS_F, FIELDS_I
+
+    d = np.load(Path(__file__).parent / "data" / "fsm_scenes.npz")
+    off = np.concatenate([[0], np.cumsum(d["sizes"])])
+    return [TwinScene({k: d[k][off[t]:off[t + 1]].copy() for k in FIELDS_F + FIELDS_I + FIELDS_B}, int(d["n_cavs"]))
+            for t in range(len(d["sizes"]))]
+
+
+def _lane_empty_50m(sc):  # the first FSM's routine test: nobody within 50 m in the platoon's lane
+    rows = [r for r in sc.cav_rows() if r >= 0 and sc["kind"][r] == KIND_CAV]
+    x, lane = sc["x"], sc["lane"]
+    o = np.ones(sc.size, bool)
+    o[rows] = False
+    return not (o & (x >= x[rows].min() - 50) & (x <= x[rows].max() + 50) & (lane == lane[rows[0]])).any()
+
+
+def test_fsm_on_recorded_flow_oscillation_scenes():
+    """flow_oscillation seed 505 (tests/agents/data/make_fsm_scenes.py): 100 steps of TriCoD in traffic."""
+    scenes = _recorded()
+    fsm = PlatoonFSM()
+    trace = [fsm.update(sc, t) + (fsm.last_threat,) for t, sc in enumerate(scenes)]
+    switches = [(t, m, why) for t, (m, sw, why) in enumerate(trace) if sw]
+    # enters S1 in ordinary traffic: a vehicle within 50 m in the platoon's lane, which the old test refused
+    entries = [t for t, m, _ in switches if m == "S1"]
+    assert entries and all(not _lane_empty_50m(scenes[t]) for t in entries)
+    # leaves it on a threat, at the step the threat appears (a car changing into the platoon's lane)
+    exits = [(t, why) for t, m, why in switches if m == "S2"]
+    assert exits and all(why in ("cut_in", "ahead", "behind", "intruder", "split") for _, why in exits)
+    assert all(trace[t - 1][0] == "S1" and trace[t - 1][2] == "" for t, _ in exits)
+    # never flaps: after leaving S1, re-entry only after enter_dwell routine steps in a row
+    for t_out, _ in exits:
+        back = [t for t in entries if t > t_out]
+        if back:
+            assert back[0] - t_out >= fsm.enter_dwell
+            assert all(trace[k][2] == "" for k in range(back[0] - fsm.enter_dwell + 1, back[0] + 1))
+    # S1 holds through ordinary traffic: at least half the recorded steps
+    assert sum(m == "S1" for m, _, _ in trace) >= len(scenes) // 2
 
 
 def test_fsm_run_switches_and_events():
@@ -97,3 +146,54 @@ def test_leader_breakdown_dissolves_then_reforms():
     assert c["breakdown_step"] is not None and c["repositioned_step"] is not None
     # the followers may have left the leader's lane before it broke down (repositioned at the breakdown)
     assert c["restored_step"] is not None and c["restored_step"] > c["repositioned_step"] >= c["breakdown_step"]
+
+
+def test_lqr_keeps_a_time_headway_behind_traffic_and_a_short_gap_behind_a_mate():
+    from world.observation import V_RANGE, X_RANGE
+
+    def obs(gap, mate):  # own speed 25 m/s; one vehicle ahead at ``gap`` (bumper), same speed
+        o = np.zeros((10, 6))
+        o[0] = [1, 0, 0, 2 * (25.0 + V_RANGE) / (2 * V_RANGE) - 1, 0, 1]
+        o[1] = [1, (gap + 5.0) / X_RANGE, 0, 0, 0, 1.0 if mate else 0.0]
+        return o
+
+    cfg = LQRConfig()
+    at_ref = reference_gap(25.0, cfg)  # 7 m: the platoon's reference gap
+    assert reference_gap(25.0, cfg, mate=False) == pytest.approx(2.0 + 1.2 * 25.0)
+    behind_mate = FormationController(1).accel(obs(at_ref, True))
+    behind_hdv = FormationController(1).accel(obs(at_ref, False))
+    assert abs(behind_mate) < 0.1 and behind_hdv < -2.0  # 7 m behind an HDV is far too close: it drops back
+    # far behind an HDV it closes no faster than its cruise command allows
+    far = FormationController(1).accel(obs(59.0, False))
+    assert far == pytest.approx(min(cfg.leader_gain * (cfg.v_ref - 25.0), 3.0), abs=1e-9)
+
+
+def test_reformation_proposes_the_way_back_and_only_when_the_lane_ahead_is_clear():
+    from agents.reform import rejoin_probs
+    from bench.decision import AgentProposal, Decider
+    from world.actions import ACCELERATE, CRUISE, RIGHT
+
+    split = _scene()
+    rows = split.cav_rows()
+    split["lane"][rows[2]] = split["target_lane"][rows[2]] = 0
+    split["y"][rows[2]] = 0.0
+    fsm = PlatoonFSM()
+    fsm.update(split)
+    assert fsm.last_threat == "split"
+    p = rejoin_probs(split, fsm)
+    assert p.argmax(axis=1).tolist() == [CRUISE, CRUISE, RIGHT]  # lane 0 -> the leader's lane 1
+    # through the decider: the shield lets the change happen, and the tick says it reformed
+    d = Decider(3, fsm=PlatoonFSM()).decide(split, {i: AgentProposal() for i in range(3)}, 0, 0)
+    assert any(e[0] == "reform" for e in d.events) and d.commands[2].action == RIGHT
+    # spread in one lane: the member beyond the join gap closes up
+    spread = _scene()
+    spread["x"][rows[2]] -= 80.0
+    fsm.update(spread)
+    assert fsm.last_threat == "spread" and rejoin_probs(spread, fsm).argmax(axis=1)[2] == ACCELERATE
+    # the leader's lane blocked ahead (a stopped car 20 m ahead): the DRL decides, no reformation
+    lead = split["x"][rows[0]]
+    blocked = _scene((lead + 20.0, 1, 1))
+    blocked["speed"][-1] = 0.0
+    blocked["lane"][rows[2]] = blocked["target_lane"][rows[2]] = 0
+    fsm.update(blocked)
+    assert rejoin_probs(blocked, fsm) is None
