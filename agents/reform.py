@@ -2,12 +2,13 @@
 
 The paper leaves reformation to the DRL layer; our trained actors rarely rejoin (docs/formation.md).
 While the FSM is in S2 only because the platoon itself is split over lanes or spread out
-(``PlatoonFSM.threat`` is ``split`` or ``spread``) and the leader's lane ahead is clear, the
-coordinator projects these proposals instead of the actors': the leader cruises; a member in
-another lane asks to change one lane toward the leader's, else to hold its speed (speeds
-differ from the traffic's, so a gap comes), else to fall back; a member in the leader's lane holds it, closing up when
-beyond the FSM's join gap.  The shield judges them as any proposal; once all members share
-the lane within the join gap, the scene is routine and S1's LQR closes the gaps.
+(``PlatoonFSM.threat`` is ``split`` or ``spread``) and the leader's lane ahead is clear (by
+the FSM's hold thresholds), the coordinator projects these proposals instead of the actors':
+the leader cruises; a member in another lane asks to change one lane toward the leader's,
+else to hold its speed (speeds differ from the traffic's, so a gap comes), else to fall
+back; a member in the leader's lane holds it, closing up when beyond the FSM's join gap.
+The shield judges them as any proposal; once all members share the lane within the join
+gap, the scene is routine and S1's LQR closes the gaps.
 """
 
 from __future__ import annotations
@@ -40,7 +41,7 @@ def rejoin_probs(scene: TwinScene, fsm: PlatoonFSM) -> np.ndarray | None:
     lead = rows[np.argmax(x[rows])]
     others = np.ones(scene.size, bool)
     others[rows] = False
-    if not fsm.clear_ahead(scene, lead, others):
+    if not fsm.clear_ahead(scene, lead, others, hold=True):
         return None
     pl = int(scene["lane"][lead])
     lanes = np.where(scene["target_lane"] != scene["lane"], scene["target_lane"], scene["lane"])
