@@ -8,15 +8,18 @@ there is a vehicle every 50 m, so an empty stretch of lane rarely exists):
   platoon predecessor (the range in which the LQR sees it), with no other vehicle between;
 * no vehicle is changing lanes into the platoon's lane beside it (from ``side_range``
   behind the tail to the leader);
-* the vehicle ahead of the leader in that lane (or changing into it) is at least ``time_gap`` seconds away and,
-  if the leader closes on it, at least ``ttc`` seconds to collision; the vehicle behind
-  the tail closes on it no faster than ``ttc_behind`` allows.
+* the vehicle ahead of the leader in that lane (or changing into it) is at least
+  ``time_gap`` seconds away, at least ``ttc`` seconds to collision if the leader closes on
+  it, and not standing within ``blocked_range`` (a stalled car 150 m ahead is no TTC threat
+  yet, but it blocks the lane: the DRL layer, not the LQR, takes the platoon round it);
+* the vehicle behind the tail closes on it no faster than ``ttc_behind`` allows.
 
 Hysteresis: entering S1 needs the ``*_enter`` thresholds for ``enter_dwell`` consecutive
-steps (at an episode's first step, with no mode to flap from, they are enough at once); S1 holds while the looser ``*_hold`` thresholds do and is left at the first step
-they fail (leaving is never delayed).  The coordinator's shield checks every S1 command;
-a veto (``veto``) leaves S1 too and restarts the entry dwell, so S1 never flaps faster
-than ``enter_dwell``.
+steps (at an episode's first step, with no mode to flap from, they are enough at once); S1
+holds while the looser ``*_hold`` thresholds do and is left at the first step they fail
+(leaving is never delayed).  The coordinator's shield checks every S1 command; a veto
+(``veto``) leaves S1 too and restarts the entry dwell, so S1 never flaps faster than
+``enter_dwell``.
 """
 
 from __future__ import annotations
@@ -28,6 +31,8 @@ import numpy as np
 from world.twin import TwinScene
 from world.twin_kernel import KIND_CAV
 
+STANDING = 1.0  # [m/s] slower than this: standing (stalled, broken down, queued at a halt)
+
 
 @dataclass
 class PlatoonFSM:
@@ -38,6 +43,7 @@ class PlatoonFSM:
     ttc_behind_enter: float = 4.0  # [s] from the vehicle behind the tail (it sees the platoon and brakes)
     ttc_behind_hold: float = 2.5  # [s]
     join_gap: float = 60.0  # [m] bumper gap of a follower to its predecessor (the LQR's sensing range)
+    blocked_range: float = 200.0  # [m] a standing vehicle this close ahead blocks the lane (d_vision)
     side_range: float = 30.0  # [m] lane changes into the platoon's lane watched this far behind its tail
     enter_dwell: int = 15  # [steps] 1 s at 15 Hz
     exit_dwell: int = 1  # [steps]
@@ -96,6 +102,9 @@ class PlatoonFSM:
         ahead = np.flatnonzero(others & ((scene["lane"] == lane) | (scene["target_lane"] == lane)) & (x > x[row]))
         if not ahead.size:
             return True
+        gaps = x[ahead] - x[row] - half[ahead] - half[row]
+        if ((v[ahead] < STANDING) & (gaps < self.blocked_range)).any():
+            return False  # a standing car or object (even behind others): the lane is blocked
         a = ahead[np.argmin(x[ahead])]
         gap = x[a] - x[row] - half[a] - half[row]
         tg, ttc = (self.time_gap_hold, self.ttc_hold) if hold else (self.time_gap_enter, self.ttc_enter)

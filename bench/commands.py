@@ -166,9 +166,11 @@ def add_commands(sub) -> None:
     pl.add_argument("--out", default="docs/training")
     pl.set_defaults(func=_plot)
 
-    f = sub.add_parser("formation", help="leader-breakdown reformation steps and routine headway (FSM vs DRL)")
+    f = sub.add_parser("formation", help="HIL cases (leader breakdown, static obstruction): dissolution and "
+                                         "reformation steps; routine headway (FSM vs DRL)")
     f.add_argument("--policy", default="tricod")
     f.add_argument("--seeds", type=int, default=3)
+    f.add_argument("--checkpoint", default=None, help="policy file (default: the shipped one)")
     f.add_argument("--json", action="store_true")
     f.set_defaults(func=_formation)
 

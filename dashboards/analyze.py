@@ -16,6 +16,7 @@ import numpy as np
 from dashboards.rrd_read import RecordedRun, load_run
 from world.metrics import Trace, episode_metrics
 
+TAB10 = ("blue", "orange", "green", "red", "purple", "brown", "pink", "grey", "olive", "cyan")  # matplotlib C0..C9
 KEYS = ("avg_speed", "avg_headway", "leader_gap", "cohesion", "min_ttc", "max_drac", "collision", "passed")
 
 
@@ -71,61 +72,71 @@ def write_csv(rows: list[dict], path: str | Path) -> None:
 
 
 def picture(path, out, episode: int = 0) -> str:
-    """A PNG of one recorded episode: top view at four instants and per-CAV speed/gap series."""
+    """A PNG of one recorded episode: top view at six instants (each CAV in its own colour,
+    hatched once broken down) and per-CAV speed, lane and gap to the platoon predecessor."""
     import matplotlib
 
     matplotlib.use("Agg")
     import matplotlib.pyplot as plt
     from matplotlib.patches import Rectangle
 
-    from world.metrics import headways
+    from world.metrics import platoon_gaps
 
     run = load_run(path)
     trace, _ = episode_trace(run, episode)
     t_n = trace.steps
-    fig = plt.figure(figsize=(13, 7.5))
-    gs = fig.add_gridspec(3, 2, height_ratios=[1, 1, 1.1])
-    colors = {0: "0.6", 1: "tab:blue", 2: "tab:red"}
-    instants = np.linspace(0, t_n - 1, 4).astype(int)
+    fig = plt.figure(figsize=(14, 9))
+    gs = fig.add_gridspec(3, 3, height_ratios=[1.2, 1.2, 1])
+    role_color = {0: "0.65", 2: "tab:red"}
+    cav_color = {int(c): f"C{i}" for i, c in enumerate(trace.cav_cols)}
+    instants = np.linspace(0, t_n - 1, 6).astype(int)
     ax_top = fig.add_subplot(gs[0:2, :])
-    lanes = 3
+    lanes = int(trace.lane.max()) + 1 if trace.lane.size else 3
     for k, t in enumerate(instants):
         off = -k * (4 * lanes + 3)
-        x0 = trace.x[t, trace.cav_cols].mean()
+        act = trace.active[t, trace.cav_cols]
+        cols = trace.cav_cols[act] if act.any() else trace.cav_cols
+        x0 = trace.x[t, cols].mean()  # centred on the active members (a broken leader stays behind)
         for ln in range(lanes + 1):
             ax_top.plot([-120, 180], [off + 4 * ln - 2] * 2, color="0.8", lw=0.8)
         for j in range(trace.x.shape[1]):
             dx = trace.x[t, j] - x0
             if not -118 < dx < 178:
                 continue
-            c = "magenta" if trace.crashed[t, j] else colors.get(int(trace.role[j]), "0.6")
-            if trace.role[j] == 1 and not trace.active[t, j] and not trace.crashed[t, j]:
-                c = "orange"
+            broken = trace.role[j] == 1 and not trace.active[t, j]
+            c = "magenta" if trace.crashed[t, j] else cav_color.get(j, role_color.get(int(trace.role[j]), "0.65"))
             ax_top.add_patch(Rectangle((dx - trace.length[j] / 2, off + trace.y[t, j] - 1), trace.length[j], 2,
-                                       color=c))
+                                       facecolor=c, edgecolor="black" if broken else c, hatch="xxx" if broken else None,
+                                       lw=0.8))
         ax_top.text(-118, off + 4 * lanes - 1.2, f"step {t}", fontsize=9)
     ax_top.set_xlim(-120, 180)
     ax_top.set_ylim(-(len(instants) - 1) * (4 * lanes + 3) - 3, 4 * lanes)
     ax_top.set_aspect("equal")
-    ax_top.set_title(f"{Path(path).name}, episode {episode}: top view (CAV blue, HDV grey, stalled red, "
-                     "broken orange, crashed magenta)")
-    ax_top.set_xlabel("x relative to the platoon centre [m] (one row per instant)")
+    names = ", ".join(f"CAV{i} {TAB10[i % len(TAB10)]}" for i in range(len(trace.cav_cols)))
+    ax_top.set_title(f"{Path(path).name}, episode {episode}: top view ({names}; hatched: broken down; "
+                     "HDV grey, stalled red, crashed magenta)", fontsize=10)
+    ax_top.set_xlabel("x relative to the active members' centre [m] (one row per instant, lane 0 at the top)")
     ax_top.set_yticks([])
-    ax_v = fig.add_subplot(gs[2, 0])
-    ax_g = fig.add_subplot(gs[2, 1])
-    hw = headways(trace)
+    ax_v, ax_l, ax_g = (fig.add_subplot(gs[2, i]) for i in range(3))
+    gaps, _ = platoon_gaps(trace)
     for i, c in enumerate(trace.cav_cols):
-        ax_v.plot(trace.vx[:, c], label=f"CAV{i}")
-        ax_g.plot(hw[:, i], label=f"CAV{i}")
-    ax_v.set_ylabel("speed [m/s]")
-    ax_g.set_ylabel("gap ahead [m]")
-    for a in (ax_v, ax_g):
+        act = trace.active[:, c]
+        ax_v.plot(np.where(act, trace.vx[:, c], np.nan), color=f"C{i}", label=f"CAV{i}")
+        ax_v.plot(np.where(act, np.nan, trace.vx[:, c]), color=f"C{i}", ls=":")
+        ax_l.plot(trace.lane[:, c] + 0.06 * (i - 1), color=f"C{i}", label=f"CAV{i}", drawstyle="steps-post")
+    for k in range(gaps.shape[1]):
+        ax_g.plot(gaps[:, k], color="0.3" if k == 0 else "0.6", label=f"follower {k + 1}")
+    ax_v.set_ylabel("speed [m/s] (dotted: broken)")
+    ax_l.set_ylabel("lane")
+    ax_l.invert_yaxis()
+    ax_g.set_ylabel("gap to platoon predecessor [m]")
+    for a in (ax_v, ax_l, ax_g):
         a.set_xlabel("step")
         a.grid(alpha=0.3)
         a.legend(fontsize=8)
     fig.tight_layout()
     Path(out).parent.mkdir(parents=True, exist_ok=True)
-    fig.savefig(out, dpi=100)
+    fig.savefig(out, dpi=90)
     plt.close(fig)
     return str(out)
 

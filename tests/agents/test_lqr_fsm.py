@@ -134,8 +134,12 @@ def test_fsm_on_recorded_flow_oscillation_scenes():
 def test_fsm_run_switches_and_events():
     from bench.inprocess import run_inprocess
 
-    r = run_inprocess("hil_static_obstruction", seed=0, policy="rule", max_steps=200)
-    assert r["mode_switches"] >= 1 and r["s1_steps"] > 0
+    # the obstruction is in view from the start (S2: the DRL layer takes the platoon round it);
+    # past it the platoon reforms and formation mode takes over
+    first = run_inprocess("hil_static_obstruction", seed=0, policy="rule", max_steps=120)
+    assert first["mode_switches"] == 0 and first["s1_steps"] == 0
+    r = run_inprocess("hil_static_obstruction", seed=0, policy="rule", max_steps=400)
+    assert r["mode_switches"] >= 1 and r["s1_steps"] > 0 and r["collision_rate"] == 0.0
 
 
 def test_leader_breakdown_dissolves_then_reforms():
@@ -145,7 +149,7 @@ def test_leader_breakdown_dissolves_then_reforms():
     assert not c["collision"]
     assert c["breakdown_step"] is not None and c["repositioned_step"] is not None
     # the followers may have left the leader's lane before it broke down (repositioned at the breakdown)
-    assert c["restored_step"] is not None and c["restored_step"] > c["repositioned_step"] >= c["breakdown_step"]
+    assert c["reformed_step"] is not None and c["reformed_step"] > c["repositioned_step"] >= c["breakdown_step"]
 
 
 def test_lqr_keeps_a_time_headway_behind_traffic_and_a_short_gap_behind_a_mate():
