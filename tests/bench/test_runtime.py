@@ -30,7 +30,7 @@ def _alive(pid):
 def test_episode_recorded_and_equal_to_inprocess(tmp_path, endpoint):
     rec = tmp_path / "run.rrd"
     pids = []
-    opts = RunOptions(scenario="hil_static_obstruction", policy="rule", max_steps=70, record=str(rec),
+    opts = RunOptions(scenario="hil_leader_breakdown", policy="rule", max_steps=70, record=str(rec),
                       endpoint=endpoint, seed=0)
     s = run(opts, on_started=lambda g, rid: pids.extend(g.pids()))
     assert s["episodes"] == 1 and s["steps"] == 70 and s["fallbacks"] == 0
@@ -40,7 +40,7 @@ def test_episode_recorded_and_equal_to_inprocess(tmp_path, endpoint):
     assert any("mode_switch" in t for _, t in r.events)
     assert {"/world/vehicles", "/coord/mode", "/cav/0/speed"} <= r.entities
     # lockstep determinism: the in-process pipeline gives the same trajectory, step by step
-    ip = run_inprocess("hil_static_obstruction", seed=0, policy="rule", max_steps=70, keep_trace=True)
+    ip = run_inprocess("hil_leader_breakdown", seed=0, policy="rule", max_steps=70, keep_trace=True)
     tr = ip["traces"][0]
     for k in ("x", "y", "vx"):
         assert np.array_equal(getattr(tr, k), r.state[k]), k
