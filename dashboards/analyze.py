@@ -105,7 +105,8 @@ def picture(path, out, episode: int = 0) -> str:
                 continue
             broken = trace.role[j] == 1 and not trace.active[t, j]
             c = "magenta" if trace.crashed[t, j] else cav_color.get(j, role_color.get(int(trace.role[j]), "0.65"))
-            ax_top.add_patch(Rectangle((dx - trace.length[j] / 2, off + trace.y[t, j] - 1), trace.length[j], 2,
+            y = 4 * (lanes - 1) - trace.y[t, j]  # lane 0 (y = 0) drawn at the top, as in the lane plot
+            ax_top.add_patch(Rectangle((dx - trace.length[j] / 2, off + y - 1), trace.length[j], 2,
                                        facecolor=c, edgecolor="black" if broken else c, hatch="xxx" if broken else None,
                                        lw=0.8))
         ax_top.text(-118, off + 4 * lanes - 1.2, f"step {t}", fontsize=9)
@@ -129,7 +130,7 @@ def picture(path, out, episode: int = 0) -> str:
     ax_v.set_ylabel("speed [m/s] (dotted: broken)")
     ax_l.set_ylabel("lane")
     ax_l.invert_yaxis()
-    ax_g.set_ylabel("gap to platoon predecessor [m]")
+    ax_g.set_ylabel("gap to platoon predecessor [m]\n(< 0: side by side in two lanes)")
     for a in (ax_v, ax_l, ax_g):
         a.set_xlabel("step")
         a.grid(alpha=0.3)
