@@ -1,4 +1,4 @@
-"""``bench validate FILE``: check a deployment topology, scenario, fault plan, training or shield config."""
+"""``bench validate FILE``: check a deployment topology, scenario, fault plan, training, reward or shield config."""
 
 from __future__ import annotations
 
@@ -31,10 +31,19 @@ def validate_file(path: str | Path) -> str:
 
         load_train_config(p)
         return f"{p}: training config OK"
+    if "collision" in data or "headway" in data:
+        from agents.train_config import load_reward
+
+        w = load_reward(p)
+        lo, _ = w.step_bounds(3, 8.0)
+        margin = w.crash_margin(3, 3, 0.8, 8.0)
+        return (f"{p}: reward OK: w_C {w.collision}; for 3 CAVs at gamma 0.8 a crash "
+                + ("never pays" if margin > 0 else f"can pay (crash-free steps down to {lo:.2f})")
+                + f" (margin {margin:.2f})")
     from world.shield import ShieldConfig, load_shield
 
     if data and set(data) <= {f.name for f in fields(ShieldConfig)}:
         sh = load_shield(p)
         return f"{p}: shield OK: d_min {sh.d_min} m, HDVs brake <= {sh.hdv_brake_max} m/s^2, CAVs {sh.cav_brake_max}"
-    raise ConfigError(f"{p}: not a topology (hosts), fault plan (rules), scenario (base/variants), training or "
-                      f"shield file")
+    raise ConfigError(f"{p}: not a topology (hosts), fault plan (rules), scenario (base/variants), training, "
+                      f"reward (collision/headway) or shield file")

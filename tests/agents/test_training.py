@@ -113,3 +113,14 @@ def test_training_reward_is_crash_never_pays_and_a_paying_crash_is_refused(tmp_p
     with pytest.raises(ConfigError, match="nope.yaml: no such file"):
         load_train_config(**TINY, reward="nope") and make_env("human_interference", None, 0,
                                                                load_train_config(**TINY, reward="nope"))
+
+
+def test_bench_validate_reads_reward_files(tmp_path):
+    from bench.validate import validate_file
+
+    assert "a crash never pays (margin 2.38)" in validate_file("configs/reward/crash_never_pays.yaml")
+    assert "a crash can pay" in validate_file("configs/reward/paper.yaml")
+    bad = tmp_path / "r.yaml"
+    bad.write_text("collision: 20.0\ngap_error_cap: -1\n")
+    with pytest.raises(ConfigError, match="gap_error_cap"):
+        validate_file(bad)
