@@ -34,6 +34,11 @@ from world.twin_kernel import KIND_CAV
 STANDING = 1.0  # [m/s] slower than this: standing (stalled, broken down, queued at a halt)
 
 
+def platoon_rows(scene: TwinScene) -> np.ndarray:
+    """Scene rows of the platoon's active members (broken-down CAVs excluded), by CAV index."""
+    return np.array([r for r in scene.cav_rows() if r >= 0 and scene["kind"][r] == KIND_CAV], dtype=int)
+
+
 @dataclass
 class PlatoonFSM:
     time_gap_enter: float = 1.0  # [s] leader's gap to the vehicle ahead / own speed
@@ -63,8 +68,8 @@ class PlatoonFSM:
 
     def threat(self, scene: TwinScene, hold: bool = False) -> str:
         """Why the scene is not routine ("" if it is): split, spread, intruder, cut_in, ahead, behind."""
-        kind, lane, tlane, x = scene["kind"], scene["lane"], scene["target_lane"], scene["x"]
-        rows = np.array([r for r in scene.cav_rows() if r >= 0 and kind[r] == KIND_CAV], dtype=int)
+        lane, tlane, x = scene["lane"], scene["target_lane"], scene["x"]
+        rows = platoon_rows(scene)
         if rows.size == 0:
             return "no_platoon"
         if len(set(lane[rows].tolist()) | set(tlane[rows].tolist())) != 1:
@@ -105,8 +110,8 @@ class PlatoonFSM:
         gaps = x[ahead] - x[row] - half[ahead] - half[row]
         if ((v[ahead] < STANDING) & (gaps < self.blocked_range)).any():
             return False  # a standing car or object (even behind others): the lane is blocked
-        a = ahead[np.argmin(x[ahead])]
-        gap = x[a] - x[row] - half[a] - half[row]
+        k = np.argmin(x[ahead])
+        a, gap = ahead[k], gaps[k]
         tg, ttc = (self.time_gap_hold, self.ttc_hold) if hold else (self.time_gap_enter, self.ttc_enter)
         return not (gap < tg * max(v[row], 1.0) or gap < ttc * (v[row] - v[a]))
 

@@ -15,10 +15,9 @@ from __future__ import annotations
 
 import numpy as np
 
-from agents.fsm import PlatoonFSM
+from agents.fsm import PlatoonFSM, platoon_rows
 from world.actions import ACCELERATE, CRUISE, DECELERATE, LEFT, N_ACTIONS, RIGHT
 from world.twin import TwinScene
-from world.twin_kernel import KIND_CAV
 
 
 def _probs(order: tuple[int, ...]) -> np.ndarray:
@@ -33,9 +32,8 @@ def rejoin_probs(scene: TwinScene, fsm: PlatoonFSM) -> np.ndarray | None:
     """(N, 5) proposals of the reformation, or None when the scene does not call for it."""
     if fsm.last_threat not in ("split", "spread"):
         return None
-    kind, x = scene["kind"], scene["x"]
-    cav = scene.cav_rows()
-    rows = np.array([r for r in cav if r >= 0 and kind[r] == KIND_CAV], dtype=int)
+    x, cav = scene["x"], scene.cav_rows()
+    rows = platoon_rows(scene)
     if rows.size < 2:
         return None
     lead = rows[np.argmax(x[rows])]
@@ -44,12 +42,12 @@ def rejoin_probs(scene: TwinScene, fsm: PlatoonFSM) -> np.ndarray | None:
     if not fsm.clear_ahead(scene, lead, others, hold=True):
         return None
     pl = int(scene["lane"][lead])
-    lanes = np.where(scene["target_lane"] != scene["lane"], scene["target_lane"], scene["lane"])
+    lanes = scene["target_lane"]  # where each member is, or is going
     order = rows[np.argsort(-x[rows], kind="stable")]
     half = scene["length"] / 2
     probs = np.tile(_probs((CRUISE, DECELERATE, ACCELERATE)), (len(cav), 1))
     for i, r in enumerate(cav):
-        if r < 0 or kind[r] != KIND_CAV or r == lead:
+        if r not in rows or r == lead:
             continue
         if lanes[r] != pl:
             toward = LEFT if lanes[r] > pl else RIGHT  # lanes are numbered from the left

@@ -70,7 +70,7 @@ def check_reward(cfg: TrainConfig, env: PlatoonEnv, log=print) -> float:
            f"(crash-free steps are worth as little as {lo:.2f}")
     why += ("; cap gap_error_cap and speed_error_cap)" if lo == -float("inf") else
             f"; collision must exceed {env.n_cavs * (hi - lo / (1 - cfg.gamma)):.2f}, is {w.collision})")
-    if cfg.reward != "paper":
+    if reward_path(cfg.reward).resolve() != reward_path("paper").resolve():
         raise ConfigError(why)
     log(f"warning: {why}")
     return margin

@@ -16,6 +16,7 @@ from dataclasses import dataclass, field
 
 import numpy as np
 
+from agents.reform import rejoin_probs
 from world.env import CavCommand, commands_for
 from world.projection import project_exhaustive, project_priority
 from world.shield import DEFAULT_SHIELD, ShieldConfig
@@ -80,8 +81,6 @@ class Decider:
             props = [AgentProposal() for _ in props]  # this tick: the projection of the stand-ins
         probs = np.array([p.probs if p.kind == "probs" else STAND_IN_PROBS for p in props], dtype=float)
         if self.fsm is not None and mode == "S2":
-            from agents.reform import rejoin_probs
-
             reform = rejoin_probs(scene, self.fsm)
             if reform is not None:
                 probs = reform

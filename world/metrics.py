@@ -114,9 +114,9 @@ def platoon_gaps(trace: Trace) -> tuple[np.ndarray, np.ndarray]:
     with np.errstate(invalid="ignore"):
         gaps = xs[:, :-1] - xs[:, 1:] - half[:, :-1] - half[:, 1:]
     gaps = np.where(ok[:, :-1] & ok[:, 1:], gaps, np.nan)
-    lanes = np.where(act, trace.lane[:, cols], -1)
+    lanes = trace.lane[:, cols]
     lo = np.where(act, lanes, np.iinfo(np.int64).max).min(axis=1)
-    one_lane = (np.where(act, lanes == lo[:, None], True)).all(axis=1) & act.any(axis=1)
+    one_lane = np.where(act, lanes == lo[:, None], True).all(axis=1) & act.any(axis=1)
     return gaps, one_lane
 
 

@@ -53,8 +53,10 @@ def test_s1_commands_are_checked_over_the_configured_look_ahead():
         def update(self, scene, step):
             return "S1", False
 
+        vetoes = 0
+
         def veto(self):
-            pass
+            self.vetoes += 1
 
     env = PlatoonEnv(scenario="human_interference", variant="aggressive_crowd", density=1.0)
     env.reset(seed=0)
@@ -63,8 +65,10 @@ def test_s1_commands_are_checked_over_the_configured_look_ahead():
     sc = TwinScene({k: v[keep].copy() for k, v in sc.arrays.items()}, 3)
     sc.arrays["speed"][:] = 30.0
     props = {i: AgentProposal("accel", (), a) for i, a in enumerate((-2.5, 0.0, 0.0))}
-    held = Decider(3, shield=replace(DEFAULT_SHIELD, s1_check_steps=15), fsm=AlwaysS1()).decide(sc, props, 0, 0)
+    fsm = AlwaysS1()
+    held = Decider(3, shield=replace(DEFAULT_SHIELD, s1_check_steps=15), fsm=fsm).decide(sc, props, 0, 0)
     assert held.mode == "S2" and any(e[0] == "s1_vetoed" for e in held.events)
+    assert fsm.vetoes == 1  # the veto reaches the FSM: S1 is left, its entry dwell starts again
     tick = Decider(3, shield=DEFAULT_SHIELD, fsm=AlwaysS1()).decide(sc, props, 0, 0)
     assert tick.mode == "S1" and [c.kind for c in tick.commands] == ["accel"] * 3
     assert np.isclose(tick.commands[0].accel, -2.5)
