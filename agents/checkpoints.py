@@ -13,6 +13,7 @@ from pathlib import Path
 import numpy as np
 
 from world.actions import N_ACTIONS
+from world.scenario_config import load_scenario_file
 from world.typed_config import ConfigError
 
 TRAINED_DIR = Path(__file__).resolve().parent / "trained"
@@ -23,14 +24,25 @@ def shipped(algo: str, scenario: str) -> Path:
     return TRAINED_DIR / f"{algo}_{scenario}.zip"
 
 
+def trained_on(scenario: str) -> str | None:
+    """The scenario whose shipped policies ``scenario`` evaluates (its file's ``trained_on``), if any."""
+    try:
+        return load_scenario_file(scenario).trained_on
+    except ConfigError:
+        return None
+
+
 def resolve_checkpoint(path: str | Path | None, scenario: str | None = None, algo: str = "tricod") -> Path:
-    """The checkpoint to load: ``path`` if given, else the shipped one for ``scenario`` (or the default)."""
+    """The checkpoint to load: ``path`` if given, else the shipped one for ``scenario``, else for the scenario
+    it is ``trained_on`` (a stress test trains nothing of its own), else the default."""
     if path is not None:
         p = Path(path)
         if not p.is_file():
             raise ConfigError(f"checkpoint {p}: no such file")
         return p
-    for sc in ([scenario] if scenario else []) + [DEFAULT_SCENARIO]:
+    for sc in ([scenario, trained_on(scenario)] if scenario else []) + [DEFAULT_SCENARIO]:
+        if sc is None:
+            continue
         p = shipped(algo, sc)
         if p.is_file():
             return p

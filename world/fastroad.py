@@ -32,6 +32,7 @@ class FastRoad(Road):
         self.frequency = frequency
         self._index = None
         self.collision_pairs: list[tuple[object, object]] = []  # first contacts of the last step
+        self.shared_views: dict = {}  # per-step views several vehicles' decisions share; cleared each act()
         lanes = self.network.graph["0"]["1"]
         for lane in lanes:
             if abs(lane.heading) > 1e-12 or lane.start[0] != 0.0:
@@ -104,6 +105,7 @@ class FastRoad(Road):
 
     def act(self) -> None:
         self._index = None
+        self.shared_views = {}
         super().act()
 
     def step(self, dt: float) -> None:

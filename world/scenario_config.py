@@ -14,6 +14,7 @@ from dataclasses import dataclass, field, replace
 from pathlib import Path
 from typing import Literal, Mapping
 
+from world.levelk import GameParams
 from world.shield import DEFAULT_SHIELD, SHIELD_FILE
 from world.typed_config import ConfigError, deep_merge, load_dataclass, read_yaml
 
@@ -124,6 +125,34 @@ class DriverMix:
 
 
 @dataclass(frozen=True)
+class LevelK:
+    """Level-K drivers (``world.levelk``) among the background HDVs spawned near the platoon.
+
+    Each background HDV spawned within ``near_m`` of the platoon (ahead of the leader or
+    behind the tail) becomes level 1 with probability ``level1``, level 2 with ``level2``,
+    and stays level 0 (IDM/MOBIL) otherwise; the draw is the scene's, so seeded."""
+
+    level1: float = field(default=0.5, metadata={"range": (0.0, 1.0)})
+    level2: float = field(default=0.0, metadata={"range": (0.0, 1.0)})
+    near_m: float = field(default=150.0, metadata={"range": (0.0, 3000.0)})
+    decision_period_s: float = field(default=0.5, metadata={"range": (0.01, 10.0)})
+    horizon_s: float = field(default=3.0, metadata={"range": (0.25, 20.0)})
+    speed_step: float = field(default=2.5, metadata={"range": (0.1, 10.0)})  # [m/s]
+    lane_change_gain: float = field(default=0.5, metadata={"range": (0.0, 10.0)})  # [m/s]
+    collision_margin: float = field(default=1.0, metadata={"range": (0.0, 10.0)})  # [m]
+    reaction_s: float = field(default=0.5, metadata={"range": (0.0, 5.0)})  # [s]
+
+    def validate(self) -> None:
+        if self.level1 + self.level2 > 1.0 + 1e-9:
+            raise ConfigError(f"levelk: shares level1 {self.level1} + level2 {self.level2} exceed 1")
+
+    def game(self) -> GameParams:
+        return GameParams(horizon_s=self.horizon_s, speed_step=self.speed_step,
+                          lane_change_gain=self.lane_change_gain, collision_margin=self.collision_margin,
+                          reaction_s=self.reaction_s)
+
+
+@dataclass(frozen=True)
 class RewardWeights:
     """Weights and constants of the paper's reward (Section "Reward for Platooning").
 
@@ -202,6 +231,7 @@ class ScenarioConfig:
     shuffle_speeds: bool = False  # random vehicle ordering (speeds independent of position)
     drivers: DriverMix = DriverMix()
     disturbances: Disturbances = Disturbances()
+    levelk: LevelK | None = None  # Level-K drivers near the platoon (None: every HDV is IDM/MOBIL)
     reward: RewardWeights = RewardWeights()
 
     def validate(self) -> None:
@@ -263,6 +293,7 @@ class ScenarioFile:
     description: str
     path: Path
     variants: dict[str, ScenarioConfig]
+    trained_on: str | None = None  # scenario whose shipped policies this one evaluates (none trained here)
 
     def variant(self, name: str) -> ScenarioConfig:
         if name not in self.variants:
@@ -302,7 +333,7 @@ def load_scenario_file(name_or_path: str | Path, overrides: Mapping | None = Non
             f"unknown scenario {str(name_or_path)!r}: no file {path}; available: {available_scenarios()}"
         )
     data = read_yaml(path)
-    allowed = {"name", "description", "base", "variants"}
+    allowed = {"name", "description", "base", "variants", "trained_on"}
     for k in data:
         if k not in allowed:
             raise ConfigError(f"{path}: key '{k}': unknown key; known keys: {sorted(allowed)}")
@@ -327,7 +358,12 @@ def load_scenario_file(name_or_path: str | Path, overrides: Mapping | None = Non
             variants[str(vname)] = _build(merged, path, "", overrides)
         except ConfigError as exc:
             raise ConfigError(f"{exc} (in variant {vname!r})") from None
-    return ScenarioFile(name=name, description=str(data.get("description", "")), path=path, variants=variants)
+    trained_on = data.get("trained_on")
+    if trained_on is not None and (not isinstance(trained_on, str) or not scenario_path(trained_on).is_file()):
+        raise ConfigError(f"{path}: key 'trained_on': value {trained_on!r} is not a scenario; "
+                          f"available: {available_scenarios()}")
+    return ScenarioFile(name=name, description=str(data.get("description", "")), path=path, variants=variants,
+                        trained_on=trained_on)
 
 
 def with_overrides(cfg: ScenarioConfig, **kw) -> ScenarioConfig:

@@ -18,7 +18,7 @@ from highway_env.road.road import RoadNetwork
 from world.fastroad import FastRoad
 from world.scenario_config import ScenarioConfig
 from world.shield import DEFAULT_SHIELD, ShieldConfig, required_gap
-from world.vehicles import HDV, STYLE_NAMES, PlatoonVehicle, StalledVehicle
+from world.vehicles import HDV, STYLE_NAMES, LevelKHDV, PlatoonVehicle, StalledVehicle
 
 LANE_WIDTH = StraightLane.DEFAULT_WIDTH  # [m]
 VEHICLE_LENGTH = 5.0  # [m]
@@ -195,10 +195,11 @@ def build_scene(cfg: ScenarioConfig, rng: np.random.Generator) -> Scene:
     per_lane = [max(per_lane_total[i] - occupied[i], 0) for i in range(cfg.lanes)]
     probs = _style_probs(cfg)
     background: list[HDV] = []
+    hdv_class = LevelKHDV if cfg.levelk is not None else HDV
     for lane in range(cfg.lanes):
         xs = _free_positions(seg[0], seg[1], blocked[lane], per_lane[lane], rng)
         for x in xs:
-            v = HDV(road, [x, lane_y(lane)], 0.0, 0.0, target_lane_index=lane_ids[lane])
+            v = hdv_class(road, [x, lane_y(lane)], 0.0, 0.0, target_lane_index=lane_ids[lane])
             v.apply_style(STYLE_NAMES[int(rng.choice(len(STYLE_NAMES), p=probs))], rng)
             background.append(v)
     speeds = _sample_speeds(cfg, rng, len(background))
@@ -212,6 +213,9 @@ def build_scene(cfg: ScenarioConfig, rng: np.random.Generator) -> Scene:
             speeds[idx] = np.sort(speeds[idx])
     for v, s in zip(background, speeds):
         v.speed = float(s)
+
+    if cfg.levelk is not None:
+        _assign_levels(cfg, background, x_tail, x_lead, rng)
 
     if dist.stop_and_go is not None:
         sg = dist.stop_and_go
@@ -232,6 +236,21 @@ def build_scene(cfg: ScenarioConfig, rng: np.random.Generator) -> Scene:
         v.vid = k
     road.invalidate()
     return scene
+
+
+def _assign_levels(cfg: ScenarioConfig, background: list, x_tail: float, x_lead: float,
+                   rng: np.random.Generator) -> None:
+    """Level 1 / 2 for background HDVs near the platoon, by the shares of ``cfg.levelk`` (see ``LevelK``)."""
+    lk = cfg.levelk
+    game = lk.game()
+    period = max(int(round(lk.decision_period_s * cfg.frequency)), 1)
+    for v in background:
+        x = v.position[0]
+        if not (x_tail - lk.near_m <= x <= x_lead + lk.near_m):
+            continue
+        u = float(rng.random())
+        level = 1 if u < lk.level1 else 2 if u < lk.level1 + lk.level2 else 0
+        v.set_level(level, game, period)
 
 
 def _cap_initial_speeds(road: FastRoad) -> None:

@@ -1,8 +1,9 @@
-"""Vehicles of the platoon world: HDVs (IDM + MOBIL), CAVs and stalled vehicles.
+"""Vehicles of the platoon world: HDVs (IDM + MOBIL), Level-K HDVs, CAVs and stalled vehicles.
 
 HDVs are highway-env ``IDMVehicle`` s whose IDM/MOBIL parameters are set per instance
 from a driver style; a few carry a rule-based script (cut-in, emergency braking,
-stop-and-go speed wave).  CAVs are ``MDPVehicle`` s that take the paper's meta-actions,
+stop-and-go speed wave).  A ``LevelKHDV`` of level k >= 1 chooses its lane and desired
+speed by the Level-K game of ``world.levelk`` instead of MOBIL; it follows by IDM.  CAVs are ``MDPVehicle`` s that take the paper's meta-actions,
 a direct acceleration (LQR), or fall back to minimal-risk IDM following; lane keeping
 and lane changes stay highway-env's.
 """
@@ -16,8 +17,9 @@ from highway_env.vehicle.behavior import IDMVehicle
 from highway_env.vehicle.controller import MDPVehicle
 from highway_env.vehicle.objects import Obstacle
 
-from world.actions import HIGHWAY_ACTION
+from world.actions import ACCELERATE, DECELERATE, HIGHWAY_ACTION, LEFT, RIGHT
 from world.fast_control import FastControlMixin, FastIDMMixin
+from world.levelk import Driver, GameParams, Traffic, action_plan, decide
 from world.shield import DEFAULT_SHIELD, ShieldConfig, required_gap
 
 ROLE_HDV, ROLE_CAV, ROLE_STALLED = 0, 1, 2
@@ -127,6 +129,73 @@ class HDVMixin:
 
 class HDV(HDVMixin, FastIDMMixin, IDMVehicle):
     """A human-driven vehicle: IDM + MOBIL with per-instance parameters and an optional script."""
+
+
+class LevelKHDV(HDV):
+    """An HDV that, at level k >= 1, plays the Level-K game (``world.levelk``) every ``period_steps``
+    simulation steps: the chosen meta-action sets its target lane (a lane change only once the last
+    one is done) or its desired speed (never above the style's desired speed, ``desired_speed``).
+    At level 0 it is a plain IDM/MOBIL ``HDV``.  ``choices`` logs (road time [s], meta-action)."""
+
+    def __init__(self, *args, **kwargs):
+        super().__init__(*args, **kwargs)
+        self.level = 0
+        self.game = GameParams()
+        self.period_steps = 8
+        self.desired_speed = 0.0
+        self.choices: list[tuple[float, int]] = []
+        self._countdown = 0
+
+    def set_level(self, level: int, game: GameParams, period_steps: int) -> None:
+        if level not in (0, 1, 2):
+            raise ValueError(f"level {level!r}: expected 0, 1 or 2")
+        self.level, self.game, self.period_steps = int(level), game, max(int(period_steps), 1)
+        self.desired_speed = float(self.target_speed)
+        if level >= 1:
+            self.enable_lane_change = False  # lanes are the game's, not MOBIL's
+
+    def act(self, action=None):
+        if self.level >= 1 and not self.crashed:
+            if self._countdown <= 0:
+                self._decide()
+                self._countdown = self.period_steps
+            self._countdown -= 1
+        super().act()
+
+    def _decide(self) -> None:
+        traffic = road_traffic(self.road)
+        col = self.road.shared_views["levelk_cols"][id(self)]
+        driver = Driver(a=self.COMFORT_ACC_MAX, b=-self.COMFORT_ACC_MIN, s0=self.DISTANCE_WANTED,
+                        T=self.TIME_WANTED, delta=self.DELTA, desired_speed=self.desired_speed,
+                        target_speed=float(self.target_speed))
+        a = decide(traffic, col, self.level, driver, self.game)
+        lane = self.target_lane_index[2]
+        changing = self.lane_index != self.target_lane_index or abs(self.position[1] - self.lane.start[1]) > 0.5
+        if a in (LEFT, RIGHT):
+            if changing:
+                return
+            self.target_lane_index = (self.lane_index[0], self.lane_index[1], lane + (1 if a == RIGHT else -1))
+        elif a in (ACCELERATE, DECELERATE):
+            self.target_speed = action_plan(a, lane, traffic.n_lanes, float(self.speed), float(self.target_speed),
+                                            self.desired_speed, self.game)[1]
+        self.choices.append((round(float(self.road.time), 6), int(a)))
+
+
+def road_traffic(road) -> Traffic:
+    """The ``world.levelk.Traffic`` of ``road`` now, built once per step for all Level-K drivers."""
+    views = road.shared_views
+    if "levelk" not in views:
+        ents = road.vehicles + road.objects
+        nv = len(road.vehicles)
+        x = np.array([e.position[0] for e in ents], dtype=float)
+        v = np.array([e.speed if k < nv else 0.0 for k, e in enumerate(ents)], dtype=float)
+        lane = np.array([e.lane_index[2] for e in ents], dtype=int)
+        tl = np.array([e.target_lane_index[2] if k < nv else lane[k] for k, e in enumerate(ents)], dtype=int)
+        length = np.array([e.LENGTH for e in ents], dtype=float)
+        static = np.array([k >= nv or e.crashed for k, e in enumerate(ents)], dtype=bool)
+        views["levelk"] = Traffic(x, v, lane, tl, length, static, len(road.network.graph["0"]["1"]))
+        views["levelk_cols"] = {id(e): k for k, e in enumerate(ents)}
+    return views["levelk"]
 
 
 class CavMixin:
