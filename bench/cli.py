@@ -17,6 +17,12 @@ def _perf(args) -> int:
         res = perf_world(hdvs=hdvs, steps=args.steps)
         print(json.dumps(res) if args.json else format_world(res))
         return 0
+    if args.what == "levelk":
+        from bench.perf_world import format_levelk, perf_levelk
+
+        res = perf_levelk(steps=args.steps)
+        print(json.dumps(res) if args.json else format_levelk(res))
+        return 0
     from bench import perf
 
     return perf.main(args)
@@ -26,11 +32,11 @@ def build_parser() -> argparse.ArgumentParser:
     p = argparse.ArgumentParser(prog="bench", description="TriCoD platooning testbench")
     sub = p.add_subparsers(dest="cmd", required=True)
 
-    pp = sub.add_parser("perf", help="benchmarks: world | loop | twin | train")
-    pp.add_argument("what", choices=["world", "loop", "twin", "train"])
+    pp = sub.add_parser("perf", help="benchmarks: world | levelk | loop | twin | train")
+    pp.add_argument("what", choices=["world", "levelk", "loop", "twin", "train"])
     pp.add_argument("--json", action="store_true", help="one JSON object on stdout")
     pp.add_argument("--hdvs", default="20,40,60", help="perf world: HDV counts")
-    pp.add_argument("--steps", type=int, default=300, help="perf world: steps per measurement")
+    pp.add_argument("--steps", type=int, default=300, help="perf world / levelk: steps per measurement")
     pp.add_argument("--ticks", type=int, default=1000, help="perf loop: ticks")
     pp.add_argument("--vehicles", default="20,40,60", help="perf twin: scene sizes (vehicles + obstacles)")
     pp.add_argument("--horizons", default="15,30", help="perf twin: look-ahead steps T_n")

@@ -57,3 +57,36 @@ def format_world(res: dict) -> str:
     for h, a, b, r in zip(res["hdvs"], res["ours_steps_per_s"], res["stock_steps_per_s"], res["ratio"]):
         lines.append(f"{h:>6} {a:>10.1f} {b:>10.1f} {r:>6.2f}x")
     return "\n".join(lines)
+
+
+def perf_levelk(seeds=(0, 1, 2, 3), steps: int = 150) -> dict:
+    """Steps/s of ``adversarial_levelk`` against its control ``adversarial_level0`` (the same scenes at level
+    0), the platoon cruising for ``steps`` steps (or to its first crash) on each seed, in the same run; and
+    how many Level-K decisions a step took on average."""
+    act = np.full(3, CRUISE)
+    out = {}
+    for name in ("adversarial_levelk", "adversarial_level0"):
+        env = gym.make("tricod/Platoon-v0", scenario=name).unwrapped
+        n, elapsed, decisions = 0, 0.0, 0
+        for s in seeds:
+            env.reset(seed=s)
+            t0 = time.perf_counter()
+            for _ in range(steps):
+                n += 1
+                _, _, term, trunc, _ = env.step(act)
+                if term or trunc:
+                    break
+            elapsed += time.perf_counter() - t0
+            decisions += sum(len(getattr(v, "choices", ())) for v in env.road.vehicles)
+        out[name] = {"steps": n, "steps_per_s": round(n / elapsed, 1), "decisions_per_step": round(decisions / n, 2)}
+    out["ratio"] = round(out["adversarial_levelk"]["steps_per_s"] / out["adversarial_level0"]["steps_per_s"], 3)
+    return out
+
+
+def format_levelk(res: dict) -> str:
+    k, c = res["adversarial_levelk"], res["adversarial_level0"]
+    return "\n".join([
+        "world steps/s with Level-K drivers vs the same scenes at level 0 (same run, platoon cruising)",
+        f"  adversarial_levelk {k['steps_per_s']:>8.1f}  ({k['decisions_per_step']:.2f} Level-K decisions per step)",
+        f"  adversarial_level0 {c['steps_per_s']:>8.1f}",
+        f"  ratio {res['ratio']:.3f}x"])

@@ -28,7 +28,8 @@ after it starts to move (so a driver does not count on others braking at once); 
 ``IDMVehicle.ACC_MAX``), nobody reverses, stalled vehicles stand.  A collision is a
 bumper gap under ``collision_margin`` in a shared lane.  All candidate worlds of one
 decision (five for level 1, five per neighbour plus five for level 2) roll out as one
-batch of arrays.
+batch in a numba kernel (cached on disk; it stays in this file, as numba's cache is
+keyed on the file of the compiled function).
 """
 
 from __future__ import annotations
@@ -36,6 +37,7 @@ from __future__ import annotations
 from dataclasses import dataclass
 
 import numpy as np
+from numba import njit
 
 from world.actions import ACCELERATE, CRUISE, DECELERATE, LEFT, RIGHT
 
@@ -104,77 +106,103 @@ def _rollout(p: GameParams, x, v, la, lb, length, static, params, decider) -> np
 
     x, v, la (origin lane), lb (target lane), params (a, b, s0, T, delta, v0): (W, M); length,
     static: (M,); decider: (W,) column.  A lane change (la != lb) starts at time 0."""
-    x, v = x.copy(), v.copy()
-    a_, b_, s0, tw, de, v0 = params
-    w_idx = np.arange(x.shape[0])
-    steps = int(round(p.horizon_s / p.dt_s))
-    moving = ~static[None, :]
-    half = length / 2
-    reach = half[:, None] + half[None, :] + p.collision_margin  # (M, M)
-    x_start = x[w_idx, decider]
-    crashed = np.zeros(x.shape[0], dtype=bool)
-    eye = np.eye(x.shape[1], dtype=bool)
-    sqrt_ab = np.sqrt(a_ * b_)
-    for k in range(steps):
-        t = k * p.dt_s
-        ch = (la != lb) & (t < p.lane_change_s)
-        # i follows j where j is seen in a lane i occupies; j entering a lane is seen there after reaction_s
-        seen = t >= p.reaction_s
-        share = (lb[:, :, None] == lb[:, None, :]) & (seen | ~ch[:, None, :] | ch[:, :, None]) \
-            | (ch[:, :, None] & (la[:, :, None] == lb[:, None, :]) & (seen | ~ch[:, None, :])) \
-            | (ch[:, None, :] & (lb[:, :, None] == la[:, None, :])) \
-            | (ch[:, :, None] & ch[:, None, :] & (la[:, :, None] == la[:, None, :]))
-        share &= ~eye
-        dx = x[:, None, :] - x[:, :, None]  # [w, i, j] = x_j - x_i
-        gaps = np.where(share & (dx > 0), dx, np.inf)
-        front = np.argmin(gaps, axis=2)
-        d = np.take_along_axis(gaps, front[:, :, None], axis=2)[:, :, 0]
-        vf = np.take_along_axis(v, front, axis=1)
-        with np.errstate(divide="ignore", invalid="ignore"):
-            s_star = s0 + v * tw + v * (v - vf) / (2 * sqrt_ab)
-            inter = np.where(np.isfinite(d), (s_star / np.maximum(d, 1e-3)) ** 2, 0.0)
-            free = 1.0 - (np.maximum(v, 0.0) / np.maximum(v0, 0.1)) ** de
-        acc = np.clip(a_ * (free - inter), -ACC_MAX, ACC_MAX)
-        acc = np.maximum(acc, -v / p.dt_s)
-        acc = np.where(moving, acc, 0.0)
-        v = np.maximum(v + acc * p.dt_s, 0.0)
-        x = x + v * p.dt_s
-        # own collisions of each world's decider
-        ch = (la != lb) & (t + p.dt_s < p.lane_change_s)
-        dd = decider
-        xd, lbd, lad, chd = x[w_idx, dd], lb[w_idx, dd], la[w_idx, dd], ch[w_idx, dd]
-        sh = (lb == lbd[:, None]) | (chd[:, None] & (lb == lad[:, None])) | (ch & (la == lbd[:, None])) \
-            | (ch & chd[:, None] & (la == lad[:, None]))
-        sh[w_idx, dd] = False
-        close = np.abs(x - xd[:, None]) < reach[dd]
-        crashed |= (sh & close).any(axis=1)
-    progress = (x[w_idx, decider] - x_start) / p.horizon_s
-    return progress - p.crash_penalty * crashed
+    a_, b_, s0, tw, de, v0 = (np.ascontiguousarray(q, dtype=np.float64) for q in params)
+    return _rollout_kernel(np.ascontiguousarray(x, dtype=np.float64), np.ascontiguousarray(v, dtype=np.float64),
+                           np.ascontiguousarray(la, dtype=np.int64), np.ascontiguousarray(lb, dtype=np.int64),
+                           np.asarray(length, dtype=np.float64), np.asarray(static, dtype=np.bool_),
+                           a_, b_, s0, tw, de, v0, np.asarray(decider, dtype=np.int64),
+                           int(round(p.horizon_s / p.dt_s)), p.dt_s, p.lane_change_s, p.reaction_s,
+                           p.collision_margin, p.crash_penalty)
 
 
-def _worlds(traffic: Traffic, cols: np.ndarray, p: GameParams, plans: dict[int, tuple[int, float]],
-            decider: int, driver: Driver, candidates: list[tuple[int, float]]):
-    """Arrays of one batch: a world per candidate (target lane, v0) of ``decider``; the others follow
-    ``plans`` (column -> (target lane, v0)) or level 0."""
-    m = len(cols)
-    w = len(candidates)
-    v = traffic.v[cols]
-    la = np.tile(traffic.lane[cols], (w, 1))
-    lb = np.tile(traffic.target_lane[cols], (w, 1))
-    v0 = np.tile(np.maximum(v, 0.1), (w, 1))  # level 0: holds its speed
+@njit(cache=True)
+def _changing(la, lb, w, i, t, lc_s):
+    return la[w, i] != lb[w, i] and t < lc_s
+
+
+@njit(cache=True)
+def _rollout_kernel(x0, v0s, la, lb, length, static, a_, b_, s0, tw, de, vdes, decider, steps, dt, lc_s,
+                    reaction_s, margin, penalty):
+    n_w, m = x0.shape
+    out = np.empty(n_w)
+    x = np.empty(m)
+    v = np.empty(m)
+    acc = np.empty(m)
+    for w in range(n_w):
+        for i in range(m):
+            x[i], v[i] = x0[w, i], v0s[w, i]
+        d = decider[w]
+        x_start = x[d]
+        crashed = False
+        for k in range(steps):
+            t = k * dt
+            seen = t >= reaction_s
+            for i in range(m):  # IDM on the state at the start of the step
+                acc[i] = 0.0
+                if static[i]:
+                    continue
+                chi = _changing(la, lb, w, i, t, lc_s)
+                gap, vf = np.inf, 0.0
+                for j in range(m):
+                    dx = x[j] - x[i]
+                    if j == i or dx <= 0.0 or dx >= gap:
+                        continue
+                    chj = _changing(la, lb, w, j, t, lc_s)
+                    # i follows j where j is seen in a lane i occupies; j entering a lane is seen there late
+                    if ((lb[w, i] == lb[w, j] and (seen or not chj or chi))
+                            or (chi and la[w, i] == lb[w, j] and (seen or not chj))
+                            or (chj and lb[w, i] == la[w, j])
+                            or (chi and chj and la[w, i] == la[w, j])):
+                        gap, vf = dx, v[j]
+                free = 1.0 - (max(v[i], 0.0) / max(vdes[w, i], 0.1)) ** de[w, i]
+                inter = 0.0
+                if gap < np.inf:
+                    s_star = s0[w, i] + v[i] * tw[w, i] + v[i] * (v[i] - vf) / (2.0 * np.sqrt(a_[w, i] * b_[w, i]))
+                    inter = (s_star / max(gap, 1e-3)) ** 2
+                a = min(max(a_[w, i] * (free - inter), -ACC_MAX), ACC_MAX)
+                acc[i] = max(a, -v[i] / dt)
+            for i in range(m):
+                v[i] = max(v[i] + acc[i] * dt, 0.0)
+                x[i] += v[i] * dt
+            if crashed:
+                continue
+            t1 = t + dt  # own collisions of the decider, in any lane it and the other occupy
+            chd = _changing(la, lb, w, d, t1, lc_s)
+            for j in range(m):
+                if j == d or abs(x[j] - x[d]) >= (length[j] + length[d]) / 2 + margin:
+                    continue
+                chj = _changing(la, lb, w, j, t1, lc_s)
+                if (lb[w, j] == lb[w, d] or (chd and lb[w, j] == la[w, d]) or (chj and la[w, j] == lb[w, d])
+                        or (chj and chd and la[w, j] == la[w, d])):
+                    crashed = True
+                    break
+        out[w] = (x[d] - x_start) / (steps * dt) - (penalty if crashed else 0.0)
+    return out
+
+
+def _worlds(sub: Traffic, plans: dict[int, tuple[int, float]], deciders: np.ndarray, targets: np.ndarray,
+            speeds: np.ndarray, driver: Driver | None):
+    """Arrays of one batch, a world per row: ``deciders[r]`` heads for lane ``targets[r]`` with desired speed
+    ``speeds[r]``; the others follow ``plans`` (column -> (target lane, v0)) or level 0 (their lane, their
+    speed held).  ``driver``: the own parameters of the deciders (else the nominal ``IDM``)."""
+    w, m = len(deciders), len(sub.x)
+    la = np.tile(sub.lane, (w, 1))
+    lb = np.tile(sub.target_lane, (w, 1))
+    v0 = np.tile(np.maximum(sub.v, 0.1), (w, 1))
     for c, (tl, vd) in plans.items():
         if tl != lb[0, c]:
             la[:, c], lb[:, c] = lb[:, c], tl
         v0[:, c] = vd
-    for k, (tl, vd) in enumerate(candidates):
-        if tl != lb[k, decider]:
-            la[k, decider], lb[k, decider] = lb[k, decider], tl
-        v0[k, decider] = vd
+    r = np.arange(w)
+    moves = targets != lb[r, deciders]
+    la[r[moves], deciders[moves]] = lb[r[moves], deciders[moves]]
+    lb[r, deciders] = targets
+    v0[r, deciders] = speeds
     params = [np.full((w, m), IDM[k]) for k in ("a", "b", "s0", "T", "delta")] + [v0]
     if driver is not None:
         for arr, val in zip(params[:5], (driver.a, driver.b, driver.s0, driver.T, driver.delta)):
-            arr[:, decider] = val
-    return np.tile(traffic.x[cols], (w, 1)), np.tile(v, (w, 1)), la, lb, params
+            arr[r, deciders] = val
+    return np.tile(sub.x, (w, 1)), np.tile(sub.v, (w, 1)), la, lb, params
 
 
 def local_columns(traffic: Traffic, ego: int, p: GameParams) -> np.ndarray:
@@ -213,33 +241,34 @@ def decide(traffic: Traffic, ego: int, level: int, driver: Driver, p: GameParams
     cols = local_columns(traffic, ego, p)
     sub = Traffic(traffic.x[cols], traffic.v[cols], traffic.lane[cols], traffic.target_lane[cols],
                   traffic.length[cols], traffic.static[cols], traffic.n_lanes)
-    local = np.arange(len(cols))
-    plans = {} if level == 1 else _level1_plans(sub, local, p)
+    plans = {} if level == 1 else _level1_plans(sub, p)
     acts, cands = _candidates(sub, 0, (driver.target_speed, driver.desired_speed), p)
-    x, v, la, lb, params = _worlds(sub, local, p, plans, 0, driver, cands)
-    scores = _rollout(p, x, v, la, lb, sub.length, sub.static, params, np.zeros(len(cands), dtype=int))
-    return _choose(scores, acts, p)
+    return _choose(_score(sub, p, plans, [(0, c) for c in cands], driver), acts, p)
 
 
-def _level1_plans(sub: Traffic, local: np.ndarray, p: GameParams) -> dict[int, tuple[int, float]]:
-    """Each moving neighbour's level-1 choice (everybody else at level 0), as (target lane, v0); one batch."""
-    blocks = []
-    for c in range(1, len(local)):
-        if sub.static[c]:
-            continue
-        vc = float(sub.v[c])
-        acts, cands = _candidates(sub, c, (max(vc, 0.1), max(vc + p.speed_step, 0.1)), p)
-        x, v, la, lb, params = _worlds(sub, local, p, {}, c, None, cands)
-        blocks.append((c, acts, cands, x, v, la, lb, params))
-    if not blocks:
+def _score(sub: Traffic, p: GameParams, plans: dict, rows: list[tuple[int, tuple[int, float]]],
+           driver: Driver | None) -> np.ndarray:
+    """Scores of the worlds ``rows`` = [(decider, (target lane, v0))], one batch."""
+    deciders = np.array([d for d, _ in rows], dtype=np.int64)
+    targets = np.array([c[0] for _, c in rows], dtype=np.int64)
+    speeds = np.array([c[1] for _, c in rows], dtype=float)
+    x, v, la, lb, params = _worlds(sub, plans, deciders, targets, speeds, driver)
+    return _rollout(p, x, v, la, lb, sub.length, sub.static, params, deciders)
+
+
+def _level1_plans(sub: Traffic, p: GameParams) -> dict[int, tuple[int, float]]:
+    """Each moving neighbour's level-1 choice (everybody else at level 0), as (target lane, v0); one batch.
+    A neighbour's desired speed is unknown to the driver: taken as its speed plus one ``speed_step``."""
+    options = []
+    for c in range(1, len(sub.x)):
+        if not sub.static[c]:
+            vc = float(sub.v[c])
+            options.append((c, *_candidates(sub, c, (max(vc, 0.1), max(vc + p.speed_step, 0.1)), p)))
+    if not options:
         return {}
-    cat = lambda i: np.concatenate([b[i] for b in blocks])  # noqa: E731
-    params = [np.concatenate([b[7][k] for b in blocks]) for k in range(6)]
-    decider = np.concatenate([np.full(len(b[2]), b[0]) for b in blocks])
-    scores = _rollout(p, cat(3), cat(4), cat(5), cat(6), sub.length, sub.static, params, decider)
+    scores = _score(sub, p, {}, [(c, cand) for c, _, cands in options for cand in cands], None)
     plans, k = {}, 0
-    for c, acts, cands, *_ in blocks:
-        a = _choose(scores[k:k + len(cands)], acts, p)
-        plans[c] = cands[acts.index(a)]
+    for c, acts, cands in options:
+        plans[c] = cands[acts.index(_choose(scores[k:k + len(cands)], acts, p))]
         k += len(cands)
     return plans
