@@ -66,7 +66,7 @@ def main(argv=None) -> int:
     logic = AgentLogic(args.vehicle, args.policy, args.seed, args.checkpoint)
     rr = init_rerun(args, "agent", str(args.vehicle))
     bus = Bus(args.connect, args.run_id, "agent", str(args.vehicle),
-              faults=make_faults(args, "agent", str(args.vehicle)))
+              faults=make_faults(args, "agent", str(args.vehicle)), zenoh_file=args.zenoh_config)
     counters = {"proposals": 0}
     out_key = bus.key("agent", args.vehicle, "proposal")
 

@@ -23,14 +23,25 @@ log = logging.getLogger("tricod.bus")
 DEFAULT_ENDPOINT = "tcp/127.0.0.1:7447"
 
 
+def load_zenoh_file(path: str) -> zenoh.Config:
+    """A Zenoh config file (json5, as ``zenohd --config``), with an error naming the file."""
+    try:
+        return zenoh.Config.from_file(str(path))
+    except Exception as exc:  # noqa: BLE001 - zenoh raises its own error types; name the file
+        raise ValueError(f"--zenoh-config {path}: not a valid Zenoh config ({exc})") from None
+
+
 def zenoh_config(mode: str, connect: list[str] | None = None, listen: list[str] | None = None,
-                 lease_ms: int | None = None) -> zenoh.Config:
-    conf = zenoh.Config()
+                 lease_ms: int | None = None, file: str | None = None) -> zenoh.Config:
+    """The session config of a bench process.  ``file`` (json5) is the base: TLS, access control,
+    timeouts and anything else come from it; the bench sets the mode, turns multicast scouting off,
+    and sets the connect (listen) endpoints where the file gives none."""
+    conf = load_zenoh_file(file) if file else zenoh.Config()
+    default = zenoh.Config()
     conf.insert_json5("mode", json.dumps(mode))
-    if connect:
-        conf.insert_json5("connect/endpoints", json.dumps(connect))
-    if listen:
-        conf.insert_json5("listen/endpoints", json.dumps(listen))
+    for key, value in (("connect/endpoints", connect), ("listen/endpoints", listen)):
+        if value and conf.get_json(key) == default.get_json(key):  # the file leaves them at Zenoh's default
+            conf.insert_json5(key, json.dumps(value))
     conf.insert_json5("scouting/multicast/enabled", "false")
     conf.insert_json5("scouting/delay", "0")
     if lease_ms:
@@ -41,9 +52,10 @@ def zenoh_config(mode: str, connect: list[str] | None = None, listen: list[str] 
 class Bus:
     """One Zenoh client session of one process, under the run prefix ``tricod/<run_id>``."""
 
-    def __init__(self, endpoint: str, run_id: str, role: str, ident: str = "0", faults=None):
+    def __init__(self, endpoint: str, run_id: str, role: str, ident: str = "0", faults=None,
+                 zenoh_file: str | None = None):
         self.run_id, self.role, self.ident = run_id, role, ident
-        self.session = zenoh.open(zenoh_config("client", connect=[endpoint], lease_ms=2000))
+        self.session = zenoh.open(zenoh_config("client", connect=[endpoint], lease_ms=2000, file=zenoh_file))
         self.rejected: Counter = Counter()
         self.received: Counter = Counter()
         self.faults = faults  # bench.faults.FaultInjector or None

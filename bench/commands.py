@@ -14,7 +14,7 @@ def _run(args) -> int:
                       episodes=args.episodes, seed=args.seed, mode=args.mode, record=args.record, viewer=args.viewer,
                       policy=args.policy, checkpoint=args.checkpoint, projection=args.projection,
                       fsm=not args.no_fsm, horizon=args.horizon, shield=args.shield, external_agents=ext,
-                      endpoint=args.endpoint,
+                      endpoint=args.endpoint, router=args.router, zenoh_config=args.zenoh_config,
                       run_id=args.run_id, faults=args.faults, max_steps=args.max_steps, deadline=args.deadline,
                       join_timeout=args.join_timeout, frame_every=args.frame_every)
     try:
@@ -36,6 +36,10 @@ def _agent(args) -> int:
             "--policy", args.policy, "--seed", str(args.seed)]
     if args.checkpoint:
         argv += ["--checkpoint", args.checkpoint]
+    for flag, val in (("--zenoh-config", args.zenoh_config), ("--record", args.record), ("--faults", args.faults),
+                      ("--stats", args.stats), ("--log-level", args.log_level)):
+        if val:
+            argv += [flag, val]
     return agent_node.main(argv)
 
 
@@ -193,6 +197,10 @@ def add_commands(sub) -> None:
     r.add_argument("--shield", default=None, help="shield YAML (default configs/shield.yaml)")
     r.add_argument("--external-agents", default="", help="vehicles whose agents are started by hand, e.g. 1,2")
     r.add_argument("--endpoint", default="tcp/127.0.0.1:7447", help="router endpoint")
+    r.add_argument("--router", choices=["internal", "external"], default="internal",
+                   help="internal: start a router at --endpoint; external: join the one already there")
+    r.add_argument("--zenoh-config", default=None,
+                   help="Zenoh config file (json5) every process's session starts from (TLS, access control, ...)")
     r.add_argument("--run-id", default=None)
     r.add_argument("--faults", default=None, help="fault-injection YAML")
     r.add_argument("--max-steps", type=int, default=None)
@@ -209,6 +217,11 @@ def add_commands(sub) -> None:
     a.add_argument("--policy", default="tricod")
     a.add_argument("--checkpoint", default=None)
     a.add_argument("--seed", type=int, default=0)
+    a.add_argument("--zenoh-config", default=None, help="Zenoh config file (json5) the session starts from")
+    a.add_argument("--record", default=None, help="write this agent's Rerun log to this .rrd")
+    a.add_argument("--faults", default=None, help="fault-injection YAML")
+    a.add_argument("--stats", default=None, help="write the agent's counters as JSON here at exit")
+    a.add_argument("--log-level", default=None)
     a.set_defaults(func=_agent)
 
     t = sub.add_parser("train", help="train tricod | dqn | a2c | ppo | rppo")

@@ -76,7 +76,8 @@ def main(argv=None) -> int:
         from world.twin import warm_up
 
         warm_up()  # the first decision must not pay for loading the kernel
-    bus = Bus(args.connect, args.run_id, "coordinator", "0", faults=make_faults(args, "coordinator", "0"))
+    bus = Bus(args.connect, args.run_id, "coordinator", "0", faults=make_faults(args, "coordinator", "0"),
+              zenoh_file=args.zenoh_config)
     alive_agents: set[int] = set()
     lock = threading.Lock()
     states: queue.Queue = queue.Queue()

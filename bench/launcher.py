@@ -26,11 +26,10 @@ from pathlib import Path
 
 import numpy as np
 
+from bench.process_plan import PY, agent_command, process_commands  # noqa: F401 - agent_command re-exported
 from world.metrics import aggregate
 from world.scenario_config import load_scenario_file
 from world.typed_config import ConfigError
-
-PY = sys.executable
 
 
 @dataclass
@@ -52,6 +51,8 @@ class RunOptions:
     shield: str | None = None  # shield YAML for the coordinator (default configs/shield.yaml)
     external_agents: list[int] = field(default_factory=list)
     endpoint: str = "tcp/127.0.0.1:7447"
+    router: str = "internal"  # internal: the run starts its own; external: join the router at endpoint
+    zenoh_config: str | None = None  # Zenoh config file (json5) every process's session starts from
     run_id: str | None = None
     faults: str | None = None
     max_steps: int | None = None
@@ -195,6 +196,15 @@ def validate(opts: RunOptions) -> None:
         if not 0 <= a < n:
             raise ConfigError(f"--external-agents: vehicle {a} not in [0, {n - 1}]")
     _port_open(opts.endpoint)
+    if opts.router not in ("internal", "external"):
+        raise ConfigError(f"--router {opts.router!r}: choose internal or external")
+    if opts.zenoh_config:
+        from bench.bus import load_zenoh_file  # zenoh only to check the file; the launcher opens no session
+
+        try:
+            load_zenoh_file(opts.zenoh_config)
+        except ValueError as exc:
+            raise ConfigError(str(exc)) from None
 
 
 def n_cavs_of(opts: RunOptions) -> int:
@@ -222,58 +232,38 @@ def run(opts: RunOptions, on_started=None) -> dict:
                              capture_output=True)
         return res.returncode == 0
 
-    if not opts.exec_prefix and _port_open(opts.endpoint) and opts.endpoint.startswith("tcp/"):
+    if opts.router == "internal" and not opts.exec_prefix and _port_open(opts.endpoint) and \
+            opts.endpoint.startswith("tcp/"):
         raise LaunchError(f"endpoint {opts.endpoint} is already in use; pick another with --endpoint")
     try:
         if opts.viewer:
             viewer_url = _start_viewer(group)
-        group.start("router", [PY, "-m", "bench.router", "--listen", opts.endpoint])
-        t0 = time.time()
+        cmds = process_commands(opts, run_id, n, work, PY, viewer_url)
+        if "router" in cmds:
+            group.start("router", cmds["router"])
+        t0, own = time.time(), "router" in cmds
         while not router_up():
-            if group.procs["router"].poll() is not None:
+            if own and group.procs["router"].poll() is not None:
                 raise LaunchError(f"router failed to start:\n{group.tail('router')}")
-            if time.time() - t0 > 15:
+            if own and time.time() - t0 > 15:
                 raise LaunchError(f"router did not open {opts.endpoint} within 15 s:\n{group.tail('router')}")
+            if not own and time.time() - t0 > 2:
+                raise LaunchError(f"--router external: no router answers at {opts.endpoint}; start it first "
+                                  f"(e.g. zenohd -l {opts.endpoint} or python -m bench.router --listen {opts.endpoint})")
             time.sleep(0.05)
         print(f"bench: router at {opts.endpoint}, run id {run_id}; watch tricod/{run_id}/**", file=sys.stderr)
-
-        def common(role, ident):
-            c = ["--connect", opts.endpoint, "--run-id", run_id, "--stats", str(work / f"{role}{ident}.json"),
-                 "--log-level", opts.log_level]
-            if opts.record:
-                c += ["--record", str(parts / f"{role}{ident}.rrd"), "--recording-id", run_id]
-            if viewer_url:
-                c += ["--viewer-url", viewer_url, "--recording-id", run_id]
-            if opts.faults:
-                c += ["--faults", opts.faults]
-            return c
-
-        coord = [PY, "-m", "bench.coordinator_node", "--n-cavs", str(n), "--projection", opts.projection,
-                 "--horizon", str(opts.horizon), "--seed", str(opts.seed)] + (["--fsm"] if opts.fsm else []) + \
-            (["--shield", opts.shield] if opts.shield else [])
-        group.start("coordinator", coord + common("coordinator", 0))
-        for v in range(n):
-            if v in opts.external_agents:
-                continue
-            group.start(f"agent{v}", agent_command(v, opts, run_id) + common("agent", v))
+        for name, cmd in cmds.items():
+            if name != "router":
+                group.start(name, cmd)
         for v in opts.external_agents:
             print(f"bench: waiting for external agent {v}: bench agent --vehicle {v} --connect {opts.endpoint} "
                   f"--run-id {run_id} --policy {opts.policy}", file=sys.stderr)
-        world = [PY, "-m", "bench.world_server", "--scenario", opts.scenario, "--episodes", str(opts.episodes),
-                 "--seed", str(opts.seed), "--mode", opts.mode, "--deadline", str(opts.deadline),
-                 "--join-timeout", str(opts.join_timeout), "--summary", str(work / "summary.json"),
-                 "--frame-every", str(opts.frame_every)]
-        for flag, val in (("--variant", opts.variant), ("--density", opts.density), ("--n-cavs", opts.n_cavs),
-                          ("--max-steps", opts.max_steps)):
-            if val is not None:
-                world += [flag, str(val)]
-        group.start("world", world + common("world", 0))
         if on_started is not None:
             on_started(group, run_id)
         wp = group.procs["world"]
         while wp.poll() is None:
-            p = group.procs["router"]
-            if "router" not in group.restarting and p.poll() is not None:
+            p = group.procs.get("router")
+            if p is not None and "router" not in group.restarting and p.poll() is not None:
                 time.sleep(0.2)  # a restart may be swapping it right now
                 p = group.procs["router"]
                 if "router" not in group.restarting and p.poll() is not None:
@@ -289,17 +279,6 @@ def run(opts: RunOptions, on_started=None) -> dict:
     if opts.record:
         summary["record"] = merge_recording(parts, Path(opts.record))
     return summary
-
-
-def agent_command(v: int, opts: RunOptions, run_id: str) -> list[str]:
-    cmd = [PY, "-m", "bench.agent_node", "--vehicle", str(v), "--policy", opts.policy, "--seed", str(opts.seed)]
-    if opts.checkpoint:
-        cmd += ["--checkpoint", opts.checkpoint]
-    elif opts.policy == "tricod":
-        from agents.checkpoints import resolve_checkpoint
-
-        cmd += ["--checkpoint", str(resolve_checkpoint(None, opts.scenario))]
-    return cmd
 
 
 def _start_viewer(group: ProcessGroup) -> str:

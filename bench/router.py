@@ -14,11 +14,12 @@ from bench.node_common import StopFlag
 def main(argv=None) -> int:
     p = argparse.ArgumentParser(prog="bench-router")
     p.add_argument("--listen", default=DEFAULT_ENDPOINT, help="endpoint(s), comma separated")
+    p.add_argument("--zenoh-config", default=None, help="Zenoh config file (json5) the session starts from")
     args = p.parse_args(argv)
     stop = StopFlag()
     listen = [e.strip() for e in args.listen.split(",") if e.strip()]
     try:
-        session = zenoh.open(zenoh_config("router", listen=listen))
+        session = zenoh.open(zenoh_config("router", listen=listen, file=args.zenoh_config))
     except Exception as exc:  # noqa: BLE001 - report and exit cleanly
         print(f"router: cannot listen on {listen}: {exc}", file=sys.stderr, flush=True)
         return 2

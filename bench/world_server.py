@@ -76,7 +76,8 @@ def main(argv=None) -> int:
                      render_mode="rgb_array" if args.frame_every else None)
     n = env.n_cavs
     rr = init_rerun(args, "world", "0")
-    bus = Bus(args.connect, args.run_id, "world", "0", faults=make_faults(args, "world", "0"))
+    bus = Bus(args.connect, args.run_id, "world", "0", faults=make_faults(args, "world", "0"),
+              zenoh_file=args.zenoh_config)
     alive: dict[str, set] = {"agent": set(), "coordinator": set()}
     alive_lock = threading.Lock()
 

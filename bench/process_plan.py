@@ -1,0 +1,68 @@
+"""The processes of one run and their command lines, in start order.
+
+One definition for every way a run is started: ``bench run`` (local processes),
+``bench deploy`` (network namespaces) and ``bench deploy --emit compose`` (one container
+per process).  Work-directory paths (stats, summary, Rerun parts) are under ``work``.
+"""
+
+from __future__ import annotations
+
+import sys
+from pathlib import Path
+
+PY = sys.executable
+
+
+def agent_command(v: int, opts, run_id: str, python: str = PY) -> list[str]:
+    """The agent of vehicle ``v`` without the options every node takes (see ``common_args``)."""
+    cmd = [python, "-m", "bench.agent_node", "--vehicle", str(v), "--policy", opts.policy, "--seed", str(opts.seed)]
+    if opts.checkpoint:
+        cmd += ["--checkpoint", opts.checkpoint]
+    elif opts.policy == "tricod":
+        from agents.checkpoints import resolve_checkpoint  # agents (torch-free here) only for tricod
+
+        cmd += ["--checkpoint", str(resolve_checkpoint(None, opts.scenario))]
+    return cmd
+
+
+def common_args(opts, run_id: str, role: str, ident, work: Path, viewer_url: str | None = None) -> list[str]:
+    """What every node takes: the router, the run, its stats file, logging, recording, faults, Zenoh config."""
+    c = ["--connect", opts.endpoint, "--run-id", run_id, "--stats", str(work / f"{role}{ident}.json"),
+         "--log-level", opts.log_level]
+    if opts.record:
+        c += ["--record", str(work / "rrd" / f"{role}{ident}.rrd"), "--recording-id", run_id]
+    if viewer_url:
+        c += ["--viewer-url", viewer_url, "--recording-id", run_id]
+    if opts.faults:
+        c += ["--faults", opts.faults]
+    if opts.zenoh_config:
+        c += ["--zenoh-config", opts.zenoh_config]
+    return c
+
+
+def process_commands(opts, run_id: str, n: int, work: Path, python: str = PY,
+                     viewer_url: str | None = None) -> dict[str, list[str]]:
+    """{process name: command line} of a run of ``n`` CAVs: router (unless external), coordinator, each agent
+    not started by hand, world."""
+    out: dict[str, list[str]] = {}
+    if opts.router == "internal":
+        out["router"] = [python, "-m", "bench.router", "--listen", opts.endpoint] + \
+            (["--zenoh-config", opts.zenoh_config] if opts.zenoh_config else [])
+    coord = [python, "-m", "bench.coordinator_node", "--n-cavs", str(n), "--projection", opts.projection,
+             "--horizon", str(opts.horizon), "--seed", str(opts.seed)] + (["--fsm"] if opts.fsm else []) + \
+        (["--shield", opts.shield] if opts.shield else [])
+    out["coordinator"] = coord + common_args(opts, run_id, "coordinator", 0, work, viewer_url)
+    for v in range(n):
+        if v not in opts.external_agents:
+            out[f"agent{v}"] = agent_command(v, opts, run_id, python) + common_args(opts, run_id, "agent", v, work,
+                                                                                    viewer_url)
+    world = [python, "-m", "bench.world_server", "--scenario", opts.scenario, "--episodes", str(opts.episodes),
+             "--seed", str(opts.seed), "--mode", opts.mode, "--deadline", str(opts.deadline),
+             "--join-timeout", str(opts.join_timeout), "--summary", str(work / "summary.json"),
+             "--frame-every", str(opts.frame_every)]
+    for flag, val in (("--variant", opts.variant), ("--density", opts.density), ("--n-cavs", opts.n_cavs),
+                      ("--max-steps", opts.max_steps)):
+        if val is not None:
+            world += [flag, str(val)]
+    out["world"] = world + common_args(opts, run_id, "world", 0, work, viewer_url)
+    return out
