@@ -143,6 +143,8 @@ def add_commands(sub) -> None:
     d = sub.add_parser("deploy", help="run the bench with every process on its own emulated host (needs root)")
     d.add_argument("topology")
     d.add_argument("--json", action="store_true")
+    d.add_argument("--emit", choices=["compose"], default=None,
+                   help="print a compose file (one container per process) instead of running")
     d.set_defaults(func=_deploy)
     v = sub.add_parser("validate", help="check a topology, scenario, fault or training file before anything starts")
     v.add_argument("file")

@@ -107,6 +107,17 @@ def load_topology(path: str | Path) -> Topology:
     return topo
 
 
+def deploy_options(topo: Topology, exec_prefix: dict | None = None, probe_prefix: list | None = None):
+    """The ``RunOptions`` of a topology's run: the router at its host's address (namespaces and compose)."""
+    from bench.launcher import RunOptions
+
+    r = topo.run
+    return RunOptions(scenario=r.scenario, variant=r.variant, policy=r.policy, episodes=r.episodes,
+                      max_steps=r.max_steps, seed=r.seed, mode=r.mode, faults=r.faults,
+                      endpoint=f"tcp/{topo.host_of('router').address}:{topo.port}",
+                      exec_prefix=exec_prefix or {}, probe_prefix=probe_prefix or [])
+
+
 def _ip(*args: str) -> None:
     res = subprocess.run(["ip", *args], capture_output=True, text=True)
     if res.returncode != 0:
@@ -165,7 +176,7 @@ def deploy(path: str | Path) -> dict:
     topo = load_topology(path)
     if os.geteuid() != 0:
         raise PermissionError("bench deploy needs root to create network namespaces (run it as root or with sudo)")
-    from bench.launcher import RunOptions, run
+    from bench.launcher import run
 
     net = Network(topo)
     old = {s: signal.getsignal(s) for s in (signal.SIGTERM,)}
@@ -177,13 +188,8 @@ def deploy(path: str | Path) -> dict:
     events: list[str] = []
     try:
         net.setup()
-        router = topo.host_of("router")
-        endpoint = f"tcp/{router.address}:{topo.port}"
         prefixes = {role: net.prefix(h.name) for h in topo.hosts for role in h.roles}
-        r = topo.run
-        opts = RunOptions(scenario=r.scenario, variant=r.variant, policy=r.policy, episodes=r.episodes,
-                          max_steps=r.max_steps, seed=r.seed, mode=r.mode, faults=r.faults, endpoint=endpoint,
-                          exec_prefix=prefixes, probe_prefix=net.prefix(topo.host_of("world").name))
+        opts = deploy_options(topo, prefixes, net.prefix(topo.host_of("world").name))
 
         def partitions(group, run_id):
             started = group.logdir / "summary.started"
@@ -216,6 +222,11 @@ def main(args) -> int:
 
     from bench.launcher import LaunchError, format_summary
 
+    if getattr(args, "emit", None) == "compose":
+        from bench.compose import compose_file
+
+        print(compose_file(args.topology), end="")
+        return 0
     try:
         s = deploy(args.topology)
     except PermissionError as exc:
