@@ -84,8 +84,10 @@ def default_out(algo: str, scenario: str, seed: int, density=None) -> Path:
 class TrainLogger(BaseCallback):
     """Progress bar, per-episode CSV, periodic evaluation and checkpoints."""
 
-    def __init__(self, out: Path, cfg: TrainConfig, total: int, evaluate, steps_per_env_step: int = 1):
+    def __init__(self, out: Path, cfg: TrainConfig, total: int, evaluate, steps_per_env_step: int = 1,
+                 progress: bool = True):
         super().__init__()
+        self.progress = progress
         self.out, self.cfg, self.total, self.evaluate = out, cfg, total, evaluate
         self.k = steps_per_env_step  # SB3 timesteps per platoon step (N for CTDE)
         self.ep_rewards: dict[int, float] = {}
@@ -101,7 +103,8 @@ class TrainLogger(BaseCallback):
         from tqdm import tqdm
 
         done = self.env_steps()
-        self.bar = tqdm(total=self.total, initial=done, unit="step", desc=self.out.name, mininterval=2.0)
+        self.bar = tqdm(total=self.total, initial=done, unit="step", desc=self.out.name, mininterval=2.0,
+                        disable=not self.progress)
         self.next_eval = (done // self.cfg.eval_every + 1) * self.cfg.eval_every
         self.next_ckpt = (done // self.cfg.checkpoint_every + 1) * self.cfg.checkpoint_every
         self._last = done
@@ -198,6 +201,12 @@ def evaluate_policy_fn(algo: str, scenario: str, density, cfg: TrainConfig, n_ca
     return evaluate
 
 
+def train_task(args: tuple) -> str:
+    """One training of a sweep (``bench train --seeds``): ``train(*args)`` without a progress bar."""
+    algo, scenario, seed, steps, out, cfg, density = args
+    return str(train(algo, scenario, seed, steps, out, cfg, density=density, progress=False))
+
+
 def train(algo: str, scenario: str, seed: int, steps: int | None, out: Path | None, cfg: TrainConfig,
           density=None, n_cavs: int | None = None, progress: bool = True) -> Path:
     if algo not in ALGOS:
@@ -230,7 +239,7 @@ def train(algo: str, scenario: str, seed: int, steps: int | None, out: Path | No
     done_steps = model.num_timesteps // k
     remaining = total - done_steps
     if remaining > 0:
-        cb = TrainLogger(out, cfg, total, evaluate_policy_fn(algo, scenario, density, cfg, n_cavs), k)
+        cb = TrainLogger(out, cfg, total, evaluate_policy_fn(algo, scenario, density, cfg, n_cavs), k, progress)
         model.learn(total_timesteps=remaining * k, callback=cb, reset_num_timesteps=False)
     model.save(out / "checkpoint.zip")
     model.save(out / "final.zip")

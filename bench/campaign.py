@@ -14,8 +14,6 @@ import os
 import signal
 import tempfile
 import time
-from concurrent.futures import ProcessPoolExecutor, as_completed
-from multiprocessing import get_context
 from pathlib import Path
 
 DROP_KEYS = {"state": "world/state", "obs": "world/obs/*", "proposal": "agent/*/proposal",
@@ -117,21 +115,28 @@ def _partition(case, max_steps):
         os.unlink(f.name)
 
 
+def _pooled_case(args):
+    return run_case(*args)
+
+
 def campaign(scenarios=("traffic_accident", "human_interference"), seeds=(0,), max_steps: int = 150,
-             workers: int | None = None, base_port: int = 18100) -> list[dict]:
+             workers: int | None = None, base_port: int = 18100, executor: str = "process",
+             address: str | None = None) -> list[dict]:
+    """Every case's result, in case order.  Each pooled case has its own router port and run id; on a Ray
+    cluster the case runs where Ray places it (its port on that node)."""
     from tqdm import tqdm
 
+    from bench.executors import run_tasks
+
     todo = cases(scenarios, seeds)
-    workers = workers or os.cpu_count() or 2
     results = []
     # partitions create network namespaces: run them one at a time, outside the pool
     pooled = [c for c in todo if c["kind"] != "partition"]
     serial = [c for c in todo if c["kind"] == "partition"]
-    with ProcessPoolExecutor(workers, mp_context=get_context("spawn")) as ex, \
-            tqdm(total=len(todo), desc="fault campaign", unit="case") as bar:
-        futs = [ex.submit(run_case, c, base_port + 3 * i, max_steps) for i, c in enumerate(pooled)]
-        for f in as_completed(futs):
-            results.append(f.result())
+    with tqdm(total=len(todo), desc="fault campaign", unit="case") as bar:
+        for r in run_tasks(_pooled_case, [(c, base_port + 3 * i, max_steps) for i, c in enumerate(pooled)],
+                           workers, executor, address):
+            results.append(r)
             bar.update(1)
         for c in serial:
             results.append(run_case(c, base_port - 10, max_steps))
@@ -171,7 +176,7 @@ def _inj(r):
 def main(args) -> int:
     scen = tuple(s for s in args.scenarios.split(",") if s)
     seeds = tuple(int(s) for s in args.seeds.split(",") if s)
-    res = campaign(scen, seeds, args.max_steps, args.workers)
+    res = campaign(scen, seeds, args.max_steps, args.workers, executor=args.executor, address=args.address)
     out = Path(args.out)
     out.mkdir(parents=True, exist_ok=True)
     (out / "campaign.json").write_text(json.dumps(res, indent=1, default=float))

@@ -45,11 +45,23 @@ def _agent(args) -> int:
 
 def _train(args) -> int:
     from agents.train_config import load_train_config
-    from agents.training import train
+    from agents.training import train, train_task
+    from bench.evaluate import parse_seeds
 
     cfg = load_train_config(args.config, n_envs=args.n_envs, reward=args.reward)
-    out = train(args.algo, args.scenario, args.seed, args.steps, args.out, cfg, density=args.density)
-    print(f"bench train: wrote {out}")
+    seeds = parse_seeds(args.seeds) if args.seeds else [args.seed]
+    if len(seeds) == 1 and args.executor == "process":
+        out = train(args.algo, args.scenario, seeds[0], args.steps, args.out, cfg, density=args.density)
+        print(f"bench train: wrote {out}")
+        return 0
+    from pathlib import Path
+
+    from bench.executors import run_tasks
+
+    tasks = [(args.algo, args.scenario, s, args.steps, Path(args.out) / f"s{s}" if args.out else None, cfg,
+              args.density) for s in seeds]
+    for out in run_tasks(train_task, tasks, args.workers or len(seeds), args.executor, args.address):
+        print(f"bench train: wrote {out}")
     return 0
 
 
@@ -110,6 +122,13 @@ def _eval(args) -> int:
     return evaluate.main(args)
 
 
+def _executor_args(p) -> None:
+    p.add_argument("--executor", choices=["process", "ray"], default="process",
+                   help="where the tasks run: local worker processes, or Ray (pip install -e '.[ray]')")
+    p.add_argument("--address", default=None, help="--executor ray: the cluster (ray://HOST:10001, auto); "
+                                                   "default a local Ray of --workers CPUs")
+
+
 def add_commands(sub) -> None:
     ev = sub.add_parser("eval", help="the paper's performance table for tricod, a DRL baseline, suplc, siplc")
     ev.add_argument("--scenarios", default=None,
@@ -128,6 +147,7 @@ def add_commands(sub) -> None:
     ev.add_argument("--shield", default=None, help="shield YAML for TriCoD (default configs/shield.yaml)")
     ev.add_argument("--cross-density", action="store_true",
                     help="trained at simple/medium/hard x applied at each (tricod and a DRL baseline, one scenario)")
+    _executor_args(ev)
     ev.set_defaults(func=_eval)
 
     fa = sub.add_parser("faults", help="fault campaigns")
@@ -138,6 +158,7 @@ def add_commands(sub) -> None:
     ca.add_argument("--max-steps", type=int, default=150)
     ca.add_argument("--workers", type=int, default=None)
     ca.add_argument("--out", default="docs/faults")
+    _executor_args(ca)
     ca.set_defaults(func=_campaign)
 
     d = sub.add_parser("deploy", help="run the bench with every process on its own emulated host (needs root)")
@@ -238,4 +259,9 @@ def add_commands(sub) -> None:
     t.add_argument("--reward", default=None,
                    help="training reward: configs/reward/<name>.yaml or a path (default: the config's, "
                         "crash_never_pays; paper = the paper's weights, under which a crash can pay)")
+    t.add_argument("--seeds", default=None,
+                   help="a sweep over training seeds (A-B or a comma-separated list), one task each; "
+                        "with --out, seed s writes to OUT/s<s>")
+    t.add_argument("--workers", type=int, default=None, help="parallel trainings of a sweep (default: one per seed)")
+    _executor_args(t)
     t.set_defaults(func=_train)

@@ -12,8 +12,6 @@ from __future__ import annotations
 import csv
 import json
 import os
-from concurrent.futures import ProcessPoolExecutor, as_completed
-from multiprocessing import get_context
 from pathlib import Path
 
 import numpy as np
@@ -87,20 +85,22 @@ def _task(args):
 
 
 def run_parallel(cells: dict, seeds: list[int], workers: int | None = None, progress: bool = True,
-                 desc: str = "eval", shield: dict | None = None) -> dict:
+                 desc: str = "eval", shield: dict | None = None, executor: str = "process",
+                 address: str | None = None) -> dict:
     """Episodes of every cell {key: (policy, scenario, density, checkpoint)} on ``seeds``, spread over
-    worker processes (``shield``: see ``run_episodes``); returns {key: [episode metrics in seed order]}."""
+    worker processes or Ray tasks (``bench.executors``; ``shield``: see ``run_episodes``); returns
+    {key: [episode metrics in seed order]}."""
     from tqdm import tqdm
+
+    from bench.executors import run_tasks
 
     workers = workers or os.cpu_count() or 2
     chunk = max(1, int(np.ceil(len(seeds) / workers)))
     tasks = [(key, p, sc, seeds[i:i + chunk], dens, ck, shield) for key, (p, sc, dens, ck) in cells.items()
              for i in range(0, len(seeds), chunk)]
     got: dict = {key: {} for key in cells}
-    with ProcessPoolExecutor(workers, mp_context=get_context("spawn")) as ex, \
-            tqdm(total=len(cells) * len(seeds), desc=desc, unit="episode", disable=not progress) as bar:
-        for f in as_completed([ex.submit(_task, t) for t in tasks]):
-            key, ss, eps = f.result()
+    with tqdm(total=len(cells) * len(seeds), desc=desc, unit="episode", disable=not progress) as bar:
+        for key, ss, eps in run_tasks(_task, tasks, workers, executor, address):
             got[key].update(zip(ss, eps))
             bar.update(len(ss))
     return {key: [got[key][s] for s in seeds] for key in cells}
@@ -117,11 +117,12 @@ def summarize(eps: list[dict]) -> dict:
 
 
 def evaluate(policies, scenarios, episodes: int | None = None, seed: int = 0, workers: int | None = None,
-             density=None, progress: bool = True, seeds: list[int] | None = None, shield: dict | None = None) -> dict:
+             density=None, progress: bool = True, seeds: list[int] | None = None, shield: dict | None = None,
+             executor: str = "process", address: str | None = None) -> dict:
     """{scenario: {policy: summary}} with per-episode results under ``"per_episode"``."""
     seeds = list(range(seed, seed + episodes)) if seeds is None else list(seeds)
     cells = {(sc, p): (p, sc, density, None) for sc in scenarios for p in policies}
-    eps = run_parallel(cells, seeds, workers, progress, shield=shield)
+    eps = run_parallel(cells, seeds, workers, progress, shield=shield, executor=executor, address=address)
     return {sc: {p: summarize(eps[sc, p]) | {"per_episode": eps[sc, p]} for p in policies} for sc in scenarios}
 
 
@@ -207,7 +208,8 @@ def main(args) -> int:
 
         shield = {"projection": args.projection} | ({"shield": load_shield(args.shield)} if args.shield else {})
         what += f" --projection {args.projection}" + (f" --shield {args.shield}" if args.shield else "")
-    table = evaluate(policies, scenarios, seeds=seeds, workers=args.workers, shield=shield)
+    table = evaluate(policies, scenarios, seeds=seeds, workers=args.workers, shield=shield,
+                     executor=args.executor, address=args.address)
     cmd = f"bench eval --scenarios {names} --policies {','.join(policies)} {what}"
     if args.distributed:
         cmd += f" --distributed {args.distributed}"

@@ -1,0 +1,54 @@
+"""Where the independent tasks of a sweep run: a local process pool, or a Ray cluster.
+
+``run_tasks(fn, tasks, workers, executor, address)`` yields ``fn(task)`` results as they
+finish (in any order; callers put them in order by key).  Every task is seeded and
+self-contained, so a sweep gives the same results on either executor
+(``tests/bench/test_executors.py``).
+
+* ``process``: ``ProcessPoolExecutor`` with ``workers`` spawned interpreters;
+* ``ray`` (``pip install -e '.[ray]'``): each task a Ray task of one CPU, on the cluster at
+  ``address`` (``ray://HOST:10001`` or ``auto``), else a local Ray of ``workers`` CPUs.  The
+  cluster's nodes need the bench installed (the image of the ``Dockerfile``).
+"""
+
+from __future__ import annotations
+
+import os
+from concurrent.futures import ProcessPoolExecutor, as_completed
+from multiprocessing import get_context
+from typing import Callable, Iterator
+
+EXECUTORS = ("process", "ray")
+
+
+def run_tasks(fn: Callable, tasks: list, workers: int | None = None, executor: str = "process",
+              address: str | None = None) -> Iterator:
+    workers = workers or os.cpu_count() or 2
+    if executor == "process":
+        with ProcessPoolExecutor(workers, mp_context=get_context("spawn")) as ex:
+            for f in as_completed([ex.submit(fn, t) for t in tasks]):
+                yield f.result()
+        return
+    if executor != "ray":
+        raise ValueError(f"--executor {executor!r}: choose one of {EXECUTORS}")
+    yield from _ray_tasks(fn, tasks, workers, address)
+
+
+def _ray_tasks(fn, tasks, workers, address):
+    try:
+        import ray  # optional: the [ray] extra
+    except ImportError:
+        raise SystemExit("--executor ray: Ray is not installed; pip install -e '.[ray]'") from None
+    started = not ray.is_initialized()
+    if started:
+        kw = {"address": address} if address else {"num_cpus": workers}
+        ray.init(include_dashboard=False, log_to_driver=False, **kw)
+    try:
+        remote = ray.remote(num_cpus=1)(fn)
+        pending = [remote.remote(t) for t in tasks]
+        while pending:
+            done, pending = ray.wait(pending, num_returns=1)
+            yield ray.get(done[0])
+    finally:
+        if started:
+            ray.shutdown()

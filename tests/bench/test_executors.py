@@ -1,0 +1,60 @@
+"""--executor ray gives what the process pool gives: bench eval byte for byte, training sweeps parameter for parameter."""
+
+import subprocess
+import sys
+
+import numpy as np
+import pytest
+
+from bench.evaluate import parse_seeds
+from bench.executors import run_tasks
+
+ray = pytest.importorskip("ray")
+
+
+def _run(argv, cwd):
+    out = subprocess.run([sys.executable, "-m", "bench.cli", *argv], capture_output=True, text=True, cwd=cwd,
+                         timeout=600)
+    assert out.returncode == 0, out.stderr[-2000:]
+    return out
+
+
+def test_run_tasks_on_both_executors():
+    tasks = ["0-2", "5", "7,9"]  # parse_seeds: a function the workers import from the bench
+    want = [[0, 1, 2], [5], [7, 9]]
+    assert sorted(run_tasks(parse_seeds, tasks, 2, "process")) == want
+    assert sorted(run_tasks(parse_seeds, tasks, 2, "ray")) == want  # a local Ray of 2 CPUs, shut down after
+    assert not ray.is_initialized()
+    with pytest.raises(ValueError, match="--executor 'dask'"):
+        list(run_tasks(parse_seeds, tasks, 1, "dask"))
+
+
+def test_bench_eval_writes_the_same_eval_json_with_ray(tmp_path):
+    from pathlib import Path
+
+    root = Path(__file__).resolve().parents[2]
+    argv = ["eval", "--scenarios", "human_interference", "--policies", "suplc,ppo",
+            "--episodes", "3", "--seed", "7", "--workers", "2"]
+    _run(argv + ["--out", str(tmp_path / "pool")], root)
+    _run(argv + ["--out", str(tmp_path / "ray"), "--executor", "ray"], root)
+    for name in ("eval.json", "eval.csv", "eval.md"):
+        assert (tmp_path / "pool" / name).read_bytes() == (tmp_path / "ray" / name).read_bytes(), name
+
+
+def test_training_sweep_is_the_same_on_ray(tmp_path):
+    from pathlib import Path
+
+    from stable_baselines3 import PPO
+
+    root = Path(__file__).resolve().parents[2]
+    argv = ["train", "--algo", "ppo", "--scenario", "human_interference", "--steps", "256", "--seeds", "0,1"]
+    _run(argv + ["--out", str(tmp_path / "pool")], root)
+    _run(argv + ["--out", str(tmp_path / "ray"), "--executor", "ray"], root)
+    params = {}
+    for ex in ("pool", "ray"):
+        for s in (0, 1):
+            m = PPO.load(tmp_path / ex / f"s{s}" / "final.zip", device="cpu")
+            params[ex, s] = np.concatenate([p.detach().numpy().ravel() for p in m.policy.parameters()])
+    for s in (0, 1):
+        assert np.array_equal(params["pool", s], params["ray", s])
+    assert not np.array_equal(params["pool", 0], params["pool", 1])  # the seeds differ
