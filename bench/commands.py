@@ -12,6 +12,7 @@ def _run(args) -> int:
     ext = [int(x) for x in args.external_agents.split(",") if x.strip()] if args.external_agents else []
     opts = RunOptions(scenario=args.scenario, variant=args.variant, density=args.density, n_cavs=args.n_cavs,
                       episodes=args.episodes, seed=args.seed, mode=args.mode, record=args.record, viewer=args.viewer,
+                      viewer_memory=args.viewer_memory_limit,
                       policy=args.policy, checkpoint=args.checkpoint, projection=args.projection,
                       fsm=not args.no_fsm, horizon=args.horizon, shield=args.shield, external_agents=ext,
                       endpoint=args.endpoint, router=args.router, zenoh_config=args.zenoh_config,
@@ -211,6 +212,8 @@ def add_commands(sub) -> None:
     r.add_argument("--mode", choices=["lockstep", "realtime"], default="lockstep")
     r.add_argument("--record", default=None, help="write the run's Rerun recording (.rrd)")
     r.add_argument("--viewer", action="store_true", help="open (or serve) a Rerun viewer")
+    r.add_argument("--viewer-memory-limit", default="25%",
+                   help="the viewer's memory limit (e.g. 4GB or 25%%); beyond it the oldest data is dropped")
     r.add_argument("--json", action="store_true", help="print the summary as one JSON object")
     r.add_argument("--policy", default="tricod", help="agents' policy: tricod | rule | cruise | random | lqr")
     r.add_argument("--checkpoint", default=None)

@@ -43,6 +43,7 @@ class RunOptions:
     mode: str = "lockstep"
     record: str | None = None
     viewer: bool = False
+    viewer_memory: str = "25%"  # the spawned viewer's --memory-limit (it drops the oldest data beyond it)
     policy: str = "tricod"
     checkpoint: str | None = None
     projection: str = "priority"
@@ -237,7 +238,7 @@ def run(opts: RunOptions, on_started=None) -> dict:
         raise LaunchError(f"endpoint {opts.endpoint} is already in use; pick another with --endpoint")
     try:
         if opts.viewer:
-            viewer_url = _start_viewer(group)
+            viewer_url = _start_viewer(group, opts.viewer_memory)
         cmds = process_commands(opts, run_id, n, work, PY, viewer_url)
         if "router" in cmds:
             group.start("router", cmds["router"])
@@ -281,12 +282,13 @@ def run(opts: RunOptions, on_started=None) -> dict:
     return summary
 
 
-def _start_viewer(group: ProcessGroup) -> str:
+def _start_viewer(group: ProcessGroup, memory_limit: str = "25%") -> str:
     rerun_bin = shutil.which("rerun", path=str(Path(PY).parent)) or shutil.which("rerun")
     if rerun_bin is None:
         raise LaunchError("--viewer: the rerun viewer binary was not found")
     native = bool(os.environ.get("DISPLAY") or os.environ.get("WAYLAND_DISPLAY"))
-    cmd = [rerun_bin, "--port", "9876"] + ([] if native else ["--serve-web", "--web-viewer-port", "9090"])
+    cmd = [rerun_bin, "--port", "9876", "--memory-limit", memory_limit] + \
+        ([] if native else ["--serve-web", "--web-viewer-port", "9090"])
     group.start("viewer", cmd)
     time.sleep(1.0)
     if not native:

@@ -7,6 +7,7 @@ import json
 import logging
 import os
 import signal
+import subprocess
 import threading
 from pathlib import Path
 
@@ -45,6 +46,21 @@ class StopFlag:
 
     def wait(self, timeout: float) -> bool:
         return self.event.wait(timeout)
+
+
+def source_commit() -> str:
+    """The git commit of the bench's source ("unknown" outside a git checkout), "+dirty" with local changes."""
+    root = Path(__file__).resolve().parent.parent
+    try:
+        head = subprocess.run(["git", "-C", str(root), "rev-parse", "HEAD"], capture_output=True, text=True,
+                              timeout=5)
+        if head.returncode != 0:
+            return "unknown"
+        dirty = subprocess.run(["git", "-C", str(root), "status", "--porcelain", "--untracked-files=no"],
+                               capture_output=True, text=True, timeout=5).stdout.strip()
+    except (OSError, subprocess.SubprocessError):
+        return "unknown"
+    return head.stdout.strip() + ("+dirty" if dirty else "")
 
 
 def write_stats(path: str | None, stats: dict) -> None:

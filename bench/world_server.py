@@ -16,7 +16,7 @@ import numpy as np
 
 from bench import protocol as P
 from bench.bus import Bus
-from bench.node_common import StopFlag, base_parser, init_rerun, make_faults, setup_logging, write_stats
+from bench.node_common import StopFlag, base_parser, init_rerun, make_faults, setup_logging, source_commit, write_stats
 from world.env import FALLBACK_COMMAND, CavCommand, PlatoonEnv
 from world.twin import TwinScene
 
@@ -36,7 +36,17 @@ def parse(argv):
     p.add_argument("--retransmit", type=float, default=0.25, help="lockstep: re-send a tick after [s]")
     p.add_argument("--frame-every", type=int, default=0, help="log a rendered frame every N steps (0: never)")
     p.add_argument("--summary", default=None, help="write the run summary JSON here")
+    p.add_argument("--policy", default="", help="the agents' policy (recording metadata only)")
     return p.parse_args(argv)
+
+
+def run_properties(args) -> dict:
+    """What a recording says of its run (Rerun recording properties)."""
+    last = args.seed + args.episodes - 1
+    return {"scenario": args.scenario, "variant": args.variant or "random per episode", "policy": args.policy,
+            "seed": args.seed, "seeds": f"{args.seed}-{last}" if last > args.seed else str(args.seed),
+            "episodes": args.episodes, "density": args.density or "scenario's", "id": args.run_id,
+            "commit": source_commit()}
 
 
 class CommandBox:
@@ -124,6 +134,7 @@ def main(argv=None) -> int:
             if rr is not None:
                 if ep == 0:
                     rr.log_config(args.scenario, args.variant, args.density, args.n_cavs)
+                    rr.log_properties(run_properties(args))
                 rr.log_episode_start(tick, ep, args.seed + ep, env)
                 t_log = time.perf_counter()
                 rr.log_world(env, tick, ep, 0, None)

@@ -19,6 +19,7 @@ Entity paths::
     coord/mode|decision_ms    FSM mode (1 = S1 LQR, 2 = S2 DRL) and decision latency
     coord/events              text log of mode switches, replaced actions, fallbacks, agents lost/joined
     world/summary             episode metrics as text
+    __properties/run          recording properties: scenario, variant, policy, seeds, episodes, run id, commit
 """
 
 from __future__ import annotations
@@ -59,6 +60,13 @@ class RunLogger:
 
         self.rec.send_blueprint(default_blueprint(env.n_cavs), make_active=True, make_default=True)
         self._static_done = True
+
+    def log_properties(self, props: dict) -> None:
+        """Run metadata as recording properties (``/__properties/run``; the viewer lists them), and a name."""
+        self.rec.send_recording_name(f"{props.get('scenario')} {props.get('policy')} seed {props.get('seed')}")
+        # keys prefixed: a component name shared with another entity's AnyValues (``seed`` of world/episode)
+        # but of another type makes Rerun drop one of them
+        self.rec.send_property("run", rr.AnyValues(**{f"run_{k}": [str(v)] for k, v in props.items()}))
 
     def log_config(self, scenario: str, variant: str | None, density, n_cavs: int | None) -> None:
         """What ``bench replay`` needs to rebuild the world (static)."""

@@ -15,7 +15,7 @@ from rerun.chunk import LazyChunkStream, RrdReader
 
 STATE_COLUMNS = ("x", "y", "vx", "lane", "crashed", "active", "time", "episode", "ep_step")
 TABLES = ("/world/state", "/world/command", "/world/episode", "/world/episode_metrics", "/world/meta")
-STATICS = ("/world/config",)
+STATICS = ("/world/config", "/__properties/run")
 
 
 @dataclass
@@ -24,6 +24,7 @@ class RecordedRun:
     rows: dict[int, dict]  # tick -> state columns
     metas: dict[int, dict]  # tick of an episode start -> roles, lengths, cav_cols, hazard
     config: dict = field(default_factory=dict)
+    properties: dict = field(default_factory=dict)  # the run's recording properties (scenario, policy, seeds, commit)
     commands: dict[int, dict] = field(default_factory=dict)  # tick -> {kind, action, accel}
     episodes: dict[int, dict] = field(default_factory=dict)  # tick -> {episode, seed}
     live_metrics: list[dict] = field(default_factory=list)  # per episode, as the run reported them
@@ -99,6 +100,8 @@ def load_run(paths: list[str | Path] | str | Path) -> RecordedRun:
     rows = tables["/world/state"]
     ticks = np.array(sorted(rows), dtype=np.int64)
     cfg = {k: (v.tolist()[0] if v.size else None) for k, v in statics["/world/config"].items()}
+    props = {k.removeprefix("run_"): (v.tolist()[0] if v.size else None)
+             for k, v in statics["/__properties/run"].items()}
     live = [{k: float(v.reshape(-1)[0]) for k, v in m.items() if v is not None}
             for _, m in sorted(tables["/world/episode_metrics"].items())]
     episodes = {t: {"episode": int(v["episode"].reshape(-1)[0]), "seed": int(v["seed"].reshape(-1)[0])}
@@ -106,6 +109,7 @@ def load_run(paths: list[str | Path] | str | Path) -> RecordedRun:
     commands = {t: {k: v for k, v in d.items()} for t, d in tables["/world/command"].items()}
     events.sort()
     blueprints = sum(len(r.blueprints()) for r in readers)
-    return RecordedRun(steps=ticks, rows=rows, metas=tables["/world/meta"], config=cfg, commands=commands,
+    return RecordedRun(steps=ticks, rows=rows, metas=tables["/world/meta"], config=cfg, properties=props,
+                       commands=commands,
                        episodes=episodes, live_metrics=live, events=events, entities=entities,
                        blueprints=blueprints)

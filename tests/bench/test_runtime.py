@@ -37,6 +37,10 @@ def test_episode_recorded_and_equal_to_inprocess(tmp_path, endpoint):
     r = load_run(rec)
     # a world state for every step (0 = the initial state) and the coordinator's events
     assert list(r.steps) == list(range(71))
+    # the run's metadata as recording properties
+    p = r.properties
+    assert (p["scenario"], p["policy"], p["seeds"], p["id"]) == ("hil_leader_breakdown", "rule", "0", s["run_id"])
+    assert p["commit"] == "unknown" or len(p["commit"].split("+")[0]) == 40
     assert any("mode_switch" in t for _, t in r.events)
     assert {"/world/vehicles", "/coord/mode", "/cav/0/speed"} <= r.entities
     # lockstep determinism: the in-process pipeline gives the same trajectory, step by step
@@ -167,3 +171,15 @@ def test_external_agent_joins_by_hand(endpoint):
 def test_missing_fault_plan_fails_before_start(endpoint):
     with pytest.raises(ConfigError, match="x.yaml"):
         run(RunOptions(scenario="human_interference", policy="rule", faults="x.yaml", endpoint=endpoint))
+
+
+def test_spawned_viewer_gets_a_memory_limit(tmp_path, monkeypatch):
+    from bench import launcher
+
+    started = []
+    group = launcher.ProcessGroup(tmp_path)
+    monkeypatch.setattr(group, "start", lambda name, cmd: started.append((name, cmd)))
+    monkeypatch.setattr(launcher.time, "sleep", lambda s: None)
+    launcher._start_viewer(group, "2GB")
+    (name, cmd), = started
+    assert name == "viewer" and cmd[cmd.index("--memory-limit") + 1] == "2GB"
