@@ -50,6 +50,28 @@ def resolve_checkpoint(path: str | Path | None, scenario: str | None = None, alg
                       f"train one: bench train --algo {algo} --scenario {scenario or DEFAULT_SCENARIO}")
 
 
+SB3_ENTRIES = ("data", "policy.pth")  # what every stable-baselines3 checkpoint zip holds
+
+
+def check_checkpoint_file(path: str | Path) -> Path:
+    """A quick check, before any process starts and without torch, that ``path`` is an SB3 checkpoint:
+    a readable zip with SB3's entries (a corrupt or foreign file fails here, naming it)."""
+    p = Path(path)
+    if not p.is_file():
+        raise ConfigError(f"checkpoint {p}: no such file")
+    try:
+        with zipfile.ZipFile(p) as z:
+            names = set(z.namelist())
+            bad = z.testzip()
+    except (zipfile.BadZipFile, OSError) as exc:
+        raise ConfigError(f"checkpoint {p}: not a checkpoint (not a zip file; corrupted?): {exc}") from None
+    missing = [e for e in SB3_ENTRIES if e not in names]
+    if missing or bad is not None:
+        raise ConfigError(f"checkpoint {p}: not a stable-baselines3 checkpoint "
+                          f"({'missing ' + ', '.join(missing) if missing else 'corrupt entry ' + str(bad)})")
+    return p
+
+
 def load_model(path: str | Path, algo: str, env=None):
     """Load an SB3 checkpoint, turning every failure into a ConfigError naming the file."""
     from agents.training import model_class

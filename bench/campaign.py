@@ -94,7 +94,7 @@ def _killer(endpoint, target, at_step):
         def on_state(msg, _k):
             if msg.step == at_step and not getattr(hook, "done", False):
                 hook.done = True
-                os.kill(group.procs[target].pid, signal.SIGKILL)
+                group.kill(target, signal.SIGKILL)
         bus.subscribe(bus.key("world", "state"), P.WorldState, on_state)
         hook.bus = bus
     return hook

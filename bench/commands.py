@@ -7,7 +7,7 @@ import sys
 
 
 def _run(args) -> int:
-    from bench.launcher import LaunchError, RunOptions, format_summary, run
+    from bench.launcher import LaunchError, RunInterrupted, RunOptions, format_summary, run
 
     ext = [int(x) for x in args.external_agents.split(",") if x.strip()] if args.external_agents else []
     opts = RunOptions(scenario=args.scenario, variant=args.variant, density=args.density, n_cavs=args.n_cavs,
@@ -17,12 +17,16 @@ def _run(args) -> int:
                       fsm=not args.no_fsm, horizon=args.horizon, shield=args.shield, external_agents=ext,
                       endpoint=args.endpoint, router=args.router, zenoh_config=args.zenoh_config,
                       run_id=args.run_id, faults=args.faults, max_steps=args.max_steps, deadline=args.deadline,
-                      join_timeout=args.join_timeout, frame_every=args.frame_every)
+                      join_timeout=args.join_timeout, frame_every=args.frame_every, workdir=args.workdir)
     try:
         summary = run(opts)
     except LaunchError as exc:
         print(f"bench run: {exc}", file=sys.stderr)
         return 1
+    except RunInterrupted as stop:
+        print(json.dumps({k: v for k, v in stop.summary.items() if k != "latency_ms"}, default=float)
+              if args.json else format_summary(stop.summary))
+        return 128 + stop.signum
     if args.json:
         print(json.dumps({k: v for k, v in summary.items() if k != "latency_ms"}, default=float))
     else:
@@ -234,6 +238,8 @@ def add_commands(sub) -> None:
                    help="lockstep command deadline [s]; without a live coordinator the world falls back at once")
     r.add_argument("--join-timeout", type=float, default=60.0)
     r.add_argument("--frame-every", type=int, default=0, help="log a rendered frame every N steps")
+    r.add_argument("--workdir", default=None,
+                   help="keep the run's logs, stats and Rerun parts here (default: a temporary directory, removed)")
     r.set_defaults(func=_run)
 
     a = sub.add_parser("agent", help="start one agent process by hand (hardware in the loop)")

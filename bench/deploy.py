@@ -220,7 +220,7 @@ def deploy(path: str | Path) -> dict:
 def main(args) -> int:
     import json
 
-    from bench.launcher import LaunchError, format_summary
+    from bench.launcher import LaunchError, RunInterrupted, format_summary
 
     if getattr(args, "emit", None) == "compose":
         from bench.compose import compose_file
@@ -235,6 +235,9 @@ def main(args) -> int:
     except LaunchError as exc:
         print(f"bench deploy: {exc}", file=sys.stderr)
         return 1
+    except RunInterrupted as stop:
+        print(format_summary(stop.summary))
+        return 128 + stop.signum
     if args.json:
         print(json.dumps({k: v for k, v in s.items() if k != "latency_ms"}, default=float))
     else:

@@ -10,7 +10,6 @@ file; the launcher merges them into the run summary and the ``--record`` file.
 from __future__ import annotations
 
 import ctypes
-import json
 import os
 import shutil
 import signal
@@ -24,10 +23,9 @@ import uuid
 from dataclasses import dataclass, field
 from pathlib import Path
 
-import numpy as np
 
 from bench.process_plan import PY, agent_command, process_commands  # noqa: F401 - agent_command re-exported
-from world.metrics import aggregate
+from bench.run_summary import format_summary, summarize  # noqa: F401 - format_summary re-exported
 from world.scenario_config import load_scenario_file
 from world.typed_config import ConfigError
 
@@ -44,6 +42,7 @@ class RunOptions:
     record: str | None = None
     viewer: bool = False
     viewer_memory: str = "25%"  # the spawned viewer's --memory-limit (it drops the oldest data beyond it)
+    workdir: str | None = None  # logs, stats, Rerun parts (kept); None: a temporary directory, removed
     policy: str = "tricod"
     checkpoint: str | None = None
     projection: str = "priority"
@@ -83,6 +82,7 @@ class ProcessGroup:
         self.procs: dict[str, subprocess.Popen] = {}
         self.cmds: dict[str, list[str]] = {}
         self.restarting: set[str] = set()
+        self.planned: set[str] = set()  # processes a fault plan killed: their exit does not stop the run
 
     def start(self, name: str, cmd: list[str]) -> subprocess.Popen:
         full = list(self.prefixes.get(name, [])) + list(cmd)  # e.g. ip netns exec HOST ...
@@ -108,6 +108,21 @@ class ProcessGroup:
             return self.start(name, self.cmds[name])
         finally:
             self.restarting.discard(name)
+
+    def kill(self, name: str, sig=signal.SIGKILL) -> None:
+        """A planned fault: kill a process; the run goes on without it."""
+        self.planned.add(name)
+        self.procs[name].send_signal(sig)
+
+    def check_alive(self, exclude=()) -> None:
+        """Raise ``LaunchError`` naming the first process that exited unplanned (code and last log lines)."""
+        for name, p in list(self.procs.items()):
+            if name in exclude or name in self.planned or name in self.restarting or p.poll() is None:
+                continue
+            time.sleep(0.2)  # a restart may be swapping it right now
+            p = self.procs[name]
+            if name not in self.restarting and p.poll() is not None:
+                raise LaunchError(f"{name} exited unexpectedly with code {p.returncode}:\n{self.tail(name)}")
 
     def tail(self, name: str, n: int = 15) -> str:
         try:
@@ -185,9 +200,9 @@ def validate(opts: RunOptions) -> None:
     if opts.policy not in list(AGENT_POLICIES) + ["tricod", "lqr"]:
         raise ConfigError(f"--policy {opts.policy!r}: choose one of {sorted(AGENT_POLICIES) + ['lqr', 'tricod']}")
     if opts.policy == "tricod":
-        from agents.checkpoints import resolve_checkpoint
+        from agents.checkpoints import check_checkpoint_file, resolve_checkpoint
 
-        resolve_checkpoint(opts.checkpoint, opts.scenario)
+        check_checkpoint_file(resolve_checkpoint(opts.checkpoint, opts.scenario))
     if opts.faults:
         from bench.faults import load_faults
 
@@ -214,17 +229,86 @@ def n_cavs_of(opts: RunOptions) -> int:
     return sf.variants[sorted(sf.variants)[0]].n_cavs
 
 
+class RunInterrupted(Exception):
+    """SIGINT/SIGTERM stopped the run: ``summary`` holds what it did (``interrupted``, the recording)."""
+
+    def __init__(self, summary: dict, signum: int):
+        super().__init__(f"interrupted by {signal.Signals(signum).name}")
+        self.summary, self.signum = summary, signum
+
+
+class _Signal(BaseException):
+    def __init__(self, signum: int):
+        self.signum = signum
+
+
+def _raise_signal(signum, _frame):
+    for s in (signal.SIGINT, signal.SIGTERM):  # the shutdown itself is not interrupted again
+        signal.signal(s, signal.SIG_IGN)
+    raise _Signal(signum)
+
+
 def run(opts: RunOptions, on_started=None) -> dict:
-    """Run the distributed bench; returns the summary. ``on_started(group)`` is called once all started."""
+    """Run the distributed bench; returns the summary. ``on_started(group)`` is called once all started.
+
+    On SIGINT/SIGTERM (main thread) the run stops in order, its recording is merged and
+    ``RunInterrupted`` carries the partial summary.  The work directory (logs, stats, Rerun parts)
+    is ``opts.workdir`` (kept), else a temporary one removed at the end; a failed run's logs are
+    kept in ``runs/<run_id>/`` and the error names it."""
     validate(opts)
     n = n_cavs_of(opts)
     run_id = opts.run_id or uuid.uuid4().hex[:8]
-    work = Path(tempfile.mkdtemp(prefix=f"tricod-{run_id}-"))
-    parts = work / "rrd"
-    parts.mkdir()
+    work = Path(opts.workdir) if opts.workdir else Path(tempfile.mkdtemp(prefix=f"tricod-{run_id}-"))
+    (work / "rrd").mkdir(parents=True, exist_ok=True)
     group = ProcessGroup(work, opts.exec_prefix)
-    viewer_url = None
+    main = threading.current_thread() is threading.main_thread()
+    old = {s: signal.getsignal(s) for s in (signal.SIGINT, signal.SIGTERM)} if main else {}
+    for s in old:
+        signal.signal(s, _raise_signal)
+    interrupted = None
+    try:
+        _start_and_wait(opts, run_id, n, work, group, on_started)
+    except _Signal as sig:
+        interrupted = sig.signum
+    except LaunchError as exc:
+        group.stop_all()
+        logs = _keep_logs(work, run_id, opts)
+        if not opts.workdir:
+            shutil.rmtree(work, ignore_errors=True)
+        raise LaunchError(f"{exc}\n(logs: {logs})") from None
+    finally:
+        group.stop_all()
+        for s, h in old.items():
+            signal.signal(s, h)
+    try:
+        summary = summarize(work, n)
+        summary["run_id"] = run_id
+        summary["logs"] = str(work) if opts.workdir else None
+        if interrupted is not None:
+            done = len(summary["per_episode"])
+            summary["interrupted"] = signal.Signals(interrupted).name
+            summary["episodes_completed"] = done
+            summary["interrupted_episode"] = done if done < opts.episodes else None
+        if opts.record:
+            summary["record"] = merge_recording(work / "rrd", Path(opts.record))
+    finally:
+        if not opts.workdir:
+            shutil.rmtree(work, ignore_errors=True)
+    if interrupted is not None:
+        raise RunInterrupted(summary, interrupted)
+    return summary
 
+
+def _keep_logs(work: Path, run_id: str, opts: RunOptions) -> str:
+    """Where a failed run's logs stay: its --workdir, else ``runs/<run_id>/`` (copied from the temp dir)."""
+    if opts.workdir:
+        return str(work)
+    dest = Path("runs") / run_id
+    shutil.copytree(work, dest, dirs_exist_ok=True, ignore=shutil.ignore_patterns("*.rrd"))
+    return str(dest)
+
+
+def _start_and_wait(opts: RunOptions, run_id: str, n: int, work: Path, group: ProcessGroup, on_started) -> None:
     def router_up() -> bool:
         if not opts.probe_prefix:
             return _port_open(opts.endpoint)
@@ -236,50 +320,35 @@ def run(opts: RunOptions, on_started=None) -> dict:
     if opts.router == "internal" and not opts.exec_prefix and _port_open(opts.endpoint) and \
             opts.endpoint.startswith("tcp/"):
         raise LaunchError(f"endpoint {opts.endpoint} is already in use; pick another with --endpoint")
-    try:
-        if opts.viewer:
-            viewer_url = _start_viewer(group, opts.viewer_memory)
-        cmds = process_commands(opts, run_id, n, work, PY, viewer_url)
-        if "router" in cmds:
-            group.start("router", cmds["router"])
-        t0, own = time.time(), "router" in cmds
-        while not router_up():
-            if own and group.procs["router"].poll() is not None:
-                raise LaunchError(f"router failed to start:\n{group.tail('router')}")
-            if own and time.time() - t0 > 15:
-                raise LaunchError(f"router did not open {opts.endpoint} within 15 s:\n{group.tail('router')}")
-            if not own and time.time() - t0 > 2:
-                raise LaunchError(f"--router external: no router answers at {opts.endpoint}; start it first "
-                                  f"(e.g. zenohd -l {opts.endpoint} or python -m bench.router --listen {opts.endpoint})")
-            time.sleep(0.05)
-        print(f"bench: router at {opts.endpoint}, run id {run_id}; watch tricod/{run_id}/**", file=sys.stderr)
-        for name, cmd in cmds.items():
-            if name != "router":
-                group.start(name, cmd)
-        for v in opts.external_agents:
-            print(f"bench: waiting for external agent {v}: bench agent --vehicle {v} --connect {opts.endpoint} "
-                  f"--run-id {run_id} --policy {opts.policy}", file=sys.stderr)
-        if on_started is not None:
-            on_started(group, run_id)
-        wp = group.procs["world"]
-        while wp.poll() is None:
-            p = group.procs.get("router")
-            if p is not None and "router" not in group.restarting and p.poll() is not None:
-                time.sleep(0.2)  # a restart may be swapping it right now
-                p = group.procs["router"]
-                if "router" not in group.restarting and p.poll() is not None:
-                    raise LaunchError(f"router exited with code {p.returncode}:\n{group.tail('router')}")
-            time.sleep(0.1)
-        if wp.returncode != 0:
-            raise LaunchError(f"world server exited with code {wp.returncode}:\n{group.tail('world')}")
-    finally:
-        group.stop_all()
-    summary = summarize(work, n)
-    summary["run_id"] = run_id
-    summary["logs"] = str(work)
-    if opts.record:
-        summary["record"] = merge_recording(parts, Path(opts.record))
-    return summary
+    viewer_url = _start_viewer(group, opts.viewer_memory) if opts.viewer else None
+    cmds = process_commands(opts, run_id, n, work, PY, viewer_url)
+    if "router" in cmds:
+        group.start("router", cmds["router"])
+    t0, own = time.time(), "router" in cmds
+    while not router_up():
+        if own and group.procs["router"].poll() is not None:
+            raise LaunchError(f"router failed to start:\n{group.tail('router')}")
+        if own and time.time() - t0 > 15:
+            raise LaunchError(f"router did not open {opts.endpoint} within 15 s:\n{group.tail('router')}")
+        if not own and time.time() - t0 > 2:
+            raise LaunchError(f"--router external: no router answers at {opts.endpoint}; start it first "
+                              f"(e.g. zenohd -l {opts.endpoint} or python -m bench.router --listen {opts.endpoint})")
+        time.sleep(0.05)
+    print(f"bench: router at {opts.endpoint}, run id {run_id}; watch tricod/{run_id}/**", file=sys.stderr)
+    for name, cmd in cmds.items():
+        if name != "router":
+            group.start(name, cmd)
+    for v in opts.external_agents:
+        print(f"bench: waiting for external agent {v}: bench agent --vehicle {v} --connect {opts.endpoint} "
+              f"--run-id {run_id} --policy {opts.policy}", file=sys.stderr)
+    if on_started is not None:
+        on_started(group, run_id)
+    wp = group.procs["world"]
+    while wp.poll() is None:
+        group.check_alive(exclude=("world", "viewer"))
+        time.sleep(0.1)
+    if wp.returncode != 0:
+        raise LaunchError(f"world server exited with code {wp.returncode}:\n{group.tail('world')}")
 
 
 def _start_viewer(group: ProcessGroup, memory_limit: str = "25%") -> str:
@@ -310,70 +379,3 @@ def merge_recording(parts: Path, out: Path) -> str:
     return str(out)
 
 
-def _read(path: Path) -> dict:
-    try:
-        return json.loads(path.read_text())
-    except (OSError, ValueError):
-        return {}
-
-
-def summarize(work: Path, n: int) -> dict:
-    world = _read(work / "summary.json") or _read(work / "world0.json")
-    coord = _read(work / "coordinator0.json")
-    agents = [_read(work / f"agent{v}.json") for v in range(n)]
-    eps = world.get("episodes", [])
-    s = aggregate(eps)
-    lat = np.array(world.get("latency_ms", []), dtype=float)
-    rejected: dict = {}
-    for part in [world, coord, *agents]:
-        for k, v in (part.get("rejected") or {}).items():
-            rejected[k] = rejected.get(k, 0) + v
-    injected: dict = {}
-    detected: dict = {}
-    for part in [world, coord, *agents]:
-        for k, v in (part.get("faults_injected") or {}).items():
-            injected[k] = injected.get(k, 0) + v
-        for k, v in (part.get("faults_detected") or {}).items():
-            detected[k] = detected.get(k, 0) + v
-    s.update({
-        "fallbacks": int(world.get("fallbacks", 0)),
-        "fallback_steps": int(world.get("fallback_steps", 0)),
-        "deadline_misses": int(world.get("deadline_misses", 0)),
-        "rejected_messages": int(sum(rejected.values())),
-        "rejected_by_reason": rejected,
-        "steps": int(world.get("steps", 0)),
-        "replaced_actions": int(coord.get("replaced", 0)),
-        "stand_ins": int(coord.get("stand_ins", 0)),
-        "mode_switches": int(coord.get("mode_switches", 0)),
-        "agents_lost": int(coord.get("agents_lost", 0)),
-        "agents_joined": int(coord.get("agents_joined", 0)),
-        "latency_p50_ms": float(np.percentile(lat, 50)) if lat.size else None,
-        "latency_p99_ms": float(np.percentile(lat, 99)) if lat.size else None,
-        "latency_max_ms": float(lat.max()) if lat.size else None,
-        "latency_ms": lat.tolist(),
-        "log_ms_per_tick_p50": float(np.percentile(world["log_ms"], 50)) if world.get("log_ms") else None,
-        "faults_injected": injected,
-        "faults_detected": detected,
-        "faults_detected_by_process": {name: part["faults_detected_by_key"] for name, part in
-                                       [("world", world), ("coordinator", coord)] +
-                                       [(f"agent{v}", a) for v, a in enumerate(agents)]
-                                       if part.get("faults_detected_by_key")},
-        "faults_delayed": int(sum(int(part.get("faults_delayed", 0) or 0) for part in [world, coord, *agents])),
-        "per_episode": eps,
-    })
-    return s
-
-
-def format_summary(s: dict) -> str:
-    keys = ["episodes", "collision_rate", "pass_rate", "avg_speed", "avg_headway", "leader_gap", "cohesion", "s1_share",
-            "min_ttc", "max_drac", "reward",
-            "steps", "fallbacks", "rejected_messages", "replaced_actions", "stand_ins", "mode_switches",
-            "agents_lost", "agents_joined", "latency_p50_ms", "latency_p99_ms"]
-    lines = [f"{'metric':<20}{'value':>14}"]
-    for k in keys:
-        v = s.get(k)
-        txt = "-" if v is None else (f"{v:.3f}" if isinstance(v, float) else str(v))
-        lines.append(f"{k:<20}{txt:>14}")
-    if s.get("record"):
-        lines.append(f"recording: {s['record']}")
-    return "\n".join(lines)

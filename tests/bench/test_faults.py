@@ -152,7 +152,7 @@ def test_agent_killed_then_restarted_rejoins(endpoint):
         def on_state(msg, _k):
             if msg.step == 30 and "killed" not in state:
                 state["killed"] = True
-                os.kill(group.procs["agent1"].pid, signal.SIGKILL)
+                group.kill("agent1")
             if msg.step == 80 and "restarted" not in state:
                 state["restarted"] = True
                 cmd = agent_command(1, opts, run_id) + ["--connect", endpoint, "--run-id", run_id]
@@ -181,7 +181,7 @@ def test_coordinator_killed_in_accident_scenario_world_falls_back(endpoint):
         def on_state(msg, _k):
             if msg.step == 20 and "killed" not in state:
                 state["killed"] = True
-                os.kill(group.procs["coordinator"].pid, signal.SIGKILL)
+                group.kill("coordinator")
         state["bus"] = _watch(endpoint, run_id, on_state)
 
     try:

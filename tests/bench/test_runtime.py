@@ -71,7 +71,7 @@ def test_sigkill_agent_mid_episode(endpoint):
             if msg.step >= 30 and "pid" not in killed:
                 p = group.procs["agent1"]
                 killed["pid"], killed["step"] = p.pid, msg.step
-                os.kill(p.pid, signal.SIGKILL)
+                group.kill("agent1")
         bus.subscribe(bus.key("world", "state"), P.WorldState, on_state)
 
     watch = {}

@@ -1,0 +1,83 @@
+"""The summary of a distributed run, from the stats files its processes wrote."""
+
+from __future__ import annotations
+
+import json
+from pathlib import Path
+
+import numpy as np
+
+from world.metrics import aggregate
+
+
+def _read(path: Path) -> dict:
+    try:
+        return json.loads(path.read_text())
+    except (OSError, ValueError):
+        return {}
+
+
+def summarize(work: Path, n: int) -> dict:
+    world = _read(work / "summary.json") or _read(work / "world0.json")
+    coord = _read(work / "coordinator0.json")
+    agents = [_read(work / f"agent{v}.json") for v in range(n)]
+    eps = world.get("episodes", [])
+    s = aggregate(eps)
+    lat = np.array(world.get("latency_ms", []), dtype=float)
+    rejected: dict = {}
+    for part in [world, coord, *agents]:
+        for k, v in (part.get("rejected") or {}).items():
+            rejected[k] = rejected.get(k, 0) + v
+    injected: dict = {}
+    detected: dict = {}
+    for part in [world, coord, *agents]:
+        for k, v in (part.get("faults_injected") or {}).items():
+            injected[k] = injected.get(k, 0) + v
+        for k, v in (part.get("faults_detected") or {}).items():
+            detected[k] = detected.get(k, 0) + v
+    s.update({
+        "fallbacks": int(world.get("fallbacks", 0)),
+        "fallback_steps": int(world.get("fallback_steps", 0)),
+        "deadline_misses": int(world.get("deadline_misses", 0)),
+        "rejected_messages": int(sum(rejected.values())),
+        "rejected_by_reason": rejected,
+        "steps": int(world.get("steps", 0)),
+        "replaced_actions": int(coord.get("replaced", 0)),
+        "stand_ins": int(coord.get("stand_ins", 0)),
+        "mode_switches": int(coord.get("mode_switches", 0)),
+        "agents_lost": int(coord.get("agents_lost", 0)),
+        "agents_joined": int(coord.get("agents_joined", 0)),
+        "latency_p50_ms": float(np.percentile(lat, 50)) if lat.size else None,
+        "latency_p99_ms": float(np.percentile(lat, 99)) if lat.size else None,
+        "latency_max_ms": float(lat.max()) if lat.size else None,
+        "latency_ms": lat.tolist(),
+        "log_ms_per_tick_p50": float(np.percentile(world["log_ms"], 50)) if world.get("log_ms") else None,
+        "faults_injected": injected,
+        "faults_detected": detected,
+        "faults_detected_by_process": {name: part["faults_detected_by_key"] for name, part in
+                                       [("world", world), ("coordinator", coord)] +
+                                       [(f"agent{v}", a) for v, a in enumerate(agents)]
+                                       if part.get("faults_detected_by_key")},
+        "faults_delayed": int(sum(int(part.get("faults_delayed", 0) or 0) for part in [world, coord, *agents])),
+        "per_episode": eps,
+    })
+    return s
+
+
+def format_summary(s: dict) -> str:
+    keys = ["episodes", "collision_rate", "pass_rate", "avg_speed", "avg_headway", "leader_gap", "cohesion", "s1_share",
+            "min_ttc", "max_drac", "reward",
+            "steps", "fallbacks", "rejected_messages", "replaced_actions", "stand_ins", "mode_switches",
+            "agents_lost", "agents_joined", "latency_p50_ms", "latency_p99_ms"]
+    lines = [f"{'metric':<20}{'value':>14}"]
+    for k in keys:
+        v = s.get(k)
+        txt = "-" if v is None else (f"{v:.3f}" if isinstance(v, float) else str(v))
+        lines.append(f"{k:<20}{txt:>14}")
+    if s.get("interrupted"):
+        ep = s.get("interrupted_episode")
+        lines.append(f"interrupted by {s['interrupted']}: {s.get('episodes_completed', 0)} episodes completed"
+                     + (f", episode {ep} cut short" if ep is not None else ""))
+    if s.get("record"):
+        lines.append(f"recording: {s['record']}")
+    return "\n".join(lines)
