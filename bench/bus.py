@@ -17,7 +17,7 @@ from typing import Callable
 
 import zenoh
 
-from bench import protocol
+from bench import process_plan, protocol
 
 log = logging.getLogger("tricod.bus")
 DEFAULT_ENDPOINT = "tcp/127.0.0.1:7447"
@@ -55,6 +55,7 @@ class Bus:
     def __init__(self, endpoint: str, run_id: str, role: str, ident: str = "0", faults=None,
                  zenoh_file: str | None = None):
         self.run_id, self.role, self.ident = run_id, role, ident
+        zenoh_file = process_plan.zenoh_file(zenoh_file, f"{role}{ident}" if role == "agent" else role)
         self.session = zenoh.open(zenoh_config("client", connect=[endpoint], lease_ms=2000, file=zenoh_file))
         self.rejected: Counter = Counter()
         self.received: Counter = Counter()

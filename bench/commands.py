@@ -70,6 +70,15 @@ def _train(args) -> int:
     return 0
 
 
+def _certs(args) -> int:
+    from bench.security import make_profiles
+
+    files = make_profiles(args.out, args.n_cavs, args.endpoint)
+    print(f"bench certs: wrote {len(files)} Zenoh profiles with mutual TLS and access control in {args.out}; "
+          f"run: bench run --endpoint {args.endpoint} --zenoh-config {args.out}")
+    return 0
+
+
 def _formation(args) -> int:
     from bench import formation_report
 
@@ -230,7 +239,8 @@ def add_commands(sub) -> None:
     r.add_argument("--router", choices=["internal", "external"], default="internal",
                    help="internal: start a router at --endpoint; external: join the one already there")
     r.add_argument("--zenoh-config", default=None,
-                   help="Zenoh config file (json5) every process's session starts from (TLS, access control, ...)")
+                   help="Zenoh config file (json5) every process's session starts from, or a directory of "
+                        "per-process profiles <process>.json5 (bench certs: mutual TLS, access control)")
     r.add_argument("--run-id", default=None)
     r.add_argument("--faults", default=None, help="fault-injection YAML")
     r.add_argument("--max-steps", type=int, default=None)
@@ -241,6 +251,12 @@ def add_commands(sub) -> None:
     r.add_argument("--workdir", default=None,
                    help="keep the run's logs, stats and Rerun parts here (default: a temporary directory, removed)")
     r.set_defaults(func=_run)
+
+    ce = sub.add_parser("certs", help="mutual-TLS certificates + per-process Zenoh profiles with access control")
+    ce.add_argument("--out", required=True, help="directory for ca.pem, <process>.pem/.key/.json5")
+    ce.add_argument("--n-cavs", type=int, default=3)
+    ce.add_argument("--endpoint", default="tls/127.0.0.1:7447", help="the router's TLS endpoint")
+    ce.set_defaults(func=_certs)
 
     a = sub.add_parser("agent", help="start one agent process by hand (hardware in the loop)")
     a.add_argument("--vehicle", type=int, required=True)

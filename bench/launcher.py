@@ -24,7 +24,7 @@ from dataclasses import dataclass, field
 from pathlib import Path
 
 
-from bench.process_plan import PY, agent_command, process_commands  # noqa: F401 - agent_command re-exported
+from bench.process_plan import PY, agent_command, process_commands, zenoh_file  # noqa: F401 - agent_command re-exported
 from bench.run_summary import format_summary, summarize  # noqa: F401 - format_summary re-exported
 from world.scenario_config import load_scenario_file
 from world.typed_config import ConfigError
@@ -172,7 +172,7 @@ def _port_open(endpoint: str) -> bool:
         host, port = rest.rsplit(":", 1)
     except ValueError:
         raise ConfigError(f"endpoint {endpoint!r} is not of the form tcp/HOST:PORT") from None
-    if proto != "tcp":
+    if proto not in ("tcp", "tls"):  # TLS runs over TCP: its port answers a plain connect
         return True
     try:
         with socket.create_connection((host, int(port)), timeout=0.2):
@@ -217,10 +217,13 @@ def validate(opts: RunOptions) -> None:
     if opts.zenoh_config:
         from bench.bus import load_zenoh_file  # zenoh only to check the file; the launcher opens no session
 
-        try:
-            load_zenoh_file(opts.zenoh_config)
-        except ValueError as exc:
-            raise ConfigError(str(exc)) from None
+        names = (["router"] if opts.router == "internal" else []) + ["world", "coordinator"] + \
+            [f"agent{v}" for v in range(n) if v not in opts.external_agents]
+        for f in dict.fromkeys(zenoh_file(opts.zenoh_config, name) for name in names):
+            try:
+                load_zenoh_file(f)
+            except ValueError as exc:
+                raise ConfigError(str(exc)) from None
 
 
 def n_cavs_of(opts: RunOptions) -> int:
@@ -318,7 +321,7 @@ def _start_and_wait(opts: RunOptions, run_id: str, n: int, work: Path, group: Pr
         return res.returncode == 0
 
     if opts.router == "internal" and not opts.exec_prefix and _port_open(opts.endpoint) and \
-            opts.endpoint.startswith("tcp/"):
+            opts.endpoint.startswith(("tcp/", "tls/")):
         raise LaunchError(f"endpoint {opts.endpoint} is already in use; pick another with --endpoint")
     viewer_url = _start_viewer(group, opts.viewer_memory) if opts.viewer else None
     cmds = process_commands(opts, run_id, n, work, PY, viewer_url)

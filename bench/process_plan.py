@@ -25,6 +25,14 @@ def agent_command(v: int, opts, run_id: str, python: str = PY) -> list[str]:
     return cmd
 
 
+def zenoh_file(config: str | None, name: str) -> str | None:
+    """The Zenoh config of process ``name``: ``config`` itself, or ``config/<name>.json5`` when ``config`` is a
+    directory of per-process profiles (``bench certs``)."""
+    if config and Path(config).is_dir():
+        return str(Path(config) / f"{name}.json5")
+    return config
+
+
 def common_args(opts, run_id: str, role: str, ident, work: Path, viewer_url: str | None = None) -> list[str]:
     """What every node takes: the router, the run, its stats file, logging, recording, faults, Zenoh config."""
     c = ["--connect", opts.endpoint, "--run-id", run_id, "--stats", str(work / f"{role}{ident}.json"),
@@ -36,7 +44,7 @@ def common_args(opts, run_id: str, role: str, ident, work: Path, viewer_url: str
     if opts.faults:
         c += ["--faults", opts.faults]
     if opts.zenoh_config:
-        c += ["--zenoh-config", opts.zenoh_config]
+        c += ["--zenoh-config", zenoh_file(opts.zenoh_config, f"{role}{ident}" if role == "agent" else role)]
     return c
 
 
@@ -47,7 +55,7 @@ def process_commands(opts, run_id: str, n: int, work: Path, python: str = PY,
     out: dict[str, list[str]] = {}
     if opts.router == "internal":
         out["router"] = [python, "-m", "bench.router", "--listen", opts.endpoint] + \
-            (["--zenoh-config", opts.zenoh_config] if opts.zenoh_config else [])
+            (["--zenoh-config", zenoh_file(opts.zenoh_config, "router")] if opts.zenoh_config else [])
     coord = [python, "-m", "bench.coordinator_node", "--n-cavs", str(n), "--projection", opts.projection,
              "--horizon", str(opts.horizon), "--seed", str(opts.seed)] + (["--fsm"] if opts.fsm else []) + \
         (["--shield", opts.shield] if opts.shield else [])

@@ -8,6 +8,7 @@ import sys
 import zenoh
 
 from bench.bus import DEFAULT_ENDPOINT, zenoh_config
+from bench.process_plan import zenoh_file
 from bench.node_common import StopFlag
 
 
@@ -19,7 +20,7 @@ def main(argv=None) -> int:
     stop = StopFlag()
     listen = [e.strip() for e in args.listen.split(",") if e.strip()]
     try:
-        session = zenoh.open(zenoh_config("router", listen=listen, file=args.zenoh_config))
+        session = zenoh.open(zenoh_config("router", listen=listen, file=zenoh_file(args.zenoh_config, "router")))
     except Exception as exc:  # noqa: BLE001 - report and exit cleanly
         print(f"router: cannot listen on {listen}: {exc}", file=sys.stderr, flush=True)
         return 2

@@ -75,3 +75,34 @@ def test_external_router_missing_or_bad_config_fail_fast(tmp_path, endpoint):
     bad.write_text("{ mode: ")
     with pytest.raises(ConfigError, match=f"--zenoh-config {bad}"):
         run(RunOptions(scenario="hil_leader_breakdown", policy="rule", endpoint=endpoint, zenoh_config=str(bad)))
+
+
+def test_two_benches_on_one_router_never_cross_talk(endpoint):
+    """Two runs at once on one router, each under its own run id: each equals its in-process twin."""
+    import threading
+
+    from bench.inprocess import run_inprocess
+
+    router = subprocess.Popen([sys.executable, "-m", "bench.router", "--listen", endpoint], stderr=subprocess.PIPE,
+                              text=True)
+    out = {}
+    try:
+        assert "listening on" in router.stderr.readline()
+
+        def one(seed):
+            out[seed] = run(RunOptions(scenario="human_interference", variant="cut_in_left", policy="random",
+                                       max_steps=40, seed=seed, endpoint=endpoint, router="external"))
+        threads = [threading.Thread(target=one, args=(s,)) for s in (3, 4)]
+        for t in threads:
+            t.start()
+        for t in threads:
+            t.join(300)
+    finally:
+        router.terminate()
+        router.wait(10)
+    assert out[3]["run_id"] != out[4]["run_id"]
+    for seed in (3, 4):
+        ip = run_inprocess("human_interference", variant="cut_in_left", policy="random", seed=seed, max_steps=40)
+        assert out[seed]["per_episode"][0]["reward"] == ip["per_episode"][0]["reward"]
+        assert out[seed]["replaced_actions"] == ip["replaced"] and out[seed]["rejected_messages"] == 0
+    assert out[3]["per_episode"][0]["reward"] != out[4]["per_episode"][0]["reward"]
