@@ -163,8 +163,14 @@ def _finite(x: Any) -> bool:
     return isinstance(x, (int, float)) and not isinstance(x, bool) and math.isfinite(x)
 
 
+def _field(d, name):
+    if name not in d:  # nested entries (a command's actions) are not filled with defaults
+        raise DecodeError("invalid-field", f"{name} missing")
+    return d[name]
+
+
 def _check_int(d, name, lo, hi):
-    v = d[name]
+    v = _field(d, name)
     if isinstance(v, bool) or not isinstance(v, int):
         raise DecodeError("invalid-field", f"{name} must be an integer, got {v!r}")
     if not lo <= v <= hi:
@@ -172,7 +178,7 @@ def _check_int(d, name, lo, hi):
 
 
 def _check_num(d, name, lo=-math.inf, hi=math.inf):
-    v = d[name]
+    v = _field(d, name)
     if not _finite(v):
         raise DecodeError("invalid-field", f"{name} must be a finite number, got {v!r}")
     if not lo <= v <= hi:
