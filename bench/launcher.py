@@ -273,12 +273,14 @@ def run(opts: RunOptions, on_started=None) -> dict:
         _start_and_wait(opts, run_id, n, work, group, on_started)
     except _Signal as sig:
         interrupted = sig.signum
-    except LaunchError as exc:
+    except Exception as exc:  # a failed start or child, or an on_started hook's error: logs kept, temp removed
         group.stop_all()
         logs = _keep_logs(work, run_id, opts)
         if not opts.workdir:
             shutil.rmtree(work, ignore_errors=True)
-        raise LaunchError(f"{exc}\n(logs: {logs})") from None
+        if isinstance(exc, LaunchError):
+            raise LaunchError(f"{exc}\n(logs: {logs})") from None
+        raise
     finally:
         group.stop_all()
         for s, h in old.items():
