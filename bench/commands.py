@@ -112,6 +112,11 @@ def _replay(args) -> int:
 
 
 def _deploy(args) -> int:
+    if args.emit == "compose":
+        from bench.compose import compose_file
+
+        print(compose_file(args.topology), end="")
+        return 0
     from bench import deploy
 
     return deploy.main(args)

@@ -222,11 +222,6 @@ def main(args) -> int:
 
     from bench.launcher import LaunchError, RunInterrupted, format_summary
 
-    if getattr(args, "emit", None) == "compose":
-        from bench.compose import compose_file
-
-        print(compose_file(args.topology), end="")
-        return 0
     try:
         s = deploy(args.topology)
     except PermissionError as exc:
