@@ -136,9 +136,9 @@ def _campaign(args) -> int:
 
 
 def _eval(args) -> int:
-    from bench import evaluate
+    from bench import eval_cli
 
-    return evaluate.main(args)
+    return eval_cli.main(args)
 
 
 def _executor_args(p) -> None:

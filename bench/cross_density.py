@@ -14,6 +14,7 @@ import csv
 import json
 from pathlib import Path
 
+from bench.evaluate import METRICS, run_parallel, summarize
 from world.typed_config import ConfigError
 
 LEVELS = ("simple", "medium", "hard")
@@ -44,7 +45,6 @@ def level_checkpoint(algo: str, scenario: str, level: str) -> Path:
 
 def cross_density(policies, scenario: str, seeds: list[int], workers=None, progress: bool = True) -> dict:
     """{(policy, trained, applied): summary with per-episode results}."""
-    from bench.evaluate import run_parallel, summarize
 
     cells = {}
     for p in policies:
@@ -76,7 +76,6 @@ def to_markdown(table: dict, policies, scenario: str, command: str) -> str:
 
 
 def write(table: dict, out: Path, md: str) -> None:
-    from bench.evaluate import METRICS
 
     out.mkdir(parents=True, exist_ok=True)
     (out / "cross_density.md").write_text(md + "\n")

@@ -1,0 +1,82 @@
+"""No import cycle among our modules, function-level imports included, beyond the one still to be untangled."""
+
+import ast
+from pathlib import Path
+
+ROOT = Path(__file__).resolve().parent.parent
+PACKAGES = ("world", "agents", "bench", "dashboards")
+# the one cycle left (issue: acyclic packages); it may shrink, never grow, and no other may appear
+KNOWN = {frozenset({"agents.checkpoints", "agents.ctde", "agents.ctde_vec", "agents.policies", "agents.training"})}
+
+
+def import_graph(root: Path = ROOT) -> dict[str, set[str]]:
+    mods = {}
+    for pkg in PACKAGES:
+        for f in (root / pkg).rglob("*.py"):
+            name = ".".join(f.relative_to(root).with_suffix("").parts).removesuffix(".__init__")
+            mods[name] = f
+    graph = {m: set() for m in mods}
+    for m, f in mods.items():
+        for node in ast.walk(ast.parse(f.read_text())):
+            if isinstance(node, ast.Import):
+                names = [a.name for a in node.names]
+            elif isinstance(node, ast.ImportFrom) and node.module and node.level == 0:
+                names = [node.module] + [f"{node.module}.{a.name}" for a in node.names]
+            else:
+                continue
+            graph[m] |= {n for n in names if n in mods and n != m}
+    return graph
+
+
+def cycles(graph: dict[str, set[str]]) -> list[frozenset]:
+    """Strongly connected components of more than one module (iterative Tarjan)."""
+    index, low, stack, on, out, counter = {}, {}, [], set(), [], [0]
+    for root in graph:
+        if root in index:
+            continue
+        work = [(root, iter(sorted(graph[root])))]
+        index[root] = low[root] = counter[0]
+        counter[0] += 1
+        stack.append(root)
+        on.add(root)
+        while work:
+            v, it = work[-1]
+            w = next(it, None)
+            if w is not None:
+                if w not in index:
+                    index[w] = low[w] = counter[0]
+                    counter[0] += 1
+                    stack.append(w)
+                    on.add(w)
+                    work.append((w, iter(sorted(graph[w]))))
+                elif w in on:
+                    low[v] = min(low[v], index[w])
+                continue
+            work.pop()
+            if work:
+                low[work[-1][0]] = min(low[work[-1][0]], low[v])
+            if low[v] == index[v]:
+                comp = set()
+                while True:
+                    x = stack.pop()
+                    on.discard(x)
+                    comp.add(x)
+                    if x == v:
+                        break
+                if len(comp) > 1:
+                    out.append(frozenset(comp))
+    return out
+
+
+def test_no_import_cycle_beyond_the_known_one():
+    found = cycles(import_graph())
+    new = [sorted(c) for c in found if not any(c <= k for k in KNOWN)]
+    assert not new, f"import cycles (function-level imports included): {new}"
+
+
+def test_the_cycle_finder_finds_cycles():
+    assert cycles({"a": {"b"}, "b": {"c"}, "c": {"a"}, "d": {"a"}}) == [frozenset({"a", "b", "c"})]
+    assert cycles({"a": {"b"}, "b": set()}) == []
+    g = import_graph()
+    g["world.actions"].add("bench.cli")  # world importing the CLI would close a loop through the whole bench
+    assert any("world.actions" in c for c in cycles(g))
