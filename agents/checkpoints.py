@@ -40,12 +40,11 @@ def resolve_checkpoint(path: str | Path | None, scenario: str | None = None, alg
         if not p.is_file():
             raise ConfigError(f"checkpoint {p}: no such file")
         return p
-    for sc in ([scenario, trained_on(scenario)] if scenario else []) + [DEFAULT_SCENARIO]:
-        if sc is None:
-            continue
-        p = shipped(algo, sc)
-        if p.is_file():
-            return p
+    if scenario and shipped(algo, scenario).is_file():
+        return shipped(algo, scenario)
+    for sc in ((trained_on(scenario) if scenario else None), DEFAULT_SCENARIO):  # the file read only if needed
+        if sc is not None and shipped(algo, sc).is_file():
+            return shipped(algo, sc)
     raise ConfigError(f"no shipped {algo} policy in {TRAINED_DIR} for scenario {scenario!r}; "
                       f"train one: bench train --algo {algo} --scenario {scenario or DEFAULT_SCENARIO}")
 

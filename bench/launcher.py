@@ -23,7 +23,6 @@ import uuid
 from dataclasses import dataclass, field
 from pathlib import Path
 
-
 from bench.process_plan import PY, agent_command, process_commands, zenoh_file  # noqa: F401 - agent_command re-exported
 from bench.run_summary import format_summary, summarize  # noqa: F401 - format_summary re-exported
 from world.scenario_config import load_scenario_file
