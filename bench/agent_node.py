@@ -16,6 +16,7 @@ from agents.lqr import FormationController
 from agents.policies import make_agent_policy
 from bench import protocol as P
 from bench.bus import Bus
+from bench.faults import fault_stats
 from bench.node_common import StopFlag, base_parser, init_rerun, make_faults, setup_logging, write_stats
 
 
@@ -98,11 +99,7 @@ def main(argv=None) -> int:
             pass
         return 0
     finally:
-        write_stats(args.stats, {**counters, "rejected": dict(bus.rejected),
-                                 "faults_injected": bus.faults.injected() if bus.faults else {},
-                                 "faults_detected": bus.tracker.detected(),
-                                 "faults_detected_by_key": bus.tracker.detected_by_key(),
-                                 "faults_delayed": bus.faults.delayed() if bus.faults else 0})
+        write_stats(args.stats, {**counters, "rejected": dict(bus.rejected), **fault_stats(bus)})
         bus.close()
         if rr is not None:
             rr.close()

@@ -66,6 +66,7 @@ class Bus:
         self._pubs: dict[str, zenoh.Publisher] = {}
         self._subs: list = []
         self._seq: Counter = Counter()
+        self._starts: dict[str, list] = {}  # key -> [[episode, first seq], ...]: announced at close
         self._token = None
         self._lock = threading.Lock()
         self._pub_lock = threading.RLock()  # sequence order == put order, whichever thread publishes
@@ -87,10 +88,15 @@ class Bus:
         """Stamp ``msg`` with this key's next sequence number and the send time, encode it and put
         it on ``key`` (through fault injection)."""
         with self._pub_lock:
-            payload = protocol.encode(protocol.stamp(msg, self.next_seq(key)))
+            seq = self.next_seq(key)
+            episode = getattr(msg, "episode", -1)
+            starts = self._starts.setdefault(key, [])
+            if not starts or starts[-1][0] != episode:
+                starts.append([episode, seq])
+            payload = protocol.encode(protocol.stamp(msg, seq))
             if self.faults is not None:
                 self.faults.apply(key, payload, lambda p: self._put(key, p),
-                                  lambda delay, p: self._delays.put(delay, key, p))
+                                  lambda delay, p: self._delays.put(delay, key, p), episode)
             else:
                 self._put(key, payload)
 
@@ -132,7 +138,7 @@ class Bus:
                 log.warning("%s/%s rejected a message on %s: %s", self.role, self.ident, k, exc)
                 return
             self.received[type(msg).__name__] += 1
-            if self.tracker.observe(k, msg.seq) == "duplicate":
+            if self.tracker.observe(k, msg.seq, getattr(msg, "episode", -1)) == "duplicate":
                 return
             try:
                 callback(msg, k)
@@ -171,7 +177,7 @@ class Bus:
 
         def on_end(msg, _k):
             for key, last in msg.last_seq.items():  # kept even before the stream's first message is handled
-                self.tracker.end_of_stream(key, last)
+                self.tracker.end_of_stream(key, last, msg.episode_starts.get(key))
 
         self.subscribe(self.key("streams", "**"), protocol.StreamEnd, on_end)
 
@@ -182,7 +188,8 @@ class Bus:
                 self.faults.flush(self._put)
             with self._lock:
                 last = {k: v for k, v in self._seq.items() if "/" in k}
-            end = protocol.StreamEnd(source=f"{self.role}/{self.ident}", last_seq=last)
+                starts = {k: [list(x) for x in v] for k, v in self._starts.items() if k in last}
+            end = protocol.StreamEnd(source=f"{self.role}/{self.ident}", last_seq=last, episode_starts=starts)
             self._put(self.key("streams", self.role, self.ident), protocol.encode(protocol.stamp(end, 1)))
 
     def close(self) -> None:

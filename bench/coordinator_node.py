@@ -9,6 +9,7 @@ import time
 
 from bench import protocol as P
 from bench.bus import Bus
+from bench.faults import fault_stats
 from bench.decision import PROJECTIONS, AgentProposal, Decider
 from bench.node_common import StopFlag, base_parser, init_rerun, make_faults, setup_logging, write_stats
 from world.shield import DEFAULT_SHIELD, ShieldConfig, load_shield
@@ -158,10 +159,7 @@ def main(argv=None) -> int:
     finally:
         counters["rejected"] = dict(bus.rejected)
         counters["duplicate_proposals"] = box.duplicates
-        counters["faults_injected"] = bus.faults.injected() if bus.faults else {}
-        counters["faults_detected"] = bus.tracker.detected()
-        counters["faults_detected_by_key"] = bus.tracker.detected_by_key()
-        counters["faults_delayed"] = bus.faults.delayed() if bus.faults else 0
+        counters.update(fault_stats(bus))
         write_stats(args.stats, counters)
         bus.close()
         if rr is not None:

@@ -20,6 +20,7 @@ end of a stream so that a loss at the very end is detected too.
 
 from __future__ import annotations
 
+import bisect
 import fnmatch
 import heapq
 import threading
@@ -114,25 +115,54 @@ class DelayLine:
             self._send(key, payload)
 
 
+def _rel(key: str) -> str:
+    """A key relative to the run prefix ``tricod/<run_id>/``."""
+    return key.split("/", 2)[2] if key.count("/") >= 2 else key
+
+
+def _nest(counts: Counter) -> dict:
+    """``{(a, b, kind): n}`` -> ``{a: {b: {kind: n}}}`` (zero counts left out); ``a`` as a string."""
+    out: dict = {}
+    for (a, b, kind), n in sorted(counts.items(), key=lambda kv: (str(kv[0][0]), kv[0][1], kv[0][2])):
+        if n:
+            out.setdefault(str(a), {}).setdefault(b, {})[kind] = n
+    return out
+
+
+def _by_key(counts: Counter) -> dict:
+    """``{(episode, key, kind): n}`` -> ``{key: {kind: n}}`` summed over episodes."""
+    out: Counter = Counter()
+    for (_ep, k, kind), n in counts.items():
+        out[(k, kind)] += n
+    res: dict = {}
+    for (k, kind), n in sorted(out.items()):
+        if n:
+            res.setdefault(k, {})[kind] = n
+    return res
+
+
 class FaultInjector:
-    """Applies a plan to one publisher (its own seeded stream of random draws)."""
+    """Applies a plan to one publisher (its own seeded stream of random draws).  Counts are kept per
+    episode, key and kind (``injected_by_episode``), so that a campaign can pair each episode's faults
+    with what the receivers detected in it."""
 
     def __init__(self, plan: FaultPlan, seed_key: str):
         self.plan = plan
         self.rng = np.random.default_rng([plan.seed, zlib.crc32(seed_key.encode())])
-        self.counts: Counter = Counter()
-        self._held: dict[str, bytes] = {}
+        self.counts: Counter = Counter()  # (episode, relative key, kind) -> n
+        self._held: dict[str, tuple[bytes, int]] = {}
         self._lock = threading.Lock()
 
     def rule_for(self, key: str) -> FaultRule | None:
-        rel = key.split("/", 2)[2] if key.count("/") >= 2 else key
+        rel = _rel(key)
         for r in self.plan.rules:
             if fnmatch.fnmatchcase(rel, r.key):
                 return r
         return None
 
-    def apply(self, key: str, payload: bytes, send, send_later) -> None:
-        """Deliver ``payload`` on ``key`` through ``send(payload)`` / ``send_later(delay_s, payload)``."""
+    def apply(self, key: str, payload: bytes, send, send_later, episode: int = -1) -> None:
+        """Deliver ``payload`` (a message of ``episode``) on ``key`` through ``send(payload)`` /
+        ``send_later(delay_s, payload)``."""
         rule = self.rule_for(key)
         if rule is None:
             self._release_held(key, send)
@@ -142,29 +172,30 @@ class FaultInjector:
             u = float(self.rng.random())
             corrupt_at = int(self.rng.integers(len(payload))) if payload else 0
         edges = np.cumsum([rule.drop, rule.duplicate, rule.reorder, rule.corrupt])
+        rel = _rel(key)
         if u < edges[0]:
-            self.counts["drop"] += 1
+            self.counts[(episode, rel, "drop")] += 1
             return
         out = [payload]
         if u < edges[1]:
-            self.counts["duplicate"] += 1
+            self.counts[(episode, rel, "duplicate")] += 1
             out = [payload, payload]
         elif u < edges[2]:
             if key not in self._held:
-                self._held[key] = payload  # sent after the next message on this key
+                self._held[key] = (payload, episode)  # sent after the next message on this key
                 return
         elif u < edges[3]:
             # a held message must not be overtaken by an unreadable one (nobody could tell): send it first
             held = self._held.pop(key, None)
             if held is not None:
-                send(held)
-            self.counts["corrupt"] += 1
+                send(held[0])
+            self.counts[(episode, rel, "corrupt")] += 1
             b = bytearray(payload)
             b[corrupt_at] = 0xFF
             out = [bytes(b)]
         for p in out:
             if rule.delay_ms > 0:
-                self.counts["delay"] += 1
+                self.counts[(episode, rel, "delay")] += 1
                 send_later(rule.delay_ms / 1000.0, p)
             else:
                 send(p)
@@ -173,93 +204,151 @@ class FaultInjector:
     def _release_held(self, key: str, send) -> None:
         held = self._held.pop(key, None)
         if held is not None:  # a later message went first: that is the reordering
-            self.counts["reorder"] += 1
-            send(held)
+            self.counts[(held[1], _rel(key), "reorder")] += 1
+            send(held[0])
 
     def flush(self, send_for_key) -> None:
         """At close: held messages go out late but in order (no reordering happened)."""
         for key in list(self._held):
-            send_for_key(key, self._held.pop(key))
+            send_for_key(key, self._held.pop(key)[0])
+
+    def _detectable(self) -> Counter:
+        return Counter({k: n for k, n in self.counts.items() if k[2] != "delay"})
 
     def injected(self) -> dict:
         """Counts per kind that receivers can detect (a delay is reported apart: ``delayed``)."""
-        return {k: v for k, v in self.counts.items() if k != "delay" and v}
+        total: Counter = Counter()
+        for (_ep, _k, kind), n in self._detectable().items():
+            total[kind] += n
+        return {k: v for k, v in total.items() if v}
+
+    def injected_by_key(self) -> dict:
+        """``{relative key: {kind: n}}``."""
+        return _by_key(self._detectable())
+
+    def injected_by_episode(self) -> dict:
+        """``{episode: {relative key: {kind: n}}}`` (episode as a string; -1: a message without one)."""
+        return _nest(self._detectable())
 
     def delayed(self) -> int:
-        return int(self.counts.get("delay", 0))
+        return int(sum(n for (_ep, _k, kind), n in self.counts.items() if kind == "delay"))
 
 
 class SequenceTracker:
-    """Loss, duplication and reordering per key, from sequence numbers."""
+    """Loss, duplication, reordering and corruption per key, from sequence numbers.
+
+    Every missing sequence number is kept with what it turned out to be (``drop``, ``corrupt``:
+    a rejected message fills the next gap, ``reorder``: it came late), each duplicate with its
+    number, so that each fault is attributed to the episode of the message it hit: by the
+    publisher's announced episode boundaries (``StreamEnd.episode_starts``) where known, else by
+    the first sequence number this receiver saw of each episode.
+    """
 
     def __init__(self):
         self.last: dict[str, int] = {}
         self.seen: dict[str, set] = {}
-        self.per_key: dict[str, Counter] = {}  # counts per kind, per key
-        self.unexplained: Counter = Counter()  # corrupt messages per key: they leave a gap too
+        self.missing: dict[str, dict[int, str]] = {}  # key -> {seq: drop | corrupt | reorder}
+        self.dups: dict[str, Counter] = {}  # key -> {seq: n}
+        self.pending: Counter = Counter()  # rejected (corrupt) messages per key not yet placed in a gap
         self.announced: dict[str, int] = {}  # the publishers' final sequence numbers
+        self.starts: dict[str, list] = {}  # key -> [[episode, first seq], ...] as the publisher announced
+        self.seen_starts: dict[str, dict] = {}  # key -> {episode: lowest seq seen}
         self._lock = threading.Lock()
 
     def corrupt(self, key: str) -> None:
         with self._lock:
-            self._count(key, "corrupt", 1)
-            self.unexplained[key] += 1
+            self.pending[key] += 1
 
-    def _count(self, key: str, kind: str, n: int) -> None:
-        self.per_key.setdefault(key, Counter())[kind] += n
+    def _gap(self, key: str, lo: int, hi: int) -> None:
+        miss = self.missing.setdefault(key, {})
+        for s in range(lo, hi + 1):
+            if self.pending[key] > 0:
+                self.pending[key] -= 1
+                miss[s] = "corrupt"
+            else:
+                miss[s] = "drop"
 
-    def _gap(self, key: str, gap: int) -> None:
-        explained = min(gap, self.unexplained[key])
-        self.unexplained[key] -= explained
-        if gap > explained:
-            self._count(key, "drop", gap - explained)
-
-    def observe(self, key: str, seq: int) -> str:
+    def observe(self, key: str, seq: int, episode: int = -1) -> str:
         with self._lock:
             seen = self.seen.setdefault(key, set())
-            last = self.last.get(key)
             if seq in seen:
-                self._count(key, "duplicate", 1)
+                self.dups.setdefault(key, Counter())[seq] += 1
                 return "duplicate"
             seen.add(seq)
-            if last is None:
-                self.last[key] = seq
-                if seq > 1:
-                    self._gap(key, seq - 1)
-                return "ok"
+            firsts = self.seen_starts.setdefault(key, {})
+            if seq < firsts.get(episode, seq + 1):
+                firsts[episode] = seq
+            last = self.last.get(key, 0)
             if seq > last:
-                self._gap(key, seq - last - 1)
+                self._gap(key, last + 1, seq - 1)
                 self.last[key] = seq
                 return "ok"
-            self._count(key, "reorder", 1)  # it was counted as a drop when the gap opened
-            self._count(key, "drop", -1)
+            miss = self.missing.setdefault(key, {})
+            if miss.get(seq) == "corrupt":  # the rejected message was another one: it fills a later gap
+                self.pending[key] += 1
+            miss[seq] = "reorder"  # counted missing when the gap opened
             return "reordered"
 
-    def end_of_stream(self, key: str, last_seq: int) -> None:
-        """The publisher's final sequence number: what has not arrived by the time the counts are read
-        was lost.  (The announcement comes on another key, so through another subscriber's thread: it
-        may be handled before the stream's last messages are.)"""
+    def end_of_stream(self, key: str, last_seq: int, episode_starts: list | None = None) -> None:
+        """The publisher's final sequence number (and its episode boundaries): what has not arrived by
+        the time the counts are read was lost.  (The announcement comes on another key, so through
+        another subscriber's thread: it may be handled before the stream's last messages are.)"""
         with self._lock:
             self.announced[key] = max(last_seq, self.announced.get(key, 0))
+            if episode_starts:
+                self.starts[key] = sorted([int(s), int(e)] for e, s in episode_starts)
 
-    def _with_tails(self) -> dict[str, Counter]:
-        out = {k: Counter(c) for k, c in self.per_key.items()}
-        for key, final in self.announced.items():
-            if key not in self.last:  # a stream this receiver never had a message of: not its to judge
-                continue
-            tail = final - self.last[key] - self.unexplained[key]
-            if tail > 0:
-                out.setdefault(key, Counter())["drop"] += tail
+    def _episode_of(self, key: str, seq: int) -> int:
+        starts = self.starts.get(key) or sorted([s, e] for e, s in self.seen_starts.get(key, {}).items())
+        i = bisect.bisect_right(starts, [seq, float("inf")]) - 1
+        return int(starts[i][1]) if i >= 0 else (int(starts[0][1]) if starts else -1)
+
+    def _counts(self) -> Counter:
+        """``{(episode, relative key, kind): n}`` with the announced tails."""
+        out: Counter = Counter()
+        with self._lock:
+            for key, miss in self.missing.items():
+                for s, kind in miss.items():
+                    out[(self._episode_of(key, s), _rel(key), kind)] += 1
+            for key, c in self.dups.items():
+                for s, n in c.items():
+                    out[(self._episode_of(key, s), _rel(key), "duplicate")] += n
+            pending = Counter(self.pending)
+            for key, final in self.announced.items():
+                if key not in self.last:  # a stream this receiver never had a message of: not its to judge
+                    continue
+                for s in range(self.last[key] + 1, final + 1):
+                    kind = "corrupt" if pending[key] > 0 else "drop"
+                    pending[key] -= kind == "corrupt"
+                    out[(self._episode_of(key, s), _rel(key), kind)] += 1
+            for key, n in pending.items():  # rejected, and no gap (yet) to place them in
+                if n > 0:
+                    out[(-1, _rel(key), "corrupt")] += n
         return out
 
     def detected(self) -> dict:
         total: Counter = Counter()
-        for c in self.detected_by_key().values():
-            total.update(c)
-        return dict(total)
+        for (_ep, _k, kind), n in self._counts().items():
+            total[kind] += n
+        return {k: v for k, v in total.items() if v}
 
     def detected_by_key(self) -> dict:
         """``{key relative to the run prefix: {kind: count}}`` for keys with a detected fault."""
-        with self._lock:
-            out = {k.split("/", 2)[-1]: {kind: n for kind, n in c.items() if n} for k, c in self._with_tails().items()}
-        return {k: v for k, v in out.items() if v}
+        return _by_key(self._counts())
+
+    def detected_by_episode(self) -> dict:
+        """``{episode: {relative key: {kind: n}}}`` (episode as a string)."""
+        return _nest(self._counts())
+
+
+def fault_stats(bus) -> dict:
+    """The fault counters a process writes into its stats file (injected by its publisher, detected
+    by its subscribers)."""
+    inj = bus.faults
+    return {"faults_injected": inj.injected() if inj is not None else {},
+            "faults_injected_by_key": inj.injected_by_key() if inj is not None else {},
+            "faults_injected_by_episode": inj.injected_by_episode() if inj is not None else {},
+            "faults_delayed": inj.delayed() if inj is not None else 0,
+            "faults_detected": bus.tracker.detected(),
+            "faults_detected_by_key": bus.tracker.detected_by_key(),
+            "faults_detected_by_episode": bus.tracker.detected_by_episode()}

@@ -139,12 +139,14 @@ class StreamEnd:
 
     source: str
     last_seq: dict  # full key -> last sequence number
+    episode_starts: dict = field(default_factory=dict)  # full key -> [[episode, first sequence number], ...]
     seq: int = 0
     t_send: float = 0.0
 
 
 MESSAGE_TYPES = {c.__name__: c for c in (WorldState, LocalObs, Proposal, Command, Event, EpisodeSummary,
                                           StreamEnd)}
+_FIELDS = {c: dataclasses.fields(c) for c in MESSAGE_TYPES.values()}
 
 
 # ------------------------------------------------------------------ encoding
@@ -154,8 +156,10 @@ def stamp(msg, seq: int):
 
 
 def encode(msg) -> bytes:
+    # a shallow dict: fields hold plain JSON data, and ``dataclasses.asdict``'s deep copy of a scene's
+    # columns took three times as long as the JSON encoding itself (same bytes)
     d = {"v": SCHEMA_VERSION, "type": type(msg).__name__}
-    d.update(dataclasses.asdict(msg))
+    d.update({f.name: getattr(msg, f.name) for f in _FIELDS[type(msg)]})
     return json.dumps(d, separators=(",", ":"), allow_nan=False).encode()
 
 
@@ -293,6 +297,13 @@ def _validate_stream_end(d):
     for k, v in d["last_seq"].items():
         if isinstance(v, bool) or not isinstance(v, int) or v < 0:
             raise DecodeError("out-of-range", f"last_seq[{k!r}] = {v!r}")
+    if not isinstance(d["episode_starts"], dict):
+        raise DecodeError("invalid-field", "episode_starts must be an object")
+    for k, v in d["episode_starts"].items():
+        ok = isinstance(v, list) and all(isinstance(p, list) and len(p) == 2 and all(
+            isinstance(x, int) and not isinstance(x, bool) for x in p) for p in v)
+        if not ok:
+            raise DecodeError("invalid-field", f"episode_starts[{k!r}] must be a list of [episode, seq] pairs")
 
 
 VALIDATORS = {"StreamEnd": _validate_stream_end, "WorldState": _validate_world_state, "LocalObs": _validate_local_obs, "Proposal": _validate_proposal,

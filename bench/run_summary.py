@@ -17,6 +17,32 @@ def _read(path: Path) -> dict:
         return {}
 
 
+def _sum_flat(dicts) -> dict:
+    out: dict = {}
+    for d in dicts:
+        for k, v in (d or {}).items():
+            out[k] = out.get(k, 0) + v
+    return out
+
+
+def _sum_nested(dicts) -> dict:
+    """``{key: {kind: n}}`` summed over processes (each key has one publisher and one receiver)."""
+    out: dict = {}
+    for d in dicts:
+        for k, kinds in (d or {}).items():
+            out[k] = _sum_flat([out.get(k), kinds])
+    return dict(sorted(out.items()))
+
+
+def _by_episode(parts) -> dict:
+    """``{episode: {"injected": {key: {kind: n}}, "detected": {...}}}`` over every process."""
+    eps = sorted({e for p in parts for f in ("faults_injected_by_episode", "faults_detected_by_episode")
+                  for e in (p.get(f) or {})}, key=int)
+    return {e: {"injected": _sum_nested((p.get("faults_injected_by_episode") or {}).get(e) for p in parts),
+                "detected": _sum_nested((p.get("faults_detected_by_episode") or {}).get(e) for p in parts)}
+            for e in eps}
+
+
 def summarize(work: Path, n: int) -> dict:
     world = _read(work / "summary.json") or _read(work / "world0.json")
     coord = _read(work / "coordinator0.json")
@@ -24,17 +50,10 @@ def summarize(work: Path, n: int) -> dict:
     eps = world.get("episodes", [])
     s = aggregate(eps)
     lat = np.array(world.get("latency_ms", []), dtype=float)
-    rejected: dict = {}
-    for part in [world, coord, *agents]:
-        for k, v in (part.get("rejected") or {}).items():
-            rejected[k] = rejected.get(k, 0) + v
-    injected: dict = {}
-    detected: dict = {}
-    for part in [world, coord, *agents]:
-        for k, v in (part.get("faults_injected") or {}).items():
-            injected[k] = injected.get(k, 0) + v
-        for k, v in (part.get("faults_detected") or {}).items():
-            detected[k] = detected.get(k, 0) + v
+    parts = [world, coord, *agents]
+    rejected = _sum_flat(p.get("rejected") for p in parts)
+    injected = _sum_flat(p.get("faults_injected") for p in parts)
+    detected = _sum_flat(p.get("faults_detected") for p in parts)
     s.update({
         "fallbacks": int(world.get("fallbacks", 0)),
         "fallback_steps": int(world.get("fallback_steps", 0)),
@@ -58,7 +77,10 @@ def summarize(work: Path, n: int) -> dict:
                                        [("world", world), ("coordinator", coord)] +
                                        [(f"agent{v}", a) for v, a in enumerate(agents)]
                                        if part.get("faults_detected_by_key")},
-        "faults_delayed": int(sum(int(part.get("faults_delayed", 0) or 0) for part in [world, coord, *agents])),
+        "faults_injected_by_key": _sum_nested(p.get("faults_injected_by_key") for p in parts),
+        "faults_detected_by_key": _sum_nested(p.get("faults_detected_by_key") for p in parts),
+        "faults_by_episode": _by_episode(parts),
+        "faults_delayed": int(sum(int(part.get("faults_delayed", 0) or 0) for part in parts)),
         "per_episode": eps,
     })
     return s

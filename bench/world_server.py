@@ -16,6 +16,7 @@ import numpy as np
 
 from bench import protocol as P
 from bench.bus import Bus
+from bench.faults import fault_stats
 from bench.node_common import StopFlag, base_parser, init_rerun, make_faults, setup_logging, source_commit, write_stats
 from world.env import FALLBACK_COMMAND, CavCommand, PlatoonEnv
 from world.twin import TwinScene
@@ -221,10 +222,7 @@ def main(argv=None) -> int:
     finally:
         stats["rejected"] = dict(bus.rejected)
         stats["duplicate_commands"] = box.duplicates
-        stats["faults_injected"] = bus.faults.injected() if bus.faults is not None else {}
-        stats["faults_detected"] = bus.tracker.detected()
-        stats["faults_detected_by_key"] = bus.tracker.detected_by_key()
-        stats["faults_delayed"] = bus.faults.delayed() if bus.faults is not None else 0
+        stats.update(fault_stats(bus))
         write_stats(args.stats, stats)
         if args.summary:
             write_stats(args.summary, stats)

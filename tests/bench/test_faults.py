@@ -116,14 +116,43 @@ def test_bad_fault_plans(tmp_path):
 @pytest.mark.parametrize("plan", ["configs/faults/drop_obs_10.yaml", "configs/faults/mixed.yaml",
                                   "configs/faults/delay_proposals.yaml"])
 def test_injected_faults_are_detected_exactly(endpoint, plan):
-    s = run(RunOptions(scenario="human_interference", policy="rule", max_steps=80, faults=plan, endpoint=endpoint))
+    s = run(RunOptions(scenario="human_interference", policy="rule", max_steps=40, episodes=2, faults=plan,
+                       endpoint=endpoint))
     assert s["steps"] == 80
-    assert s["faults_injected"] and s["faults_injected"] == s["faults_detected"], s["faults_detected_by_process"]
-    by_process = [c for keys in s["faults_detected_by_process"].values() for c in keys.values()]
-    assert {k: sum(c.get(k, 0) for c in by_process) for k in s["faults_detected"]} == s["faults_detected"]
+    assert s["faults_injected"] and s["faults_injected"] == s["faults_detected"]
+    # per key and kind, and per episode: errors that cancel out in the totals would show here
+    assert s["faults_injected_by_key"] == s["faults_detected_by_key"], s["faults_detected_by_process"]
+    eps = s["faults_by_episode"]
+    assert set(eps) == {"0", "1"} and all(e["injected"] == e["detected"] for e in eps.values()), eps
     assert s["collision_rate"] == 0.0
     if "delay" in plan:
         assert s["faults_delayed"] > 0 and s["latency_p50_ms"] > 20.0  # every proposal came 20 ms late
+
+
+def test_faults_attributed_to_their_episode_at_the_boundary():
+    # publisher side: counts per episode, key and kind
+    plan = FaultPlan(seed=1, rules=(FaultRule(key="world/obs/*", drop=0.3, duplicate=0.2, reorder=0.2),))
+    inj = FaultInjector(plan, "r/world/0")
+    out = []
+    for seq in range(1, 201):
+        inj.apply("tricod/r/world/obs/0", f"m{seq}".encode(), out.append, None, episode=seq // 101)
+    by_ep = inj.injected_by_episode()
+    assert set(by_ep) == {"0", "1"}
+    assert sum(n for e in by_ep.values() for n in e["world/obs/0"].values()) == sum(inj.injected().values())
+    assert inj.injected_by_key() == {"world/obs/0": inj.injected()}
+    # receiver side: 10 (last of episode 0) and 11 (first of episode 1) lost; 12 duplicated; 15 late
+    t = SequenceTracker()
+    key = "tricod/r/world/obs/0"
+    for seq, ep in ((9, 0), (12, 1), (12, 1), (13, 1), (14, 1), (16, 1), (15, 1)):
+        t.observe(key, seq, ep)
+    t.end_of_stream(key, 17, [[0, 1], [1, 11]])  # 17 lost at the end, and where episode 1 began
+    assert t.detected_by_episode() == {"0": {"world/obs/0": {"drop": 9}},  # 1..8 and 10
+                                       "1": {"world/obs/0": {"drop": 2, "duplicate": 1, "reorder": 1}}}
+    # without the announcement the receiver goes by the first message it saw of each episode
+    t2 = SequenceTracker()
+    for seq, ep in ((1, 0), (2, 0), (4, 1)):
+        t2.observe(key, seq, ep)
+    assert t2.detected_by_episode() == {"0": {"world/obs/0": {"drop": 1}}}
 
 
 def _watch(endpoint, run_id, on_state):
