@@ -67,6 +67,9 @@ class Bus:
         self._subs: list = []
         self._seq: Counter = Counter()
         self._starts: dict[str, list] = {}  # key -> [[episode, first seq], ...]: announced at close
+        self.ended: set[str] = set()  # sources ("world/0") whose StreamEnd came
+        self.answer_ends: set[str] = set()  # announce our streams' ends when one of these announces its own
+        self._ends = threading.Condition()
         self._token = None
         self._lock = threading.Lock()
         self._pub_lock = threading.RLock()  # sequence order == put order, whichever thread publishes
@@ -138,7 +141,8 @@ class Bus:
                 log.warning("%s/%s rejected a message on %s: %s", self.role, self.ident, k, exc)
                 return
             self.received[type(msg).__name__] += 1
-            if self.tracker.observe(k, msg.seq, getattr(msg, "episode", -1)) == "duplicate":
+            if not isinstance(msg, protocol.StreamEnd) and \
+                    self.tracker.observe(k, msg.seq, getattr(msg, "episode", -1)) == "duplicate":
                 return
             try:
                 callback(msg, k)
@@ -178,8 +182,18 @@ class Bus:
         def on_end(msg, _k):
             for key, last in msg.last_seq.items():  # kept even before the stream's first message is handled
                 self.tracker.end_of_stream(key, last, msg.episode_starts.get(key))
+            with self._ends:
+                self.ended.add(msg.source)
+                self._ends.notify_all()
+            if msg.source in self.answer_ends:  # that peer is closing: tell it where our streams stand
+                threading.Thread(target=self.announce_end, daemon=True).start()
 
         self.subscribe(self.key("streams", "**"), protocol.StreamEnd, on_end)
+
+    def wait_end(self, source: str, timeout: float) -> bool:
+        """Wait until ``source`` (e.g. "coordinator/0") has announced its streams' ends."""
+        with self._ends:
+            return self._ends.wait_for(lambda: source in self.ended, timeout)
 
     def announce_end(self) -> None:
         self._delays.drain()  # delayed messages are late, not lost

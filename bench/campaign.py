@@ -1,10 +1,16 @@
-"""``bench faults campaign``: a grid of network and process faults, as pass/fail criteria.
+"""``bench faults campaign``: network and process faults, each paired with the fault-free run of the same seeds.
 
-Cases: drop 0 / 10 / 30 / 50 % on each of world state, local observations, proposals and
-commands; an agent killed mid-episode; the coordinator killed mid-episode; a network
-partition of an agent's host (needs root; skipped otherwise) - over the given scenarios
-and seeds, in parallel over the cores.  Each case yields criteria (name, expected,
-actual, units, status) written to JSON and markdown, like scenario_runner's.
+One case = one distributed run of every seed as consecutive episodes (``seed``, ``seed + 1``, ...; the
+processes start once).  Cases: ``baseline`` (no fault); drop 10 / 30 / 50 % on each of world state, local
+observations, proposals and commands; ``drop all 10%`` / ``30%`` (every topic at once); delay, duplicate, reorder
+and corrupt on every topic; an agent, the coordinator and the router restarted at step 30 of every
+episode; a network partition of an agent's host every few seconds (needs root: network namespaces);
+the world killed mid-episode (the run must stop at once, naming it).
+
+Each episode is paired with the baseline's episode of the same seed: "caused by the fault" = its
+collision minus the baseline's.  Faults are counted per episode, key and kind by the publishers and
+by the receivers; where a fault plan injects them, injected == detected is a criterion per episode.
+``campaign.json`` keeps one row per (scenario, seed, case).
 """
 
 from __future__ import annotations
@@ -13,78 +19,62 @@ import json
 import os
 import signal
 import tempfile
+import threading
 import time
 from pathlib import Path
 
-DROP_KEYS = {"state": "world/state", "obs": "world/obs/*", "proposal": "agent/*/proposal",
-             "command": "coord/command"}
-RATES = (0.0, 0.1, 0.3, 0.5)
+TOPICS = {"state": "world/state", "obs": "world/obs/*", "proposal": "agent/*/proposal", "command": "coord/command"}
+RATES = (0.1, 0.3, 0.5)
+NETWORK = {"duplicate": {"duplicate": 0.1}, "reorder": {"reorder": 0.1}, "corrupt": {"corrupt": 0.05}}
+RETRANSMIT_S = 0.03
+RESTART_AT = 30  # step of every episode at which a process is restarted
+PARTITION = {"host": "h-agent1", "every_s": 6.0, "duration_s": 1.0}
+SCENARIOS = ("human_interference", "traffic_accident", "flow_oscillation")
 
 
-def cases(scenarios, seeds) -> list[dict]:
-    out = []
-    for sc in scenarios:
-        for seed in seeds:
-            for name, pattern in DROP_KEYS.items():
-                for rate in RATES:
-                    out.append({"scenario": sc, "seed": seed, "case": f"drop {name} {int(rate * 100)}%",
-                                "kind": "drop", "pattern": pattern, "rate": rate})
-            for kind in ("agent_kill", "coordinator_kill", "partition"):
-                out.append({"scenario": sc, "seed": seed, "case": kind.replace("_", " "), "kind": kind})
+def cases() -> list[dict]:
+    """The grid of one scenario (the same for each)."""
+    out = [{"case": "baseline", "kind": "baseline", "rules": []}]
+    for name, pattern in TOPICS.items():
+        for rate in RATES:
+            out.append({"case": f"drop {name} {int(rate * 100)}%", "kind": "drop",
+                        "rules": [{"key": pattern, "drop": rate}]})
+    for rate in (0.1, 0.3):
+        out.append({"case": f"drop all {int(rate * 100)}%", "kind": "drop",
+                    "rules": [{"key": p, "drop": rate} for p in TOPICS.values()]})
+    out.append({"case": "delay 5 ms", "kind": "delay",
+                "rules": [{"key": TOPICS[t], "delay_ms": 5.0} for t in ("proposal", "command")]})
+    for name, rule in NETWORK.items():
+        out.append({"case": f"{name} {int(100 * next(iter(rule.values())))}%", "kind": name,
+                    "rules": [{"key": p, **rule} for p in TOPICS.values()]})
+    for target in ("agent1", "coordinator", "router"):
+        out.append({"case": f"{target} restart", "kind": "restart", "target": target})
+    out.append({"case": "partition", "kind": "partition"})
+    out.append({"case": "world kill", "kind": "world_kill"})
     return out
 
 
-def _criterion(name, expected, actual, units, ok):
-    return {"name": name, "expected": expected, "actual": actual, "units": units,
-            "status": "pass" if ok else "fail"}
+def _restarter(endpoint, target, at_step):
+    """on_started hook: restart ``target`` at ``at_step`` of every episode (in a thread: the world goes on)."""
+    def hook(group, run_id):
+        from bench import protocol as P
+        from bench.bus import Bus
+
+        done: set = set()
+        bus = Bus(endpoint, run_id, "campaign", "0")
+
+        def on_state(msg, _k):
+            if msg.step == at_step and msg.episode not in done:
+                done.add(msg.episode)
+                threading.Thread(target=group.restart, args=(target,), kwargs={"down_s": 0.5 * (target == "router")},
+                                 daemon=True).start()
+        bus.subscribe(bus.key("world", "state"), P.WorldState, on_state)
+        hook.bus = bus
+    return hook
 
 
-def run_case(case: dict, port: int, max_steps: int) -> dict:
-    from bench.launcher import RunOptions, run
-
-    endpoint = f"tcp/127.0.0.1:{port}"
-    opts = RunOptions(scenario=case["scenario"], seed=case["seed"], policy="rule", max_steps=max_steps,
-                      endpoint=endpoint)
-    t0 = time.time()
-    try:
-        if case["kind"] == "drop":
-            with tempfile.NamedTemporaryFile("w", suffix=".yaml", delete=False) as f:
-                f.write(json.dumps({"seed": case["seed"], "rules": [{"key": case["pattern"], "drop": case["rate"]}]}))
-            opts.faults = f.name
-            s = run(opts)
-            os.unlink(f.name)
-        elif case["kind"] in ("agent_kill", "coordinator_kill"):
-            target = "agent1" if case["kind"] == "agent_kill" else "coordinator"
-            hook = _killer(endpoint, target, 30)
-            try:
-                s = run(opts, on_started=hook)
-            finally:
-                if hasattr(hook, "bus"):
-                    hook.bus.close()  # an open Zenoh session would keep the worker from exiting
-        else:
-            if os.geteuid() != 0:
-                return {**case, "status": "skipped", "reason": "needs root", "criteria": []}
-            s = _partition(case, max_steps)
-    except Exception as exc:  # noqa: BLE001 - a failed case is a result
-        return {**case, "status": "fail", "reason": f"{type(exc).__name__}: {exc}", "criteria": []}
-    inj, det = s.get("faults_injected", {}), s.get("faults_detected", {})
-    crit = [
-        _criterion("collisions", 0, s["collision_rate"], "episodes with a platoon collision", s["collision_rate"] == 0),
-        _criterion("episode completed", max_steps, s["steps"], "steps", s["steps"] == max_steps),
-        _criterion("faults detected = injected", inj, det, "messages per kind", inj == det)
-        if case["kind"] != "partition" else
-        {"name": "faults detected = injected", "expected": inj, "actual": det, "units": "messages per kind "
-         "(a partition loses messages that nobody injected: detected, not compared)", "status": "info"},
-        {"name": "fallbacks", "expected": "-", "actual": s["fallbacks"], "units": "CAV-steps", "status": "info"},
-        {"name": "deadline misses", "expected": "-", "actual": s["deadline_misses"], "units": "ticks",
-         "status": "info"},
-        {"name": "stand-ins", "expected": "-", "actual": s["stand_ins"], "units": "proposals", "status": "info"},
-    ]
-    status = "pass" if all(c["status"] != "fail" for c in crit) else "fail"
-    return {**case, "status": status, "criteria": crit, "seconds": round(time.time() - t0, 1)}
-
-
-def _killer(endpoint, target, at_step):
+def _world_killer(endpoint, at_step, out):
+    """on_started hook: SIGKILL the world (not a planned fault: the run must stop and say so)."""
     def hook(group, run_id):
         from bench import protocol as P
         from bench.bus import Bus
@@ -92,21 +82,25 @@ def _killer(endpoint, target, at_step):
         bus = Bus(endpoint, run_id, "campaign", "0")
 
         def on_state(msg, _k):
-            if msg.step == at_step and not getattr(hook, "done", False):
-                hook.done = True
-                group.kill(target, signal.SIGKILL)
+            if msg.step == at_step and "t" not in out:
+                out["t"] = time.monotonic()
+                os.kill(group.procs["world"].pid, signal.SIGKILL)
         bus.subscribe(bus.key("world", "state"), P.WorldState, on_state)
         hook.bus = bus
     return hook
 
 
-def _partition(case, max_steps):
+def _partition_run(scenario, seeds, policy):
     import yaml
 
     from bench.deploy import deploy
 
     topo = yaml.safe_load(Path("configs/deploy/five_hosts.yaml").read_text())
-    topo["run"].update(scenario=case["scenario"], seed=case["seed"], max_steps=max_steps)
+    topo["run"].update(scenario=scenario, seed=seeds[0], episodes=len(seeds), policy=policy, max_steps=None,
+                       retransmit=RETRANSMIT_S)
+    horizon = 30.0 * len(seeds)  # [s] more than the run lasts; cuts after its end are not made
+    topo["partitions"] = [{"host": PARTITION["host"], "at_s": t, "duration_s": PARTITION["duration_s"]}
+                          for t in _arange(3.0, horizon, PARTITION["every_s"])]
     with tempfile.NamedTemporaryFile("w", suffix=".yaml", delete=False) as f:
         yaml.safe_dump(topo, f)
     try:
@@ -115,73 +109,197 @@ def _partition(case, max_steps):
         os.unlink(f.name)
 
 
-def _pooled_case(args):
-    return run_case(*args)
+def _arange(a, b, step):
+    out, t = [], a
+    while t < b:
+        out.append(round(t, 3))
+        t += step
+    return out
 
 
-def campaign(scenarios=("traffic_accident", "human_interference"), seeds=(0,), max_steps: int = 150,
-             workers: int | None = None, base_port: int = 18100, executor: str = "process",
-             address: str | None = None) -> list[dict]:
-    """Every case's result, in case order.  Each pooled case has its own router port and run id; on a Ray
-    cluster the case runs where Ray places it (its port on that node)."""
+def run_case(scenario: str, case: dict, seeds: list[int], port: int, policy: str = "rule") -> dict:
+    """One case over all seeds: its run summary (``summary``) or the reason it failed (``error``)."""
+    from bench.launcher import LaunchError, RunOptions, run
+
+    endpoint = f"tcp/127.0.0.1:{port}"
+    # lockstep: a lost message costs a retransmission, not a wrong result; re-sending after 30 ms (not 250)
+    # keeps a 50 % loss case from idling for hours
+    opts = RunOptions(scenario=scenario, seed=seeds[0], episodes=len(seeds), policy=policy, endpoint=endpoint,
+                      retransmit=RETRANSMIT_S)
+    t0 = time.time()
+    out = {"scenario": scenario, **case, "seeds": list(seeds), "policy": policy}
+    hook = None
+    try:
+        if case["kind"] == "partition":
+            if os.geteuid() != 0:
+                return {**out, "status": "skipped", "reason": "needs root"}
+            out["summary"] = _partition_run(scenario, seeds, policy)
+        elif case["kind"] == "world_kill":
+            opts.episodes, killed = 1, {}
+            hook = _world_killer(endpoint, RESTART_AT, killed)
+            try:
+                run(opts, on_started=hook)
+                out["error"] = "the run went on after the world was killed"
+            except LaunchError as exc:
+                out["error"] = str(exc)
+                out["stopped_after_s"] = round(time.monotonic() - killed.get("t", time.monotonic()), 2)
+        elif case["kind"] == "restart":
+            hook = _restarter(endpoint, case["target"], RESTART_AT)
+            out["summary"] = run(opts, on_started=hook)
+        else:
+            with tempfile.NamedTemporaryFile("w", suffix=".yaml", delete=False) as f:
+                f.write(json.dumps({"seed": seeds[0], "rules": case["rules"]}))
+            opts.faults = f.name
+            try:
+                out["summary"] = run(opts)
+            finally:
+                os.unlink(f.name)
+    except Exception as exc:  # noqa: BLE001 - a failed case is a result
+        out["error"] = f"{type(exc).__name__}: {exc}"
+    finally:
+        if hook is not None and hasattr(hook, "bus"):
+            hook.bus.close()  # an open Zenoh session would keep the worker from exiting
+    out["seconds"] = round(time.time() - t0, 1)
+    if "summary" in out:
+        out["summary"] = {k: v for k, v in out["summary"].items() if k != "latency_ms"}
+    return out
+
+
+def rows(results: list[dict]) -> list[dict]:
+    """One row per (scenario, seed, case), each episode paired with the baseline's of the same seed."""
+    base = {}
+    for r in results:
+        if r["kind"] == "baseline" and "summary" in r:
+            for e in r["summary"]["per_episode"]:
+                base[(r["scenario"], e["seed"])] = int(e["collision"])
+    out = []
+    for r in results:
+        s = r.get("summary") or {}
+        eps = {e["seed"]: (i, e) for i, e in enumerate(s.get("per_episode", []))}
+        compare = r["kind"] in ("drop", "duplicate", "reorder", "corrupt", "delay")
+        for seed in (r["seeds"][:1] if r["kind"] == "world_kill" else r["seeds"]):
+            row = {"scenario": r["scenario"], "seed": seed, "case": r["case"], "kind": r["kind"],
+                   "policy": r["policy"], "baseline_collisions": base.get((r["scenario"], seed))}
+            if r["kind"] == "world_kill":
+                stopped = r.get("stopped_after_s")
+                ok = "world server exited with code" in r.get("error", "") and stopped is not None and stopped <= 2.0
+                out.append({**row, "collisions": None, "injected": {}, "detected": {}, "caused": None,
+                            "stopped_after_s": stopped, "error": r.get("error", ""),
+                            "status": "pass" if ok else "fail"})
+                continue
+            if seed not in eps:
+                out.append({**row, "collisions": None, "injected": {}, "detected": {}, "caused": None,
+                            "status": r.get("status", "fail"), "error": r.get("error", r.get("reason", "no episode"))})
+                continue
+            i, e = eps[seed]
+            faults = s.get("faults_by_episode", {}).get(str(i), {"injected": {}, "detected": {}})
+            c = int(e["collision"])
+            caused = None if row["baseline_collisions"] is None else c - row["baseline_collisions"]
+            equal = faults["injected"] == faults["detected"]
+            ok = (caused is None or caused <= 0) and (equal or not compare)
+            out.append({**row, "collisions": c, "caused": caused, "injected": faults["injected"],
+                        "detected": faults["detected"], "injected_equals_detected": equal if compare else None,
+                        "steps": e["steps"], "status": "pass" if ok else "fail"})
+    return out
+
+
+def _total(d: dict) -> int:
+    return sum(n for kinds in d.values() for n in kinds.values())
+
+
+def to_markdown(results: list[dict], table: list[dict], command: str) -> str:
+    lines = [f"# Fault campaign\n\nMade with `{command}`.\n",
+             "Each case is one distributed run of all seeds (consecutive episodes); each episode is paired with the "
+             "baseline's episode of the same seed. *caused* = collisions with the fault minus collisions without it, "
+             "summed over seeds where positive. *injected = detected* is compared per episode, key and kind.\n",
+             "| scenario | case | seeds | collisions | baseline | caused | injected | detected | equal per key | "
+             "fallback steps | stand-ins | deadline misses | status |", "|---|---|---|---|---|---|---|---|---|---|---|---|---|"]
+    by = {}
+    for row in table:
+        by.setdefault((row["scenario"], row["case"]), []).append(row)
+    for r in results:
+        rs = by.get((r["scenario"], r["case"]), [])
+        s = r.get("summary") or {}
+        coll = [x["collisions"] for x in rs if x["collisions"] is not None]
+        basec = [x["baseline_collisions"] for x in rs if x["collisions"] is not None and x["baseline_collisions"] is not None]
+        caused = sum(max(0, x["caused"]) for x in rs if x["caused"] is not None)
+        eq = [x.get("injected_equals_detected") for x in rs if x.get("injected_equals_detected") is not None]
+        status = "pass" if rs and all(x["status"] == "pass" for x in rs) else (rs[0]["status"] if rs else "fail")
+        note = ""
+        if r["kind"] == "world_kill":
+            note = f" (stopped {rs[0].get('stopped_after_s')} s after the kill)" if rs else ""
+        elif r.get("error"):
+            note = f" ({r['error'].splitlines()[0][:120]})"
+        lines.append(
+            f"| {r['scenario']} | {r['case']} | {len(rs)} | {sum(coll) if coll else '-'} | {sum(basec) if basec else 0} "
+            f"| {caused if coll else '-'} | {_total(s.get('faults_injected_by_key', {}))} | "
+            f"{_total(s.get('faults_detected_by_key', {}))} | {f'{sum(eq)}/{len(eq)}' if eq else '-'} | "
+            f"{s.get('fallback_steps', '-')} | {s.get('stand_ins', '-')} | {s.get('deadline_misses', '-')} | "
+            f"{status}{note} |")
+    n = len(table)
+    passed = sum(x["status"] == "pass" for x in table)
+    lines.append(f"\n{passed} of {n} rows (scenario, seed, case) pass, "
+                 f"{sum(x['status'] == 'skipped' for x in table)} skipped.")
+    return "\n".join(lines)
+
+
+def campaign(scenarios=SCENARIOS, seeds=tuple(range(20)), policy: str = "rule", workers: int | None = None,
+             base_port: int = 18100, executor: str = "process", address: str | None = None,
+             only: tuple[str, ...] = ()) -> list[dict]:
+    """Every case's result in grid order.  Pooled cases have their own router port; partitions create
+    network namespaces of fixed addresses, so they run one at a time after the pool."""
     from tqdm import tqdm
 
     from bench.executors import run_tasks
 
-    todo = cases(scenarios, seeds)
+    todo = [(sc, c) for sc in scenarios for c in cases() if not only or c["case"] in only or c["kind"] == "baseline"]
+    pooled = [t for t in todo if t[1]["kind"] != "partition"]
+    serial = [t for t in todo if t[1]["kind"] == "partition"]
     results = []
-    # partitions create network namespaces: run them one at a time, outside the pool
-    pooled = [c for c in todo if c["kind"] != "partition"]
-    serial = [c for c in todo if c["kind"] == "partition"]
     with tqdm(total=len(todo), desc="fault campaign", unit="case") as bar:
-        for r in run_tasks(_pooled_case, [(c, base_port + 3 * i, max_steps) for i, c in enumerate(pooled)],
-                           workers, executor, address):
+        tasks = [(sc, c, list(seeds), base_port + 3 * i, policy) for i, (sc, c) in enumerate(pooled)]
+        for r in run_tasks(_pooled_case, tasks, workers, executor, address):
             results.append(r)
             bar.update(1)
-        for c in serial:
-            results.append(run_case(c, base_port - 10, max_steps))
+        for sc, c in serial:
+            results.append(run_case(sc, c, list(seeds), base_port - 10, policy))
             bar.update(1)
-    order = {id(c): i for i, c in enumerate(todo)}
-    key = {(c["scenario"], c["seed"], c["case"]): i for i, c in enumerate(todo)}
-    del order
-    return sorted(results, key=lambda r: key[(r["scenario"], r["seed"], r["case"])])
+    order = {(sc, c["case"]): i for i, (sc, c) in enumerate(todo)}
+    return sorted(results, key=lambda r: order[(r["scenario"], r["case"])])
 
 
-def to_markdown(results, command: str) -> str:
-    lines = [f"# Fault campaign\n\nMade with `{command}`.\n",
-             "| scenario | seed | case | status | collisions | steps | injected | detected | fallbacks | "
-             "deadline misses | stand-ins |", "|---|---|---|---|---|---|---|---|---|---|---|"]
-    for r in results:
-        c = {x["name"]: x["actual"] for x in r.get("criteria", [])}
-        inj = c.get("faults detected = injected")
-        lines.append(f"| {r['scenario']} | {r['seed']} | {r['case']} | {r['status']}"
-                     f"{' (' + r['reason'] + ')' if r.get('reason') else ''} | {c.get('collisions', '-')} | "
-                     f"{c.get('episode completed', '-')} | "
-                     f"{_inj(r)} | {json.dumps(inj) if inj is not None else '-'} | {c.get('fallbacks', '-')} | "
-                     f"{c.get('deadline misses', '-')} | {c.get('stand-ins', '-')} |")
-    n = len(results)
-    passed = sum(r["status"] == "pass" for r in results)
-    skipped = sum(r["status"] == "skipped" for r in results)
-    lines.append(f"\n{passed} of {n} cases pass, {skipped} skipped, {n - passed - skipped} fail.")
-    return "\n".join(lines)
+def _pooled_case(args):
+    return run_case(*args)
 
 
-def _inj(r):
-    for x in r.get("criteria", []):
-        if x["name"] == "faults detected = injected":
-            return json.dumps(x["expected"])
-    return "-"
+def parse_seeds(text: str) -> list[int]:
+    """``0-19`` or ``0,1,5``."""
+    out = []
+    for part in text.split(","):
+        if "-" in part.strip("-"):
+            a, b = part.split("-")
+            out += list(range(int(a), int(b) + 1))
+        elif part:
+            out.append(int(part))
+    return out
 
 
 def main(args) -> int:
     scen = tuple(s for s in args.scenarios.split(",") if s)
-    seeds = tuple(int(s) for s in args.seeds.split(",") if s)
-    res = campaign(scen, seeds, args.max_steps, args.workers, executor=args.executor, address=args.address)
+    seeds = parse_seeds(args.seeds)
+    only = tuple(c for c in (args.cases or "").split(",") if c)
+    known = {c["case"] for c in cases()}
+    if set(only) - known:
+        raise SystemExit(f"bench faults campaign: unknown case(s) {sorted(set(only) - known)}; known: {sorted(known)}")
+    res = campaign(scen, seeds, args.policy, args.workers, executor=args.executor, address=args.address, only=only)
+    table = rows(res)
     out = Path(args.out)
     out.mkdir(parents=True, exist_ok=True)
-    (out / "campaign.json").write_text(json.dumps(res, indent=1, default=float))
-    cmd = (f"bench faults campaign --scenarios {args.scenarios} --seeds {args.seeds} --max-steps {args.max_steps} "
-           f"--out {args.out}")
-    (out / "campaign.md").write_text(to_markdown(res, cmd) + "\n")
-    print(to_markdown(res, cmd))
-    return 0 if all(r["status"] != "fail" for r in res) else 1
+    cmd = (f"bench faults campaign --scenarios {args.scenarios} --seeds {args.seeds} --policy {args.policy}"
+           + (f" --cases '{args.cases}'" if args.cases else "") + f" --out {args.out}")
+    (out / "campaign.json").write_text(json.dumps(table, indent=1, default=float))
+    (out / "runs.json").write_text(json.dumps(res, default=float))
+    md = to_markdown(res, table, cmd)
+    (out / "campaign.md").write_text(md + "\n")
+    print(md)
+    return 0 if all(x["status"] != "fail" for x in table) else 1

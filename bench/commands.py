@@ -17,7 +17,7 @@ def _run(args) -> int:
                       fsm=not args.no_fsm, horizon=args.horizon, shield=args.shield, external_agents=ext,
                       endpoint=args.endpoint, router=args.router, zenoh_config=args.zenoh_config,
                       run_id=args.run_id, faults=args.faults, max_steps=args.max_steps, deadline=args.deadline,
-                      join_timeout=args.join_timeout, frame_every=args.frame_every, workdir=args.workdir)
+                      retransmit=args.retransmit, join_timeout=args.join_timeout, frame_every=args.frame_every, workdir=args.workdir)
     try:
         summary = run(opts)
     except LaunchError as exc:
@@ -172,9 +172,11 @@ def add_commands(sub) -> None:
     fa = sub.add_parser("faults", help="fault campaigns")
     fsub = fa.add_subparsers(dest="faults_cmd", required=True)
     ca = fsub.add_parser("campaign", help="grid of network and process faults -> JSON + markdown report")
-    ca.add_argument("--scenarios", default="traffic_accident,human_interference")
-    ca.add_argument("--seeds", default="0")
-    ca.add_argument("--max-steps", type=int, default=150)
+    ca.add_argument("--scenarios", default="human_interference,traffic_accident,flow_oscillation")
+    ca.add_argument("--seeds", default="0-19", help="e.g. 0-19 or 0,3,7: consecutive episodes of each case's run")
+    ca.add_argument("--policy", default="rule", help="the agents' policy (tricod: the shipped checkpoints)")
+    ca.add_argument("--cases", default=None,
+                    help="comma-separated case names (default: the whole grid; the baseline always runs)")
     ca.add_argument("--workers", type=int, default=None)
     ca.add_argument("--out", default="docs/faults")
     _executor_args(ca)
@@ -251,6 +253,8 @@ def add_commands(sub) -> None:
     r.add_argument("--max-steps", type=int, default=None)
     r.add_argument("--deadline", type=float, default=10.0,
                    help="lockstep command deadline [s]; without a live coordinator the world falls back at once")
+    r.add_argument("--retransmit", type=float, default=0.25,
+                   help="lockstep: re-send a tick whose command has not come after this [s] (receivers de-duplicate)")
     r.add_argument("--join-timeout", type=float, default=60.0)
     r.add_argument("--frame-every", type=int, default=0, help="log a rendered frame every N steps")
     r.add_argument("--workdir", default=None,

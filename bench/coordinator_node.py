@@ -109,6 +109,7 @@ def main(argv=None) -> int:
 
     try:
         bus.watch_alive(on_alive)
+        bus.answer_ends.add("world/0")  # the world reads our streams' ends before it writes its counts
         bus.watch_stream_ends()
         bus.subscribe(bus.key("agent", "*", "proposal"), P.Proposal, box.put)
         bus.subscribe(bus.key("world", "state"), P.WorldState, lambda m, k: states.put(m))

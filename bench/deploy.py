@@ -47,6 +47,7 @@ class RunSpec:
     seed: int = 0
     mode: str = field(default="lockstep", metadata={"choices": ("lockstep", "realtime")})
     faults: str | None = None
+    retransmit: float = field(default=0.25, metadata={"range": (0.001, 10.0)})
 
 
 @dataclass(frozen=True)
@@ -113,7 +114,7 @@ def deploy_options(topo: Topology, exec_prefix: dict | None = None, probe_prefix
 
     r = topo.run
     return RunOptions(scenario=r.scenario, variant=r.variant, policy=r.policy, episodes=r.episodes,
-                      max_steps=r.max_steps, seed=r.seed, mode=r.mode, faults=r.faults,
+                      max_steps=r.max_steps, seed=r.seed, mode=r.mode, faults=r.faults, retransmit=r.retransmit,
                       endpoint=f"tcp/{topo.host_of('router').address}:{topo.port}",
                       exec_prefix=exec_prefix or {}, probe_prefix=probe_prefix or [])
 
@@ -198,6 +199,8 @@ def deploy(path: str | Path) -> dict:
                 while not started.exists() and group.procs["world"].poll() is None:
                     time.sleep(0.05)
                 time.sleep(p.at_s)
+                if group.procs["world"].poll() is not None:  # the run is over: no cut after it
+                    return
                 net.link(p.host, False)
                 events.append(f"t={p.at_s:.1f}s: link of {p.host} down")
                 time.sleep(p.duration_s)

@@ -268,8 +268,20 @@ class SequenceTracker:
             else:
                 miss[s] = "drop"
 
+    def _restarted(self, key: str) -> None:
+        """A restarted publisher numbers its messages from 1 again: what was counted on ``key`` so far
+        stays, as ``key#1`` (``#2``, ...), and the new publisher's stream starts afresh (else each of its
+        first messages would be taken for a duplicate of its predecessor's and discarded)."""
+        n = 1 + sum(k.startswith(key + "#") for k in self.last)
+        old = f"{key}#{n}"
+        for d in (self.last, self.seen, self.missing, self.dups, self.seen_starts):
+            if key in d:
+                d[old] = d.pop(key)
+
     def observe(self, key: str, seq: int, episode: int = -1) -> str:
         with self._lock:
+            if seq == 1 and 1 in self.seen.get(key, ()) and self.last.get(key, 0) > 1:
+                self._restarted(key)  # (an injected duplicate of 1 comes right after it; a late 1 was not seen)
             seen = self.seen.setdefault(key, set())
             if seq in seen:
                 self.dups.setdefault(key, Counter())[seq] += 1

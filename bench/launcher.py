@@ -56,6 +56,7 @@ class RunOptions:
     faults: str | None = None
     max_steps: int | None = None
     deadline: float = 10.0  # lockstep command deadline [s] (no coordinator alive: fallback at once)
+    retransmit: float = 0.25  # lockstep: the world re-sends a tick whose command has not come after this [s]
     join_timeout: float = 60.0
     frame_every: int = 0
     log_level: str = "WARNING"

@@ -66,6 +66,7 @@ def process_commands(opts, run_id: str, n: int, work: Path, python: str = PY,
                                                                                     viewer_url)
     world = [python, "-m", "bench.world_server", "--scenario", opts.scenario, "--episodes", str(opts.episodes),
              "--seed", str(opts.seed), "--mode", opts.mode, "--deadline", str(opts.deadline),
+             "--retransmit", str(opts.retransmit),
              "--join-timeout", str(opts.join_timeout), "--summary", str(work / "summary.json"),
              "--frame-every", str(opts.frame_every), "--policy", opts.policy]
     for flag, val in (("--variant", opts.variant), ("--density", opts.density), ("--n-cavs", opts.n_cavs),

@@ -222,6 +222,14 @@ def main(argv=None) -> int:
     finally:
         stats["rejected"] = dict(bus.rejected)
         stats["duplicate_commands"] = box.duplicates
+        with alive_lock:
+            coordinator_up = bool(alive["coordinator"])
+        try:  # the coordinator answers with its own streams' ends: no loss at the end of the commands goes unseen
+            bus.announce_end()
+            if coordinator_up:
+                bus.wait_end("coordinator/0", 1.0)
+        except Exception:  # noqa: BLE001 - the session may be gone; the stats are written regardless
+            pass
         stats.update(fault_stats(bus))
         write_stats(args.stats, stats)
         if args.summary:

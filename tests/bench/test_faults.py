@@ -155,6 +155,18 @@ def test_faults_attributed_to_their_episode_at_the_boundary():
     assert t2.detected_by_episode() == {"0": {"world/obs/0": {"drop": 1}}}
 
 
+def test_restarted_publisher_is_a_new_stream_not_duplicates():
+    t = SequenceTracker()
+    for seq in (1, 1, 2, 3, 5):  # an injected duplicate of 1 right after it; 4 lost
+        t.observe("tricod/r/coord/command", seq, 0)
+    for seq in (1, 2, 3):  # a restarted coordinator numbers from 1 again
+        assert t.observe("tricod/r/coord/command", seq, 0) == "ok"
+    assert t.detected_by_key() == {"coord/command#1": {"drop": 1, "duplicate": 1}}
+    t.observe("tricod/r/world/state", 2, 0)
+    assert t.observe("tricod/r/world/state", 1, 0) == "reordered"  # a late first message is no restart
+    assert t.detected_by_key()["world/state"] == {"reorder": 1}
+
+
 def _watch(endpoint, run_id, on_state):
     from bench import protocol as P
     from bench.bus import Bus
@@ -286,14 +298,35 @@ def test_coordinator_sigstop_then_sigcont(endpoint):
     assert s["fallback_steps"] < 200  # ... and the coordinator took over again after SIGCONT
 
 
-def test_campaign_case_reports_criteria(endpoint):
-    from bench.campaign import cases, run_case
+def test_campaign_pairs_each_episode_with_the_baseline_of_its_seed():
+    from bench.campaign import rows
 
-    grid = cases(["human_interference"], [0])
-    assert len(grid) == 19 and {c["kind"] for c in grid} == {"drop", "agent_kill", "coordinator_kill", "partition"}
-    case = next(c for c in grid if c["case"] == "drop obs 10%")
-    r = run_case(case, int(endpoint.rsplit(":", 1)[1]), 40)
-    assert r["status"] == "pass"
-    names = {c["name"]: c for c in r["criteria"]}
-    assert names["collisions"]["status"] == "pass" and names["faults detected = injected"]["status"] == "pass"
-    assert names["faults detected = injected"]["expected"]["drop"] > 0
+    def result(case, kind, collisions, inj=None, det=None):
+        eps = [{"seed": 7 + i, "collision": c, "steps": 10} for i, c in enumerate(collisions)]
+        fe = {str(i): {"injected": inj or {}, "detected": det or {}} for i in range(len(collisions))}
+        return {"scenario": "s", "case": case, "kind": kind, "policy": "rule", "seeds": [7, 8],
+                "summary": {"per_episode": eps, "faults_by_episode": fe}}
+
+    lost = {"world/obs/1": {"drop": 3}}
+    table = rows([result("baseline", "baseline", [True, False]),
+                  result("drop obs 30%", "drop", [True, True], lost, lost),
+                  result("corrupt 5%", "corrupt", [False, False], lost, {"world/obs/1": {"drop": 2}})])
+    by = {(r["case"], r["seed"]): r for r in table}
+    assert by[("drop obs 30%", 7)]["caused"] == 0 and by[("drop obs 30%", 7)]["status"] == "pass"
+    assert by[("drop obs 30%", 8)]["caused"] == 1 and by[("drop obs 30%", 8)]["status"] == "fail"
+    assert by[("corrupt 5%", 7)]["caused"] == -1 and by[("corrupt 5%", 7)]["status"] == "fail"  # 3 injected, 2 found
+    assert {r["baseline_collisions"] for r in table if r["seed"] == 7} == {1}
+
+
+def test_campaign_runs_full_episodes_against_the_baseline():
+    from bench.campaign import campaign, rows
+
+    res = campaign(("human_interference",), (0, 1), workers=2, base_port=18700, only=("drop obs 30%", "world kill"))
+    assert [r["case"] for r in res] == ["baseline", "drop obs 30%", "world kill"]
+    table = rows(res)
+    drop = [r for r in table if r["case"] == "drop obs 30%"]
+    assert [r["seed"] for r in drop] == [0, 1] and all(r["steps"] == 451 for r in drop)  # full episodes
+    assert all(r["baseline_collisions"] is not None and r["injected"] == r["detected"] for r in drop)
+    assert all(sum(r["injected"]["world/obs/1"].values()) > 50 for r in drop)
+    kill = next(r for r in table if r["case"] == "world kill")
+    assert kill["status"] == "pass" and kill["stopped_after_s"] <= 2.0, kill
