@@ -145,9 +145,12 @@ def make_agent_policy(name: str, seed: int = 0, checkpoint: str | None = None) -
     if name in AGENT_POLICIES:
         return AGENT_POLICIES[name]()
     if name == "tricod":
-        from agents.checkpoints import ActorPolicy
+        from agents.checkpoints import ActorPolicy, resolve_checkpoint
+        from agents.numpy_actor import NumpyActor
 
-        return ActorPolicy.load(checkpoint)
+        path = resolve_checkpoint(checkpoint)
+        # the exported numpy actor where it matches the checkpoint (no torch in the process), else torch
+        return NumpyActor.for_checkpoint(path) or ActorPolicy.load(path)
     from world.typed_config import ConfigError
 
     raise ConfigError(f"unknown policy {name!r}; choose one of {sorted(AGENT_POLICIES) + ['tricod']}")

@@ -243,5 +243,10 @@ def train(algo: str, scenario: str, seed: int, steps: int | None, out: Path | No
         model.learn(total_timesteps=remaining * k, callback=cb, reset_num_timesteps=False)
     model.save(out / "checkpoint.zip")
     model.save(out / "final.zip")
+    if algo == "tricod":  # the actor as numpy weights: agent processes run it without torch
+        from agents.numpy_actor import export
+
+        export(out / "final.zip")
+        export(out / "checkpoint.zip")
     model.get_env().close()
     return out

@@ -129,6 +129,15 @@ def _validate(args) -> int:
     return 0
 
 
+def _export_actor(args) -> int:
+    from agents.checkpoints import TRAINED_DIR
+    from agents.numpy_actor import export
+
+    for ck in args.checkpoints or sorted(TRAINED_DIR.glob("tricod_*.zip")):
+        print(f"{ck} -> {export(ck)}")
+    return 0
+
+
 def _campaign(args) -> int:
     from bench import campaign
 
@@ -280,6 +289,11 @@ def add_commands(sub) -> None:
     a.add_argument("--stats", default=None, help="write the agent's counters as JSON here at exit")
     a.add_argument("--log-level", default=None)
     a.set_defaults(func=_agent)
+
+    ex = sub.add_parser("export-actor", help="write a TriCoD checkpoint's actor as numpy weights (<name>.actor.npz), "
+                        "which agent processes run without torch")
+    ex.add_argument("checkpoints", nargs="*", help="checkpoint zips (default: the shipped TriCoD policies)")
+    ex.set_defaults(func=_export_actor)
 
     t = sub.add_parser("train", help="train tricod | dqn | a2c | ppo | rppo")
     t.add_argument("--algo", required=True, choices=["tricod", "dqn", "a2c", "ppo", "rppo"])
