@@ -23,6 +23,12 @@ def _perf(args) -> int:
         res = perf_levelk(steps=args.steps)
         print(json.dumps(res) if args.json else format_levelk(res))
         return 0
+    if args.what == "protocol":
+        from bench.perf_protocol import format_protocol, perf_protocol
+
+        rows = perf_protocol(tuple(int(v) for v in args.vehicles.split(",")))
+        print(json.dumps(rows) if args.json else format_protocol(rows))
+        return 0
     from bench import perf
 
     return perf.main(args)
@@ -32,13 +38,13 @@ def build_parser() -> argparse.ArgumentParser:
     p = argparse.ArgumentParser(prog="bench", description="TriCoD platooning testbench")
     sub = p.add_subparsers(dest="cmd", required=True)
 
-    pp = sub.add_parser("perf", help="benchmarks: world | levelk | loop | twin | train")
-    pp.add_argument("what", choices=["world", "levelk", "loop", "twin", "train"])
+    pp = sub.add_parser("perf", help="benchmarks: world | levelk | loop | twin | train | protocol")
+    pp.add_argument("what", choices=["world", "levelk", "loop", "twin", "train", "protocol"])
     pp.add_argument("--json", action="store_true", help="one JSON object on stdout")
     pp.add_argument("--hdvs", default="20,40,60", help="perf world: HDV counts")
     pp.add_argument("--steps", type=int, default=300, help="perf world / levelk: steps per measurement")
     pp.add_argument("--ticks", type=int, default=1000, help="perf loop: ticks")
-    pp.add_argument("--vehicles", default="20,40,60", help="perf twin: scene sizes (vehicles + obstacles)")
+    pp.add_argument("--vehicles", default="20,40,60", help="perf twin / protocol: scene sizes (vehicles + obstacles)")
     pp.add_argument("--horizons", default="15,30", help="perf twin: look-ahead steps T_n")
     pp.add_argument("--reps", type=int, default=20, help="perf twin: projections timed per row")
     pp.add_argument("--no-scaling", action="store_true", help="perf twin: skip the N = 3..10 scaling rows")

@@ -1,10 +1,13 @@
 """Every wire message of the bench, its key expression, and validating encode/decode.
 
-Messages are frozen dataclasses, encoded as UTF-8 JSON objects ``{"v": SCHEMA_VERSION,
-"type": <class name>, ...fields}`` (no pickle; JSON round-trips floats exactly, which
-the lockstep determinism relies on).  ``decode`` rejects, with a ``DecodeError`` whose
-``reason`` is one of ``REASONS``: bytes that are not a JSON object, another schema
-version, an unknown or unexpected type, a missing/ill-typed field, an out-of-range value.
+One schema: each message is a frozen ``msgspec.Struct`` whose annotations (types, ``Meta`` ranges,
+``Literal`` choices) are the validation; the few rules across fields (a probability vector sums to
+1, a scene's columns are equally long) are the structs' ``__post_init__``.  Messages travel as UTF-8
+JSON objects ``{"type": <class name>, ...fields, "v": SCHEMA_VERSION}`` (a tagged union on ``type``;
+no pickle; JSON round-trips floats exactly, which the lockstep determinism relies on).  ``decode``
+rejects, with a ``DecodeError`` whose ``reason`` is one of ``REASONS`` and whose text names the
+field (``$.scene.speed[0]``) and value: bytes that are not a JSON object, another schema version, an
+unknown or unexpected type, a missing/ill-typed/unknown field, an out-of-range value.
 
 Key expressions (``key``), all under ``tricod/<run_id>``::
 
@@ -22,14 +25,15 @@ Units: times [s] (``t_send`` is Unix time), distances [m], speeds [m/s], acceler
 
 from __future__ import annotations
 
-import dataclasses
-import json
 import math
 import time
-from dataclasses import dataclass, field
-from typing import Any
+from typing import Annotated, Literal, TypedDict, Union
+
+import msgspec
+from msgspec import Meta
 
 from world.actions import COMMAND_KINDS, SHIELD_ACTIONS
+from world.scene_columns import FIELDS_B, FIELDS_F, FIELDS_I
 
 SCHEMA_VERSION = 1
 MAX_CAVS = 10
@@ -49,294 +53,180 @@ def key(run_id: str, *parts: str) -> str:
     return "/".join(("tricod", run_id) + tuple(str(p) for p in parts))
 
 
+# ------------------------------------------------------------------ field types
+Count = Annotated[int, Meta(ge=0, le=10**9)]
+Seq = Annotated[int, Meta(ge=0, le=2**62)]
+NonNeg = Annotated[float, Meta(ge=0.0)]
+Accel = Annotated[float, Meta(ge=-ACCEL_LIMIT, le=ACCEL_LIMIT)]
+Vid = Annotated[int, Meta(ge=0, le=MAX_CAVS - 1)]
+Unit = Annotated[float, Meta(ge=-1.0, le=1.0)]
+
+Scene = TypedDict("Scene", {**{n: list[float] for n in FIELDS_F}, **{n: list[int] for n in FIELDS_I},
+                            **{n: list[bool] for n in FIELDS_B}})  # column -> one entry per entity
+
+
+class CommandEntry(TypedDict):
+    kind: Literal[COMMAND_KINDS]
+    action: Annotated[int, Meta(ge=0, le=SHIELD_ACTIONS - 1)]  # BRAKE with kind brake
+    accel: Accel
+
+
+def _bad(reason: str, detail: str):
+    """A rule across fields failed (raised in ``__post_init__``; msgspec turns it into its error)."""
+    return ValueError(f"{reason}: {detail}")
+
+
+class _Message(msgspec.Struct, frozen=True, kw_only=True, tag_field="type", tag=True, forbid_unknown_fields=True):
+    v: Literal[SCHEMA_VERSION] = SCHEMA_VERSION
+    seq: Seq = 0
+    t_send: NonNeg = 0.0
+
+
 # ------------------------------------------------------------------ messages
-@dataclass(frozen=True)
-class WorldState:
+class WorldState(_Message, frozen=True):
     """The scene at the start of step ``step``: twin-world arrays of every entity."""
 
-    episode: int
-    step: int
-    time: float  # simulation time [s]
-    n_cavs: int
-    lanes: int
-    speed_limit: float  # [m/s]
-    dt: float  # [s]
-    scene: dict  # column -> list (world.twin FIELDS_*)
+    episode: Count
+    step: Count
+    time: NonNeg  # simulation time [s]
+    n_cavs: Annotated[int, Meta(ge=1, le=MAX_CAVS)]
+    lanes: Annotated[int, Meta(ge=1, le=10)]
+    speed_limit: Annotated[float, Meta(ge=0.0, le=100.0)]  # [m/s]
+    dt: Annotated[float, Meta(ge=1e-4, le=10.0)]  # [s]
+    scene: Scene
     done: bool = False
-    seq: int = 0
-    t_send: float = 0.0
+
+    def __post_init__(self):
+        n = len(self.scene["x"])
+        if not 1 <= n <= MAX_ENTITIES:
+            raise _bad("out-of-range", f"scene has {n} entities, not in [1, {MAX_ENTITIES}]")
+        for name in FIELDS_F + FIELDS_I + FIELDS_B:
+            col = self.scene[name]
+            if len(col) != n:
+                raise _bad("invalid-field", f"scene.{name} has {len(col)} entries, expected {n}")
+            if name in FIELDS_F and not math.isfinite(sum(col)):  # a sum of finite values is finite
+                raise _bad("invalid-field", f"scene.{name} holds a value that is not finite")
+        if sorted(c for c in self.scene["cav_index"] if c >= 0) != list(range(self.n_cavs)):
+            raise _bad("out-of-range", f"scene.cav_index does not hold CAVs 0..{self.n_cavs - 1}")
 
 
-@dataclass(frozen=True)
-class LocalObs:
+class LocalObs(_Message, frozen=True):
     """CAV ``vid``'s local observation (K rows x 6 features, world.observation)."""
 
-    episode: int
-    step: int
-    vid: int
-    obs: list  # K x 6
-    seq: int = 0
-    t_send: float = 0.0
+    episode: Count
+    step: Count
+    vid: Vid
+    obs: Annotated[list[Annotated[list[Unit], Meta(min_length=6, max_length=6)]], Meta(min_length=1)]  # K x 6
 
 
-@dataclass(frozen=True)
-class Proposal:
+class Proposal(_Message, frozen=True):
     """An agent's proposal: ranked action probabilities (paper order) or an acceleration."""
 
-    episode: int
-    step: int
-    vid: int
-    kind: str = "probs"  # probs | accel
-    probs: list = field(default_factory=list)  # 5 probabilities
-    accel: float = 0.0  # [m/s^2]
+    episode: Count
+    step: Count
+    vid: Vid
+    kind: Literal["probs", "accel"] = "probs"
+    probs: list[Annotated[float, Meta(ge=0.0, le=1.0)]] = []  # 5 probabilities
+    accel: Accel = 0.0  # [m/s^2]
     policy: str = ""
-    compute_ms: float = 0.0
-    seq: int = 0
-    t_send: float = 0.0
+    compute_ms: NonNeg = 0.0
+
+    def __post_init__(self):
+        if self.kind == "probs":
+            if len(self.probs) != 5:
+                raise _bad("invalid-field", f"probs must be 5 numbers, got {self.probs!r}")
+            if abs(sum(self.probs) - 1.0) > 1e-3:
+                raise _bad("out-of-range", f"probs {self.probs!r} are not a probability vector")
 
 
-@dataclass(frozen=True)
-class Command:
+class Command(_Message, frozen=True):
     """The joint command for step ``step``: one {kind, action, accel} per CAV."""
 
-    episode: int
-    step: int
-    actions: list
-    mode: str = "S2"
-    replaced: list = field(default_factory=list)  # [{cav, old, new, old_margin, new_margin}]
-    stand_ins: list = field(default_factory=list)  # CAVs whose proposal was missing
-    decision_ms: float = 0.0
-    seq: int = 0
-    t_send: float = 0.0
+    episode: Count
+    step: Count
+    actions: Annotated[list[CommandEntry], Meta(min_length=1, max_length=MAX_CAVS)]
+    mode: Literal[MODES] = "S2"
+    replaced: list[dict] = []  # [{cav, old, new, old_margin, new_margin}]
+    stand_ins: list[int] = []  # CAVs whose proposal was missing
+    decision_ms: NonNeg = 0.0
 
 
-@dataclass(frozen=True)
-class Event:
+class Event(_Message, frozen=True):
     """Something worth a line in the log: mode switch, replaced action, fallback, agent lost/joined..."""
 
-    episode: int
-    step: int
-    event: str  # mode_switch | replaced_action | fallback | agent_lost | agent_joined | ...
+    episode: Count
+    step: Count
+    event: Annotated[str, Meta(min_length=1)]  # mode_switch | replaced_action | fallback | agent_lost | ...
     source: str = ""
-    cav: int = -1
-    detail: dict = field(default_factory=dict)
-    seq: int = 0
-    t_send: float = 0.0
+    cav: Annotated[int, Meta(ge=-1, le=MAX_CAVS - 1)] = -1
+    detail: dict = {}
 
 
-@dataclass(frozen=True)
-class EpisodeSummary:
-    episode: int
+class EpisodeSummary(_Message, frozen=True):
+    episode: Count
     metrics: dict
-    counters: dict = field(default_factory=dict)
-    seq: int = 0
-    t_send: float = 0.0
+    counters: dict = {}
 
 
-@dataclass(frozen=True)
-class StreamEnd:
+class StreamEnd(_Message, frozen=True):
     """A publisher's last sequence number per key, sent when it closes (loss at the end of a stream)."""
 
     source: str
-    last_seq: dict  # full key -> last sequence number
-    episode_starts: dict = field(default_factory=dict)  # full key -> [[episode, first sequence number], ...]
-    seq: int = 0
-    t_send: float = 0.0
+    last_seq: dict[str, Annotated[int, Meta(ge=0)]]  # full key -> last sequence number
+    episode_starts: dict[str, list[Annotated[list[int], Meta(min_length=2, max_length=2)]]] = {}
+    # full key -> [[episode, first sequence number], ...]
 
 
 MESSAGE_TYPES = {c.__name__: c for c in (WorldState, LocalObs, Proposal, Command, Event, EpisodeSummary,
                                           StreamEnd)}
-_FIELDS = {c: dataclasses.fields(c) for c in MESSAGE_TYPES.values()}
+_ENCODER = msgspec.json.Encoder()
+_DECODER = msgspec.json.Decoder(Union[tuple(MESSAGE_TYPES.values())])
 
 
 # ------------------------------------------------------------------ encoding
 def stamp(msg, seq: int):
     """A copy of ``msg`` with sequence number and send time set."""
-    return dataclasses.replace(msg, seq=seq, t_send=time.time())
+    return msgspec.structs.replace(msg, seq=seq, t_send=time.time())
 
 
 def encode(msg) -> bytes:
-    # a shallow dict: fields hold plain JSON data, and ``dataclasses.asdict``'s deep copy of a scene's
-    # columns took three times as long as the JSON encoding itself (same bytes)
-    d = {"v": SCHEMA_VERSION, "type": type(msg).__name__}
-    d.update({f.name: getattr(msg, f.name) for f in _FIELDS[type(msg)]})
-    return json.dumps(d, separators=(",", ":"), allow_nan=False).encode()
+    return _ENCODER.encode(msg)
 
 
-def _finite(x: Any) -> bool:
-    return isinstance(x, (int, float)) and not isinstance(x, bool) and math.isfinite(x)
+def fields(msg) -> dict:
+    """A message's fields as a dict (shallow)."""
+    return msgspec.structs.asdict(msg)
 
 
-def _field(d, name):
-    if name not in d:  # nested entries (a command's actions) are not filled with defaults
-        raise DecodeError("invalid-field", f"{name} missing")
-    return d[name]
-
-
-def _check_int(d, name, lo, hi):
-    v = _field(d, name)
-    if isinstance(v, bool) or not isinstance(v, int):
-        raise DecodeError("invalid-field", f"{name} must be an integer, got {v!r}")
-    if not lo <= v <= hi:
-        raise DecodeError("out-of-range", f"{name}={v} not in [{lo}, {hi}]")
-
-
-def _check_num(d, name, lo=-math.inf, hi=math.inf):
-    v = _field(d, name)
-    if not _finite(v):
-        raise DecodeError("invalid-field", f"{name} must be a finite number, got {v!r}")
-    if not lo <= v <= hi:
-        raise DecodeError("out-of-range", f"{name}={v} not in [{lo}, {hi}]")
-
-
-def _check_common(d):
-    _check_int(d, "seq", 0, 2**62)
-    _check_num(d, "t_send", 0.0)
-    if "episode" in d:
-        _check_int(d, "episode", 0, 10**9)
-    if "step" in d:
-        _check_int(d, "step", 0, 10**9)
-
-
-def _validate_world_state(d):
-    _check_num(d, "time", 0.0)
-    _check_int(d, "n_cavs", 1, MAX_CAVS)
-    _check_int(d, "lanes", 1, 10)
-    _check_num(d, "speed_limit", 0.0, 100.0)
-    _check_num(d, "dt", 1e-4, 10.0)
-    if not isinstance(d["done"], bool):
-        raise DecodeError("invalid-field", f"done must be a boolean, got {d['done']!r}")
-    scene = d["scene"]
-    if not isinstance(scene, dict):
-        raise DecodeError("invalid-field", "scene must be an object")
-    from world.twin import FIELDS_B, FIELDS_F, FIELDS_I
-
-    n = None
-    for name in FIELDS_F + FIELDS_I + FIELDS_B:
-        col = scene.get(name)
-        if not isinstance(col, list):
-            raise DecodeError("invalid-field", f"scene.{name} missing or not a list")
-        if n is None:
-            n = len(col)
-            if not 1 <= n <= MAX_ENTITIES:
-                raise DecodeError("out-of-range", f"scene has {n} entities, not in [1, {MAX_ENTITIES}]")
-        elif len(col) != n:
-            raise DecodeError("invalid-field", f"scene.{name} has {len(col)} entries, expected {n}")
-        if name in FIELDS_B:
-            ok = all(isinstance(v, bool) for v in col)
-        elif name in FIELDS_I:
-            ok = all(isinstance(v, int) and not isinstance(v, bool) for v in col)
-        else:
-            ok = all(_finite(v) for v in col)
-        if not ok:
-            raise DecodeError("invalid-field", f"scene.{name} holds a value of the wrong type or not finite")
-    ci = scene["cav_index"]
-    if sorted(c for c in ci if c >= 0) != list(range(d["n_cavs"])):
-        raise DecodeError("out-of-range", f"scene.cav_index does not hold CAVs 0..{d['n_cavs'] - 1}")
-
-
-def _validate_local_obs(d):
-    _check_int(d, "vid", 0, MAX_CAVS - 1)
-    obs = d["obs"]
-    if not isinstance(obs, list) or not obs or not all(isinstance(r, list) and len(r) == 6 for r in obs):
-        raise DecodeError("invalid-field", "obs must be a non-empty list of rows of 6 numbers")
-    for r in obs:
-        for v in r:
-            if not _finite(v):
-                raise DecodeError("invalid-field", f"obs holds {v!r}")
-            if not -1.0 <= v <= 1.0:
-                raise DecodeError("out-of-range", f"obs value {v} not in [-1, 1]")
-
-
-def _validate_proposal(d):
-    _check_int(d, "vid", 0, MAX_CAVS - 1)
-    if d["kind"] not in ("probs", "accel"):
-        raise DecodeError("invalid-field", f"kind must be probs or accel, got {d['kind']!r}")
-    if d["kind"] == "probs":
-        p = d["probs"]
-        if not isinstance(p, list) or len(p) != 5 or not all(_finite(v) for v in p):
-            raise DecodeError("invalid-field", f"probs must be 5 finite numbers, got {p!r}")
-        if any(v < 0 or v > 1 for v in p) or abs(sum(p) - 1.0) > 1e-3:
-            raise DecodeError("out-of-range", f"probs {p!r} are not a probability vector")
-    _check_num(d, "accel", -ACCEL_LIMIT, ACCEL_LIMIT)
-    _check_num(d, "compute_ms", 0.0)
-    if not isinstance(d["policy"], str):
-        raise DecodeError("invalid-field", "policy must be a string")
-
-
-def _validate_command(d):
-    acts = d["actions"]
-    if not isinstance(acts, list) or not 1 <= len(acts) <= MAX_CAVS:
-        raise DecodeError("invalid-field", "actions must be a list of 1..10 entries")
-    for a in acts:
-        if not isinstance(a, dict) or a.get("kind") not in COMMAND_KINDS:
-            raise DecodeError("invalid-field", f"command entry {a!r} has no valid kind")
-        _check_int(a, "action", 0, SHIELD_ACTIONS - 1)  # BRAKE with kind brake
-        _check_num(a, "accel", -ACCEL_LIMIT, ACCEL_LIMIT)
-    if d["mode"] not in MODES:
-        raise DecodeError("invalid-field", f"mode must be one of {MODES}, got {d['mode']!r}")
-    _check_num(d, "decision_ms", 0.0)
-
-
-def _validate_event(d):
-    if not isinstance(d["event"], str) or not d["event"]:
-        raise DecodeError("invalid-field", "event must be a non-empty string")
-    _check_int(d, "cav", -1, MAX_CAVS - 1)
-    if not isinstance(d["detail"], dict):
-        raise DecodeError("invalid-field", "detail must be an object")
-
-
-def _validate_summary(d):
-    if not isinstance(d["metrics"], dict) or not isinstance(d["counters"], dict):
-        raise DecodeError("invalid-field", "metrics and counters must be objects")
-
-
-def _validate_stream_end(d):
-    if not isinstance(d["source"], str) or not isinstance(d["last_seq"], dict):
-        raise DecodeError("invalid-field", "source must be a string and last_seq an object")
-    for k, v in d["last_seq"].items():
-        if isinstance(v, bool) or not isinstance(v, int) or v < 0:
-            raise DecodeError("out-of-range", f"last_seq[{k!r}] = {v!r}")
-    if not isinstance(d["episode_starts"], dict):
-        raise DecodeError("invalid-field", "episode_starts must be an object")
-    for k, v in d["episode_starts"].items():
-        ok = isinstance(v, list) and all(isinstance(p, list) and len(p) == 2 and all(
-            isinstance(x, int) and not isinstance(x, bool) for x in p) for p in v)
-        if not ok:
-            raise DecodeError("invalid-field", f"episode_starts[{k!r}] must be a list of [episode, seq] pairs")
-
-
-VALIDATORS = {"StreamEnd": _validate_stream_end, "WorldState": _validate_world_state, "LocalObs": _validate_local_obs, "Proposal": _validate_proposal,
-              "Command": _validate_command, "Event": _validate_event, "EpisodeSummary": _validate_summary}
+def _reason(text: str) -> str:
+    """The rejection reason of a msgspec validation error message."""
+    for r in REASONS:  # raised by a __post_init__ rule
+        if text.startswith(r + ":"):
+            return r
+    if "`$.v`" in text:
+        return "version"
+    if "`$.type`" in text or "field `type`" in text:
+        return "unknown-type"
+    if text.startswith("Expected `object`, got") and " - at " not in text:
+        return "malformed"  # the payload is JSON but not an object
+    if "length" not in text and any(op in text for op in (">=", "<=", "` > ", "` < ", "out of range")):
+        return "out-of-range"
+    return "invalid-field"
 
 
 def decode(payload: bytes, expect: type | tuple | None = None):
     """Validate and decode one message; raises ``DecodeError`` naming the reason and field."""
     try:
-        d = json.loads(payload)
-    except (UnicodeDecodeError, ValueError) as exc:
-        raise DecodeError("malformed", f"not JSON ({exc.__class__.__name__})") from None
-    if not isinstance(d, dict):
-        raise DecodeError("malformed", "not a JSON object")
-    if d.get("v") != SCHEMA_VERSION:
-        raise DecodeError("version", f"schema version {d.get('v')!r}, expected {SCHEMA_VERSION}")
-    cls = MESSAGE_TYPES.get(d.get("type"))
-    if cls is None:
-        raise DecodeError("unknown-type", f"type {d.get('type')!r}")
+        msg = _DECODER.decode(payload)
+    except msgspec.ValidationError as exc:
+        text = str(exc)
+        reason = _reason(text)
+        raise DecodeError(reason, text.split(": ", 1)[1] if text.startswith(reason + ":") else text) from None
+    except msgspec.DecodeError as exc:
+        raise DecodeError("malformed", f"not JSON ({exc})") from None
     if expect is not None:
         allowed = expect if isinstance(expect, tuple) else (expect,)
-        if cls not in allowed:
-            raise DecodeError("unexpected-type", f"{cls.__name__} where {[c.__name__ for c in allowed]} expected")
-    fields = {f.name: f for f in dataclasses.fields(cls)}
-    body = {k: v for k, v in d.items() if k not in ("v", "type")}
-    unknown = [k for k in body if k not in fields]
-    if unknown:
-        raise DecodeError("invalid-field", f"unknown field {unknown[0]!r} in {cls.__name__}")
-    for name, f in fields.items():
-        if name not in body:
-            if f.default is dataclasses.MISSING and f.default_factory is dataclasses.MISSING:
-                raise DecodeError("invalid-field", f"{cls.__name__}.{name} missing")
-            body[name] = f.default if f.default is not dataclasses.MISSING else f.default_factory()
-    _check_common(body)
-    VALIDATORS[cls.__name__](body)
-    return cls(**body)
+        if type(msg) not in allowed:
+            raise DecodeError("unexpected-type",
+                              f"{type(msg).__name__} where {[c.__name__ for c in allowed]} expected")
+    return msg

@@ -15,13 +15,10 @@ from dataclasses import dataclass, field
 import numpy as np
 
 from world.actions import ACCELERATE, BRAKE, DECELERATE, LEFT, RIGHT
+from world.scene_columns import FIELDS_B, FIELDS_F, FIELDS_I  # noqa: F401 - re-exported: the scene's columns
 from world.shield import DEFAULT_SHIELD, ShieldConfig
 from world.twin_kernel import FREE, KIND_BROKEN, KIND_CAV, KIND_GHOST, KIND_HDV, KIND_STATIC, simulate
 
-FIELDS_F = ("x", "y", "heading", "speed", "length", "width", "a", "b", "t_wanted", "s0", "delta", "politeness",
-            "lc_gain", "lc_max_brake", "acc_max", "target_speed", "timer", "brake_decel", "accel0")
-FIELDS_I = ("vid", "kind", "lane", "target_lane", "cav_index")
-FIELDS_B = ("crashed", "lc_enabled")
 WINDOW_BEHIND = 25.0  # [m] simulated beyond the platoon's tail ...
 WINDOW_AHEAD = 35.0  # [m] ... and ahead of its leader,
 WINDOW_SPEED = 20.0  # [m/s] plus this relative speed times the horizon

@@ -34,8 +34,8 @@ def test_roundtrip_exact(scene):
     for m in messages(env, sc):
         m2 = P.decode(P.encode(P.stamp(m, 7)))
         assert type(m2) is type(m) and m2.seq == 7 and m2.t_send > 0
-        assert {k: v for k, v in m2.__dict__.items() if k not in ("seq", "t_send")} == \
-               {k: v for k, v in m.__dict__.items() if k not in ("seq", "t_send")}
+        assert {k: v for k, v in P.fields(m2).items() if k not in ("seq", "t_send")} == \
+               {k: v for k, v in P.fields(m).items() if k not in ("seq", "t_send")}
     st = P.decode(P.encode(messages(env, sc)[0]))
     back = TwinScene.from_arrays(st.scene, 3, 33.3, 1 / 15)
     for k, v in sc.arrays.items():
@@ -65,7 +65,7 @@ def test_bad_messages_rejected_with_reason(scene, idx):
         (_mutate(good, type="Nonsense"), "unknown-type"),
         (_mutate(good, seq=-1), "out-of-range"),
         (_mutate(good, episode="zero"), "invalid-field"),
-        (_mutate(good, step=KeyError), "invalid-field") if "step" in m.__dict__ else
+        (_mutate(good, step=KeyError), "invalid-field") if "step" in P.fields(m) else
         (_mutate(good, metrics=KeyError), "invalid-field"),
         (_mutate(good, bogus=1), "invalid-field"),
     ]
@@ -112,3 +112,23 @@ def test_out_of_range_fields(scene):
 def test_keys_under_run_prefix():
     assert P.key("r1", "world", "obs", 2) == "tricod/r1/world/obs/2"
     assert P.key("r1", "agent", 0, "proposal").startswith("tricod/r1/")
+
+
+def test_perf_protocol_rows_measure_both_codecs_on_the_same_bytes():
+    from bench.perf_protocol import perf_protocol
+
+    (row,) = perf_protocol((20,), reps=2)
+    assert set(row) >= {"vehicles", "encode_ms", "decode_ms", "baseline_encode_ms", "baseline_decode_ms"}
+    # the same JSON up to field order and float spelling (1e-05 / 1e-5); both decode to the same scene
+    assert row["vehicles"] >= 20 and abs(row["bytes"] - row["baseline_bytes"]) < 0.01 * row["baseline_bytes"]
+    assert all(row[k] > 0 for k in ("encode_ms", "decode_ms", "baseline_encode_ms", "baseline_decode_ms"))
+
+
+def test_errors_name_the_field_and_value():
+    pr = P.encode(P.Proposal(episode=0, step=3, vid=2, probs=[0.1, 0.1, 0.2, 0.2, 0.4]))
+    with pytest.raises(P.DecodeError, match=r"\$\.vid") as exc:
+        P.decode(_mutate(pr, vid=42))
+    assert "<= 9" in str(exc.value)
+    cmd = P.encode(P.Command(episode=0, step=1, actions=[{"kind": "meta", "action": 4, "accel": 0.0}]))
+    with pytest.raises(P.DecodeError, match=r"accel.*\$\.actions\[0\]"):
+        P.decode(_mutate(cmd, actions=[{"kind": "meta", "action": 4}]))
