@@ -23,9 +23,13 @@ u = min(-K_traffic x, k_v (v_ref - v)).
 
 from __future__ import annotations
 
+import functools
+import hashlib
+import os
 from dataclasses import dataclass, field
+from importlib import metadata
+from pathlib import Path
 
-import control
 import numpy as np
 
 from world.observation import V_RANGE, X_RANGE
@@ -47,9 +51,40 @@ class LQRConfig:
     lane_tolerance: float = 2.0  # |dy| below this counts as the same lane [m]
 
 
+def cache_dir() -> Path:
+    """Where designed gains are kept across processes (``TRICOD_CACHE``, default ``~/.cache/tricod``)."""
+    return Path(os.environ.get("TRICOD_CACHE") or Path.home() / ".cache" / "tricod")
+
+
+@functools.lru_cache(maxsize=None)
 def design(cfg: LQRConfig = LQRConfig(), h: float | None = None) -> np.ndarray:
-    """The LQR gain K (1 x 3) for time headway ``h`` (default ``cfg.h``)."""
+    """The LQR gain K (1 x 3) for time headway ``h`` (default ``cfg.h``).
+
+    Designed with python-control once per (config, headway, python-control version) and kept on disk
+    (``cache_dir()``): importing python-control (scipy.signal, matplotlib) cost an agent process
+    about 1.5 s at every start.  The cached gain is the designed one, bit for bit (``.npy``)."""
     h = cfg.h if h is None else h
+    tag = hashlib.sha256(repr((cfg, h, metadata.version("control"))).encode()).hexdigest()[:24]
+    f = cache_dir() / f"lqr-{tag}.npy"
+    try:
+        return np.load(f)
+    except (OSError, ValueError):
+        pass
+    k = _design(cfg, h)
+    try:
+        f.parent.mkdir(parents=True, exist_ok=True)
+        tmp = f.with_suffix(f".{os.getpid()}.tmp")
+        with open(tmp, "wb") as fh:
+            np.save(fh, k)
+        os.replace(tmp, f)
+    except OSError:  # a read-only home: design again next time
+        pass
+    return k
+
+
+def _design(cfg: LQRConfig, h: float) -> np.ndarray:
+    import control  # heavy (scipy.signal, matplotlib): only where a gain is designed
+
     a = np.array([[0.0, 1.0, -h], [0.0, 0.0, -1.0], [0.0, 0.0, -1.0 / cfg.tau]])
     b = np.array([[0.0], [0.0], [1.0 / cfg.tau]])
     sysd = control.c2d(control.ss(a, b, np.eye(3), np.zeros((3, 1))), cfg.dt, method="zoh")

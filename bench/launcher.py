@@ -258,6 +258,7 @@ def run(opts: RunOptions, on_started=None) -> dict:
     ``RunInterrupted`` carries the partial summary.  The work directory (logs, stats, Rerun parts)
     is ``opts.workdir`` (kept), else a temporary one removed at the end; a failed run's logs are
     kept in ``runs/<run_id>/`` and the error names it."""
+    t_launch = time.time()
     validate(opts)
     n = n_cavs_of(opts)
     run_id = opts.run_id or uuid.uuid4().hex[:8]
@@ -288,6 +289,8 @@ def run(opts: RunOptions, on_started=None) -> dict:
     try:
         summary = summarize(work, n)
         summary["run_id"] = run_id
+        first = summary.pop("first_state_time", None)
+        summary["startup_s"] = round(first - t_launch, 2) if first else None  # launch -> first world state
         summary["logs"] = str(work) if opts.workdir else None
         if interrupted is not None:
             done = len(summary["per_episode"])

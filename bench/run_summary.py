@@ -61,6 +61,7 @@ def summarize(work: Path, n: int) -> dict:
         "rejected_messages": int(sum(rejected.values())),
         "rejected_by_reason": rejected,
         "steps": int(world.get("steps", 0)),
+        "first_state_time": world.get("first_state_time"),
         "replaced_actions": int(coord.get("replaced", 0)),
         "stand_ins": int(coord.get("stand_ins", 0)),
         "mode_switches": int(coord.get("mode_switches", 0)),
@@ -90,7 +91,7 @@ def format_summary(s: dict) -> str:
     keys = ["episodes", "collision_rate", "pass_rate", "avg_speed", "avg_headway", "leader_gap", "cohesion", "s1_share",
             "min_ttc", "max_drac", "reward",
             "steps", "fallbacks", "rejected_messages", "replaced_actions", "stand_ins", "mode_switches",
-            "agents_lost", "agents_joined", "latency_p50_ms", "latency_p99_ms"]
+            "agents_lost", "agents_joined", "latency_p50_ms", "latency_p99_ms", "startup_s"]
     lines = [f"{'metric':<20}{'value':>14}"]
     for k in keys:
         v = s.get(k)

@@ -147,6 +147,7 @@ def main(argv=None) -> int:
                                      speed_limit=env.cfg.speed_limit, dt=env.cfg.dt, scene=scene.to_arrays())
                 t_pub = time.perf_counter()
                 bus.publish(bus.key("world", "state"), state)
+                stats.setdefault("first_state_time", time.time())  # Unix time: the launcher's startup_s
                 for vid in range(n):
                     o = P.LocalObs(episode=ep, step=step, vid=vid, obs=obs[vid].astype(float).tolist())
                     bus.publish(bus.key("world", "obs", vid), o)

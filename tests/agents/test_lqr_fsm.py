@@ -201,3 +201,23 @@ def test_reformation_proposes_the_way_back_and_only_when_the_lane_ahead_is_clear
     blocked["lane"][rows[2]] = blocked["target_lane"][rows[2]] = 0
     fsm.update(blocked)
     assert rejoin_probs(blocked, fsm) is None
+
+
+def test_gain_cached_on_disk_bit_for_bit_and_agents_skip_python_control(tmp_path):
+    import subprocess
+    import sys
+
+    from agents.lqr import _design
+
+    cfg = LQRConfig(h=0.3)
+    env = dict(__import__("os").environ, TRICOD_CACHE=str(tmp_path))
+    code = ("import sys; from agents.lqr import design, LQRConfig; k = design(LQRConfig(h=0.3)); "
+            "print(repr(k.tolist()), 'control' in sys.modules)")
+    first = subprocess.run([sys.executable, "-c", code], env=env, capture_output=True, text=True, timeout=120)
+    again = subprocess.run([sys.executable, "-c", code], env=env, capture_output=True, text=True, timeout=120)
+    assert first.returncode == 0 and again.returncode == 0, first.stderr + again.stderr
+    k1, used1 = first.stdout.rsplit(" ", 1)
+    k2, used2 = again.stdout.rsplit(" ", 1)
+    assert (used1.strip(), used2.strip()) == ("True", "False")  # designed once, then read from the cache
+    assert k1 == k2 == repr(_design(cfg, 0.3).tolist())  # the same gain to the last bit
+    assert len(list(tmp_path.glob("lqr-*.npy"))) == 1
