@@ -44,6 +44,9 @@ def build_parser() -> argparse.ArgumentParser:
     pp.add_argument("--hdvs", default="20,40,60", help="perf world: HDV counts")
     pp.add_argument("--steps", type=int, default=300, help="perf world / levelk: steps per measurement")
     pp.add_argument("--ticks", type=int, default=1000, help="perf loop: ticks")
+    pp.add_argument("--projection", choices=["identity", "priority", "exhaustive"], default="identity",
+                    help="perf loop: the coordinator's projection")
+    pp.add_argument("--n-cavs", type=int, default=3, help="perf loop: platoon size")
     pp.add_argument("--vehicles", default="20,40,60", help="perf twin / protocol: scene sizes (vehicles + obstacles)")
     pp.add_argument("--horizons", default="15,30", help="perf twin: look-ahead steps T_n")
     pp.add_argument("--reps", type=int, default=20, help="perf twin: projections timed per row")

@@ -84,7 +84,8 @@ def main(argv=None) -> int:
     states: queue.Queue = queue.Queue()
     box = ProposalBox()
     counters = {"ticks": 0, "stale_states_skipped": 0, "stand_ins": 0, "replaced": 0, "mode_switches": 0, "agents_lost": 0,
-                "agents_joined": 0, "decision_ms": []}
+                "agents_joined": 0, "decision_ms": [],
+                "stage_ms": {k: [] for k in ("state_transit", "agents", "proposal_transit", "decide", "coordinator")}}
     episode_seen = None
     decided: dict = {}
 
@@ -112,17 +113,17 @@ def main(argv=None) -> int:
         bus.answer_ends.add("world/0")  # the world reads our streams' ends before it writes its counts
         bus.watch_stream_ends()
         bus.subscribe(bus.key("agent", "*", "proposal"), P.Proposal, box.put)
-        bus.subscribe(bus.key("world", "state"), P.WorldState, lambda m, k: states.put(m))
+        bus.subscribe(bus.key("world", "state"), P.WorldState, lambda m, k: states.put((m, time.time())))
         bus.prepare(bus.key("coord", "command"), bus.key("events"))
         bus.declare_alive()
         while not stop:
             try:
-                st: P.WorldState = states.get(timeout=0.2)
+                st, t_state = states.get(timeout=0.2)
             except queue.Empty:
                 continue
             while True:  # only the newest state matters (after a stall, skip the backlog)
                 try:
-                    st = states.get_nowait()
+                    st, t_state = states.get_nowait()
                     counters["stale_states_skipped"] += 1
                 except queue.Empty:
                     break
@@ -135,6 +136,7 @@ def main(argv=None) -> int:
                 decider.reset()
             scene = TwinScene.from_arrays(st.scene, st.lanes, st.speed_limit, st.dt)
             props = box.gather((st.episode, st.step), expected, time.perf_counter() + args.deadline)
+            t_gathered = time.time()
             proposals = {v: AgentProposal(p.kind, tuple(p.probs) if p.kind == "probs" else (), p.accel)
                          for v, p in props.items() if v < args.n_cavs}
             d = decider.decide(scene, proposals, st.episode, st.step)
@@ -143,6 +145,7 @@ def main(argv=None) -> int:
                             actions=[{"kind": c.kind, "action": int(c.action), "accel": float(c.accel)}
                                      for c in d.commands])
             bus.publish(bus.key("coord", "command"), cmd)
+            _stages(counters["stage_ms"], st, t_state, props, t_gathered, d.decision_ms)
             decided.clear()
             decided[(st.episode, st.step)] = cmd
             counters["ticks"] += 1
@@ -165,6 +168,20 @@ def main(argv=None) -> int:
         bus.close()
         if rr is not None:
             rr.close()
+
+
+def _stages(out: dict, st, t_state: float, props: dict, t_gathered: float, decision_ms: float) -> None:
+    """Where one tick's time went [ms], from the messages' send times (one host clock): the state's
+    transit, the agents (state sent -> last proposal sent), the proposals' transit, the decision,
+    the coordinator's whole share (proposals in -> command out)."""
+    now = time.time()
+    out["state_transit"].append((t_state - st.t_send) * 1e3)
+    if props:
+        last = max(p.t_send for p in props.values())
+        out["agents"].append((last - st.t_send) * 1e3)
+        out["proposal_transit"].append((t_gathered - last) * 1e3)
+    out["decide"].append(decision_ms)
+    out["coordinator"].append((now - t_gathered) * 1e3)
 
 
 def _event(bus, step, typ, cav, detail, episode=0):

@@ -74,17 +74,21 @@ def raw_rtt(endpoint: str, n: int = 1000) -> np.ndarray:
                 p.wait(5)
 
 
-def perf_loop(ticks: int = 1000, endpoint: str = "tcp/127.0.0.1:17999") -> dict:
+def perf_loop(ticks: int = 1000, endpoint: str = "tcp/127.0.0.1:17999", projection: str = "identity",
+              n_cavs: int = 3) -> dict:
+    """State published -> command received over ``ticks`` lockstep ticks (rule policy, the DRL path every
+    tick: no FSM), where the time goes per stage, and the raw Zenoh round trip measured in the same run."""
     from bench.launcher import RunOptions, run
 
     episodes = 3
     opts = RunOptions(scenario="human_interference", variant="aggressive_crowd", policy="rule",
-                      projection="identity", fsm=False, episodes=episodes, max_steps=math.ceil(ticks / episodes),
-                      endpoint=endpoint)
+                      projection=projection, fsm=False, episodes=episodes, max_steps=math.ceil(ticks / episodes),
+                      endpoint=endpoint, n_cavs=n_cavs)
     s = run(opts)
     lat = np.array(s["latency_ms"], dtype=float)
     rtt = raw_rtt(endpoint.rsplit(":", 1)[0] + ":" + str(int(endpoint.rsplit(":", 1)[1]) + 1))
-    return {"ticks": int(lat.size), "p50_ms": round(float(np.percentile(lat, 50)), 3),
+    return {"ticks": int(lat.size), "projection": projection, "n_cavs": n_cavs, "stages": s["stage_ms"],
+            "p50_ms": round(float(np.percentile(lat, 50)), 3),
             "p99_ms": round(float(np.percentile(lat, 99)), 3), "max_ms": round(float(lat.max()), 3),
             "raw_rtt_p50_ms": round(float(np.percentile(rtt, 50)), 3),
             "raw_rtt_p99_ms": round(float(np.percentile(rtt, 99)), 3),
@@ -92,12 +96,15 @@ def perf_loop(ticks: int = 1000, endpoint: str = "tcp/127.0.0.1:17999") -> dict:
 
 
 def format_loop(r: dict) -> str:
-    return (f"decision loop, lockstep, 3 CAVs, identity projection, {r['ticks']} ticks\n"
+    stages = "".join(f"\n    {k:<17} p50 {v['p50']:7.3f} ms  p99 {v['p99']:7.3f} ms" for k, v in r["stages"].items())
+    return (f"decision loop, lockstep, {r['n_cavs']} CAVs, {r['projection']} projection, {r['ticks']} ticks\n"
             f"  state published -> command received: p50 {r['p50_ms']:.2f} ms  p99 {r['p99_ms']:.2f} ms  "
             f"max {r['max_ms']:.2f} ms\n"
             f"  raw Zenoh round trip (200 B, same router):  p50 {r['raw_rtt_p50_ms']:.3f} ms  "
             f"p99 {r['raw_rtt_p99_ms']:.3f} ms\n"
-            f"  overhead above the raw round trip (p50): {r['overhead_p50_ms']:.2f} ms")
+            f"  overhead above the raw round trip (p50): {r['overhead_p50_ms']:.2f} ms\n"
+            f"  stages (agents = state sent -> last proposal sent; coordinator = proposals in -> command out):"
+            + stages)
 
 
 # ---------------------------------------------------------------- perf twin
@@ -216,7 +223,7 @@ def _ints(text: str, option: str) -> list[int]:
 
 def main(args) -> int:
     if args.what == "loop":
-        r = perf_loop(args.ticks)
+        r = perf_loop(args.ticks, projection=args.projection, n_cavs=args.n_cavs)
         print(json.dumps(r) if args.json else format_loop(r))
     elif args.what == "twin":
         rows = perf_twin(_ints(args.vehicles, "--vehicles"), _ints(args.horizons, "--horizons"), reps=args.reps)

@@ -43,6 +43,14 @@ def _by_episode(parts) -> dict:
             for e in eps}
 
 
+def _stages(coord: dict, world: dict) -> dict:
+    """p50 / p99 [ms] of each stage of a tick (the coordinator's ``stage_ms`` and the command's transit)."""
+    lists = dict(coord.get("stage_ms") or {})
+    lists["command_transit"] = world.get("command_transit_ms") or []
+    return {k: {"p50": round(float(np.percentile(v, 50)), 3), "p99": round(float(np.percentile(v, 99)), 3)}
+            for k, v in lists.items() if v}
+
+
 def summarize(work: Path, n: int) -> dict:
     world = _read(work / "summary.json") or _read(work / "world0.json")
     coord = _read(work / "coordinator0.json")
@@ -72,6 +80,7 @@ def summarize(work: Path, n: int) -> dict:
         "latency_max_ms": float(lat.max()) if lat.size else None,
         "latency_ms": lat.tolist(),
         "log_ms_per_tick_p50": float(np.percentile(world["log_ms"], 50)) if world.get("log_ms") else None,
+        "stage_ms": _stages(coord, world),
         "faults_injected": injected,
         "faults_detected": detected,
         "faults_detected_by_process": {name: part["faults_detected_by_key"] for name, part in

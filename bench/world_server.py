@@ -99,7 +99,7 @@ def main(argv=None) -> int:
 
     box = CommandBox()
     stats = {"fallbacks": 0, "fallback_steps": 0, "deadline_misses": 0, "latency_ms": [], "episodes": [],
-             "steps": 0, "retransmits": 0, "log_ms": []}
+             "steps": 0, "retransmits": 0, "log_ms": [], "command_transit_ms": []}
     try:
         bus.watch_alive(on_alive)
         bus.watch_stream_ends()
@@ -181,6 +181,7 @@ def main(argv=None) -> int:
                 else:
                     s1_steps += cmd.mode == "S1"
                     stats["latency_ms"].append((box.recv_time.pop((ep, step), time.perf_counter()) - t_pub) * 1e3)
+                    stats["command_transit_ms"].append((time.time() - cmd.t_send) * 1e3)
                     for i in range(n):
                         if i < len(cmd.actions):
                             a = cmd.actions[i]
