@@ -43,6 +43,15 @@ def _by_episode(parts) -> dict:
             for e in eps}
 
 
+def _percentiles(values) -> dict | None:
+    """p50 / p99 / max of a list of times [ms] (realtime ticks' lateness), None without any."""
+    if not values:
+        return None
+    v = np.asarray(values, dtype=float)
+    return {"p50": round(float(np.percentile(v, 50)), 3), "p99": round(float(np.percentile(v, 99)), 3),
+            "max": round(float(v.max()), 3)}
+
+
 def _stages(coord: dict, world: dict) -> dict:
     """p50 / p99 [ms] of each stage of a tick (the coordinator's ``stage_ms`` and the command's transit)."""
     lists = dict(coord.get("stage_ms") or {})
@@ -81,6 +90,7 @@ def summarize(work: Path, n: int) -> dict:
         "latency_ms": lat.tolist(),
         "log_ms_per_tick_p50": float(np.percentile(world["log_ms"], 50)) if world.get("log_ms") else None,
         "stage_ms": _stages(coord, world),
+        "tick_jitter_ms": _percentiles(world.get("tick_late_ms")),
         "faults_injected": injected,
         "faults_detected": detected,
         "faults_detected_by_process": {name: part["faults_detected_by_key"] for name, part in
@@ -106,6 +116,9 @@ def format_summary(s: dict) -> str:
         v = s.get(k)
         txt = "-" if v is None else (f"{v:.3f}" if isinstance(v, float) else str(v))
         lines.append(f"{k:<20}{txt:>14}")
+    if s.get("tick_jitter_ms"):
+        j = s["tick_jitter_ms"]
+        lines.append(f"{'tick_jitter_ms':<20}{'p50 %.2f p99 %.2f max %.2f' % (j['p50'], j['p99'], j['max']):>14}")
     if s.get("interrupted"):
         ep = s.get("interrupted_episode")
         lines.append(f"interrupted by {s['interrupted']}: {s.get('episodes_completed', 0)} episodes completed"

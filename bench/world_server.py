@@ -99,7 +99,8 @@ def main(argv=None) -> int:
 
     box = CommandBox()
     stats = {"fallbacks": 0, "fallback_steps": 0, "deadline_misses": 0, "latency_ms": [], "episodes": [],
-             "steps": 0, "retransmits": 0, "log_ms": [], "command_transit_ms": []}
+             "steps": 0, "retransmits": 0, "log_ms": [], "command_transit_ms": [],
+             "tick_late_ms": []}
     try:
         bus.watch_alive(on_alive)
         bus.watch_stream_ends()
@@ -142,6 +143,8 @@ def main(argv=None) -> int:
                 stats["log_ms"].append((time.perf_counter() - t_log) * 1e3)
             next_tick = time.perf_counter()
             while not stop:
+                if args.mode == "realtime":  # how late this tick starts against the wall-clock schedule
+                    stats["tick_late_ms"].append((time.perf_counter() - next_tick) * 1e3)
                 scene = TwinScene.from_env(env)
                 state = P.WorldState(episode=ep, step=step, time=env.time, n_cavs=n, lanes=env.cfg.lanes,
                                      speed_limit=env.cfg.speed_limit, dt=env.cfg.dt, scene=scene.to_arrays())

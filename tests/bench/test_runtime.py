@@ -143,8 +143,11 @@ def test_realtime_mode_runs_at_the_tick_rate(endpoint):
     s = run(RunOptions(scenario="human_interference", policy="rule", mode="realtime", max_steps=45,
                        endpoint=endpoint))
     assert s["steps"] == 45
-    # the run started processes (seconds) and then ticked 45 times at 15 Hz: at least 3 s
-    assert time.time() - t0 >= 3.0
+    # after the first world state (startup_s) the world ticked 45 times at 15 Hz: at least 44 periods
+    assert 0 < s["startup_s"] and time.time() - t0 - s["startup_s"] >= 44 / 15
+    # each tick starts on its wall-clock schedule, never ahead of it (unpaced ticks would start early)
+    j = s["tick_jitter_ms"]
+    assert j is not None and -0.5 < j["p50"] <= j["p99"] <= j["max"]
     assert s["deadline_misses"] <= 45
 
 
