@@ -291,7 +291,8 @@ def main(args) -> int:
     known = {c["case"] for c in cases()}
     if set(only) - known:
         raise SystemExit(f"bench faults campaign: unknown case(s) {sorted(set(only) - known)}; known: {sorted(known)}")
-    res = campaign(scen, seeds, args.policy, args.workers, executor=args.executor, address=args.address, only=only)
+    res = campaign(scen, seeds, args.policy, args.workers, base_port=args.base_port, executor=args.executor,
+                   address=args.address, only=only)
     table = rows(res)
     out = Path(args.out)
     out.mkdir(parents=True, exist_ok=True)
