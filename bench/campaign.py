@@ -171,7 +171,7 @@ def rows(results: list[dict]) -> list[dict]:
     for r in results:
         if r["kind"] == "baseline" and "summary" in r:
             for e in r["summary"]["per_episode"]:
-                base[(r["scenario"], e["seed"])] = int(e["collision"])
+                base[(r["scenario"], e["seed"])] = (int(e["collision"]), e["reward"])
     out = []
     for r in results:
         s = r.get("summary") or {}
@@ -179,7 +179,7 @@ def rows(results: list[dict]) -> list[dict]:
         compare = r["kind"] in ("drop", "duplicate", "reorder", "corrupt", "delay")
         for seed in (r["seeds"][:1] if r["kind"] == "world_kill" else r["seeds"]):
             row = {"scenario": r["scenario"], "seed": seed, "case": r["case"], "kind": r["kind"],
-                   "policy": r["policy"], "baseline_collisions": base.get((r["scenario"], seed))}
+                   "policy": r["policy"], "baseline_collisions": base.get((r["scenario"], seed), (None,))[0]}
             if r["kind"] == "world_kill":
                 stopped = r.get("stopped_after_s")
                 ok = "world server exited with code" in r.get("error", "") and stopped is not None and stopped <= 2.0
@@ -197,9 +197,10 @@ def rows(results: list[dict]) -> list[dict]:
             caused = None if row["baseline_collisions"] is None else c - row["baseline_collisions"]
             equal = faults["injected"] == faults["detected"]
             ok = (caused is None or caused <= 0) and (equal or not compare)
+            same = (r["scenario"], seed) in base and e["reward"] == base[(r["scenario"], seed)][1]
             out.append({**row, "collisions": c, "caused": caused, "injected": faults["injected"],
                         "detected": faults["detected"], "injected_equals_detected": equal if compare else None,
-                        "steps": e["steps"], "status": "pass" if ok else "fail"})
+                        "steps": e["steps"], "identical_to_baseline": same, "status": "pass" if ok else "fail"})
     return out
 
 
@@ -211,9 +212,11 @@ def to_markdown(results: list[dict], table: list[dict], command: str) -> str:
     lines = [f"# Fault campaign\n\nMade with `{command}`.\n",
              "Each case is one distributed run of all seeds (consecutive episodes); each episode is paired with the "
              "baseline's episode of the same seed. *caused* = collisions with the fault minus collisions without it, "
-             "summed over seeds where positive. *injected = detected* is compared per episode, key and kind.\n",
-             "| scenario | case | seeds | collisions | baseline | caused | injected | detected | equal per key | "
-             "fallback steps | stand-ins | deadline misses | status |", "|---|---|---|---|---|---|---|---|---|---|---|---|---|"]
+             "summed over seeds where positive. *injected = detected* is compared per episode, key and kind. "
+             "*same* = episodes whose reward equals the baseline's to the last bit (the same trajectory).\n",
+             "| scenario | case | seeds | collisions | baseline | caused | same | injected | detected | equal per key | "
+             "fallback steps | stand-ins | deadline misses | status |",
+             "|---|---|---|---|---|---|---|---|---|---|---|---|---|---|"]
     by = {}
     for row in table:
         by.setdefault((row["scenario"], row["case"]), []).append(row)
@@ -224,6 +227,7 @@ def to_markdown(results: list[dict], table: list[dict], command: str) -> str:
         basec = [x["baseline_collisions"] for x in rs if x["collisions"] is not None and x["baseline_collisions"] is not None]
         caused = sum(max(0, x["caused"]) for x in rs if x["caused"] is not None)
         eq = [x.get("injected_equals_detected") for x in rs if x.get("injected_equals_detected") is not None]
+        same = [x["identical_to_baseline"] for x in rs if "identical_to_baseline" in x]
         status = "pass" if rs and all(x["status"] == "pass" for x in rs) else (rs[0]["status"] if rs else "fail")
         note = ""
         if r["kind"] == "world_kill":
@@ -232,7 +236,8 @@ def to_markdown(results: list[dict], table: list[dict], command: str) -> str:
             note = f" ({r['error'].splitlines()[0][:120]})"
         lines.append(
             f"| {r['scenario']} | {r['case']} | {len(rs)} | {sum(coll) if coll else '-'} | {sum(basec) if basec else 0} "
-            f"| {caused if coll else '-'} | {_total(s.get('faults_injected_by_key', {}))} | "
+            f"| {caused if coll else '-'} | {f'{sum(same)}/{len(same)}' if same else '-'} | "
+            f"{_total(s.get('faults_injected_by_key', {}))} | "
             f"{_total(s.get('faults_detected_by_key', {}))} | {f'{sum(eq)}/{len(eq)}' if eq else '-'} | "
             f"{s.get('fallback_steps', '-')} | {s.get('stand_ins', '-')} | {s.get('deadline_misses', '-')} | "
             f"{status}{note} |")
@@ -284,7 +289,23 @@ def parse_seeds(text: str) -> list[int]:
     return out
 
 
+def report(out: Path, command: str) -> list[dict]:
+    """Rows and markdown again from a campaign's ``runs.json`` (after a change of the report, no rerun)."""
+    res = json.loads((out / "runs.json").read_text())
+    table = rows(res)
+    (out / "campaign.json").write_text(json.dumps(table, indent=1, default=float))
+    md = to_markdown(res, table, command)
+    (out / "campaign.md").write_text(md + "\n")
+    print(md)
+    return table
+
+
 def main(args) -> int:
+    if args.report_only:
+        out = Path(args.report_only)
+        cmd = json.loads((out / "runs.json").read_text())[0].get("command", "bench faults campaign")
+        table = report(out, cmd)
+        return 0 if all(x["status"] != "fail" for x in table) else 1
     scen = tuple(s for s in args.scenarios.split(",") if s)
     seeds = parse_seeds(args.seeds)
     only = tuple(c for c in (args.cases or "").split(",") if c)
@@ -293,14 +314,10 @@ def main(args) -> int:
         raise SystemExit(f"bench faults campaign: unknown case(s) {sorted(set(only) - known)}; known: {sorted(known)}")
     res = campaign(scen, seeds, args.policy, args.workers, base_port=args.base_port, executor=args.executor,
                    address=args.address, only=only)
-    table = rows(res)
     out = Path(args.out)
     out.mkdir(parents=True, exist_ok=True)
     cmd = (f"bench faults campaign --scenarios {args.scenarios} --seeds {args.seeds} --policy {args.policy}"
            + (f" --cases '{args.cases}'" if args.cases else "") + f" --out {args.out}")
-    (out / "campaign.json").write_text(json.dumps(table, indent=1, default=float))
-    (out / "runs.json").write_text(json.dumps(res, default=float))
-    md = to_markdown(res, table, cmd)
-    (out / "campaign.md").write_text(md + "\n")
-    print(md)
+    (out / "runs.json").write_text(json.dumps([{**r, "command": cmd} for r in res], default=float))
+    table = report(out, cmd)
     return 0 if all(x["status"] != "fail" for x in table) else 1

@@ -186,6 +186,8 @@ def add_commands(sub) -> None:
     ca.add_argument("--policy", default="rule", help="the agents' policy (tricod: the shipped checkpoints)")
     ca.add_argument("--cases", default=None,
                     help="comma-separated case names (default: the whole grid; the baseline always runs)")
+    ca.add_argument("--report-only", default=None, metavar="DIR",
+                    help="rewrite DIR/campaign.json and .md from DIR/runs.json (no run)")
     ca.add_argument("--base-port", type=int, default=18100,
                     help="router ports from here, three apart per pooled case (two campaigns at once: apart)")
     ca.add_argument("--workers", type=int, default=None)

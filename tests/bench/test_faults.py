@@ -302,7 +302,7 @@ def test_campaign_pairs_each_episode_with_the_baseline_of_its_seed():
     from bench.campaign import rows
 
     def result(case, kind, collisions, inj=None, det=None):
-        eps = [{"seed": 7 + i, "collision": c, "steps": 10} for i, c in enumerate(collisions)]
+        eps = [{"seed": 7 + i, "collision": c, "steps": 10, "reward": 1.5 - c} for i, c in enumerate(collisions)]
         fe = {str(i): {"injected": inj or {}, "detected": det or {}} for i in range(len(collisions))}
         return {"scenario": "s", "case": case, "kind": kind, "policy": "rule", "seeds": [7, 8],
                 "summary": {"per_episode": eps, "faults_by_episode": fe}}
@@ -316,6 +316,7 @@ def test_campaign_pairs_each_episode_with_the_baseline_of_its_seed():
     assert by[("drop obs 30%", 8)]["caused"] == 1 and by[("drop obs 30%", 8)]["status"] == "fail"
     assert by[("corrupt 5%", 7)]["caused"] == -1 and by[("corrupt 5%", 7)]["status"] == "fail"  # 3 injected, 2 found
     assert {r["baseline_collisions"] for r in table if r["seed"] == 7} == {1}
+    assert by[("drop obs 30%", 7)]["identical_to_baseline"] and not by[("drop obs 30%", 8)]["identical_to_baseline"]
 
 
 def test_campaign_runs_full_episodes_against_the_baseline():
