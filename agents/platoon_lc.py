@@ -20,7 +20,7 @@ from dataclasses import dataclass, field
 import numpy as np
 
 from world.actions import ACCELERATE, CRUISE, DECELERATE, LEFT, RIGHT
-from world.env import CavCommand
+from world.actions import CavCommand
 from world.twin import TwinScene
 from world.twin_kernel import KIND_CAV
 

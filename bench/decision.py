@@ -17,7 +17,7 @@ from dataclasses import dataclass, field
 import numpy as np
 
 from agents.reform import rejoin_probs
-from world.env import CavCommand, commands_for
+from world.actions import CavCommand, commands_for
 from world.projection import project_exhaustive, project_priority
 from world.shield import DEFAULT_SHIELD, ShieldConfig
 from world.twin import TwinScene

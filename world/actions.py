@@ -13,6 +13,7 @@ most significant digit: ``a = sum_i a_i * 5**(N-1-i)`` (125 joint actions for N 
 
 from __future__ import annotations
 
+from dataclasses import dataclass
 from typing import Sequence
 
 import numpy as np
@@ -73,3 +74,20 @@ def all_joint_actions(n_cavs: int, n_actions: int = N_ACTIONS) -> np.ndarray:
     idx = np.arange(n_actions**n_cavs)
     digits = [(idx // n_actions ** (n_cavs - 1 - i)) % n_actions for i in range(n_cavs)]
     return np.stack(digits, axis=1).astype(np.int64)
+
+
+@dataclass(frozen=True)
+class CavCommand:
+    """What one CAV is told to do for one decision step."""
+
+    kind: str = "meta"  # one of COMMAND_KINDS; brake = the shield's emergency brake
+    action: int = 4  # paper meta-action (kind == meta)
+    accel: float = 0.0  # [m/s^2] (kind == accel)
+
+
+def commands_for(actions) -> list[CavCommand]:
+    """The commands that execute a shield's joint action (meta-actions; ``BRAKE`` as a ``brake`` command)."""
+    return [CavCommand("brake", BRAKE) if int(a) == BRAKE else CavCommand("meta", int(a)) for a in actions]
+
+
+FALLBACK_COMMAND = CavCommand("fallback")

@@ -10,38 +10,18 @@
 
 from __future__ import annotations
 
-from dataclasses import dataclass
-
 import gymnasium as gym
 import numpy as np
 from gymnasium import spaces
 from highway_env.envs.common.abstract import AbstractEnv
 
-from world.actions import BRAKE, N_ACTIONS
+from world.actions import FALLBACK_COMMAND, N_ACTIONS, CavCommand, commands_for  # noqa: F401 - re-exported
 from world.metrics import ROLE_CAV, ROLE_STALLED, Trace, episode_metrics
 from world.observation import FEATURES, Snapshot, global_observation, local_observations
 from world.reward import platoon_reward
 from world.scenario_config import ScenarioConfig, ScenarioFile, load_scenario_file
 from world.scenarios import LANE_WIDTH, Scene, build_scene, realized_density
 from world.typed_config import ConfigError
-
-
-@dataclass(frozen=True)
-class CavCommand:
-    """What one CAV is told to do for one decision step."""
-
-    kind: str = "meta"  # one of COMMAND_KINDS; brake = the shield's emergency brake
-    action: int = 4  # paper meta-action (kind == meta)
-    accel: float = 0.0  # [m/s^2] (kind == accel)
-
-
-def commands_for(actions) -> list[CavCommand]:
-    """The commands that execute a shield's joint action (meta-actions; ``BRAKE`` as a ``brake`` command)."""
-    return [CavCommand("brake", BRAKE) if int(a) == BRAKE else CavCommand("meta", int(a)) for a in actions]
-
-
-CRUISE_COMMAND = CavCommand("meta", 4)
-FALLBACK_COMMAND = CavCommand("fallback")
 
 
 class PlatoonEnv(AbstractEnv):
