@@ -30,16 +30,13 @@ def sha256(path: str | Path) -> str:
     return hashlib.sha256(Path(path).read_bytes()).hexdigest()
 
 
-def export(checkpoint: str | Path) -> Path:
-    """Write ``<checkpoint>.actor.npz`` from a TriCoD checkpoint (needs torch and stable-baselines3)."""
+def export(checkpoint: str | Path, policy) -> Path:
+    """Write ``<checkpoint>.actor.npz`` from the TriCoD policy (``agents.ctde.MaskedCTDEPolicy``, torch)
+    loaded from ``checkpoint``."""
     from torch import nn
 
-    from agents.checkpoints import load_model
-    from agents.ctde import MaskedCTDEPolicy
-
     ck = Path(checkpoint)
-    policy = load_model(ck, "tricod").policy
-    if not isinstance(policy, MaskedCTDEPolicy):
+    if not all(hasattr(policy, a) for a in ("mlp_extractor", "action_net", "local_dim", "global_dim")):
         raise ConfigError(f"checkpoint {ck}: not a TriCoD policy ({type(policy).__name__})")
     layers = [m for m in policy.mlp_extractor.pi if isinstance(m, nn.Linear)]
     if len(layers) != len([m for m in policy.mlp_extractor.pi if isinstance(m, nn.Tanh)]):

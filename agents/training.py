@@ -246,7 +246,7 @@ def train(algo: str, scenario: str, seed: int, steps: int | None, out: Path | No
     if algo == "tricod":  # the actor as numpy weights: agent processes run it without torch
         from agents.numpy_actor import export
 
-        export(out / "final.zip")
-        export(out / "checkpoint.zip")
+        export(out / "final.zip", model.policy)
+        export(out / "checkpoint.zip", model.policy)
     model.get_env().close()
     return out

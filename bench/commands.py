@@ -130,11 +130,11 @@ def _validate(args) -> int:
 
 
 def _export_actor(args) -> int:
-    from agents.checkpoints import TRAINED_DIR
+    from agents.checkpoints import TRAINED_DIR, load_model
     from agents.numpy_actor import export
 
     for ck in args.checkpoints or sorted(TRAINED_DIR.glob("tricod_*.zip")):
-        print(f"{ck} -> {export(ck)}")
+        print(f"{ck} -> {export(ck, load_model(ck, 'tricod').policy)}")
     return 0
 
 

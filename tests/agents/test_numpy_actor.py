@@ -46,7 +46,7 @@ def test_stale_or_broken_actor_file_is_not_used(tmp_path):
     ck = tmp_path / "tricod_x.zip"
     ck.write_bytes(CK.read_bytes())
     assert NumpyActor.for_checkpoint(ck) is None  # nothing exported yet
-    export(ck)
+    export(ck, ActorPolicy.load(ck).policy)
     assert NumpyActor.for_checkpoint(ck) is not None
     ck.write_bytes(CK.read_bytes() + b"\0")  # the checkpoint changed after the export
     assert NumpyActor.for_checkpoint(ck) is None
