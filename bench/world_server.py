@@ -51,7 +51,8 @@ def run_properties(args) -> dict:
 
 
 class CommandBox:
-    """The latest command per (episode, step), with a condition to wait on."""
+    """The first command that came for each (episode, step), with a condition to wait on; later ones for
+    the same tick (the coordinator repeating itself for a retransmitted tick) are counted as duplicates."""
 
     def __init__(self):
         self.cond = threading.Condition()
