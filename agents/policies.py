@@ -83,11 +83,6 @@ class RandomPolicy(AgentPolicy):
         return self.rng.dirichlet(np.ones(N_ACTIONS))
 
 
-def rank(probs: np.ndarray) -> list[int]:
-    """Actions from most to least probable (ties: lower index first)."""
-    return [int(a) for a in np.argsort(-np.asarray(probs), kind="stable")]
-
-
 class ModelPolicy:
     """A trained model acting for the whole platoon of an in-process ``PlatoonEnv``."""
 

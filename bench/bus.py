@@ -10,7 +10,6 @@ from __future__ import annotations
 
 import json
 import logging
-import queue
 import threading
 from collections import Counter
 from typing import Callable
@@ -150,11 +149,6 @@ class Bus:
                 log.exception("%s/%s: handler failed on %s", self.role, self.ident, k)
 
         self._subs.append(self.session.declare_subscriber(key, handler))
-
-    def subscribe_queue(self, key: str, expect, maxsize: int = 0) -> "queue.Queue":
-        q: queue.Queue = queue.Queue(maxsize)
-        self.subscribe(key, expect, lambda m, k: q.put((m, k)))
-        return q
 
     # ------------------------------------------------------------ liveliness
     def declare_alive(self) -> None:

@@ -169,10 +169,6 @@ class RunLogger:
         else:
             self.rec.log("world/twin/replaced", rr.Clear(recursive=False))
 
-    def log_event(self, step: int, text: str) -> None:
-        self._t(step)
-        self.rec.log("coord/events", rr.TextLog(text, level="WARN"))
-
     # -------------------------------------------------------------- agent
     def log_proposal(self, step: int, prop) -> None:
         self._t(step)

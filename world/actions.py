@@ -28,7 +28,6 @@ HIGHWAY_ACTION: tuple[str, ...] = ("LANE_LEFT", "LANE_RIGHT", "FASTER", "SLOWER"
 TO_HIGHWAY_INDEX: tuple[int, ...] = (0, 2, 3, 4, 1)
 FROM_HIGHWAY_INDEX: tuple[int, ...] = tuple(TO_HIGHWAY_INDEX.index(i) for i in range(N_ACTIONS))
 
-LANE_CHANGE_ACTIONS = (LEFT, RIGHT)
 
 # The shield's own sixth action (never a policy output): the minimal-risk emergency brake,
 # braking at the CAV's maximum deceleration to standstill in the lane it is committed to.

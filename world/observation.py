@@ -38,25 +38,6 @@ class Snapshot:
     cav_rows: np.ndarray  # (N,) row of each CAV (by cav_index)
 
 
-def snapshot(road, cavs) -> Snapshot:
-    ents = road.vehicles + road.objects
-    m = len(ents)
-    pos = np.empty((m, 2))
-    vel = np.empty((m, 2))
-    for k, e in enumerate(ents):
-        pos[k] = e.position
-        vel[k] = e.velocity
-    nv = len(road.vehicles)
-    is_vehicle = np.zeros(m, dtype=bool)
-    is_vehicle[:nv] = True
-    is_cav = np.zeros(m, dtype=bool)
-    row_of = {id(e): k for k, e in enumerate(road.vehicles)}
-    cav_rows = np.array([row_of[id(c)] for c in cavs], dtype=int)
-    for c, r in zip(cavs, cav_rows):
-        is_cav[r] = not c.broken
-    return Snapshot(pos=pos, vel=vel, is_vehicle=is_vehicle, is_cav=is_cav, cav_rows=cav_rows)
-
-
 def _lmap(v: np.ndarray, lo: float, hi: float) -> np.ndarray:
     # same float operations as highway_env.utils.lmap(v, [lo, hi], [-1, 1])
     return -1 + (v - lo) * (1 - -1) / (hi - lo)

@@ -10,7 +10,7 @@ density [veh/km/lane].  Lanes are numbered 0 (left, y = 0 m) to lanes-1 (right).
 
 from __future__ import annotations
 
-from dataclasses import dataclass, field, replace
+from dataclasses import dataclass, field
 from pathlib import Path
 from typing import Literal, Mapping
 
@@ -364,10 +364,3 @@ def load_scenario_file(name_or_path: str | Path, overrides: Mapping | None = Non
                           f"available: {available_scenarios()}")
     return ScenarioFile(name=name, description=str(data.get("description", "")), path=path, variants=variants,
                         trained_on=trained_on)
-
-
-def with_overrides(cfg: ScenarioConfig, **kw) -> ScenarioConfig:
-    """A copy of ``cfg`` with fields replaced and re-validated."""
-    new = replace(cfg, **kw)
-    new.validate()
-    return new
