@@ -82,14 +82,42 @@ def design(cfg: LQRConfig = LQRConfig(), h: float | None = None) -> np.ndarray:
     return k
 
 
-def _design(cfg: LQRConfig, h: float) -> np.ndarray:
-    import control  # heavy (scipy.signal, matplotlib): only where a gain is designed
-
+def spacing_model(cfg: LQRConfig, h: float) -> tuple[np.ndarray, np.ndarray, np.ndarray]:
+    """A follower's continuous-time spacing dynamics ``x' = A x + B u + E w``: x = [gap error, relative
+    speed, own acceleration], u = acceleration command, w = the predecessor's acceleration."""
     a = np.array([[0.0, 1.0, -h], [0.0, 0.0, -1.0], [0.0, 0.0, -1.0 / cfg.tau]])
     b = np.array([[0.0], [0.0], [1.0 / cfg.tau]])
-    sysd = control.c2d(control.ss(a, b, np.eye(3), np.zeros((3, 1))), cfg.dt, method="zoh")
-    k, _, _ = control.dlqr(sysd.A, sysd.B, np.diag(cfg.q), np.array([[cfg.r]]))
+    e = np.array([[0.0], [1.0], [0.0]])
+    return a, b, e
+
+
+def _discrete(cfg: LQRConfig, h: float):
+    import control  # heavy (scipy.signal, matplotlib): only where a gain is designed or analysed
+
+    a, b, e = spacing_model(cfg, h)
+    sysd = control.c2d(control.ss(a, np.hstack([b, e]), np.eye(3), np.zeros((3, 2))), cfg.dt, method="zoh")
+    return sysd.A, sysd.B[:, :1], sysd.B[:, 1:]
+
+
+def _design(cfg: LQRConfig, h: float) -> np.ndarray:
+    import control
+
+    ad, bd, _ = _discrete(cfg, h)
+    k, _, _ = control.dlqr(ad, bd, np.diag(cfg.q), np.array([[cfg.r]]))
     return np.asarray(k)
+
+
+def string_gain(cfg: LQRConfig, h: float, n: int = 2000) -> tuple[float, float]:
+    """The peak over frequency of |Gamma(e^{jwT})|, Gamma = a_i / a_{i-1} of the closed loop u = -K x (a
+    follower's acceleration over its predecessor's), and the frequency [rad/s] where it peaks: string
+    stable iff the peak is <= 1."""
+    ad, bd, ed = _discrete(cfg, h)
+    acl = ad - bd @ design(cfg, h)
+    c = np.array([[0.0, 0.0, 1.0]])
+    w = np.linspace(1e-4, np.pi / cfg.dt, n)
+    g = [abs((c @ np.linalg.solve(np.exp(1j * om * cfg.dt) * np.eye(3) - acl, ed))[0, 0]) for om in w]
+    i = int(np.argmax(g))
+    return float(g[i]), float(w[i])
 
 
 def reference_gap(v: float, cfg: LQRConfig = LQRConfig(), mate: bool = True) -> float:

@@ -13,13 +13,31 @@ from world.twin_kernel import KIND_CAV, KIND_HDV
 def test_lqr_gain_is_stabilizing():
     import control
 
+    from agents.lqr import spacing_model
+
     cfg = LQRConfig()
-    k = design(cfg)
-    a = np.array([[0.0, 1.0, -cfg.h], [0.0, 0.0, -1.0], [0.0, 0.0, -1.0 / cfg.tau]])
-    b = np.array([[0.0], [0.0], [1.0 / cfg.tau]])
-    sysd = control.c2d(control.ss(a, b, np.eye(3), np.zeros((3, 1))), cfg.dt)
-    eig = np.linalg.eigvals(sysd.A - sysd.B @ k)
-    assert np.all(np.abs(eig) < 1.0)
+    for h in (cfg.h, cfg.h_traffic):
+        a, b, _ = spacing_model(cfg, h)
+        sysd = control.c2d(control.ss(a, b, np.eye(3), np.zeros((3, 1))), cfg.dt)
+        assert np.all(np.abs(np.linalg.eigvals(sysd.A - sysd.B @ design(cfg, h))) < 1.0)
+
+
+def test_string_stable_in_the_frequency_domain_behind_traffic():
+    from agents.lqr import string_gain
+
+    cfg = LQRConfig()
+    peak, _ = string_gain(cfg, cfg.h_traffic)
+    assert peak <= 1.0 + 1e-6
+
+
+@pytest.mark.xfail(strict=True, reason="known: behind a mate (h = 0.2 s) the predecessor-only LQR amplifies "
+                   "|Gamma| to 1.154 at 0.68 rad/s; it needs h >= 0.8 s or the mate's command fed forward")
+def test_string_stable_in_the_frequency_domain_behind_a_mate():
+    from agents.lqr import string_gain
+
+    cfg = LQRConfig()
+    peak, _ = string_gain(cfg, cfg.h)
+    assert peak <= 1.0 + 1e-6
 
 
 @pytest.mark.parametrize("n,start_gap", [(3, 7.0), (6, 7.0), (3, 11.0)])
