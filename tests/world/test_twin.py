@@ -102,8 +102,10 @@ def test_safety_mask_blocks_unsafe_actions_only():
     assert mask[1].sum() >= 3 and mask.any(axis=1).all()
 
 
-def test_fidelity_against_highway_env():
-    """The twin's 15-step prediction against highway-env stepping the same scene: position and speed error."""
+@pytest.mark.parametrize("action", [LEFT, RIGHT, ACCELERATE, DECELERATE, CRUISE])
+def test_fidelity_against_highway_env(action):
+    """The twin's 15-step prediction of a meta-action (applied at the first step, its targets held after,
+    as highway-env does) against highway-env stepping the same scene: position and speed error."""
     errs_p, errs_v = [], []
     for sc_name, seed in (("human_interference", 0), ("flow_oscillation", 1), ("traffic_accident", 2)):
         env = PlatoonEnv(scenario=sc_name, density="medium")
@@ -111,10 +113,10 @@ def test_fidelity_against_highway_env():
         for _ in range(20):
             env.step([CRUISE] * 3)
         twin = TwinScene.from_env(env)
-        _, _, traj, rows = twin.predict(np.array([[CRUISE] * 3]), 15, record=True)
+        _, _, traj, rows = twin.predict(np.array([[action] * 3]), 15, record=True)
         ref = copy.deepcopy(env)
         for k in range(15):
-            ref.step([CRUISE] * 3)
+            ref.step([action if k == 0 else CRUISE] * 3)
             ents = ref.road.vehicles + ref.road.objects
             errs_p += [np.linalg.norm(ents[r].position - traj[0, k, r_i, :2]) for r_i, r in enumerate(rows)]
             errs_v += [abs(ents[r].speed - traj[0, k, r_i, 2]) for r_i, r in enumerate(rows)]
