@@ -146,18 +146,34 @@ def test_flow_oscillation_has_bimodal_speeds_and_waves():
     assert {6.0, 27.0} <= targets
 
 
+def _place(v, x, lane, speed):
+    v.position = np.array([x, 4.0 * lane])
+    v.heading = 0.0
+    v.speed = speed
+    v.lane_index = v.road.network.get_closest_lane_index(v.position, 0.0)
+    v.lane = v.road.network.get_lane(v.lane_index)
+
+
 def test_hdv_only_crashes_counted_apart():
-    env = PlatoonEnv(scenario="traffic_accident", variant="block_left_two", density="hard")
-    total = 0
-    for seed in range(2):
-        env.reset(seed=seed)
-        for _ in range(300):
-            _, _, term, trunc, info = env.step([DECELERATE] * 3)
-            if term or trunc:
-                break
-        m = env.episode_metrics()
-        assert m["hdv_only_crashes"] == info["hdv_only_crashes"]
-        total += m["hdv_only_crashes"]
-        # a CAV crash is never counted as HDV-only
-        assert not m["collision"] or any(info["agents_crashed"])
-    assert total >= 0
+    from world.metrics import ROLE_CAV
+
+    env = PlatoonEnv(scenario="human_interference", variant="aggressive_crowd", density=1.0)
+    env.reset(seed=0)
+    hdvs = [v for v in env.road.vehicles if getattr(v, "role", None) != ROLE_CAV]
+    far = max(v.position[0] for v in env.road.vehicles) + 200.0
+    _place(hdvs[0], far, 0, 0.0)  # two HDVs far ahead of the platoon: one runs into the other
+    _place(hdvs[1], far - 6.0, 0, 30.0)
+    for _ in range(5):
+        _, _, term, _, info = env.step([CRUISE] * 3)
+    assert env.episode_metrics()["hdv_only_crashes"] == 1 == info["hdv_only_crashes"]
+    assert not term and not env.episode_metrics()["collision"]  # not the platoon's collision
+    # an HDV running into a CAV is the platoon's collision, never an HDV-only one
+    env.reset(seed=0)
+    hdv = next(v for v in env.road.vehicles if getattr(v, "role", None) != ROLE_CAV)
+    tail = env.cavs[-1]
+    _place(hdv, tail.position[0] - 6.0, tail.lane_index[2], tail.speed + 15.0)
+    for _ in range(5):
+        _, _, term, _, info = env.step([CRUISE] * 3)
+        if term:
+            break
+    assert term and env.episode_metrics()["collision"] and env.episode_metrics()["hdv_only_crashes"] == 0
