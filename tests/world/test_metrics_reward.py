@@ -105,13 +105,12 @@ def test_reward_terms_on_hand_built_state():
     assert t.r_a == pytest.approx([1.0, 0.5, 0.0])
     assert t.r_m == pytest.approx(1 - 2 / 3)
     assert t.r_h == pytest.approx(0.0)
-    vbar = 26.0
+    # speed synchronisation: mean |v_i - vbar| with vbar = 26 m/s, the mean speed: (1 + 1 + 2) / 3
     assert t.r_s == pytest.approx(-(1 + 1 + 2) / 3)
     r_ind = 5 * t.r_c + -0.1 * t.r_l + 0.4 * t.r_f + 0.1 * t.r_a
     assert t.r_ind == pytest.approx(r_ind)
     assert t.r_sys == pytest.approx(0.2 * (1 / 3) + 0.05 * t.r_s)
     assert t.r_global == pytest.approx(r_ind.mean() + t.r_sys)
-    assert vbar == pytest.approx(np.mean([25, 25, 28]))
 
 
 def test_headway_term_uses_gap_to_target():
