@@ -209,7 +209,9 @@ def test_agent_killed_then_restarted_rejoins(endpoint):
             p.wait(10)
     assert s["steps"] == 150 and s["collision_rate"] == 0.0
     assert s["agents_lost"] >= 1 and s["agents_joined"] >= 4  # three at start, agent 1 again
-    assert 0 < s["stand_ins"] < 150  # stood in while it was away, not after it rejoined
+    # stood in while it was away (50 ticks, plus its start), not after it rejoined: without the rejoin the
+    # coordinator would have stood in for all 120 ticks after the kill
+    assert 50 <= s["stand_ins"] <= 100, s["stand_ins"]
 
 
 def test_coordinator_killed_in_accident_scenario_world_falls_back(endpoint):
