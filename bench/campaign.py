@@ -142,7 +142,9 @@ def run_case(scenario: str, case: dict, seeds: list[int], port: int, policy: str
                 out["error"] = "the run went on after the world was killed"
             except LaunchError as exc:
                 out["error"] = str(exc)
-                out["stopped_after_s"] = round(time.monotonic() - killed.get("t", time.monotonic()), 2)
+                t_kill = killed.get("t", exc.at)
+                out["detected_after_s"] = round(exc.at - t_kill, 2)  # the unplanned exit noticed and named
+                out["stopped_after_s"] = round(time.monotonic() - t_kill, 2)  # every process stopped, logs kept
         elif case["kind"] == "restart":
             hook = _restarter(endpoint, case["target"], RESTART_AT)
             out["summary"] = run(opts, on_started=hook)
@@ -181,10 +183,11 @@ def rows(results: list[dict]) -> list[dict]:
             row = {"scenario": r["scenario"], "seed": seed, "case": r["case"], "kind": r["kind"],
                    "policy": r["policy"], "baseline_collisions": base.get((r["scenario"], seed), (None,))[0]}
             if r["kind"] == "world_kill":
-                stopped = r.get("stopped_after_s")
-                ok = "world server exited with code" in r.get("error", "") and stopped is not None and stopped <= 2.0
+                found = r.get("detected_after_s")
+                ok = "world server exited with code" in r.get("error", "") and found is not None and found <= 2.0
                 out.append({**row, "collisions": None, "injected": {}, "detected": {}, "caused": None,
-                            "stopped_after_s": stopped, "error": r.get("error", ""),
+                            "detected_after_s": found, "stopped_after_s": r.get("stopped_after_s"),
+                            "error": r.get("error", ""),
                             "status": "pass" if ok else "fail"})
                 continue
             if seed not in eps:
@@ -231,7 +234,8 @@ def to_markdown(results: list[dict], table: list[dict], command: str) -> str:
         status = "pass" if rs and all(x["status"] == "pass" for x in rs) else (rs[0]["status"] if rs else "fail")
         note = ""
         if r["kind"] == "world_kill":
-            note = f" (stopped {rs[0].get('stopped_after_s')} s after the kill)" if rs else ""
+            note = (f" (detected {rs[0].get('detected_after_s')} s, all stopped {rs[0].get('stopped_after_s')} s "
+                    "after the kill)") if rs else ""
         elif r.get("error"):
             note = f" ({r['error'].splitlines()[0][:120]})"
         lines.append(

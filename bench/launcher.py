@@ -65,7 +65,12 @@ class RunOptions:
 
 
 class LaunchError(RuntimeError):
-    pass
+    """A failed start or an unplanned exit; ``at`` is when it was detected (``time.monotonic()``), before
+    the run's processes were stopped and its logs kept."""
+
+    def __init__(self, message: str, at: float | None = None):
+        super().__init__(message)
+        self.at = time.monotonic() if at is None else at
 
 
 def _pdeathsig():  # runs in the child between fork and exec: no Zenoh there
@@ -280,7 +285,7 @@ def run(opts: RunOptions, on_started=None) -> dict:
         if not opts.workdir:
             shutil.rmtree(work, ignore_errors=True)
         if isinstance(exc, LaunchError):
-            raise LaunchError(f"{exc}\n(logs: {logs})") from None
+            raise LaunchError(f"{exc}\n(logs: {logs})", at=exc.at) from None
         raise
     finally:
         group.stop_all()

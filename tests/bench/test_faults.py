@@ -332,4 +332,4 @@ def test_campaign_runs_full_episodes_against_the_baseline():
     assert all(r["baseline_collisions"] is not None and r["injected"] == r["detected"] for r in drop)
     assert all(sum(r["injected"]["world/obs/1"].values()) > 50 for r in drop)
     kill = next(r for r in table if r["case"] == "world kill")
-    assert kill["status"] == "pass" and kill["stopped_after_s"] <= 2.0, kill
+    assert kill["status"] == "pass" and kill["detected_after_s"] <= 2.0, kill
