@@ -78,6 +78,9 @@ def main(argv=None) -> int:
             bus.rejected["wrong-vehicle"] += 1
             return
         k = (msg.episode, msg.step)
+        if "key" in last and k < last["key"]:  # a past tick's observation that came late: the world is past it
+            counters["stale_obs"] = counters.get("stale_obs", 0) + 1
+            return
         if last.get("key") == k:  # a retransmitted tick: repeat the same proposal
             prop = last["prop"]
         else:

@@ -163,7 +163,8 @@ def run_case(scenario: str, case: dict, seeds: list[int], port: int, policy: str
             hook.bus.close()  # an open Zenoh session would keep the worker from exiting
     out["seconds"] = round(time.time() - t0, 1)
     if "summary" in out:
-        out["summary"] = {k: v for k, v in out["summary"].items() if k != "latency_ms"}
+        # the per-tick latencies and the per-process split are not kept (faults_by_episode has the counts)
+        out["summary"] = {k: v for k, v in out["summary"].items() if k not in ("latency_ms", "faults_detected_by_process")}
     return out
 
 

@@ -131,6 +131,9 @@ def main(argv=None) -> int:
                 if (st.episode, st.step) in decided:  # retransmitted tick: repeat the command
                     bus.publish(bus.key("coord", "command"), decided[(st.episode, st.step)])
                 continue
+            if decided and (st.episode, st.step) < next(iter(decided)):  # a past tick that came late
+                counters["stale_states_skipped"] += 1  # (deciding it again would advance the FSM for nothing)
+                continue
             if st.episode != episode_seen:
                 episode_seen = st.episode
                 decider.reset()
