@@ -68,7 +68,7 @@ def main(argv=None) -> int:
     rr = init_rerun(args, "agent", str(args.vehicle))
     bus = Bus(args.connect, args.run_id, "agent", str(args.vehicle),
               faults=make_faults(args, "agent", str(args.vehicle)), zenoh_file=args.zenoh_config)
-    counters = {"proposals": 0}
+    counters = {"proposals": 0, "stale_obs": 0}
     out_key = bus.key("agent", args.vehicle, "proposal")
 
     last: dict = {}
@@ -79,7 +79,7 @@ def main(argv=None) -> int:
             return
         k = (msg.episode, msg.step)
         if "key" in last and k < last["key"]:  # a past tick's observation that came late: the world is past it
-            counters["stale_obs"] = counters.get("stale_obs", 0) + 1
+            counters["stale_obs"] += 1
             return
         if last.get("key") == k:  # a retransmitted tick: repeat the same proposal
             prop = last["prop"]

@@ -85,7 +85,7 @@ def main(argv=None) -> int:
     box = ProposalBox()
     counters = {"ticks": 0, "stale_states_skipped": 0, "stand_ins": 0, "replaced": 0, "mode_switches": 0, "agents_lost": 0,
                 "agents_joined": 0, "decision_ms": [],
-                "stage_ms": {k: [] for k in ("state_transit", "agents", "proposal_transit", "decide", "coordinator")}}
+                "stage_ms": {k: [] for k in ("state_transit", "agents", "proposal_transit", "coordinator")}}
     episode_seen = None
     decided: dict = {}
 
@@ -148,7 +148,7 @@ def main(argv=None) -> int:
                             actions=[{"kind": c.kind, "action": int(c.action), "accel": float(c.accel)}
                                      for c in d.commands])
             bus.publish(bus.key("coord", "command"), cmd)
-            _stages(counters["stage_ms"], st, t_state, props, t_gathered, d.decision_ms)
+            _stages(counters["stage_ms"], st, t_state, props, t_gathered)
             decided.clear()
             decided[(st.episode, st.step)] = cmd
             counters["ticks"] += 1
@@ -173,17 +173,16 @@ def main(argv=None) -> int:
             rr.close()
 
 
-def _stages(out: dict, st, t_state: float, props: dict, t_gathered: float, decision_ms: float) -> None:
+def _stages(out: dict, st, t_state: float, props: dict, t_gathered: float) -> None:
     """Where one tick's time went [ms], from the messages' send times (one host clock): the state's
-    transit, the agents (state sent -> last proposal sent), the proposals' transit, the decision,
-    the coordinator's whole share (proposals in -> command out)."""
+    transit, the agents (state sent -> last proposal sent), the proposals' transit, the coordinator's
+    whole share (proposals in -> command out; its decision alone is ``decision_ms``)."""
     now = time.time()
     out["state_transit"].append((t_state - st.t_send) * 1e3)
     if props:
         last = max(p.t_send for p in props.values())
         out["agents"].append((last - st.t_send) * 1e3)
         out["proposal_transit"].append((t_gathered - last) * 1e3)
-    out["decide"].append(decision_ms)
     out["coordinator"].append((now - t_gathered) * 1e3)
 
 

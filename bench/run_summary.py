@@ -55,6 +55,7 @@ def _percentiles(values) -> dict | None:
 def _stages(coord: dict, world: dict) -> dict:
     """p50 / p99 [ms] of each stage of a tick (the coordinator's ``stage_ms`` and the command's transit)."""
     lists = dict(coord.get("stage_ms") or {})
+    lists["decide"] = coord.get("decision_ms") or []
     lists["command_transit"] = world.get("command_transit_ms") or []
     return {k: {"p50": round(float(np.percentile(v, 50)), 3), "p99": round(float(np.percentile(v, 99)), 3)}
             for k, v in lists.items() if v}

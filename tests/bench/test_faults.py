@@ -333,3 +333,17 @@ def test_campaign_runs_full_episodes_against_the_baseline():
     assert all(sum(r["injected"]["world/obs/1"].values()) > 50 for r in drop)
     kill = next(r for r in table if r["case"] == "world kill")
     assert kill["status"] == "pass" and kill["detected_after_s"] <= 2.0, kill
+
+
+def test_late_messages_of_past_ticks_change_nothing(endpoint, tmp_path):
+    # reordered states and observations arrive after the tick they belong to: receivers must drop them,
+    # not decide (coordinator) or propose (agent) for a tick the world is past
+    plan = tmp_path / "reorder.yaml"
+    plan.write_text("seed: 3\nrules:\n  - {key: 'world/state', reorder: 0.2}\n  - {key: 'world/obs/*', reorder: 0.2}\n")
+    common = dict(scenario="human_interference", policy="rule", max_steps=120, endpoint=endpoint, retransmit=0.03)
+    clean = run(RunOptions(**common))
+    late = run(RunOptions(**common, faults=str(plan)))
+    assert late["faults_injected_by_key"]["world/state"]["reorder"] > 10
+    assert late["faults_injected_by_key"] == late["faults_detected_by_key"]
+    assert late["stand_ins"] == 0
+    assert late["per_episode"][0]["reward"] == clean["per_episode"][0]["reward"]  # the same trajectory
