@@ -41,8 +41,8 @@ def platoon_rows(scene: TwinScene) -> np.ndarray:
 
 @dataclass
 class PlatoonFSM:
-    time_gap_enter: float = 1.0  # [s] leader's gap to the vehicle ahead / own speed
-    time_gap_hold: float = 0.6  # [s]
+    time_gap_enter: float = 0.6  # [s] leader's gap to the vehicle ahead / own speed
+    time_gap_hold: float = 0.4  # [s]
     ttc_enter: float = 6.0  # [s] to the vehicle ahead of the leader
     ttc_hold: float = 4.0  # [s]
     ttc_behind_enter: float = 4.0  # [s] from the vehicle behind the tail (it sees the platoon and brakes)

@@ -18,7 +18,8 @@ discretised with zero-order hold at T = 1/15 s; u = -K x, K = dlqr(Ad, Bd, Q, R)
 The leader tracks its cruise speed: u = k_v (v_ref - v).  Behind a vehicle that is not a
 platoon member (an HDV: its commands are unknown) a CAV keeps the time headway ``h_traffic``
 of an ACC instead, with the gain designed for it, and never exceeds the cruise command:
-u = min(-K_traffic x, k_v (v_ref - v)).
+u = min(-K_traffic x, k_v (v_ref - v)).  Behind a mate far away the LQR would close at any speed:
+it is capped at k_v (min(v_p + close_max, v_max) - v).
 """
 
 from __future__ import annotations
@@ -46,6 +47,8 @@ class LQRConfig:
     r: float = 1.0  # R
     leader_gain: float = 0.5  # k_v [1/s]
     v_ref: float = 25.0  # leader cruise speed [m/s]
+    v_max: float = 30.0  # no CAV is driven faster [m/s] (the top of the meta-actions' target speeds)
+    close_max: float = 3.0  # a follower closes on its mate at most this fast [m/s]
     accel_limit: tuple[float, float] = (-6.0, 3.0)  # [m/s^2]
     sense_range: float = 60.0  # predecessor searched within this gap [m]
     lane_tolerance: float = 2.0  # |dy| below this counts as the same lane [m]
@@ -157,6 +160,8 @@ class FormationController:
             u = float(-((self.k if mate else self.k_traffic) @ x)[0])
             if not mate:
                 u = min(u, cruise)
+            else:  # closing a wide gap: at most close_max faster than the mate, never above v_max
+                u = min(u, self.cfg.leader_gain * (min(v + dv + self.cfg.close_max, self.cfg.v_max) - v))
         return float(min(max(u, lo), hi))
 
 

@@ -22,39 +22,120 @@ from world.twin import TwinScene
 
 def _probs(order: tuple[int, ...]) -> np.ndarray:
     p = np.zeros(N_ACTIONS)
+    order = tuple(dict.fromkeys(order))  # first mention ranks
     weights = (0.70, 0.15, 0.10, 0.03, 0.02)
     for a, w in zip(order + tuple(a for a in range(N_ACTIONS) if a not in order), weights):
         p[a] = w
     return p
 
 
+def rejoin_lane(scene: TwinScene, fsm: PlatoonFSM, order: np.ndarray, others: np.ndarray) -> int | None:
+    """The lane the platoon rejoins in: the lane most members are in (or going to), if its front
+    member's way ahead is clear by the FSM's hold thresholds, else the leader's, if clear; else None."""
+    lanes, lead = scene["target_lane"], order[0]
+    counts = {int(ln): int((lanes[order] == ln).sum()) for ln in lanes[order]}
+    best = max(counts, key=lambda ln: (counts[ln], ln == lanes[lead]))
+    candidates = [best] + ([int(lanes[lead])] if best != lanes[lead] else [])
+    for ln in candidates:
+        front = order[lanes[order] == ln][0]
+        if fsm.clear_ahead(scene, front, others, hold=True):
+            return ln
+    return None
+
+
+def _slot_behind(scene: TwinScene, row: int, lane: int, within: float) -> bool:
+    """The nearest vehicle in ``lane`` ahead of (or beside) ``row`` is within ``within`` and slower, or
+    beside it at its speed: the member falls back behind it to find its slot."""
+    x, v, half = scene["x"], scene["speed"], scene["length"] / 2
+    there = (scene["lane"] == lane) | (scene["target_lane"] == lane)
+    there[row] = False
+    ahead = np.flatnonzero(there & (x + half > x[row] - half[row]))
+    if not ahead.size:
+        return False
+    j = ahead[np.argmin(x[ahead])]
+    gap = x[j] - x[row] - half[j] - half[row]
+    return bool(gap < within and (v[j] < v[row] - 1.0 or (gap < 0.0 and v[j] < v[row] + 1.0)))
+
+
+def _opens_gap(scene: TwinScene, row: int, mergers: np.ndarray, within: float) -> bool:
+    """A member about to merge is beside or just ahead of ``row`` (within ``within``, before the vehicle
+    ahead of ``row``) and not slower: ``row`` drops back to open the gap."""
+    x, v = scene["x"], scene["speed"]
+    dx = x[mergers] - x[row]
+    ahead = scene.ahead_row(row)
+    near = (dx > -scene["length"][row]) & (dx < within) & (v[mergers] > v[row] - 2.0)
+    if ahead >= 0:
+        near &= x[mergers] < x[ahead]
+    return bool(near.any())
+
+
 def rejoin_probs(scene: TwinScene, fsm: PlatoonFSM) -> np.ndarray | None:
     """(N, 5) proposals of the reformation, or None when the scene does not call for it."""
     if fsm.last_threat not in ("split", "spread"):
         return None
-    x, cav = scene["x"], scene.cav_rows()
+    x, v, cav = scene["x"], scene["speed"], scene.cav_rows()
     rows = platoon_rows(scene)
     if rows.size < 2:
         return None
-    lead = rows[np.argmax(x[rows])]
+    order = rows[np.argsort(-x[rows], kind="stable")]
     others = np.ones(scene.size, bool)
     others[rows] = False
-    if not fsm.clear_ahead(scene, lead, others, hold=True):
+    target = rejoin_lane(scene, fsm, order, others)
+    if target is None:
         return None
-    pl = int(scene["lane"][lead])
     lanes = scene["target_lane"]  # where each member is, or is going
-    order = rows[np.argsort(-x[rows], kind="stable")]
     half = scene["length"] / 2
+    gaps = x[order[:-1]] - x[order[1:]] - half[order[:-1]] - half[order[1:]]  # gaps[k]: order[k] to order[k+1]
     probs = np.tile(_probs((CRUISE, DECELERATE, ACCELERATE)), (len(cav), 1))
     for i, r in enumerate(cav):
-        if r not in rows or r == lead:
-            continue
-        if lanes[r] != pl:
-            toward = LEFT if lanes[r] > pl else RIGHT  # lanes are numbered from the left
-            probs[i] = _probs((toward, CRUISE, DECELERATE))
+        if r not in rows:
             continue
         k = int(np.flatnonzero(order == r)[0])
-        pred = order[k - 1]
-        if x[pred] - x[r] - half[pred] - half[r] > fsm.join_gap:
+        if lanes[r] != target:
+            toward = LEFT if lanes[r] > target else RIGHT  # lanes are numbered from the left
+            slot = DECELERATE if _slot_behind(scene, r, target, fsm.side_range) else CRUISE
+            probs[i] = _probs((toward, slot, CRUISE, DECELERATE))
+        elif _opens_gap(scene, r, order[lanes[order] != target], fsm.side_range):
+            probs[i] = _probs((DECELERATE, CRUISE, ACCELERATE))
+        elif k == 0:  # the leader waits for a member falling behind
+            if gaps[0] > fsm.join_gap / 2 and v[r] >= v[order[1]]:
+                probs[i] = _probs((DECELERATE, CRUISE, ACCELERATE))
+        elif gaps[k - 1] > fsm.join_gap:
             probs[i] = _probs((ACCELERATE, CRUISE, DECELERATE))
     return probs
+
+def _reorder(p: np.ndarray, first: tuple[int, ...] = (), last: tuple[int, ...] = ()) -> np.ndarray:
+    """The ranking of ``p`` with ``first`` put first and ``last`` put last, as probabilities."""
+    ranked = [int(a) for a in np.argsort(-p, kind="stable")]
+    mid = [a for a in ranked if a not in first and a not in last]
+    return _probs(tuple(first) + tuple(mid) + tuple(a for a in ranked if a in last and a not in first))
+
+
+def cohere_probs(scene: TwinScene, probs: np.ndarray, fsm: PlatoonFSM | None = None) -> np.ndarray:
+    """The DRL's (N, 5) proposals re-ranked so that followers follow their leader's lane.
+
+    The frontmost active member leads: its proposal stays.  A follower in (or going to)
+    another lane than the leader's ranks the change toward the leader's lane first; one in
+    the leader's lane ranks lane changes last.  Only the ranking changes: the shield still
+    takes the first safe option, so a follower swerves when nothing else is safe."""
+    rows = platoon_rows(scene)
+    if rows.size < 2:
+        return probs
+    x, lanes, cav = scene["x"], scene["target_lane"], scene.cav_rows()
+    lead = rows[np.argmax(x[rows])]
+    pl = int(lanes[lead])
+    out = np.array(probs, dtype=float, copy=True)
+    others = np.ones(scene.size, bool)
+    others[rows] = False
+    for i, r in enumerate(cav):
+        if r not in rows:
+            continue
+        if r == lead:
+            if fsm is not None and fsm.clear_ahead(scene, r, others):
+                out[i] = _reorder(out[i], last=(LEFT, RIGHT))
+            continue
+        if lanes[r] != pl:
+            out[i] = _reorder(out[i], first=(LEFT if lanes[r] > pl else RIGHT,), last=(RIGHT if lanes[r] > pl else LEFT,))
+        else:
+            out[i] = _reorder(out[i], last=(LEFT, RIGHT))
+    return out

@@ -16,13 +16,15 @@ from dataclasses import dataclass, field
 
 import numpy as np
 
-from agents.reform import rejoin_probs
-from world.actions import CavCommand, commands_for
-from world.projection import project_exhaustive, project_priority
+from agents.reform import cohere_probs, rejoin_probs
+from world.actions import ACCELERATE, CRUISE, DECELERATE, CavCommand, commands_for
+from world.projection import lane_changes, project_exhaustive, project_priority
 from world.shield import DEFAULT_SHIELD, ShieldConfig
 from world.twin import TwinScene
+from world.twin_kernel import KIND_CAV
 
 PROJECTIONS = ("identity", "priority", "exhaustive")
+KEEP_LANE = (ACCELERATE, DECELERATE, CRUISE)
 STAND_IN_PROBS = (0.02, 0.02, 0.03, 0.13, 0.80)  # conservative stand-in: cruise, else decelerate
 
 
@@ -85,6 +87,8 @@ class Decider:
             if reform is not None:
                 probs = reform
                 events.append(("reform", -1, {"why": self.fsm.last_threat}))
+            else:
+                probs = cohere_probs(scene, probs, self.fsm)
         rng = np.random.default_rng([self.seed, episode, step])
         traj = rows = None
         replaced = []
@@ -100,8 +104,37 @@ class Decider:
         rep = [{"cav": r.cav, "old": r.old, "new": r.new, "old_margin": _num(r.old_margin),
                 "new_margin": _num(r.new_margin)} for r in replaced]
         events += [("replaced_action", r["cav"], r) for r in rep]
-        return Decision(commands_for(actions), "S2", rep, stand_ins, events, traj, rows,
-                        (time.perf_counter() - t0) * 1e3)
+        cmds = commands_for(actions)
+        if self.fsm is not None:
+            followers = self._follow_mates(scene, cmds, props, stand_ins, active)
+            if followers:
+                events.append(("lqr_follow", -1, {"cavs": followers}))
+        return Decision(cmds, "S2", rep, stand_ins, events, traj, rows, (time.perf_counter() - t0) * 1e3)
+
+    def _follow_mates(self, scene: TwinScene, cmds: list[CavCommand], props: list[AgentProposal],
+                      stand_ins: list[int], active: np.ndarray) -> list[int]:
+        """In S2, a member directly behind a mate in its lane whose projected action keeps the lane
+        follows with its LQR acceleration (formation keeping inside the split platoon), when the one-tick
+        check of S1 commands finds it safe and no other CAV less safe; ``cmds`` is changed in place."""
+        cav, kind = scene.cav_rows(), scene["kind"]
+        changing = lane_changes(scene, self.shield)
+        cand = [i for i, r in enumerate(cav)
+                if active[i] and i not in stand_ins and cmds[i].kind == "meta" and cmds[i].action in KEEP_LANE
+                and changing[i] == 0 and scene["lane"][r] == scene["target_lane"][r]
+                and (j := scene.ahead_row(r)) >= 0 and kind[j] == KIND_CAV]
+        if not cand:
+            return []
+        actions = np.array([[c.action for c in cmds]] * 2)  # S2: meta-actions and the shield's BRAKE
+        accels = np.full((2, self.n), np.nan)
+        for i in cand:
+            actions[1, i], accels[1, i] = CRUISE, props[i].accel
+        margin, collided, _, _ = scene.predict(actions, self.shield.s1_check_steps, shield=self.shield, accels=accels)
+        safe = ~collided & (margin >= 0.0)
+        if not (safe[1, cand].all() and (safe[1] | ~safe[0])[active].all()):
+            return []
+        for i in cand:
+            cmds[i] = CavCommand("accel", CRUISE, float(props[i].accel))
+        return cand
 
     def _s1_safe(self, scene: TwinScene, cmds: list[CavCommand], active: np.ndarray) -> bool:
         """The joint LQR command keeps every active CAV collision-free and at or above the shield's margin."""

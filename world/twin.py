@@ -117,14 +117,21 @@ class TwinScene:
         return cls(a, n_lanes=n_lanes, speed_limit=speed_limit, dt=dt)
 
     # ------------------------------------------------------------ quantities
-    def headway(self, row: int) -> float:
-        """Bumper gap [m] from ``row`` to the nearest entity ahead in its lane (inf if none)."""
-        x, lane, ln = self["x"], self["lane"], self["length"]
+    def ahead_row(self, row: int) -> int:
+        """Row of the nearest entity ahead of ``row`` in its lane (-1 if none)."""
+        x, lane = self["x"], self["lane"]
         ahead = (lane == lane[row]) & (x > x[row])
         ahead[row] = False
         if not ahead.any():
+            return -1
+        return int(np.flatnonzero(ahead)[np.argmin(x[ahead])])
+
+    def headway(self, row: int) -> float:
+        """Bumper gap [m] from ``row`` to the nearest entity ahead in its lane (inf if none)."""
+        j = self.ahead_row(row)
+        if j < 0:
             return float("inf")
-        j = np.flatnonzero(ahead)[np.argmin(x[ahead])]
+        x, ln = self["x"], self["length"]
         return float(x[j] - x[row] - (ln[j] + ln[row]) / 2)
 
     def window(self, horizon_s: float) -> np.ndarray:

@@ -85,7 +85,7 @@ def test_fsm_synthetic_transitions():
     clear = _scene()
     lead = clear["x"][clear.cav_rows()[0]]
     v = clear["speed"][clear.cav_rows()[0]]
-    near = _scene((lead + 0.5 * v, 1, 1))  # an HDV half a second ahead in the platoon's lane, same speed
+    near = _scene((lead + 0.3 * v + 5.0, 1, 1))  # an HDV 0.3 s ahead in the platoon's lane, same speed
     assert fsm.threat(near) == "ahead"
     assert fsm.update(near) == ("S2", False)  # the first step: not routine, stays S2
     modes = [fsm.update(clear) for _ in range(6)]
@@ -99,8 +99,8 @@ def test_fsm_synthetic_transitions():
     split = _scene()
     split["lane"][split.cav_rows()[2]] = 0
     assert PlatoonFSM().threat(split) == "split"
-    # hysteresis: 0.8 s ahead keeps S1 (hold 0.6 s) but does not enter it (enter 1.0 s)
-    mid = _scene((lead + 0.8 * v + 5.0, 1, 1))
+    # hysteresis: 0.5 s ahead keeps S1 (hold 0.4 s) but does not enter it (enter 0.6 s)
+    mid = _scene((lead + 0.5 * v + 5.0, 1, 1))
     assert PlatoonFSM().threat(mid) == "ahead" and PlatoonFSM().threat(mid, hold=True) == ""
     # the first step of an episode takes S1 at once when the scene is routine; a veto leaves it
     f = PlatoonFSM()
@@ -152,9 +152,9 @@ def test_fsm_on_recorded_flow_oscillation_scenes():
 def test_fsm_run_switches_and_events():
     from bench.inprocess import run_inprocess
 
-    # the obstruction is in view from the start (S2: the DRL layer takes the platoon round it);
-    # past it the platoon reforms and formation mode takes over
-    first = run_inprocess("hil_static_obstruction", seed=0, policy="rule", max_steps=120)
+    # the obstruction is in view from the start, in the platoon's lane (S2: the DRL layer takes the
+    # platoon out of it); in the free lane, or past it, formation mode takes over
+    first = run_inprocess("hil_static_obstruction", seed=0, policy="rule", max_steps=60)
     assert first["mode_switches"] == 0 and first["s1_steps"] == 0
     r = run_inprocess("hil_static_obstruction", seed=0, policy="rule", max_steps=400)
     assert r["mode_switches"] >= 1 and r["s1_steps"] > 0 and r["collision_rate"] == 0.0

@@ -1,0 +1,97 @@
+"""Cohesion in S2 and reformation, on small hand-built scenes (pure logic, no simulator)."""
+
+import numpy as np
+
+from agents.fsm import PlatoonFSM
+from agents.lqr import FormationController, LQRConfig
+from agents.reform import cohere_probs, rejoin_probs
+from bench.decision import AgentProposal, Decider
+from world.actions import ACCELERATE, CRUISE, DECELERATE, LEFT, RIGHT
+from world.observation import V_RANGE, X_RANGE
+from world.scene_columns import FIELDS_B, FIELDS_F, FIELDS_I
+from world.twin import TwinScene
+from world.twin_kernel import KIND_CAV, KIND_HDV
+
+DRL_CHANGE_LEFT = np.array([0.6, 0.1, 0.1, 0.1, 0.1])  # the actor's favourite: a lane change to the left
+
+
+def scene(vehicles) -> TwinScene:
+    """``vehicles``: (x, lane, speed, cav_index or -1) each; lanes 4 m wide, IDM parameters of an HDV."""
+    n = len(vehicles)
+    a = {k: np.zeros(n) for k in FIELDS_F}
+    a.update({k: np.zeros(n, dtype=np.int64) for k in FIELDS_I})
+    a.update({k: np.zeros(n, dtype=bool) for k in FIELDS_B})
+    for i, (x, lane, v, cav) in enumerate(vehicles):
+        a["x"][i], a["y"][i], a["speed"][i], a["target_speed"][i] = x, 4.0 * lane, v, v
+        a["lane"][i] = a["target_lane"][i] = lane
+        a["cav_index"][i], a["kind"][i], a["vid"][i] = cav, KIND_CAV if cav >= 0 else KIND_HDV, i
+    a["length"][:], a["width"][:] = 5.0, 2.0
+    a["a"][:], a["b"][:], a["t_wanted"][:], a["s0"][:], a["delta"][:], a["acc_max"][:] = 3.0, -5.0, 1.5, 10.0, 4.0, 6.0
+    return TwinScene(a, n_lanes=3)
+
+
+def _fsm(sc) -> PlatoonFSM:
+    fsm = PlatoonFSM()
+    fsm.update(sc)
+    return fsm
+
+
+def test_followers_follow_their_leader_and_do_not_split_off():
+    sc = scene([(100.0, 1, 25.0, 0), (88.0, 1, 25.0, 1), (76.0, 2, 25.0, 2)])
+    p = cohere_probs(sc, np.tile(DRL_CHANGE_LEFT, (3, 1)), _fsm(sc))
+    # the leader's lane is clear: it keeps it (its lane changes ranked last); the follower in the
+    # leader's lane keeps it; the one in another lane changes toward the leader's first
+    assert p.argmax(axis=1).tolist() == [ACCELERATE, ACCELERATE, LEFT]
+    assert set(np.argsort(-p[0])[-2:]) == {LEFT, RIGHT} and set(np.argsort(-p[1])[-2:]) == {LEFT, RIGHT}
+    assert np.argsort(-p[2])[-1] == RIGHT  # away from the leader: last
+    # a slow car 20 m ahead of the leader: its lane is not clear, the actor's lane change stays first
+    slow = scene([(100.0, 1, 25.0, 0), (88.0, 1, 25.0, 1), (76.0, 1, 25.0, 2), (125.0, 1, 15.0, -1)])
+    assert cohere_probs(slow, np.tile(DRL_CHANGE_LEFT, (3, 1)), _fsm(slow)).argmax(axis=1).tolist()[0] == LEFT
+
+
+def test_reformation_goes_to_the_lane_of_the_majority_when_it_is_clear():
+    # the leader alone in lane 2, both followers in lane 1 (clear ahead): the leader goes back
+    sc = scene([(100.0, 2, 25.0, 0), (88.0, 1, 25.0, 1), (76.0, 1, 25.0, 2)])
+    fsm = _fsm(sc)
+    assert fsm.last_threat == "split"
+    # (lanes are numbered from the left); member 1 drops back to let it in, member 2 keeps its gap
+    assert rejoin_probs(sc, fsm).argmax(axis=1).tolist() == [LEFT, DECELERATE, CRUISE]
+    # lane 1 blocked by a standing car 40 m ahead of the followers: they join the leader's lane instead
+    blocked = scene([(100.0, 2, 25.0, 0), (88.0, 1, 25.0, 1), (76.0, 1, 25.0, 2), (133.0, 1, 0.0, -1)])
+    assert rejoin_probs(blocked, _fsm(blocked)).argmax(axis=1).tolist() == [CRUISE, RIGHT, RIGHT]
+
+
+def test_a_merging_member_falls_back_to_its_slot_and_a_mate_opens_the_gap():
+    # member 2 (lane 2) beside an HDV in the target lane 1 at the same speed: it changes lane if it
+    # can, else it drops back (decelerate before cruise) to get behind it
+    sc = scene([(100.0, 1, 25.0, 0), (88.0, 1, 25.0, 1), (60.0, 2, 25.0, 2), (61.0, 1, 25.0, -1)])
+    p = rejoin_probs(sc, _fsm(sc))
+    assert np.argsort(-p[2])[:2].tolist() == [LEFT, DECELERATE]
+    # member 1 in the target lane with a member merging just ahead of it: it drops back to open the gap
+    sc = scene([(100.0, 1, 25.0, 0), (80.0, 1, 25.0, 1), (86.0, 2, 25.0, 2)])
+    p = rejoin_probs(sc, _fsm(sc))
+    assert p.argmax(axis=1).tolist() == [CRUISE, DECELERATE, LEFT]
+    # spread beyond the join gap: the leader waits, the member behind the gap closes up
+    sc = scene([(100.0, 1, 25.0, 0), (30.0, 1, 25.0, 1), (18.0, 1, 25.0, 2)])
+    fsm = _fsm(sc)
+    assert fsm.last_threat == "spread"
+    assert rejoin_probs(sc, fsm).argmax(axis=1).tolist() == [DECELERATE, ACCELERATE, CRUISE]
+
+
+def test_s2_followers_behind_a_mate_keep_formation_with_the_lqr():
+    cfg = LQRConfig()
+    sc = scene([(100.0, 1, 25.0, 0), (80.0, 1, 25.0, 1), (40.0, 1, 25.0, 2), (55.0, 1, 25.0, -1),
+                (200.0, 1, 20.0, -1)])
+    fsm = PlatoonFSM()
+    props = {i: AgentProposal(probs=(0.02, 0.02, 0.02, 0.04, 0.9), accel=0.7 + i) for i in range(3)}
+    d = Decider(3, fsm=fsm).decide(sc, props, 0, 0)
+    assert d.mode == "S2" and fsm.last_threat == "intruder"
+    # member 1 is directly behind the leader (a mate): its LQR acceleration; member 2 follows an HDV:
+    # the projected meta-action; the leader: the projected meta-action
+    assert [c.kind for c in d.commands] == ["meta", "accel", "meta"]
+    assert d.commands[1].accel == 1.7 and ("lqr_follow", -1, {"cavs": [1]}) in d.events
+    # far behind a mate the LQR closes at most close_max faster than the mate
+    o = np.zeros((10, 6))
+    o[0] = [1, 0, 0, 2 * (25.0 + V_RANGE) / (2 * V_RANGE) - 1, 0, 1]  # own speed 25 m/s
+    o[1] = [1, 64.0 / X_RANGE, 0, 0, 0, 1.0]  # a mate 59 m ahead (bumper), same speed
+    assert FormationController(1, cfg).accel(o) == min(cfg.leader_gain * cfg.close_max, cfg.accel_limit[1])
