@@ -20,6 +20,9 @@ from world.actions import ACCELERATE, CRUISE, DECELERATE, LEFT, N_ACTIONS, RIGHT
 from world.twin import TwinScene
 
 
+WAIT_MIN_SPEED = 10.0  # [m/s] the leader waits for the platoon down to this speed
+
+
 def _probs(order: tuple[int, ...]) -> np.ndarray:
     p = np.zeros(N_ACTIONS)
     order = tuple(dict.fromkeys(order))  # first mention ranks
@@ -97,8 +100,9 @@ def rejoin_probs(scene: TwinScene, fsm: PlatoonFSM) -> np.ndarray | None:
             probs[i] = _probs((toward, slot, CRUISE, DECELERATE))
         elif _opens_gap(scene, r, order[lanes[order] != target], fsm.side_range):
             probs[i] = _probs((DECELERATE, CRUISE, ACCELERATE))
-        elif k == 0:  # the leader waits for a member falling behind
-            if gaps[0] > fsm.join_gap / 2 and v[r] >= v[order[1]]:
+        elif k == 0:  # the leader waits for a member falling behind (not for one that is stuck)
+            g = int(np.argmax(gaps))
+            if gaps[g] > fsm.join_gap / 2 and v[r] >= v[order[g + 1]] and v[r] > WAIT_MIN_SPEED:
                 probs[i] = _probs((DECELERATE, CRUISE, ACCELERATE))
         elif gaps[k - 1] > fsm.join_gap:
             probs[i] = _probs((ACCELERATE, CRUISE, DECELERATE))

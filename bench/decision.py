@@ -121,7 +121,8 @@ class Decider:
         cand = [i for i, r in enumerate(cav)
                 if active[i] and i not in stand_ins and cmds[i].kind == "meta" and cmds[i].action in KEEP_LANE
                 and changing[i] == 0 and scene["lane"][r] == scene["target_lane"][r]
-                and (j := scene.ahead_row(r)) >= 0 and kind[j] == KIND_CAV]
+                and (j := scene.ahead_row(r)) >= 0 and kind[j] == KIND_CAV
+                and scene.headway(r) <= self.fsm.join_gap]  # the mate within the LQR's sensing range
         if not cand:
             return []
         actions = np.array([[c.action for c in cmds]] * 2)  # S2: meta-actions and the shield's BRAKE
