@@ -73,7 +73,7 @@ def check_checkpoint_file(path: str | Path) -> Path:
 
 def load_model(path: str | Path, algo: str, env=None):
     """Load an SB3 checkpoint, turning every failure into a ConfigError naming the file."""
-    from agents.training import model_class
+    from agents.train_config import model_class
 
     p = Path(path)
     if not p.is_file():

@@ -197,21 +197,6 @@ class PlatoonAgentsVecEnv(VecEnv):
         return [indices] if isinstance(indices, int) else indices
 
 
-def make_vec_env(scenario, density, seed, cfg, n_cavs=None):
-    """In-process with one platoon env; with ``n_envs > 1`` each platoon env in its own worker process."""
-    if cfg.n_envs > 1:
-        from agents.ctde_vec import SubprocPlatoonVecEnv
-
-        from agents.training import env_overrides
-
-        return SubprocPlatoonVecEnv(scenario, density, n_cavs, env_overrides(cfg), cfg.n_envs, seed=seed,
-                                    use_mask=cfg.mask, horizon=cfg.mask_horizon)
-    from agents.training import make_env
-
-    envs = [make_env(scenario, density, seed, cfg, n_cavs)]
-    return PlatoonAgentsVecEnv(envs, seed=seed, use_mask=cfg.mask, horizon=cfg.mask_horizon)
-
-
 def make_tricod_model(vec: PlatoonAgentsVecEnv, cfg, seed: int):
     from sb3_contrib import TRPO
 

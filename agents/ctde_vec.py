@@ -13,6 +13,8 @@ import numpy as np
 from gymnasium import spaces
 from stable_baselines3.common.vec_env import VecEnv
 
+from agents.ctde import PlatoonAgentsVecEnv, agent_vectors, env_mask
+from agents.train_config import env_overrides, make_env
 from world.actions import N_ACTIONS
 
 
@@ -20,7 +22,6 @@ def _worker(conn, scenario, density, n_cavs, overrides, seed_base, use_mask, hor
     import torch
 
     torch.set_num_threads(1)
-    from agents.ctde import agent_vectors, env_mask
     from world.env import PlatoonEnv
 
     env = PlatoonEnv(scenario=scenario, density=density, n_cavs=n_cavs, overrides=overrides)
@@ -132,3 +133,12 @@ class SubprocPlatoonVecEnv(VecEnv):
         if indices is None:
             return range(self.num_envs)
         return [indices] if isinstance(indices, int) else indices
+
+
+def make_vec_env(scenario, density, seed, cfg, n_cavs=None):
+    """In-process with one platoon env; with ``n_envs > 1`` each platoon env in its own worker process."""
+    if cfg.n_envs > 1:
+        return SubprocPlatoonVecEnv(scenario, density, n_cavs, env_overrides(cfg), cfg.n_envs, seed=seed,
+                                    use_mask=cfg.mask, horizon=cfg.mask_horizon)
+    envs = [make_env(scenario, density, seed, cfg, n_cavs)]
+    return PlatoonAgentsVecEnv(envs, seed=seed, use_mask=cfg.mask, horizon=cfg.mask_horizon)

@@ -1,14 +1,24 @@
-"""Reformation: proposals that bring a split platoon back into one lane, closed up.
+"""Cohesion and reformation: proposals that keep a platoon in one lane, or bring it back, closed up.
 
-The paper leaves reformation to the DRL layer; our trained actors rarely rejoin (docs/formation.md).
-While the FSM is in S2 only because the platoon itself is split over lanes or spread out
-(``PlatoonFSM.threat`` is ``split`` or ``spread``) and the leader's lane ahead is clear (by
-the FSM's hold thresholds), the coordinator projects these proposals instead of the actors':
-the leader cruises; a member in another lane asks to change one lane toward the leader's,
-else to hold its speed (speeds differ from the traffic's, so a gap comes), else to fall
-back; a member in the leader's lane holds it, closing up when beyond the FSM's join gap.
-The shield judges them as any proposal; once all members share the lane within the join
-gap, the scene is routine and S1's LQR closes the gaps.
+The paper leaves both to the DRL layer; our trained actors split the platoon over lanes and
+rarely rejoin (docs/formation.md).  Two re-rankings of the proposals, both judged by the
+shield as any proposal (so a member still swerves when nothing else is safe):
+
+* ``rejoin_probs`` (reformation), while the FSM is in S2 only because the platoon itself is
+  split over lanes or spread out (``PlatoonFSM.threat`` is ``split`` or ``spread``) and the
+  lane to rejoin in is clear ahead by the FSM's hold thresholds: the lane most members are in
+  (or, if that is not clear, the leader's).  A member in another lane asks to change one lane
+  toward it, dropping back first when a vehicle there is beside it or slower just ahead (its
+  slot is behind it); a member in that lane with a merging member just ahead drops back to
+  open the gap; the leader waits (decelerates) for a member falling behind, down to
+  ``WAIT_MIN_SPEED``; a member beyond the join gap closes up; the others cruise.
+* ``cohere_probs`` (cohesion), in every other S2 tick: the actors' proposals with the
+  followers' lane changes away from the leader's lane ranked last and the change toward it
+  first; the leader's lane changes ranked last while its lane is clear ahead (it changes lanes
+  for a reason, not for speed, so that the followers need not chase it).
+
+Once all members share the lane within the join gap, the scene is routine and S1's LQR closes
+the gaps.
 """
 
 from __future__ import annotations
@@ -18,7 +28,6 @@ import numpy as np
 from agents.fsm import PlatoonFSM, platoon_rows
 from world.actions import ACCELERATE, CRUISE, DECELERATE, LEFT, N_ACTIONS, RIGHT
 from world.twin import TwinScene
-
 
 WAIT_MIN_SPEED = 10.0  # [m/s] the leader waits for the platoon down to this speed
 

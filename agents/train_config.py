@@ -2,7 +2,7 @@
 
 from __future__ import annotations
 
-from dataclasses import dataclass, field
+from dataclasses import asdict, dataclass, field
 from pathlib import Path
 
 from world.scenario_config import CONFIG_DIR, RewardWeights
@@ -45,6 +45,26 @@ def load_train_config(path: str | Path | None = None, **overrides) -> TrainConfi
 def reward_path(name_or_path: str) -> Path:
     p = Path(name_or_path)
     return p if p.suffix in (".yaml", ".yml") else REWARD_DIR / f"{name_or_path}.yaml"
+
+
+def env_overrides(cfg: TrainConfig) -> dict:
+    """Scenario overrides of a training environment: episode length and the training reward."""
+    return {"duration": cfg.duration, "reward": asdict(load_reward(cfg.reward))}
+
+
+def make_env(scenario: str, density, seed: int, cfg: TrainConfig, n_cavs: int | None = None):
+    """The training environment of ``cfg`` (a ``world.env.PlatoonEnv``)."""
+    from world.env import PlatoonEnv  # highway-env: only where an environment is built
+
+    return PlatoonEnv(scenario=scenario, density=density, n_cavs=n_cavs, overrides=env_overrides(cfg))
+
+
+def model_class(algo: str):
+    """The stable-baselines3 class of ``algo`` (imported here only: torch is heavy)."""
+    from sb3_contrib import TRPO, RecurrentPPO
+    from stable_baselines3 import A2C, DQN, PPO
+
+    return {"tricod": TRPO, "dqn": DQN, "a2c": A2C, "ppo": PPO, "rppo": RecurrentPPO}[algo]
 
 
 def load_reward(name_or_path: str) -> RewardWeights:

@@ -14,7 +14,6 @@ from __future__ import annotations
 
 import csv
 import time
-from dataclasses import asdict
 from pathlib import Path
 
 import gymnasium as gym
@@ -22,7 +21,7 @@ import numpy as np
 from gymnasium import spaces
 from stable_baselines3.common.callbacks import BaseCallback
 
-from agents.train_config import ALGOS, TrainConfig, load_reward, reward_path
+from agents.train_config import ALGOS, TrainConfig, make_env, model_class, reward_path
 from world.actions import decode_joint, joint_size
 from world.env import PlatoonEnv
 from world.typed_config import ConfigError
@@ -47,15 +46,6 @@ class JointActionEnv(gym.Wrapper):
         acts = decode_joint(int(action), self.env.unwrapped.n_cavs)
         obs, r, term, trunc, info = self.env.step(acts)
         return obs.reshape(-1), r, term, trunc, info
-
-
-def env_overrides(cfg: TrainConfig) -> dict:
-    """Scenario overrides of a training environment: episode length and the training reward."""
-    return {"duration": cfg.duration, "reward": asdict(load_reward(cfg.reward))}
-
-
-def make_env(scenario: str, density, seed: int, cfg: TrainConfig, n_cavs: int | None = None) -> PlatoonEnv:
-    return PlatoonEnv(scenario=scenario, density=density, n_cavs=n_cavs, overrides=env_overrides(cfg))
 
 
 def check_reward(cfg: TrainConfig, env: PlatoonEnv, log=print) -> float:
@@ -179,13 +169,6 @@ def _baseline_model(algo: str, env, cfg: TrainConfig, seed: int):
     raise ConfigError(f"unknown algorithm {algo!r}; choose one of {list(ALGOS)}")
 
 
-def model_class(algo: str):
-    from sb3_contrib import TRPO, RecurrentPPO
-    from stable_baselines3 import A2C, DQN, PPO
-
-    return {"tricod": TRPO, "dqn": DQN, "a2c": A2C, "ppo": PPO, "rppo": RecurrentPPO}[algo]
-
-
 def evaluate_policy_fn(algo: str, scenario: str, density, cfg: TrainConfig, n_cavs=None):
     """A function model -> {mean_reward, std_reward, collision_rate} over ``cfg.eval_episodes``."""
     from agents.policies import make_model_policy, play_episodes
@@ -221,7 +204,8 @@ def train(algo: str, scenario: str, seed: int, steps: int | None, out: Path | No
     check_reward(cfg, make_env(scenario, density, seed, cfg, n_cavs))
     k = 1
     if algo == "tricod":
-        from agents.ctde import make_tricod_model, make_vec_env
+        from agents.ctde import make_tricod_model
+        from agents.ctde_vec import make_vec_env
 
         vec = make_vec_env(scenario, density, seed, cfg, n_cavs)
         k = vec.n_cavs

@@ -1,9 +1,11 @@
 """The coordinator's decision for one tick, as pure computation (no transport).
 
-proposals -> stand-ins for the missing -> FSM mode -> (S2) twin-world projection of the
-ranked probabilities, or (S1) the LQR accelerations, checked by the same shield (a joint
-LQR command the twin world does not find safe for every CAV is replaced, for this tick, by
-the projection of the stand-in proposals) -> joint command.  The shield's ``BRAKE`` goes
+proposals -> stand-ins for the missing -> FSM mode -> (S2) reformation or cohesion re-ranking
+(``agents.reform``), twin-world projection of the ranked probabilities, and the LQR for the
+followers directly behind a mate that keep their lane (when the one-tick check of S1 commands
+finds it safe), or (S1) the LQR accelerations, checked by the same shield (a joint LQR command
+the twin world does not find safe for every CAV is replaced, for this tick, by the projection
+of the stand-in proposals) -> joint command.  The shield's ``BRAKE`` goes
 out as a ``brake`` command.  The in-process
 runner and the coordinator process call the same ``Decider.decide``, which is what makes
 a lockstep distributed run reproduce the in-process run exactly.

@@ -20,8 +20,9 @@ PY = sys.executable
 # ---------------------------------------------------------------- perf loop
 def _echo_main(argv) -> int:
     """A process that answers every ping with a pong (the raw round-trip floor)."""
-    from bench.bus import zenoh_config
     import zenoh
+
+    from bench.bus import zenoh_config
 
     endpoint, ping, pong = argv
     s = zenoh.open(zenoh_config("client", connect=[endpoint]))
@@ -194,9 +195,11 @@ def format_twin(rows, scaling) -> str:
 
 # --------------------------------------------------------------- perf train
 def perf_train(steps: int = 2048, n_envs: int | None = None) -> dict:
-    from agents.ctde import make_tricod_model, make_vec_env
-    from agents.train_config import load_train_config
     import torch
+
+    from agents.ctde import make_tricod_model
+    from agents.ctde_vec import make_vec_env
+    from agents.train_config import load_train_config
 
     torch.set_num_threads(1)
     cfg = load_train_config(n_envs=n_envs)

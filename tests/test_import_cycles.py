@@ -1,12 +1,10 @@
-"""No import cycle among our modules, function-level imports included, beyond the one still to be untangled."""
+"""No import cycle among our modules, function-level imports included."""
 
 import ast
 from pathlib import Path
 
 ROOT = Path(__file__).resolve().parent.parent
 PACKAGES = ("world", "agents", "bench", "dashboards")
-# the one cycle left (issue: acyclic packages); it may shrink, never grow, and no other may appear
-KNOWN = {frozenset({"agents.checkpoints", "agents.ctde", "agents.ctde_vec", "agents.policies", "agents.training"})}
 
 
 def import_graph(root: Path = ROOT) -> dict[str, set[str]]:
@@ -68,10 +66,9 @@ def cycles(graph: dict[str, set[str]]) -> list[frozenset]:
     return out
 
 
-def test_no_import_cycle_beyond_the_known_one():
-    found = cycles(import_graph())
-    new = [sorted(c) for c in found if not any(c <= k for k in KNOWN)]
-    assert not new, f"import cycles (function-level imports included): {new}"
+def test_no_import_cycle():
+    found = [sorted(c) for c in cycles(import_graph())]
+    assert not found, f"import cycles (function-level imports included): {found}"
 
 
 def test_the_cycle_finder_finds_cycles():

@@ -3,7 +3,13 @@ import pytest
 import torch as th
 
 from agents.checkpoints import ActorPolicy, load_model
-from agents.ctde import MASKED_LOGIT, actor_probs_for_env, agent_vectors, make_tricod_model, make_vec_env
+from agents.ctde import (
+    MASKED_LOGIT,
+    actor_probs_for_env,
+    agent_vectors,
+    make_tricod_model,
+)
+from agents.ctde_vec import make_vec_env
 from agents.train_config import load_train_config
 from agents.training import train
 from world.env import PlatoonEnv
@@ -92,7 +98,8 @@ def test_tricod_with_platoon_envs_in_worker_processes(tmp_path):
 
 
 def test_training_reward_is_crash_never_pays_and_a_paying_crash_is_refused(tmp_path, capsys):
-    from agents.training import check_reward, make_env
+    from agents.train_config import make_env
+    from agents.training import check_reward
 
     cfg = load_train_config(**TINY)
     env = make_env("human_interference", None, 0, cfg)
