@@ -17,7 +17,14 @@ from agents.policies import make_agent_policy
 from bench import protocol as P
 from bench.bus import Bus
 from bench.faults import fault_stats
-from bench.node_common import StopFlag, base_parser, init_rerun, make_faults, setup_logging, write_stats
+from bench.node_common import (
+    StopFlag,
+    base_parser,
+    init_rerun,
+    make_faults,
+    setup_logging,
+    write_stats,
+)
 
 
 def parse(argv):

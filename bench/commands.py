@@ -7,7 +7,13 @@ import sys
 
 
 def _run(args) -> int:
-    from bench.launcher import LaunchError, RunInterrupted, RunOptions, format_summary, run
+    from bench.launcher import (
+        LaunchError,
+        RunInterrupted,
+        RunOptions,
+        format_summary,
+        run,
+    )
 
     ext = [int(x) for x in args.external_agents.split(",") if x.strip()] if args.external_agents else []
     opts = RunOptions(scenario=args.scenario, variant=args.variant, density=args.density, n_cavs=args.n_cavs,

@@ -64,8 +64,8 @@ def compare(episodes: int = 10, seed: int = 1000, duration: float = 20.0, algos=
 
 
 def to_markdown(rows, episodes, seed, duration) -> str:
-    lines = [f"| scenario | model | reward (ours) | speed m/s (ours) | HWD m (ours) | collision rate (ours) | "
-             f"reward (paper) | speed (paper) | HWD (paper) |", "|---|---|---|---|---|---|---|---|---|"]
+    lines = ["| scenario | model | reward (ours) | speed m/s (ours) | HWD m (ours) | collision rate (ours) | "
+             "reward (paper) | speed (paper) | HWD (paper) |", "|---|---|---|---|---|---|---|---|---|"]
     for r in rows:
         o, p = r["ours"], r["paper"] or {}
         if o is None:

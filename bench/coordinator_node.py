@@ -9,9 +9,16 @@ import time
 
 from bench import protocol as P
 from bench.bus import Bus
-from bench.faults import fault_stats
 from bench.decision import PROJECTIONS, AgentProposal, Decider
-from bench.node_common import StopFlag, base_parser, init_rerun, make_faults, setup_logging, write_stats
+from bench.faults import fault_stats
+from bench.node_common import (
+    StopFlag,
+    base_parser,
+    init_rerun,
+    make_faults,
+    setup_logging,
+    write_stats,
+)
 from world.shield import DEFAULT_SHIELD, ShieldConfig, load_shield
 from world.twin import TwinScene
 
@@ -66,111 +73,144 @@ class ProposalBox:
             return out
 
 
+class Coordinator:
+    """One coordinator process: per world state, gather the tick's proposals, decide, publish (small handlers)."""
+
+    def __init__(self, args):
+        self.args = args
+        self.rr = init_rerun(args, "coordinator", "0")
+        self.decider = make_decider(args.n_cavs, args.projection, args.horizon, args.seed, args.fsm,
+                                    record=self.rr is not None,
+                                    shield=load_shield(args.shield) if args.shield else DEFAULT_SHIELD)
+        if args.projection != "identity":
+            from world.twin import warm_up
+
+            warm_up()  # the first decision must not pay for loading the kernel
+        self.bus = Bus(args.connect, args.run_id, "coordinator", "0", faults=make_faults(args, "coordinator", "0"),
+                       zenoh_file=args.zenoh_config)
+        self.alive_agents: set[int] = set()
+        self.lock = threading.Lock()
+        self.states: queue.Queue = queue.Queue()
+        self.box = ProposalBox()
+        self.counters = {"ticks": 0, "stale_states_skipped": 0, "stand_ins": 0, "replaced": 0, "mode_switches": 0,
+                         "agents_lost": 0, "agents_joined": 0, "decision_ms": [],
+                         "stage_ms": {k: [] for k in ("state_transit", "agents", "proposal_transit", "coordinator")}}
+        self.episode_seen = None
+        self.decided: dict = {}  # the last tick decided -> its command (repeated for a retransmitted tick)
+
+    def on_alive(self, role, ident, up) -> None:
+        if role != "agent" or not ident.isdigit():
+            return
+        with self.lock:
+            was = int(ident) in self.alive_agents
+            (self.alive_agents.add if up else self.alive_agents.discard)(int(ident))
+        if up and not was:
+            self.counters["agents_joined"] += 1
+            _event(self.bus, -1, "agent_joined", int(ident), {})
+        elif not up and was:
+            self.counters["agents_lost"] += 1
+            _event(self.bus, -1, "agent_lost", int(ident), {})
+        with self.box.cond:
+            self.box.cond.notify_all()
+
+    def expected(self) -> set[int]:
+        with self.lock:
+            return set(self.alive_agents)
+
+    def connect(self) -> None:
+        bus = self.bus
+        bus.watch_alive(self.on_alive)
+        bus.answer_ends.add("world/0")  # the world reads our streams' ends before it writes its counts
+        bus.watch_stream_ends()
+        bus.subscribe(bus.key("agent", "*", "proposal"), P.Proposal, self.box.put)
+        bus.subscribe(bus.key("world", "state"), P.WorldState, lambda m, k: self.states.put((m, time.time())))
+        bus.prepare(bus.key("coord", "command"), bus.key("events"))
+        bus.declare_alive()
+
+    def newest_state(self):
+        """The newest state received (after a stall, the backlog is skipped), or None after 0.2 s."""
+        try:
+            st, t_state = self.states.get(timeout=0.2)
+        except queue.Empty:
+            return None
+        while True:
+            try:
+                st, t_state = self.states.get_nowait()
+                self.counters["stale_states_skipped"] += 1
+            except queue.Empty:
+                return st, t_state
+
+    def wants_decision(self, st: P.WorldState) -> bool:
+        """Whether ``st`` is a new tick to decide (a retransmitted one gets its command again)."""
+        k = (st.episode, st.step)
+        if k in self.decided:
+            self.bus.publish(self.bus.key("coord", "command"), self.decided[k])
+            return False
+        if st.done:
+            return False
+        if self.decided and k < next(iter(self.decided)):  # a past tick that came late
+            self.counters["stale_states_skipped"] += 1  # (deciding it again would advance the FSM for nothing)
+            return False
+        return True
+
+    def decide(self, st: P.WorldState, t_state: float) -> None:
+        if st.episode != self.episode_seen:
+            self.episode_seen = st.episode
+            self.decider.reset()
+        scene = TwinScene.from_arrays(st.scene, st.lanes, st.speed_limit, st.dt)
+        props = self.box.gather((st.episode, st.step), self.expected, time.perf_counter() + self.args.deadline)
+        t_gathered = time.time()
+        proposals = {v: AgentProposal.of(p) for v, p in props.items() if v < self.args.n_cavs}
+        d = self.decider.decide(scene, proposals, st.episode, st.step)
+        cmd = P.Command(episode=st.episode, step=st.step, mode=d.mode, replaced=d.replaced,
+                        stand_ins=d.stand_ins, decision_ms=d.decision_ms,
+                        actions=[{"kind": c.kind, "action": int(c.action), "accel": float(c.accel)}
+                                 for c in d.commands])
+        self.bus.publish(self.bus.key("coord", "command"), cmd)
+        _stages(self.counters["stage_ms"], st, t_state, props, t_gathered)
+        self.decided.clear()
+        self.decided[(st.episode, st.step)] = cmd
+        self.count(st, d)
+        if self.rr is not None:
+            self.rr.log_decision(st.step, cmd, d, scene)
+
+    def count(self, st: P.WorldState, d) -> None:
+        c = self.counters
+        c["ticks"] += 1
+        c["stand_ins"] += len(d.stand_ins)
+        c["replaced"] += len(d.replaced)
+        c["decision_ms"].append(d.decision_ms)
+        for typ, cav, detail in d.events:
+            if typ == "mode_switch":
+                c["mode_switches"] += 1
+            if typ != "stand_in":
+                _event(self.bus, st.step, typ, cav, detail, st.episode)
+
+    def close(self) -> None:
+        c, bus = self.counters, self.bus
+        c["rejected"] = dict(bus.rejected)
+        c["duplicate_proposals"] = self.box.duplicates
+        c.update(fault_stats(bus))
+        write_stats(self.args.stats, c)
+        bus.close()
+        if self.rr is not None:
+            self.rr.close()
+
+
 def main(argv=None) -> int:
     args = parse(argv)
     setup_logging(args.log_level, "coordinator")
     stop = StopFlag()
-    rr = init_rerun(args, "coordinator", "0")
-    decider = make_decider(args.n_cavs, args.projection, args.horizon, args.seed, args.fsm, record=rr is not None,
-                           shield=load_shield(args.shield) if args.shield else DEFAULT_SHIELD)
-    if args.projection != "identity":
-        from world.twin import warm_up
-
-        warm_up()  # the first decision must not pay for loading the kernel
-    bus = Bus(args.connect, args.run_id, "coordinator", "0", faults=make_faults(args, "coordinator", "0"),
-              zenoh_file=args.zenoh_config)
-    alive_agents: set[int] = set()
-    lock = threading.Lock()
-    states: queue.Queue = queue.Queue()
-    box = ProposalBox()
-    counters = {"ticks": 0, "stale_states_skipped": 0, "stand_ins": 0, "replaced": 0, "mode_switches": 0, "agents_lost": 0,
-                "agents_joined": 0, "decision_ms": [],
-                "stage_ms": {k: [] for k in ("state_transit", "agents", "proposal_transit", "coordinator")}}
-    episode_seen = None
-    decided: dict = {}
-
-    def on_alive(role, ident, up):
-        if role != "agent" or not ident.isdigit():
-            return
-        with lock:
-            was = int(ident) in alive_agents
-            (alive_agents.add if up else alive_agents.discard)(int(ident))
-        if up and not was:
-            counters["agents_joined"] += 1
-            _event(bus, -1, "agent_joined", int(ident), {})
-        elif not up and was:
-            counters["agents_lost"] += 1
-            _event(bus, -1, "agent_lost", int(ident), {})
-        with box.cond:
-            box.cond.notify_all()
-
-    def expected():
-        with lock:
-            return set(alive_agents)
-
+    node = Coordinator(args)
     try:
-        bus.watch_alive(on_alive)
-        bus.answer_ends.add("world/0")  # the world reads our streams' ends before it writes its counts
-        bus.watch_stream_ends()
-        bus.subscribe(bus.key("agent", "*", "proposal"), P.Proposal, box.put)
-        bus.subscribe(bus.key("world", "state"), P.WorldState, lambda m, k: states.put((m, time.time())))
-        bus.prepare(bus.key("coord", "command"), bus.key("events"))
-        bus.declare_alive()
+        node.connect()
         while not stop:
-            try:
-                st, t_state = states.get(timeout=0.2)
-            except queue.Empty:
-                continue
-            while True:  # only the newest state matters (after a stall, skip the backlog)
-                try:
-                    st, t_state = states.get_nowait()
-                    counters["stale_states_skipped"] += 1
-                except queue.Empty:
-                    break
-            if st.done or (st.episode, st.step) in decided:
-                if (st.episode, st.step) in decided:  # retransmitted tick: repeat the command
-                    bus.publish(bus.key("coord", "command"), decided[(st.episode, st.step)])
-                continue
-            if decided and (st.episode, st.step) < next(iter(decided)):  # a past tick that came late
-                counters["stale_states_skipped"] += 1  # (deciding it again would advance the FSM for nothing)
-                continue
-            if st.episode != episode_seen:
-                episode_seen = st.episode
-                decider.reset()
-            scene = TwinScene.from_arrays(st.scene, st.lanes, st.speed_limit, st.dt)
-            props = box.gather((st.episode, st.step), expected, time.perf_counter() + args.deadline)
-            t_gathered = time.time()
-            proposals = {v: AgentProposal(p.kind, tuple(p.probs) if p.kind == "probs" else (), p.accel)
-                         for v, p in props.items() if v < args.n_cavs}
-            d = decider.decide(scene, proposals, st.episode, st.step)
-            cmd = P.Command(episode=st.episode, step=st.step, mode=d.mode, replaced=d.replaced,
-                            stand_ins=d.stand_ins, decision_ms=d.decision_ms,
-                            actions=[{"kind": c.kind, "action": int(c.action), "accel": float(c.accel)}
-                                     for c in d.commands])
-            bus.publish(bus.key("coord", "command"), cmd)
-            _stages(counters["stage_ms"], st, t_state, props, t_gathered)
-            decided.clear()
-            decided[(st.episode, st.step)] = cmd
-            counters["ticks"] += 1
-            counters["stand_ins"] += len(d.stand_ins)
-            counters["replaced"] += len(d.replaced)
-            counters["decision_ms"].append(d.decision_ms)
-            for typ, cav, detail in d.events:
-                if typ == "mode_switch":
-                    counters["mode_switches"] += 1
-                if typ != "stand_in":
-                    _event(bus, st.step, typ, cav, detail, st.episode)
-            if rr is not None:
-                rr.log_decision(st.step, cmd, d, scene)
+            got = node.newest_state()
+            if got is not None and node.wants_decision(got[0]):
+                node.decide(*got)
         return 0
     finally:
-        counters["rejected"] = dict(bus.rejected)
-        counters["duplicate_proposals"] = box.duplicates
-        counters.update(fault_stats(bus))
-        write_stats(args.stats, counters)
-        bus.close()
-        if rr is not None:
-            rr.close()
+        node.close()
 
 
 def _stages(out: dict, st, t_state: float, props: dict, t_gathered: float) -> None:

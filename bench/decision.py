@@ -36,6 +36,11 @@ class AgentProposal:
     probs: tuple = STAND_IN_PROBS
     accel: float = 0.0
 
+    @classmethod
+    def of(cls, p) -> "AgentProposal":
+        """From an agent's proposal (a ``Proposal`` message or ``AgentLogic.propose``'s return)."""
+        return cls(p.kind, tuple(p.probs) if p.kind == "probs" else (), p.accel)
+
 
 @dataclass
 class Decision:

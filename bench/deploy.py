@@ -98,7 +98,7 @@ class Topology:
 def load_topology(path: str | Path) -> Topology:
     p = Path(path)
     topo = load_dataclass(Topology, read_yaml(p), source=p)
-    from bench.launcher import n_cavs_of, RunOptions
+    from bench.launcher import RunOptions, n_cavs_of
 
     n = n_cavs_of(RunOptions(scenario=topo.run.scenario))
     agents = sorted(r for h in topo.hosts for r in h.roles if r.startswith("agent"))

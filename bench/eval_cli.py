@@ -6,7 +6,8 @@ import json
 from pathlib import Path
 
 from bench import cross_density as cd
-from bench.eval_distributed import compare_subset, to_markdown as dist_md
+from bench.eval_distributed import compare_subset
+from bench.eval_distributed import to_markdown as dist_md
 from bench.evaluate import DRL, SCENARIOS, evaluate, parse_seeds, to_markdown, write_csv
 from world.scenario_config import load_scenario_file
 from world.shield import load_shield

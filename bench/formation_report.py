@@ -16,15 +16,11 @@ obstruction: the lead vehicle moves at step 30, the obstruction is cleared by st
 
 from __future__ import annotations
 
-import numpy as np
-
 from bench.agent_node import AgentLogic
 from bench.coordinator_node import make_decider
-from bench.decision import AgentProposal
-from bench.inprocess import run_inprocess
+from bench.inprocess import decide_tick, run_inprocess
 from world.env import PlatoonEnv
 from world.metrics import FORMATION_GAP
-from world.twin import TwinScene
 
 PAPER = {"hil_leader_breakdown": {"repositioned_step": 70, "reformed_step": 455},
          "hil_static_obstruction": {"leader_moves_step": 30, "cleared_step": 220}}
@@ -53,10 +49,7 @@ def reformation_case(scenario: str, variant: str, policy: str = "tricod", seed: 
     collision, s1 = False, 0
     end = env.scene.hazard_end_x
     for step in range(steps):
-        scene = TwinScene.from_env(env)
-        props = {v: agents[v].propose(0, step, np.asarray(obs[v], np.float32)) for v in range(n)}
-        d = decider.decide(scene, {v: AgentProposal(p.kind, tuple(p.probs), p.accel) for v, p in props.items()},
-                           0, step)
+        d = decide_tick(env, obs, agents, decider, 0, step)
         s1 += d.mode == "S1"
         obs, _, term, trunc, _ = env.step_commands(d.commands)
         leader = env.cavs[0]

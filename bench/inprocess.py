@@ -2,7 +2,7 @@
 
 Agents (``AgentLogic``), the coordinator's ``Decider`` and the world are the very objects
 the distributed processes run; only the wires are missing.  A lockstep ``bench run``
-must reproduce this run exactly (``tests/bench/test_determinism.py``).
+must reproduce this run exactly (``tests/bench/test_runtime.py::test_episode_recorded_and_equal_to_inprocess``).
 """
 
 from __future__ import annotations
@@ -16,6 +16,15 @@ from world.env import PlatoonEnv
 from world.metrics import aggregate
 from world.shield import DEFAULT_SHIELD
 from world.twin import TwinScene
+
+
+def decide_tick(env: PlatoonEnv, obs, agents: list[AgentLogic], decider, episode: int, step: int):
+    """One tick of the pipeline without the wires: every agent proposes on its local observation, the
+    coordinator's ``Decider`` decides on the world's scene.  Returns the ``Decision``."""
+    scene = TwinScene.from_env(env)
+    props = {v: AgentProposal.of(a.propose(episode, step, np.asarray(obs[v], dtype=np.float32)))
+             for v, a in enumerate(agents)}
+    return decider.decide(scene, props, episode, step)
 
 
 def run_inprocess(scenario: str, seed: int = 0, episodes: int = 1, policy: str = "rule",
@@ -35,11 +44,7 @@ def run_inprocess(scenario: str, seed: int = 0, episodes: int = 1, policy: str =
         decider.reset()
         step, total, s1_steps = 0, 0.0, 0
         while True:
-            scene = TwinScene.from_env(env)
-            props = {v: agents[v].propose(ep, step, np.asarray(obs[v], dtype=np.float32)) for v in range(n)}
-            proposals = {v: AgentProposal(p.kind, tuple(p.probs) if p.kind == "probs" else (), p.accel)
-                         for v, p in props.items()}
-            d = decider.decide(scene, proposals, ep, step)
+            d = decide_tick(env, obs, agents, decider, ep, step)
             counters["replaced"] += len(d.replaced)
             counters["mode_switches"] += sum(1 for e in d.events if e[0] == "mode_switch")
             counters["s1_steps"] += d.mode == "S1"

@@ -220,7 +220,9 @@ def validate(opts: RunOptions) -> None:
     if opts.router not in ("internal", "external"):
         raise ConfigError(f"--router {opts.router!r}: choose internal or external")
     if opts.zenoh_config:
-        from bench.bus import load_zenoh_file  # zenoh only to check the file; the launcher opens no session
+        from bench.bus import (
+            load_zenoh_file,  # zenoh only to check the file; the launcher opens no session
+        )
 
         names = (["router"] if opts.router == "internal" else []) + ["world", "coordinator"] + \
             [f"agent{v}" for v in range(n) if v not in opts.external_agents]

@@ -14,9 +14,16 @@ import time
 from dataclasses import dataclass, field
 from typing import Any
 
+from bench.protocol import (
+    ACCEL_LIMIT,
+    MAX_CAVS,
+    MAX_ENTITIES,
+    MODES,
+    SCHEMA_VERSION,
+    DecodeError,
+)
 from world.actions import COMMAND_KINDS, SHIELD_ACTIONS
 
-from bench.protocol import ACCEL_LIMIT, MAX_CAVS, MAX_ENTITIES, MODES, SCHEMA_VERSION, DecodeError
 
 # ------------------------------------------------------------------ messages
 @dataclass(frozen=True)

@@ -19,7 +19,9 @@ def agent_command(v: int, opts, run_id: str, python: str = PY) -> list[str]:
     if opts.checkpoint:
         cmd += ["--checkpoint", opts.checkpoint]
     elif opts.policy == "tricod":
-        from agents.checkpoints import resolve_checkpoint  # agents (torch-free here) only for tricod
+        from agents.checkpoints import (
+            resolve_checkpoint,  # agents (torch-free here) only for tricod
+        )
 
         cmd += ["--checkpoint", str(resolve_checkpoint(None, opts.scenario))]
     return cmd

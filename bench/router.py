@@ -8,8 +8,8 @@ import sys
 import zenoh
 
 from bench.bus import DEFAULT_ENDPOINT, zenoh_config
-from bench.process_plan import zenoh_file
 from bench.node_common import StopFlag
+from bench.process_plan import zenoh_file
 
 
 def main(argv=None) -> int:

@@ -11,13 +11,22 @@ from __future__ import annotations
 import sys
 import threading
 import time
+from pathlib import Path
 
 import numpy as np
 
 from bench import protocol as P
 from bench.bus import Bus
 from bench.faults import fault_stats
-from bench.node_common import StopFlag, base_parser, init_rerun, make_faults, setup_logging, source_commit, write_stats
+from bench.node_common import (
+    StopFlag,
+    base_parser,
+    init_rerun,
+    make_faults,
+    setup_logging,
+    source_commit,
+    write_stats,
+)
 from world.env import FALLBACK_COMMAND, CavCommand, PlatoonEnv
 from world.twin import TwinScene
 
@@ -80,169 +89,206 @@ class CommandBox:
             return self.cmds.pop(k)
 
 
-def main(argv=None) -> int:
-    args = parse(argv)
-    setup_logging(args.log_level, "world")
-    stop = StopFlag()
-    env = PlatoonEnv(scenario=args.scenario, density=args.density, variant=args.variant, n_cavs=args.n_cavs,
-                     render_mode="rgb_array" if args.frame_every else None)
-    n = env.n_cavs
-    rr = init_rerun(args, "world", "0")
-    bus = Bus(args.connect, args.run_id, "world", "0", faults=make_faults(args, "world", "0"),
-              zenoh_file=args.zenoh_config)
-    alive: dict[str, set] = {"agent": set(), "coordinator": set()}
-    alive_lock = threading.Lock()
+class WorldServer:
+    """One world process: waits for its nodes, then runs the episodes tick by tick (small handlers)."""
 
-    def on_alive(role, ident, up):
-        with alive_lock:
-            if role in alive:
-                (alive[role].add if up else alive[role].discard)(ident)
+    def __init__(self, args):
+        self.args = args
+        self.env = PlatoonEnv(scenario=args.scenario, density=args.density, variant=args.variant,
+                              n_cavs=args.n_cavs, render_mode="rgb_array" if args.frame_every else None)
+        self.n = self.env.n_cavs
+        self.rr = init_rerun(args, "world", "0")
+        self.bus = Bus(args.connect, args.run_id, "world", "0", faults=make_faults(args, "world", "0"),
+                       zenoh_file=args.zenoh_config)
+        self.alive: dict[str, set] = {"agent": set(), "coordinator": set()}
+        self.alive_lock = threading.Lock()
+        self.box = CommandBox()
+        self.stats = {"fallbacks": 0, "fallback_steps": 0, "deadline_misses": 0, "latency_ms": [], "episodes": [],
+                      "steps": 0, "retransmits": 0, "log_ms": [], "command_transit_ms": [], "tick_late_ms": []}
+        self.tick = 0  # global tick across episodes (the Rerun "step" timeline)
 
-    box = CommandBox()
-    stats = {"fallbacks": 0, "fallback_steps": 0, "deadline_misses": 0, "latency_ms": [], "episodes": [],
-             "steps": 0, "retransmits": 0, "log_ms": [], "command_transit_ms": [],
-             "tick_late_ms": []}
-    try:
-        bus.watch_alive(on_alive)
+    # ------------------------------------------------------------------ set-up
+    def on_alive(self, role, ident, up) -> None:
+        with self.alive_lock:
+            if role in self.alive:
+                (self.alive[role].add if up else self.alive[role].discard)(ident)
+
+    def no_coordinator(self) -> bool:
+        with self.alive_lock:
+            return not self.alive["coordinator"]
+
+    def connect(self) -> None:
+        bus, n = self.bus, self.n
+        bus.watch_alive(self.on_alive)
         bus.watch_stream_ends()
-        bus.subscribe(bus.key("coord", "command"), P.Command, box.put)
+        bus.subscribe(bus.key("coord", "command"), P.Command, self.box.put)
         bus.prepare(bus.key("world", "state"), bus.key("events"), bus.key("world", "summary"),
                     *[bus.key("world", "obs", v) for v in range(n)])
         bus.declare_alive()
+
+    def wait_for_nodes(self, stop) -> bool:
+        """Until the coordinator and every agent are alive; False (with the reason printed) on timeout."""
         t0 = time.perf_counter()
         while not stop:
-            with alive_lock:
-                ready = alive["coordinator"] and len(alive["agent"]) >= n
-            if ready:
-                break
-            if time.perf_counter() - t0 > args.join_timeout:
-                with alive_lock:
-                    print(f"world: timed out after {args.join_timeout:.0f} s waiting for the coordinator and {n} "
-                          f"agents (alive: coordinator={sorted(alive['coordinator'])}, "
-                          f"agents={sorted(alive['agent'])})", file=sys.stderr)
-                return 3
+            with self.alive_lock:
+                if self.alive["coordinator"] and len(self.alive["agent"]) >= self.n:
+                    return True
+                if time.perf_counter() - t0 > self.args.join_timeout:
+                    print(f"world: timed out after {self.args.join_timeout:.0f} s waiting for the coordinator and "
+                          f"{self.n} agents (alive: coordinator={sorted(self.alive['coordinator'])}, "
+                          f"agents={sorted(self.alive['agent'])})", file=sys.stderr)
+                    return False
             time.sleep(0.02)
-        time.sleep(0.2)  # let subscriptions settle
-        if args.summary:  # tells the launcher that the episodes begin (partitions are timed from here)
-            from pathlib import Path
+        return True
 
-            Path(args.summary).with_suffix(".started").write_text(str(time.time()))
-        period = env.cfg.dt
-        tick = 0  # global tick across episodes (the Rerun "step" timeline)
-        for ep in range(args.episodes):
-            if stop:
+    # ------------------------------------------------------------------ ticks
+    def publish_tick(self, state: P.WorldState, obs) -> None:
+        bus = self.bus
+        bus.publish(bus.key("world", "state"), state)
+        for vid in range(self.n):
+            o = P.LocalObs(episode=state.episode, step=state.step, vid=vid, obs=obs[vid].astype(float).tolist())
+            bus.publish(bus.key("world", "obs", vid), o)
+
+    def await_command(self, state: P.WorldState, obs, t_pub: float, until: float) -> P.Command | None:
+        """The tick's command; in lockstep the tick is re-sent (receivers de-duplicate) until it comes."""
+        args, k = self.args, (state.episode, state.step)
+        lockstep = args.mode == "lockstep"
+        give_up = self.no_coordinator if lockstep else (lambda: False)
+        cmd = self.box.wait(k, min(until, t_pub + args.retransmit), give_up)
+        while cmd is None and lockstep and time.perf_counter() < until and not give_up():
+            self.stats["retransmits"] += 1
+            self.publish_tick(state, obs)
+            cmd = self.box.wait(k, min(until, time.perf_counter() + args.retransmit), give_up)
+        return cmd
+
+    def commands_from(self, cmd: P.Command | None, ep: int, step: int, t_pub: float) -> list[CavCommand]:
+        """What each CAV executes: the command's actions, the fallback where there is none."""
+        stats, n = self.stats, self.n
+        if cmd is None:
+            stats["deadline_misses"] += 1
+            stats["fallback_steps"] += 1
+            stats["fallbacks"] += n
+            _event(self.bus, ep, step, "fallback", -1, {"reason": "no command"})
+            return [FALLBACK_COMMAND] * n
+        stats["latency_ms"].append((self.box.recv_time.pop((ep, step), time.perf_counter()) - t_pub) * 1e3)
+        stats["command_transit_ms"].append((time.time() - cmd.t_send) * 1e3)
+        commands = []
+        for i in range(n):
+            if i < len(cmd.actions):
+                a = cmd.actions[i]
+                commands.append(CavCommand(a["kind"], int(a["action"]), float(a["accel"])))
+            else:
+                stats["fallbacks"] += 1
+                commands.append(FALLBACK_COMMAND)
+        return commands
+
+    def log_world(self, ep: int, step: int, cmd, frame: bool = False) -> None:
+        if self.rr is not None:
+            t_log = time.perf_counter()
+            self.rr.log_world(self.env, self.tick, ep, step, cmd, frame=frame)
+            self.stats["log_ms"].append((time.perf_counter() - t_log) * 1e3)
+
+    def state(self, ep: int, step: int, done: bool = False) -> P.WorldState:
+        env = self.env
+        return P.WorldState(episode=ep, step=step, time=env.time, n_cavs=self.n, lanes=env.cfg.lanes,
+                            speed_limit=env.cfg.speed_limit, dt=env.cfg.dt,
+                            scene=TwinScene.from_env(env).to_arrays(), done=done)
+
+    # ------------------------------------------------------------------ episodes
+    def run_episode(self, ep: int, stop) -> None:
+        args, env, stats, rr = self.args, self.env, self.stats, self.rr
+        obs, _ = env.reset(seed=args.seed + ep)
+        total_reward, step, s1_steps = 0.0, 0, 0
+        if rr is not None:
+            if ep == 0:
+                rr.log_config(args.scenario, args.variant, args.density, args.n_cavs)
+                rr.log_properties(run_properties(args))
+            rr.log_episode_start(self.tick, ep, args.seed + ep, env)
+            self.log_world(ep, 0, None)
+        next_tick = time.perf_counter()
+        while not stop:
+            if args.mode == "realtime":  # how late this tick starts against the wall-clock schedule
+                stats["tick_late_ms"].append((time.perf_counter() - next_tick) * 1e3)
+            state = self.state(ep, step)
+            t_pub = time.perf_counter()
+            self.publish_tick(state, obs)
+            stats.setdefault("first_state_time", time.time())  # Unix time: the launcher's startup_s
+            if args.mode == "lockstep":
+                until = t_pub + args.deadline
+            else:
+                next_tick += env.cfg.dt
+                until = next_tick
+            cmd = self.await_command(state, obs, t_pub, until)
+            s1_steps += cmd is not None and cmd.mode == "S1"
+            commands = self.commands_from(cmd, ep, step, t_pub)
+            if rr is not None:
+                rr.log_command(self.tick, commands)
+            obs, r, term, trunc, _ = env.step_commands(commands)
+            total_reward += r
+            step += 1
+            stats["steps"] += 1
+            self.tick += 1
+            self.log_world(ep, step, cmd, frame=bool(args.frame_every) and step % args.frame_every == 0)
+            if (args.max_steps and step >= args.max_steps) or term or trunc:
                 break
-            obs, info = env.reset(seed=args.seed + ep)
-            total_reward, step, s1_steps = 0.0, 0, 0
-            if rr is not None:
-                if ep == 0:
-                    rr.log_config(args.scenario, args.variant, args.density, args.n_cavs)
-                    rr.log_properties(run_properties(args))
-                rr.log_episode_start(tick, ep, args.seed + ep, env)
-                t_log = time.perf_counter()
-                rr.log_world(env, tick, ep, 0, None)
-                stats["log_ms"].append((time.perf_counter() - t_log) * 1e3)
-            next_tick = time.perf_counter()
-            while not stop:
-                if args.mode == "realtime":  # how late this tick starts against the wall-clock schedule
-                    stats["tick_late_ms"].append((time.perf_counter() - next_tick) * 1e3)
-                scene = TwinScene.from_env(env)
-                state = P.WorldState(episode=ep, step=step, time=env.time, n_cavs=n, lanes=env.cfg.lanes,
-                                     speed_limit=env.cfg.speed_limit, dt=env.cfg.dt, scene=scene.to_arrays())
-                t_pub = time.perf_counter()
-                bus.publish(bus.key("world", "state"), state)
-                stats.setdefault("first_state_time", time.time())  # Unix time: the launcher's startup_s
-                for vid in range(n):
-                    o = P.LocalObs(episode=ep, step=step, vid=vid, obs=obs[vid].astype(float).tolist())
-                    bus.publish(bus.key("world", "obs", vid), o)
-                if args.mode == "lockstep":
-                    until = t_pub + args.deadline
-                else:
-                    next_tick += period
-                    until = next_tick
+            if args.mode == "realtime":
+                time.sleep(max(0.0, next_tick - time.perf_counter()))
+        self.end_episode(ep, step, total_reward, s1_steps)
 
-                def no_coordinator():
-                    with alive_lock:
-                        return not alive["coordinator"]
+    def end_episode(self, ep: int, step: int, total_reward: float, s1_steps: int) -> None:
+        bus = self.bus
+        bus.publish(bus.key("world", "state"), self.state(ep, step, done=True))
+        m = self.env.episode_metrics()
+        m["reward"] = total_reward
+        m["seed"] = self.args.seed + ep
+        m["s1_share"] = s1_steps / max(step, 1)  # the coordinator's mode, as each command carries it
+        self.stats["episodes"].append(m)
+        bus.publish(bus.key("world", "summary"), P.EpisodeSummary(episode=ep, metrics=_plain(m)))
+        self.tick += 1
+        if self.rr is not None:
+            self.rr.log_episode_end(self.tick, m)
 
-                give_up = no_coordinator if args.mode == "lockstep" else (lambda: False)
-                cmd = box.wait((ep, step), min(until, t_pub + args.retransmit), give_up)
-                while cmd is None and args.mode == "lockstep" and time.perf_counter() < until and not give_up():
-                    # lockstep: re-send the same tick (receivers de-duplicate) until the command comes
-                    stats["retransmits"] += 1
-                    bus.publish(bus.key("world", "state"), state)
-                    for vid in range(n):
-                        o = P.LocalObs(episode=ep, step=step, vid=vid, obs=obs[vid].astype(float).tolist())
-                        bus.publish(bus.key("world", "obs", vid), o)
-                    cmd = box.wait((ep, step), min(until, time.perf_counter() + args.retransmit), give_up)
-                commands = []
-                if cmd is None:
-                    stats["deadline_misses"] += 1
-                    stats["fallback_steps"] += 1
-                    stats["fallbacks"] += n
-                    commands = [FALLBACK_COMMAND] * n
-                    _event(bus, ep, step, "fallback", -1, {"reason": "no command"})
-                else:
-                    s1_steps += cmd.mode == "S1"
-                    stats["latency_ms"].append((box.recv_time.pop((ep, step), time.perf_counter()) - t_pub) * 1e3)
-                    stats["command_transit_ms"].append((time.time() - cmd.t_send) * 1e3)
-                    for i in range(n):
-                        if i < len(cmd.actions):
-                            a = cmd.actions[i]
-                            commands.append(CavCommand(a["kind"], int(a["action"]), float(a["accel"])))
-                        else:
-                            stats["fallbacks"] += 1
-                            commands.append(FALLBACK_COMMAND)
-                if rr is not None:
-                    rr.log_command(tick, commands)
-                obs, r, term, trunc, info = env.step_commands(commands)
-                total_reward += r
-                step += 1
-                stats["steps"] += 1
-                tick += 1
-                if rr is not None:
-                    t_log = time.perf_counter()
-                    rr.log_world(env, tick, ep, step, cmd,
-                                 frame=bool(args.frame_every) and step % args.frame_every == 0)
-                    stats["log_ms"].append((time.perf_counter() - t_log) * 1e3)
-                if args.max_steps and step >= args.max_steps:
-                    trunc = True
-                if term or trunc:
-                    break
-                if args.mode == "realtime":
-                    time.sleep(max(0.0, next_tick - time.perf_counter()))
-            final = TwinScene.from_env(env)
-            bus.publish(bus.key("world", "state"), P.WorldState(
-                episode=ep, step=step, time=env.time, n_cavs=n, lanes=env.cfg.lanes, speed_limit=env.cfg.speed_limit,
-                dt=env.cfg.dt, scene=final.to_arrays(), done=True))
-            m = env.episode_metrics()
-            m["reward"] = total_reward
-            m["seed"] = args.seed + ep
-            m["s1_share"] = s1_steps / max(step, 1)  # the coordinator's mode, as each command carries it
-            stats["episodes"].append(m)
-            bus.publish(bus.key("world", "summary"), P.EpisodeSummary(episode=ep, metrics=_plain(m)))
-            tick += 1
-            if rr is not None:
-                rr.log_episode_end(tick, m)
-        return 0
-    finally:
+    def close(self) -> None:
+        """Counts written whatever happened; the coordinator's stream ends awaited (a loss at the end of the
+        commands would go unseen otherwise)."""
+        bus, stats = self.bus, self.stats
         stats["rejected"] = dict(bus.rejected)
-        stats["duplicate_commands"] = box.duplicates
-        with alive_lock:
-            coordinator_up = bool(alive["coordinator"])
-        try:  # the coordinator answers with its own streams' ends: no loss at the end of the commands goes unseen
+        stats["duplicate_commands"] = self.box.duplicates
+        coordinator_up = not self.no_coordinator()
+        try:
             bus.announce_end()
             if coordinator_up:
                 bus.wait_end("coordinator/0", 1.0)
         except Exception:  # noqa: BLE001 - the session may be gone; the stats are written regardless
             pass
         stats.update(fault_stats(bus))
-        write_stats(args.stats, stats)
-        if args.summary:
-            write_stats(args.summary, stats)
+        write_stats(self.args.stats, stats)
+        if self.args.summary:
+            write_stats(self.args.summary, stats)
         bus.close()
-        if rr is not None:
-            rr.close()
+        if self.rr is not None:
+            self.rr.close()
+
+
+def main(argv=None) -> int:
+    args = parse(argv)
+    setup_logging(args.log_level, "world")
+    stop = StopFlag()
+    world = WorldServer(args)
+    try:
+        world.connect()
+        if not world.wait_for_nodes(stop):
+            return 3
+        time.sleep(0.2)  # let subscriptions settle
+        if args.summary:  # tells the launcher that the episodes begin (partitions are timed from here)
+            Path(args.summary).with_suffix(".started").write_text(str(time.time()))
+        for ep in range(args.episodes):
+            if stop:
+                break
+            world.run_episode(ep, stop)
+        return 0
+    finally:
+        world.close()
 
 
 def _event(bus, ep, step, typ, cav, detail):

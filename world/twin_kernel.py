@@ -12,14 +12,8 @@ distance margin per CAV and step (``_cav_margin``, ``world.shield``).  A candida
 a fixed acceleration for a CAV (``ac_c``): the emergency brake is -cav_brake_max, stopping
 at standstill.  HDVs and ghosts never reverse (as in ``world.vehicles.HDV``).
 
-All compiled functions stay in this one file: numba's on-disk cache is keyed on the file
-of the cached function and does not follow imports, so a helper edited in another module
-would silently run stale (seen when the margin lived in its own module).
-
-Speed: each step the entities are kept sorted by x (insertion sort: the order barely
-changes between steps) and bucketed per lane, so a neighbour query scans one lane's few
-members, and the collision sweep only pairs entities closer in x than the longest car.
-Headings' cosines and sines are computed once per entity and step.
+All compiled functions stay in this one file: numba's disk cache does not follow imports, so a
+helper edited in another module would run stale.  How it is fast: docs/twin.md, "Speed".
 """
 
 from __future__ import annotations
@@ -308,9 +302,7 @@ def _run_one(b, x0, y0, h0, v0s, lane0, kind, crashed0, length, width, a_i, b_i,
         # --- decide (all on the state at the start of the step) ---
         for i in range(m):
             k = kind[i]
-            acc[i] = 0.0
-            st[i] = 0.0
-            sb[i] = 0.0
+            acc[i], st[i], sb[i] = 0.0, 0.0, 0.0
             if k == KIND_STATIC:
                 continue
             if crashed[i]:
@@ -404,6 +396,4 @@ def _run_one(b, x0, y0, h0, v0s, lane0, kind, crashed0, length, width, a_i, b_i,
             margin[b, k] = min(margin[b, k], d)
         if record:
             for i in range(m):
-                traj[b, t, i, 0] = x[i]
-                traj[b, t, i, 1] = y[i]
-                traj[b, t, i, 2] = v[i]
+                traj[b, t, i, 0], traj[b, t, i, 1], traj[b, t, i, 2] = x[i], y[i], v[i]
