@@ -33,7 +33,7 @@ from pathlib import Path
 
 import numpy as np
 
-from world.observation import V_RANGE, X_RANGE
+from world.observation import V_RANGE, X_RANGE, Y_RANGE_DEFAULT
 
 
 @dataclass(frozen=True)
@@ -171,7 +171,7 @@ def predecessor(obs: np.ndarray, cfg: LQRConfig = LQRConfig()) -> tuple[float, f
     rel = np.asarray(obs[1:], dtype=float)
     present = rel[:, 0] > 0.5
     dx = rel[:, 1] * X_RANGE
-    dy = rel[:, 2] * 12.0
+    dy = rel[:, 2] * Y_RANGE_DEFAULT
     ahead = present & (dx > 0) & (np.abs(dy) < cfg.lane_tolerance)
     if not ahead.any():
         return None

@@ -19,8 +19,7 @@ from dataclasses import dataclass, field
 
 import numpy as np
 
-from world.actions import ACCELERATE, CRUISE, DECELERATE, LEFT, RIGHT
-from world.actions import CavCommand
+from world.actions import ACCELERATE, CRUISE, DECELERATE, LEFT, RIGHT, CavCommand
 from world.twin import TwinScene
 from world.twin_kernel import KIND_CAV
 

@@ -15,7 +15,7 @@ from __future__ import annotations
 import numpy as np
 
 from world.actions import ACCELERATE, CRUISE, DECELERATE, N_ACTIONS, decode_joint
-from world.observation import V_RANGE, X_RANGE
+from world.observation import V_RANGE, X_RANGE, Y_RANGE_DEFAULT
 
 
 class AgentPolicy:
@@ -54,7 +54,7 @@ class RuleBasedPolicy(AgentPolicy):
         rel = obs[1:]
         present = rel[:, 0] > 0.5
         dx = rel[:, 1] * X_RANGE
-        dy = rel[:, 2] * 12.0
+        dy = rel[:, 2] * Y_RANGE_DEFAULT
         dvx = rel[:, 3] * V_RANGE
         same = present & (np.abs(dy) < 2.0) & (dx > 0)
         if same.any():

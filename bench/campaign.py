@@ -95,7 +95,7 @@ def _partition_run(scenario, seeds, policy):
 
     from bench.deploy import deploy
 
-    topo = yaml.safe_load(Path("configs/deploy/five_hosts.yaml").read_text())
+    topo = yaml.safe_load(Path("configs/deploy/six_hosts.yaml").read_text())
     topo["run"].update(scenario=scenario, seed=seeds[0], episodes=len(seeds), policy=policy, max_steps=None,
                        retransmit=RETRANSMIT_S)
     horizon = 30.0 * len(seeds)  # [s] more than the run lasts; cuts after its end are not made

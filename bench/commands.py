@@ -164,6 +164,12 @@ def _executor_args(p) -> None:
 
 
 def add_commands(sub) -> None:
+    for add in (_add_eval, _add_faults, _add_deploy, _add_recordings, _add_reports, _add_run, _add_nodes, _add_train):
+        add(sub)
+
+
+def _add_eval(sub) -> None:
+    """bench eval."""
     ev = sub.add_parser("eval", help="the paper's performance table for tricod, a DRL baseline, suplc, siplc")
     ev.add_argument("--scenarios", default=None,
                     help="comma-separated or all (the default; with --cross-density: traffic_accident)")
@@ -184,6 +190,9 @@ def add_commands(sub) -> None:
     _executor_args(ev)
     ev.set_defaults(func=_eval)
 
+
+def _add_faults(sub) -> None:
+    """bench faults campaign."""
     fa = sub.add_parser("faults", help="fault campaigns")
     fsub = fa.add_subparsers(dest="faults_cmd", required=True)
     ca = fsub.add_parser("campaign", help="grid of network and process faults -> JSON + markdown report")
@@ -201,6 +210,9 @@ def add_commands(sub) -> None:
     _executor_args(ca)
     ca.set_defaults(func=_campaign)
 
+
+def _add_deploy(sub) -> None:
+    """bench deploy, bench validate."""
     d = sub.add_parser("deploy", help="run the bench with every process on its own emulated host (needs root)")
     d.add_argument("topology")
     d.add_argument("--json", action="store_true")
@@ -211,6 +223,9 @@ def add_commands(sub) -> None:
     v.add_argument("file")
     v.set_defaults(func=_validate)
 
+
+def _add_recordings(sub) -> None:
+    """bench analyze, bench replay."""
     an = sub.add_parser("analyze", help="recompute metrics from recordings, compare runs, export CSV/PNG")
     an.add_argument("recordings", nargs="+")
     an.add_argument("--csv", default=None)
@@ -220,6 +235,9 @@ def add_commands(sub) -> None:
     rp.add_argument("recording")
     rp.set_defaults(func=_replay)
 
+
+def _add_reports(sub) -> None:
+    """bench compare, bench plot, bench formation."""
     c = sub.add_parser("compare", help="DRL comparison table (reward, speed, headway) of the shipped policies")
     c.add_argument("--episodes", type=int, default=10)
     c.add_argument("--seed", type=int, default=1000)
@@ -241,6 +259,9 @@ def add_commands(sub) -> None:
     f.add_argument("--json", action="store_true")
     f.set_defaults(func=_formation)
 
+
+def _add_run(sub) -> None:
+    """bench run."""
     r = sub.add_parser("run", help="run the distributed bench (router, world, agents, coordinator)")
     r.add_argument("--scenario", default="traffic_accident")
     r.add_argument("--variant", default=None)
@@ -280,6 +301,9 @@ def add_commands(sub) -> None:
                    help="keep the run's logs, stats and Rerun parts here (default: a temporary directory, removed)")
     r.set_defaults(func=_run)
 
+
+def _add_nodes(sub) -> None:
+    """bench certs, bench agent, bench export-actor."""
     ce = sub.add_parser("certs", help="mutual-TLS certificates + per-process Zenoh profiles with access control")
     ce.add_argument("--out", required=True, help="directory for ca.pem, <process>.pem/.key/.json5")
     ce.add_argument("--n-cavs", type=int, default=3)
@@ -305,6 +329,9 @@ def add_commands(sub) -> None:
     ex.add_argument("checkpoints", nargs="*", help="checkpoint zips (default: the shipped TriCoD policies)")
     ex.set_defaults(func=_export_actor)
 
+
+def _add_train(sub) -> None:
+    """bench train."""
     t = sub.add_parser("train", help="train tricod | dqn | a2c | ppo | rppo")
     t.add_argument("--algo", required=True, choices=["tricod", "dqn", "a2c", "ppo", "rppo"])
     t.add_argument("--scenario", default="traffic_accident")

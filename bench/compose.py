@@ -10,7 +10,7 @@ volume ``./runs/<topology>``.  Link partitions are not emulated (listed under
 specification's JSON schema and against the namespace topology
 (``tests/bench/test_compose.py``).  Usage::
 
-    bench deploy configs/deploy/five_hosts.yaml --emit compose > compose.yaml
+    bench deploy configs/deploy/six_hosts.yaml --emit compose > compose.yaml
     docker compose -f compose.yaml up --build --abort-on-container-exit --exit-code-from world
 """
 

@@ -78,7 +78,7 @@ class Decider:
             mode, switched = self.fsm.update(scene, step)
             if switched:
                 events.append(("mode_switch", -1, {"mode": mode}))
-        active = np.array([scene["kind"][r] == 1 if r >= 0 else False for r in scene.cav_rows()])
+        active = np.array([scene["kind"][r] == KIND_CAV if r >= 0 else False for r in scene.cav_rows()])
         if mode == "S1":
             cmds = [CavCommand("fallback") if i in stand_ins else CavCommand("accel", 4, float(p.accel))
                     for i, p in enumerate(props)]  # no proposal: keep the lane and follow safely

@@ -33,7 +33,7 @@ from world.twin import TwinScene
 
 def parse(argv):
     p = base_parser("bench-world")
-    p.add_argument("--scenario", default="human_interference")
+    p.add_argument("--scenario", default="traffic_accident")  # as bench run and bench train
     p.add_argument("--variant", default=None)
     p.add_argument("--density", default=None)
     p.add_argument("--n-cavs", type=int, default=None)

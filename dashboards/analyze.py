@@ -14,7 +14,7 @@ from pathlib import Path
 import numpy as np
 
 from dashboards.rrd_read import RecordedRun, load_run
-from world.metrics import Trace, episode_metrics
+from world.metrics import ROLE_CAV, Trace, episode_metrics
 
 TAB10 = ("blue", "orange", "green", "red", "purple", "brown", "pink", "grey", "olive", "cyan")  # matplotlib C0..C9
 KEYS = ("avg_speed", "avg_headway", "leader_gap", "cohesion", "min_ttc", "max_drac", "collision", "passed")
@@ -103,7 +103,7 @@ def picture(path, out, episode: int = 0) -> str:
             dx = trace.x[t, j] - x0
             if not -118 < dx < 178:
                 continue
-            broken = trace.role[j] == 1 and not trace.active[t, j]
+            broken = trace.role[j] == ROLE_CAV and not trace.active[t, j]
             c = "magenta" if trace.crashed[t, j] else cav_color.get(j, role_color.get(int(trace.role[j]), "0.65"))
             y = 4 * (lanes - 1) - trace.y[t, j]  # lane 0 (y = 0) drawn at the top, as in the lane plot
             ax_top.add_patch(Rectangle((dx - trace.length[j] / 2, off + y - 1), trace.length[j], 2,

@@ -15,7 +15,6 @@ from world.actions import COMMAND_KINDS
 from world.env import CavCommand, PlatoonEnv
 
 
-
 def replay(path) -> dict:
     run = load_run(path)
     cfg = run.config
@@ -30,9 +29,9 @@ def replay(path) -> dict:
         ticks = st["ticks"]
         env.reset(seed=info["seed"])
         for k, t in enumerate(ticks):
-            snap = env._trace
+            snap = env.trace(last=True)
             for col in ("x", "y", "vx"):
-                if not np.array_equal(np.asarray(snap[col][-1]), st[col][k]):
+                if not np.array_equal(getattr(snap, col)[0], st[col][k]):
                     return {"match": False, "episode": ep, "step": int(st["ep_step"][k]), "column": col,
                             "checked_steps": checked}
             checked += 1

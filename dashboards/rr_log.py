@@ -28,8 +28,17 @@ import numpy as np
 import rerun as rr
 
 from world.actions import COMMAND_KINDS
+from world.metrics import (
+    ROLE_CAV,
+    ROLE_HDV,
+    ROLE_STALLED,
+    drac_series,
+    headways,
+    ttc_series,
+)
 
-COLORS = {0: (150, 150, 150), 1: (40, 110, 255), 2: (220, 40, 40), 3: (255, 150, 0)}
+BROKEN = 3  # colour key of a broken-down CAV, beside the roles
+COLORS = {ROLE_HDV: (150, 150, 150), ROLE_CAV: (40, 110, 255), ROLE_STALLED: (220, 40, 40), BROKEN: (255, 150, 0)}
 MODE_COLORS = {"S1": (20, 190, 90), "S2": (40, 110, 255)}
 STEP = "step"
 
@@ -105,22 +114,19 @@ class RunLogger:
         pos = np.array([e.position for e in ents])
         kinds = []
         for e in ents:
-            r = getattr(e, "role", 2)
-            kinds.append(3 if r == 1 and getattr(e, "broken", False) else r)
-        colors = [COLORS[k] if k != 1 else MODE_COLORS.get(self.mode, COLORS[1]) for k in kinds]
+            r = getattr(e, "role", ROLE_STALLED)
+            kinds.append(BROKEN if r == ROLE_CAV and getattr(e, "broken", False) else r)
+        colors = [COLORS[k] if k != ROLE_CAV else MODE_COLORS.get(self.mode, COLORS[ROLE_CAV]) for k in kinds]
         colors = [(255, 0, 255) if e.crashed else c for e, c in zip(ents, colors)]
         sizes = np.array([[e.LENGTH, e.WIDTH] for e in ents])
-        labels = [f"CAV{e.cav_index}" if getattr(e, "role", 2) == 1 else "" for e in ents]
+        labels = [f"CAV{e.cav_index}" if getattr(e, "role", ROLE_STALLED) == ROLE_CAV else "" for e in ents]
         self.rec.log("world/vehicles", rr.Boxes2D(centers=pos, sizes=sizes, colors=colors, labels=labels))
-        tr = env._trace
+        one = env.trace(last=True)
         self.rec.log("world/state", rr.AnyValues(
-            x=tr["x"][-1], y=tr["y"][-1], vx=tr["vx"][-1], lane=tr["lane"][-1].astype(np.int64),
-            crashed=tr["crashed"][-1].astype(np.int64), active=tr["active"][-1].astype(np.int64),
+            x=one.x[0], y=one.y[0], vx=one.vx[0], lane=one.lane[0].astype(np.int64),
+            crashed=one.crashed[0].astype(np.int64), active=one.active[0].astype(np.int64),
             time=np.array([env.time]), episode=np.array([episode], dtype=np.int64),
             ep_step=np.array([step], dtype=np.int64)))
-        from world.metrics import drac_series, headways, ttc_series
-
-        one = _last(env)
         hw = headways(one)[0]
         ttc = ttc_series(one)[0]
         drac = drac_series(one)[0]
@@ -186,10 +192,4 @@ class RunLogger:
         self.rec.disconnect()
 
 
-def _last(env):
-    """The env's last step as a one-step trace."""
-    from world.metrics import Trace
 
-    t = {k: np.asarray(v[-1])[None, :] for k, v in env._trace.items()}
-    return Trace(x=t["x"], y=t["y"], vx=t["vx"], lane=t["lane"], crashed=t["crashed"], active=t["active"],
-                 role=env._role, length=env._length, cav_cols=env._cav_cols)

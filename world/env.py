@@ -205,8 +205,9 @@ class PlatoonEnv(AbstractEnv):
     def global_observation(self) -> np.ndarray:
         return global_observation(self._obs)
 
-    def trace(self) -> Trace:
-        t = {k: np.array(v) for k, v in self._trace.items()}
+    def trace(self, last: bool = False) -> Trace:
+        """The episode so far, one row per step (``last``: only the last step, one row)."""
+        t = {k: np.array(v[-1:] if last else v) for k, v in self._trace.items()}
         return Trace(x=t["x"], y=t["y"], vx=t["vx"], lane=t["lane"], crashed=t["crashed"], active=t["active"],
                      role=self._role, length=self._length, cav_cols=self._cav_cols)
 

@@ -24,6 +24,9 @@ FEATURES: tuple[str, ...] = ("presence", "x", "y", "vx", "vy", "platoon")
 MAX_SPEED = 40.0  # highway-env Vehicle.MAX_SPEED [m/s]
 X_RANGE = 5.0 * MAX_SPEED  # normalisation range of x [m], as highway-env
 V_RANGE = 2.0 * MAX_SPEED  # normalisation range of vx, vy [m/s]
+# normalisation range of y [m]: lane width x lanes of the road; agents decode relative y with the
+# default road's (3 lanes of 4 m: every shipped scenario), as they are not told the road
+Y_RANGE_DEFAULT = 4.0 * 3
 OBSERVER_LENGTH = 5.0  # [m] objects are seen from -2 * length ahead on
 
 

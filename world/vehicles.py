@@ -20,9 +20,8 @@ from highway_env.vehicle.objects import Obstacle
 from world.actions import ACCELERATE, DECELERATE, HIGHWAY_ACTION, LEFT, RIGHT
 from world.fast_control import FastControlMixin, FastIDMMixin
 from world.levelk import Driver, GameParams, Traffic, action_plan, decide
+from world.metrics import ROLE_CAV, ROLE_HDV, ROLE_STALLED  # noqa: F401 - defined once, with the metrics
 from world.shield import DEFAULT_SHIELD, ShieldConfig, required_gap
-
-ROLE_HDV, ROLE_CAV, ROLE_STALLED = 0, 1, 2
 
 
 @dataclass(frozen=True)

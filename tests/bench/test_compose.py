@@ -14,7 +14,7 @@ from bench.deploy import deploy_options, load_topology
 from bench.launcher import n_cavs_of
 from bench.process_plan import process_commands
 
-FIVE_HOSTS = ROOT / "configs" / "deploy" / "five_hosts.yaml"
+SIX_HOSTS = ROOT / "configs" / "deploy" / "six_hosts.yaml"
 
 
 def compose_schema() -> dict:
@@ -23,7 +23,7 @@ def compose_schema() -> dict:
 
 
 def test_emitted_file_is_valid_by_the_compose_specification():
-    out = subprocess.run([sys.executable, "-m", "bench.cli", "deploy", str(FIVE_HOSTS), "--emit", "compose"],
+    out = subprocess.run([sys.executable, "-m", "bench.cli", "deploy", str(SIX_HOSTS), "--emit", "compose"],
                          capture_output=True, text=True, cwd=ROOT, timeout=120)
     assert out.returncode == 0, out.stderr
     doc = yaml.safe_load(out.stdout)
@@ -34,10 +34,10 @@ def test_emitted_file_is_valid_by_the_compose_specification():
 
 
 def test_one_service_per_process_with_the_namespace_deployments_commands(tmp_path):
-    topo = load_topology(FIVE_HOSTS)
+    topo = load_topology(SIX_HOSTS)
     opts = deploy_options(topo, {"world": ["ip", "netns", "exec", "x"]}, ["ip", "netns", "exec", "x"])
     native = process_commands(opts, "compose", n_cavs_of(opts), tmp_path)  # what bench deploy starts
-    doc = compose_services(FIVE_HOSTS)
+    doc = compose_services(SIX_HOSTS)
     assert list(doc["services"]) == list(native) == ["router", "coordinator", "agent0", "agent1", "agent2", "world"]
 
     def in_image(arg: str) -> str:
@@ -56,7 +56,7 @@ def test_one_service_per_process_with_the_namespace_deployments_commands(tmp_pat
 
 
 def test_processes_on_one_host_share_its_network(tmp_path):
-    topo = yaml.safe_load(FIVE_HOSTS.read_text())
+    topo = yaml.safe_load(SIX_HOSTS.read_text())
     topo["hosts"] = [h for h in topo["hosts"] if h["name"] != "h-coord"]
     topo["hosts"][1]["roles"] = ["world", "coordinator"]
     topo["run"]["policy"] = "tricod"

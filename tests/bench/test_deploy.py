@@ -9,7 +9,7 @@ from world.typed_config import ConfigError
 
 ROOT = os.geteuid() == 0 and shutil.which("ip") is not None
 needs_root = pytest.mark.skipif(not ROOT, reason="needs root and iproute2 (network namespaces)")
-TOPO = "configs/deploy/five_hosts.yaml"
+TOPO = "configs/deploy/six_hosts.yaml"
 
 
 def test_validate_topology_and_errors(tmp_path):

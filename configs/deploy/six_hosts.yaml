@@ -1,6 +1,6 @@
 # Router, world, coordinator and three agents, each on its own emulated host (network
 # namespace) behind one switch; agent 1's link is cut for 2 s mid-run.
-name: five_hosts
+name: six_hosts
 subnet: 10.77.0.0/24
 port: 7447
 hosts:
