@@ -96,7 +96,7 @@ def main(argv=None) -> int:
         bus.publish(out_key, prop)
         counters["proposals"] += 1
         if rr is not None:
-            rr.log_proposal(msg.step, prop)
+            rr.log_proposal(msg.tick, prop)
 
     try:
         bus.subscribe(bus.key("world", "obs", args.vehicle), P.LocalObs, on_obs)

@@ -172,7 +172,7 @@ class Coordinator:
         self.decided[(st.episode, st.step)] = cmd
         self.count(st, d)
         if self.rr is not None:
-            self.rr.log_decision(st.step, cmd, d, scene)
+            self.rr.log_decision(st.tick, cmd, d, scene)
 
     def count(self, st: P.WorldState, d) -> None:
         c = self.counters

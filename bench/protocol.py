@@ -95,6 +95,7 @@ class WorldState(_Message, frozen=True):
     dt: Annotated[float, Meta(ge=1e-4, le=10.0)]  # [s]
     scene: Scene
     done: bool = False
+    tick: Count = 0  # the world's tick across episodes: every process's Rerun "step" timeline
 
     def __post_init__(self):
         n = len(self.scene["x"])
@@ -117,6 +118,7 @@ class LocalObs(_Message, frozen=True):
     step: Count
     vid: Vid
     obs: Annotated[list[Annotated[list[Unit], Meta(min_length=6, max_length=6)]], Meta(min_length=1)]  # K x 6
+    tick: Count = 0  # as WorldState.tick
 
 
 class Proposal(_Message, frozen=True):

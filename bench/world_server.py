@@ -146,7 +146,8 @@ class WorldServer:
         bus = self.bus
         bus.publish(bus.key("world", "state"), state)
         for vid in range(self.n):
-            o = P.LocalObs(episode=state.episode, step=state.step, vid=vid, obs=obs[vid].astype(float).tolist())
+            o = P.LocalObs(episode=state.episode, step=state.step, vid=vid, obs=obs[vid].astype(float).tolist(),
+                           tick=state.tick)
             bus.publish(bus.key("world", "obs", vid), o)
 
     def await_command(self, state: P.WorldState, obs, t_pub: float, until: float) -> P.Command | None:
@@ -192,7 +193,7 @@ class WorldServer:
         env = self.env
         return P.WorldState(episode=ep, step=step, time=env.time, n_cavs=self.n, lanes=env.cfg.lanes,
                             speed_limit=env.cfg.speed_limit, dt=env.cfg.dt,
-                            scene=TwinScene.from_env(env).to_arrays(), done=done)
+                            scene=TwinScene.from_env(env).to_arrays(), done=done, tick=self.tick)
 
     # ------------------------------------------------------------------ episodes
     def run_episode(self, ep: int, stop) -> None:

@@ -92,7 +92,7 @@ class RunLogger:
         ents = env.road.vehicles + env.road.objects
         hz = env.scene.hazard_x, env.scene.hazard_end_x
         self.rec.log("world/meta", rr.AnyValues(
-            role=np.array([getattr(e, "role", 2) for e in ents], dtype=np.int64),
+            role=np.array([getattr(e, "role", ROLE_STALLED) for e in ents], dtype=np.int64),
             length=np.array([e.LENGTH for e in ents], dtype=float),
             cav_cols=np.arange(env.n_cavs, dtype=np.int64),
             hazard=np.array([np.nan if h is None else h for h in hz], dtype=float)))
@@ -106,10 +106,13 @@ class RunLogger:
             accel=np.array([c.accel for c in commands], dtype=float)))
 
     def log_world(self, env, tick: int, episode: int, step: int, cmd=None, frame: bool = False) -> None:
-        """One world state: ``tick`` is the global step timeline, ``step`` the step in ``episode``."""
+        """One world state: ``tick`` is the global step timeline, ``step`` the step in ``episode``; ``cmd``
+        the command that led to it (its mode colours the CAVs: the world knows it from the command)."""
         if not self._static_done:
             self.log_static(env)
         self._t(tick)
+        if cmd is not None:
+            self.mode = cmd.mode
         ents = env.road.vehicles + env.road.objects
         pos = np.array([e.position for e in ents])
         kinds = []
@@ -153,9 +156,9 @@ class RunLogger:
         self.rec.log("world/episode_metrics", rr.AnyValues(**nums))
 
     # ------------------------------------------------------- coordinator
-    def log_decision(self, step: int, cmd, decision, scene) -> None:
-        self._t(step)
-        self.mode = cmd.mode
+    def log_decision(self, tick: int, cmd, decision, scene) -> None:
+        """The coordinator's decision for the world's ``tick`` (``WorldState.tick``: the world's timeline)."""
+        self._t(tick)
         self.rec.log("coord/mode", rr.Scalars(1.0 if cmd.mode == "S1" else 2.0))
         self.rec.log("coord/decision_ms", rr.Scalars(float(cmd.decision_ms)))
         for typ, cav, detail in decision.events:
@@ -176,8 +179,9 @@ class RunLogger:
             self.rec.log("world/twin/replaced", rr.Clear(recursive=False))
 
     # -------------------------------------------------------------- agent
-    def log_proposal(self, step: int, prop) -> None:
-        self._t(step)
+    def log_proposal(self, tick: int, prop) -> None:
+        """An agent's proposal for the world's ``tick`` (``LocalObs.tick``)."""
+        self._t(tick)
         if prop.kind == "probs":
             self.rec.log(f"agent/{prop.vid}/probs", rr.BarChart(np.asarray(prop.probs)))
         else:

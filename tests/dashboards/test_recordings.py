@@ -59,3 +59,15 @@ def test_replay_names_first_divergence(recording, monkeypatch):
 def test_picture_png(recording, tmp_path):
     out = picture(recording[0], tmp_path / "pic.png")
     assert open(out, "rb").read()[:4] == b"\x89PNG"
+
+
+def test_every_process_logs_on_the_world_timeline(recording):
+    """The coordinator's events sit at the world's global ticks (not per-episode steps: with those, the
+    second episode's events would land on the first episode's ticks)."""
+    run = load_run(recording[0])
+    starts = sorted(run.episodes)
+    assert len(starts) == 2 and starts[1] > 100
+    switches = [t for t, text in run.events if text.startswith("mode_switch")]
+    # the first step of each episode takes S1 at once (a routine scene): one switch at each episode's first tick
+    assert all(s in switches for s in starts), (starts, switches)
+    assert {t for t, _ in run.events} <= set(run.steps.tolist())
