@@ -19,7 +19,8 @@ from dataclasses import dataclass, field
 
 import numpy as np
 
-from world.actions import ACCELERATE, CRUISE, DECELERATE, LEFT, RIGHT, CavCommand
+from agents.policies import time_gap_action
+from world.actions import CRUISE, LEFT, RIGHT, CavCommand
 from world.twin import TwinScene
 from world.twin_kernel import KIND_CAV
 
@@ -75,12 +76,11 @@ def keep_lane_action(scene: TwinScene, row: int, cfg: LCConfig) -> int:
     """Time-gap keeping in the current lane with meta-actions."""
     f, _ = _ahead_behind(scene, row, int(scene["lane"][row]))
     v = float(scene["speed"][row])
+    gap, closing = None, 0.0
     if f is not None:
         gap = scene["x"][f] - scene["x"][row] - (scene["length"][f] + scene["length"][row]) / 2
         closing = v - scene["speed"][f]
-        if gap < cfg.min_gap + cfg.time_gap * v or (closing > 0 and gap / max(closing, 1e-3) < 4.0):
-            return DECELERATE
-    return ACCELERATE if v < cfg.cruise_speed - 2.5 else CRUISE
+    return time_gap_action(v, gap, closing, cfg.min_gap, cfg.time_gap, cfg.cruise_speed)
 
 
 def _toward(lane: int, target: int) -> int:

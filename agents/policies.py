@@ -14,7 +14,14 @@ from __future__ import annotations
 
 import numpy as np
 
-from world.actions import ACCELERATE, CRUISE, DECELERATE, N_ACTIONS, decode_joint
+from world.actions import (
+    ACCELERATE,
+    CRUISE,
+    CRUISE_PROBS,
+    DECELERATE,
+    N_ACTIONS,
+    decode_joint,
+)
 from world.observation import V_RANGE, X_RANGE, Y_RANGE_DEFAULT
 
 
@@ -38,7 +45,17 @@ class CruisePolicy(AgentPolicy):
     name = "cruise"
 
     def probs(self, obs):
-        return np.array([0.02, 0.02, 0.03, 0.13, 0.80])
+        return np.array(CRUISE_PROBS)
+
+
+def time_gap_action(v: float, gap: float | None, closing: float, min_gap: float = 6.0, time_gap: float = 1.2,
+                    cruise_speed: float = 25.0) -> int:
+    """Rule-based gap keeping with meta-actions: decelerate when the gap to the vehicle ahead (``gap``,
+    None if none) is below ``min_gap + time_gap v`` or it is closed in under 4 s, else speed up to the
+    cruise speed."""
+    if gap is not None and (gap < min_gap + time_gap * max(v, 0.0) or (closing > 0 and gap / max(closing, 1e-3) < 4.0)):
+        return DECELERATE
+    return ACCELERATE if v < cruise_speed - 2.5 else CRUISE
 
 
 class RuleBasedPolicy(AgentPolicy):
@@ -57,16 +74,11 @@ class RuleBasedPolicy(AgentPolicy):
         dy = rel[:, 2] * Y_RANGE_DEFAULT
         dvx = rel[:, 3] * V_RANGE
         same = present & (np.abs(dy) < 2.0) & (dx > 0)
+        gap, closing = None, 0.0
         if same.any():
             j = np.flatnonzero(same)[np.argmin(dx[same])]
-            gap = dx[j] - 5.0
-            want = self.MIN_GAP + self.TIME_GAP * max(ego_v, 0.0)
-            closing = -dvx[j]
-            if gap < want or (closing > 0 and gap / max(closing, 1e-3) < 4.0):
-                return one_hot(DECELERATE, 0.02)
-        if ego_v < self.CRUISE_SPEED - 2.5:
-            return one_hot(ACCELERATE, 0.02)
-        return one_hot(CRUISE, 0.02)
+            gap, closing = dx[j] - 5.0, -dvx[j]
+        return one_hot(time_gap_action(ego_v, gap, closing, self.MIN_GAP, self.TIME_GAP, self.CRUISE_SPEED), 0.02)
 
 
 class RandomPolicy(AgentPolicy):

@@ -17,9 +17,9 @@ from typing import Callable
 import zenoh
 
 from bench import process_plan, protocol
+from bench.process_plan import DEFAULT_ENDPOINT  # noqa: F401 - re-exported
 
 log = logging.getLogger("tricod.bus")
-DEFAULT_ENDPOINT = "tcp/127.0.0.1:7447"
 
 
 def load_zenoh_file(path: str) -> zenoh.Config:

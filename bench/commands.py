@@ -5,6 +5,8 @@ from __future__ import annotations
 import json
 import sys
 
+from bench.process_plan import DEFAULT_ENDPOINT
+
 
 def _run(args) -> int:
     from bench.launcher import (
@@ -282,7 +284,7 @@ def _add_run(sub) -> None:
     r.add_argument("--horizon", type=int, default=15)
     r.add_argument("--shield", default=None, help="shield YAML (default configs/shield.yaml)")
     r.add_argument("--external-agents", default="", help="vehicles whose agents are started by hand, e.g. 1,2")
-    r.add_argument("--endpoint", default="tcp/127.0.0.1:7447", help="router endpoint")
+    r.add_argument("--endpoint", default=DEFAULT_ENDPOINT, help="router endpoint")
     r.add_argument("--router", choices=["internal", "external"], default="internal",
                    help="internal: start a router at --endpoint; external: join the one already there")
     r.add_argument("--zenoh-config", default=None,
@@ -312,7 +314,7 @@ def _add_nodes(sub) -> None:
 
     a = sub.add_parser("agent", help="start one agent process by hand (hardware in the loop)")
     a.add_argument("--vehicle", type=int, required=True)
-    a.add_argument("--connect", default="tcp/127.0.0.1:7447")
+    a.add_argument("--connect", default=DEFAULT_ENDPOINT)
     a.add_argument("--run-id", required=True)
     a.add_argument("--policy", default="tricod")
     a.add_argument("--checkpoint", default=None)

@@ -19,7 +19,14 @@ from dataclasses import dataclass, field
 import numpy as np
 
 from agents.reform import cohere_probs, rejoin_probs
-from world.actions import ACCELERATE, CRUISE, DECELERATE, CavCommand, commands_for
+from world.actions import (
+    ACCELERATE,
+    CRUISE,
+    CRUISE_PROBS,
+    DECELERATE,
+    CavCommand,
+    commands_for,
+)
 from world.projection import lane_changes, project_exhaustive, project_priority
 from world.shield import DEFAULT_SHIELD, ShieldConfig
 from world.twin import TwinScene
@@ -27,7 +34,7 @@ from world.twin_kernel import KIND_CAV
 
 PROJECTIONS = ("identity", "priority", "exhaustive")
 KEEP_LANE = (ACCELERATE, DECELERATE, CRUISE)
-STAND_IN_PROBS = (0.02, 0.02, 0.03, 0.13, 0.80)  # conservative stand-in: cruise, else decelerate
+STAND_IN_PROBS = CRUISE_PROBS  # a missing proposal: the conservative one
 
 
 @dataclass

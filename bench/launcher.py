@@ -23,7 +23,13 @@ import uuid
 from dataclasses import dataclass, field
 from pathlib import Path
 
-from bench.process_plan import PY, agent_command, process_commands, zenoh_file  # noqa: F401 - agent_command re-exported
+from bench.process_plan import (  # noqa: F401 - agent_command re-exported
+    DEFAULT_ENDPOINT,
+    PY,
+    agent_command,
+    process_commands,
+    zenoh_file,
+)
 from bench.run_summary import format_summary, summarize  # noqa: F401 - format_summary re-exported
 from world.scenario_config import load_scenario_file
 from world.typed_config import ConfigError
@@ -49,7 +55,7 @@ class RunOptions:
     horizon: int = 15
     shield: str | None = None  # shield YAML for the coordinator (default configs/shield.yaml)
     external_agents: list[int] = field(default_factory=list)
-    endpoint: str = "tcp/127.0.0.1:7447"
+    endpoint: str = DEFAULT_ENDPOINT
     router: str = "internal"  # internal: the run starts its own; external: join the router at endpoint
     zenoh_config: str | None = None  # Zenoh config file (json5) every process's session starts from
     run_id: str | None = None

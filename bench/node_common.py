@@ -11,12 +11,14 @@ import subprocess
 import threading
 from pathlib import Path
 
+from bench.process_plan import DEFAULT_ENDPOINT
+
 log = logging.getLogger("tricod")
 
 
 def base_parser(prog: str) -> argparse.ArgumentParser:
     p = argparse.ArgumentParser(prog=prog)
-    p.add_argument("--connect", default="tcp/127.0.0.1:7447", help="Zenoh router endpoint")
+    p.add_argument("--connect", default=DEFAULT_ENDPOINT, help="Zenoh router endpoint")
     p.add_argument("--zenoh-config", default=None, help="Zenoh config file (json5) the session starts from")
     p.add_argument("--run-id", required=True)
     p.add_argument("--record", default=None, help="write this process's Rerun log to this .rrd")

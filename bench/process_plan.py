@@ -11,6 +11,7 @@ import sys
 from pathlib import Path
 
 PY = sys.executable
+DEFAULT_ENDPOINT = "tcp/127.0.0.1:7447"  # the router every process connects to unless told otherwise
 
 
 def agent_command(v: int, opts, run_id: str, python: str = PY) -> list[str]:

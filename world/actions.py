@@ -29,6 +29,10 @@ TO_HIGHWAY_INDEX: tuple[int, ...] = (0, 2, 3, 4, 1)
 FROM_HIGHWAY_INDEX: tuple[int, ...] = tuple(TO_HIGHWAY_INDEX.index(i) for i in range(N_ACTIONS))
 
 
+# The conservative proposal (paper order): cruise, else decelerate; a lane change last.  The cruise
+# policy proposes it, and the coordinator stands it in for a CAV whose proposal did not come.
+CRUISE_PROBS: tuple[float, ...] = (0.02, 0.02, 0.03, 0.13, 0.80)
+
 # The shield's own sixth action (never a policy output): the minimal-risk emergency brake,
 # braking at the CAV's maximum deceleration to standstill in the lane it is committed to.
 BRAKE = N_ACTIONS
