@@ -50,6 +50,17 @@ def _worker(conn, scenario, density, n_cavs, overrides, seed_base, use_mask, hor
                     final, metrics = vectors(), info.get("episode_metrics", {})
                     reset()
                 conn.send((vectors(), float(r), bool(term), bool(trunc), final, metrics))
+            elif cmd in ("get_attr", "set_attr", "env_method"):
+                try:
+                    if cmd == "get_attr":
+                        out = getattr(env, arg)
+                    elif cmd == "set_attr":
+                        out = setattr(env, *arg)
+                    else:
+                        out = getattr(env, arg[0])(*arg[1], **arg[2])
+                    conn.send(("ok", out))
+                except Exception as exc:  # noqa: BLE001 - raised again in the parent, naming the worker
+                    conn.send(("error", f"{type(exc).__name__}: {exc}"))
             elif cmd == "close":
                 break
     finally:
@@ -114,14 +125,26 @@ class SubprocPlatoonVecEnv(VecEnv):
         for p in self.procs:
             p.join(5)
 
+    def _ask(self, cmd: str, arg, indices) -> list:
+        """``cmd`` on the platoon env behind each index (one per CAV: a platoon's CAVs share it)."""
+        out = []
+        for i in self._idx(indices):
+            c = self.conns[i // self.n_cavs]
+            c.send((cmd, arg))
+            status, value = c.recv()
+            if status != "ok":
+                raise RuntimeError(f"platoon worker {i // self.n_cavs}: {cmd} {arg!r}: {value}")
+            out.append(value)
+        return out
+
     def get_attr(self, attr_name, indices=None):
-        return [None for _ in self._idx(indices)]
+        return self._ask("get_attr", attr_name, indices)
 
     def set_attr(self, attr_name, value, indices=None):
-        pass
+        self._ask("set_attr", (attr_name, value), indices)
 
     def env_method(self, method_name, *args, indices=None, **kwargs):
-        return [None for _ in self._idx(indices)]
+        return self._ask("env_method", (method_name, args, kwargs), indices)
 
     def env_is_wrapped(self, wrapper_class, indices=None):
         return [False for _ in self._idx(indices)]
@@ -140,5 +163,5 @@ def make_vec_env(scenario, density, seed, cfg, n_cavs=None):
     if cfg.n_envs > 1:
         return SubprocPlatoonVecEnv(scenario, density, n_cavs, env_overrides(cfg), cfg.n_envs, seed=seed,
                                     use_mask=cfg.mask, horizon=cfg.mask_horizon)
-    envs = [make_env(scenario, density, seed, cfg, n_cavs)]
+    envs = [make_env(scenario, density, cfg, n_cavs)]
     return PlatoonAgentsVecEnv(envs, seed=seed, use_mask=cfg.mask, horizon=cfg.mask_horizon)

@@ -122,7 +122,7 @@ class ModelPolicy:
         return np.array(decode_joint(int(np.asarray(a).reshape(-1)[0]), env.n_cavs))
 
 
-def make_model_policy(algo: str, model, env=None) -> ModelPolicy:
+def make_model_policy(algo: str, model) -> ModelPolicy:
     return ModelPolicy(algo, model)
 
 

@@ -52,7 +52,7 @@ def env_overrides(cfg: TrainConfig) -> dict:
     return {"duration": cfg.duration, "reward": asdict(load_reward(cfg.reward))}
 
 
-def make_env(scenario: str, density, seed: int, cfg: TrainConfig, n_cavs: int | None = None):
+def make_env(scenario: str, density, cfg: TrainConfig, n_cavs: int | None = None):
     """The training environment of ``cfg`` (a ``world.env.PlatoonEnv``)."""
     from world.env import PlatoonEnv  # highway-env: only where an environment is built
 

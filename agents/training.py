@@ -174,8 +174,8 @@ def evaluate_policy_fn(algo: str, scenario: str, density, cfg: TrainConfig, n_ca
     from agents.policies import make_model_policy, play_episodes
 
     def evaluate(model) -> dict:
-        env = make_env(scenario, density, 0, cfg, n_cavs)
-        eps = play_episodes(env, make_model_policy(algo, model, env), range(100_000, 100_000 + cfg.eval_episodes))
+        env = make_env(scenario, density, cfg, n_cavs)
+        eps = play_episodes(env, make_model_policy(algo, model), range(100_000, 100_000 + cfg.eval_episodes))
         rewards = [e["reward"] for e in eps]
         coll = [e["collision"] for e in eps]
         return {"mean_reward": round(float(np.mean(rewards)), 4), "std_reward": round(float(np.std(rewards)), 4),
@@ -201,7 +201,7 @@ def train(algo: str, scenario: str, seed: int, steps: int | None, out: Path | No
     out = Path(out) if out else default_out(algo, scenario, seed, density)
     out.mkdir(parents=True, exist_ok=True)
     ckpt = out / "checkpoint.zip"
-    check_reward(cfg, make_env(scenario, density, seed, cfg, n_cavs))
+    check_reward(cfg, make_env(scenario, density, cfg, n_cavs))
     k = 1
     if algo == "tricod":
         from agents.ctde import make_tricod_model
@@ -215,7 +215,7 @@ def train(algo: str, scenario: str, seed: int, steps: int | None, out: Path | No
     else:
         from stable_baselines3.common.monitor import Monitor
 
-        env = Monitor(JointActionEnv(make_env(scenario, density, seed, cfg, n_cavs)))
+        env = Monitor(JointActionEnv(make_env(scenario, density, cfg, n_cavs)))
         env.reset(seed=seed)
         model = _baseline_model(algo, env, cfg, seed)
         if ckpt.exists():

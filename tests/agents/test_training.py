@@ -91,6 +91,13 @@ def test_tricod_with_platoon_envs_in_worker_processes(tmp_path):
         obs = vec.reset()
         assert obs.shape == (6, vec.observation_space.shape[0])  # 2 platoons x 3 CAVs
         assert np.all(obs[:, -5:].sum(axis=1) >= 1)  # every CAV has an allowed action
+        # SB3's VecEnv interface reaches the platoon env behind each CAV index (it did nothing before)
+        assert vec.get_attr("n_cavs") == [3] * 6
+        vec.set_attr("probe", 7, indices=[3])
+        assert vec.get_attr("probe", indices=[4]) == [7]  # CAV 4 shares platoon 1 with CAV 3
+        assert [o.shape for o in vec.env_method("observation", indices=[0, 5])] == [(3, 10, 6)] * 2  # N x K x 6
+        with pytest.raises(RuntimeError, match="platoon worker 0: get_attr 'nope'"):
+            vec.get_attr("nope", indices=[0])
     finally:
         vec.close()
     out = train("tricod", "human_interference", 0, 100, tmp_path / "sub", cfg)
@@ -102,12 +109,12 @@ def test_training_reward_is_crash_never_pays_and_a_paying_crash_is_refused(tmp_p
     from agents.training import check_reward
 
     cfg = load_train_config(**TINY)
-    env = make_env("human_interference", None, 0, cfg)
+    env = make_env("human_interference", None, cfg)
     assert cfg.reward == "crash_never_pays" and env.cfg.reward.gap_error_cap == 20.0
     assert env.cfg.reward.collision == 20.0 and check_reward(cfg, env) > 0
     # the paper's weights: trained for comparison, with a warning that names why
     paper = load_train_config(**TINY, reward="paper")
-    env_p = make_env("human_interference", None, 0, paper)
+    env_p = make_env("human_interference", None, paper)
     assert env_p.cfg.reward.collision == 5.0 and env_p.cfg.reward.gap_error_cap is None
     warned = []
     assert check_reward(paper, env_p, log=warned.append) == -np.inf
@@ -118,7 +125,7 @@ def test_training_reward_is_crash_never_pays_and_a_paying_crash_is_refused(tmp_p
     with pytest.raises(ConfigError, match=r"low.yaml: a crash can pay .* collision must exceed 12.85, is 5.0"):
         train("tricod", "human_interference", 0, 10, tmp_path / "x", load_train_config(**TINY, reward=str(bad)))
     with pytest.raises(ConfigError, match="nope.yaml: no such file"):
-        load_train_config(**TINY, reward="nope") and make_env("human_interference", None, 0,
+        load_train_config(**TINY, reward="nope") and make_env("human_interference", None,
                                                                load_train_config(**TINY, reward="nope"))
 
 
