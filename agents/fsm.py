@@ -32,6 +32,16 @@ from world.twin import TwinScene
 from world.twin_kernel import KIND_CAV
 
 STANDING = 1.0  # [m/s] slower than this: standing (stalled, broken down, queued at a halt)
+CAV_HALF_WIDTH = 1.0  # [m] PlatoonVehicle.WIDTH / 2
+
+
+def askew(scene: TwinScene, lane: int) -> np.ndarray:
+    """(M,) standing bodies (a crashed car askew across two lanes) reaching into the path of a vehicle
+    driving on the centre of ``lane``, whatever lane their centre is in."""
+    y, h = scene["y"], scene["heading"]
+    ext = 0.5 * scene["length"] * np.abs(np.sin(h)) + 0.5 * scene["width"] * np.abs(np.cos(h))
+    standing = (scene["speed"] < STANDING) | scene["crashed"]
+    return standing & (np.abs(y - lane * scene.lane_width) < ext + CAV_HALF_WIDTH)
 
 
 def platoon_rows(scene: TwinScene) -> np.ndarray:
@@ -83,8 +93,8 @@ class PlatoonFSM:
             return "spread"
         others = np.ones(scene.size, bool)
         others[rows] = False
-        in_lane = others & (lane == pl)
-        if (in_lane & (x < x[lead]) & (x > x[tail])).any():
+        there = others & ((lane == pl) | askew(scene, pl))
+        if (there & (x < x[lead]) & (x > x[tail])).any():
             return "intruder"
         changing_in = others & (tlane == pl) & (lane != pl)
         if (changing_in & (x > x[tail] - self.side_range) & (x <= x[lead])).any():
@@ -92,7 +102,7 @@ class PlatoonFSM:
         if not self.clear_ahead(scene, lead, others, hold):
             return "ahead"
         v = scene["speed"]
-        behind = np.flatnonzero(in_lane & (x < x[tail]))
+        behind = np.flatnonzero(others & (lane == pl) & (x < x[tail]))
         if behind.size:
             b = behind[np.argmax(x[behind])]
             gap = x[tail] - x[b] - half[tail] - half[b]
@@ -103,8 +113,9 @@ class PlatoonFSM:
     def clear_ahead(self, scene: TwinScene, row: int, others: np.ndarray, hold: bool = False) -> bool:
         """The nearest of ``others`` ahead of ``row`` in its lane is far enough, in time gap and in TTC."""
         x, v, half = scene["x"], scene["speed"], scene["length"] / 2
-        lane = scene["lane"][row]
-        ahead = np.flatnonzero(others & ((scene["lane"] == lane) | (scene["target_lane"] == lane)) & (x > x[row]))
+        lane = int(scene["lane"][row])
+        there = (scene["lane"] == lane) | (scene["target_lane"] == lane) | askew(scene, lane)
+        ahead = np.flatnonzero(others & there & (x > x[row]))
         if not ahead.size:
             return True
         gaps = x[ahead] - x[row] - half[ahead] - half[row]

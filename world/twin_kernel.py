@@ -4,13 +4,10 @@ It re-implements, on arrays, what highway-env does each simulation step on a str
 road: HDVs decide with MOBIL (every ``LANE_CHANGE_DELAY``) and IDM, CAVs track a target
 lane and target speed with highway-env's lateral controller and proportional speed
 control, everybody moves with the kinematic bicycle model, crashed vehicles brake to a
-stop.  IDM terms use the *deciding* vehicle's parameters with the other vehicle's speed,
-as highway-env's ``IDMVehicle.acceleration`` does.
-
-Collision test: oriented rectangles (separating axes).  Margin: the shield's stopping-
-distance margin per CAV and step (``_cav_margin``, ``world.shield``).  A candidate may hold
-a fixed acceleration for a CAV (``ac_c``): the emergency brake is -cav_brake_max, stopping
-at standstill.  HDVs and ghosts never reverse (as in ``world.vehicles.HDV``).
+stop, HDVs and ghosts never reverse (as ``world.vehicles.HDV``).  Collision test: oriented
+rectangles (separating axes).  Margin: the shield's stopping-distance margin per CAV and step
+(``_cav_margin``, ``world.shield``).  A candidate may hold a fixed acceleration for a CAV
+(``ac_c``): the emergency brake is -cav_brake_max, stopping at standstill.
 
 All compiled functions stay in this one file: numba's disk cache does not follow imports, so a
 helper edited in another module would run stale.  How it is fast: docs/twin.md, "Speed".
@@ -232,11 +229,16 @@ def _rear_margin(i, r, x, v, kind, length, sp):
 @njit(inline="always", **J)
 def _cav_margin(i, x, y, v, ch, sh, kind, crashed, length, width, brake_dec, tl, n_lanes, lane_w,
                 members, count, sp):
-    """The shield's margin of CAV i now: the worst over the lanes its body overlaps and its target lane."""
+    """The shield's margin of CAV i now: the worst over the lanes its body overlaps and its target lane, and
+    over standing bodies that reach into its path from another lane."""
     ext = _half_extent(0.0, 1.0, ch[i], sh[i], length[i], width[i])
     lo = max(int(np.ceil((y[i] - ext) / lane_w - 0.5)), 0)
     hi = min(int(np.floor((y[i] + ext) / lane_w + 0.5)), n_lanes - 1)
     d = BIG
+    for j in range(x.shape[0]):  # standing bodies ahead overlapping i laterally, whatever lane their centre
+        if j != i and x[j] > x[i] and (kind[j] == KIND_STATIC or crashed[j]):  # is in (a crashed car askew)
+            if abs(y[j] - y[i]) < ext + _half_extent(0.0, 1.0, ch[j], sh[j], length[j], width[j]):
+                d = min(d, _lead_margin(i, j, x, v, kind, crashed, length, brake_dec, sp))
     for ln in range(min(lo, tl[i]), max(hi, tl[i]) + 1):
         if ln != tl[i] and (ln < lo or ln > hi):
             continue
@@ -254,14 +256,10 @@ def _cav_margin(i, x, y, v, ch, sh, kind, crashed, length, width, brake_dec, tl,
 def simulate(x0, y0, h0, v0s, lane0, kind, crashed0, length, width,
              a_i, b_i, t_i, s0_i, d_i, pol, gain, brake_imp, accmax, timer0, lc_en, brake_dec, accel0,
              tl_c, tv_c, ac_c, cav_rows, sp, n_lanes, lane_w, limit, dt, steps, record):
-    """Simulate B candidates for ``steps`` steps.
-
-    tl_c, tv_c: (B, M) target lane and target (desired) speed of every row per candidate;
-    ac_c: (B, M) fixed acceleration of a CAV row (>= FREE: track the target speed); sp: the
-    shield's parameters (``P_*``).  Returns margin (B, N) [m] (min over steps of
-    ``_cav_margin``; -1 after a collision), collided (B, N) and, if ``record``, positions
-    and speeds (B, steps, M, 3): x, y, speed.
-    """
+    """Simulate B candidates for ``steps`` steps.  tl_c, tv_c: (B, M) target lane and target speed of
+    every row per candidate; ac_c: (B, M) fixed acceleration of a CAV row (>= FREE: track the target
+    speed); sp: the shield's parameters (``P_*``).  Returns margin (B, N) [m] (min over steps of
+    ``_cav_margin``; -1 after a collision), collided (B, N) and, if ``record``, (B, steps, M, 3): x, y, v."""
     nb, m = tl_c.shape
     nc = cav_rows.shape[0]
     margin = np.full((nb, nc), BIG)

@@ -1,4 +1,4 @@
-"""Cohesion in S2 and reformation, on small hand-built scenes (pure logic, no simulator)."""
+"""Cohesion in S2, reformation, and standing hazards across lanes, on small hand-built scenes."""
 
 import numpy as np
 
@@ -15,8 +15,11 @@ from world.twin_kernel import KIND_CAV, KIND_HDV
 DRL_CHANGE_LEFT = np.array([0.6, 0.1, 0.1, 0.1, 0.1])  # the actor's favourite: a lane change to the left
 
 
-def scene(vehicles) -> TwinScene:
-    """``vehicles``: (x, lane, speed, cav_index or -1) each; lanes 4 m wide, IDM parameters of an HDV."""
+def scene(vehicles, askew=None) -> TwinScene:
+    """``vehicles``: (x, lane, speed, cav_index or -1) each; lanes 4 m wide, IDM parameters of an HDV.
+    ``askew``: (x, y, heading) of a crashed car standing across lanes, appended last."""
+    if askew is not None:
+        vehicles = list(vehicles) + [(askew[0], 0, 0.0, -1)]
     n = len(vehicles)
     a = {k: np.zeros(n) for k in FIELDS_F}
     a.update({k: np.zeros(n, dtype=np.int64) for k in FIELDS_I})
@@ -27,6 +30,9 @@ def scene(vehicles) -> TwinScene:
         a["cav_index"][i], a["kind"][i], a["vid"][i] = cav, KIND_CAV if cav >= 0 else KIND_HDV, i
     a["length"][:], a["width"][:] = 5.0, 2.0
     a["a"][:], a["b"][:], a["t_wanted"][:], a["s0"][:], a["delta"][:], a["acc_max"][:] = 3.0, -5.0, 1.5, 10.0, 4.0, 6.0
+    if askew is not None:
+        a["y"][-1], a["heading"][-1], a["crashed"][-1] = askew[1], askew[2], True
+        a["lane"][-1] = a["target_lane"][-1] = int(np.floor(askew[1] / 4.0 + 0.5))
     return TwinScene(a, n_lanes=3)
 
 
@@ -95,3 +101,20 @@ def test_s2_followers_behind_a_mate_keep_formation_with_the_lqr():
     o[0] = [1, 0, 0, 2 * (25.0 + V_RANGE) / (2 * V_RANGE) - 1, 0, 1]  # own speed 25 m/s
     o[1] = [1, 64.0 / X_RANGE, 0, 0, 0, 1.0]  # a mate 59 m ahead (bumper), same speed
     assert FormationController(1, cfg).accel(o) == min(cfg.leader_gain * cfg.close_max, cfg.accel_limit[1])
+
+
+def test_a_crashed_car_askew_across_lanes_is_in_the_platoons_lane():
+    """TA seed 7 of the evaluation: an HDV crashed while changing lanes stands at y = 3.3 m (lane 1 by its
+    centre), its body reaching into lane 0; the tail of a platoon in S1 in lane 0 ran into it."""
+    platoon = [(300.0, 0, 24.0, 0), (287.0, 0, 24.0, 1), (250.0, 0, 24.0, 2)]
+    between = scene(platoon, askew=(270.0, 3.3, 0.8))
+    assert PlatoonFSM().threat(between) == "intruder"
+    assert PlatoonFSM().threat(scene(platoon, askew=(270.0, 4.0, 0.0))) == ""  # straight in its own lane: routine
+    ahead = scene(platoon[:2], askew=(400.0, 3.3, 0.8))
+    assert PlatoonFSM().threat(ahead) == "ahead"  # a standing body 100 m ahead blocks the platoon's lane
+    # the shield sees it too: the tail's margin over one tick is below zero 40 m before it (it needs ~43 m
+    # to stop from 24 m/s), while the same car standing straight in its own lane leaves lane 0 free
+    for y, h, blocked in ((3.3, 0.8, True), (4.0, 0.0, False)):
+        sc = scene([(300.0, 0, 24.0, 0)], askew=(345.0, y, h))
+        margin, collided, _, _ = sc.predict(np.array([[CRUISE]]), 1)
+        assert (margin[0, 0] < 0.0) == blocked and not collided.any()
