@@ -75,5 +75,26 @@ def test_the_cycle_finder_finds_cycles():
     assert cycles({"a": {"b"}, "b": {"c"}, "c": {"a"}, "d": {"a"}}) == [frozenset({"a", "b", "c"})]
     assert cycles({"a": {"b"}, "b": set()}) == []
     g = import_graph()
-    g["world.actions"].add("bench.cli")  # world importing the CLI would close a loop through the whole bench
+    g["world.actions"].add("bench.cli.main")  # world importing the CLI would close a loop through the whole bench
     assert any("world.actions" in c for c in cycles(g))
+
+
+LAYERS = ("world", "agents", "dashboards", "bench.runtime", "bench.orchestration", "bench.experiments", "bench.perf",
+          "bench.cli")  # a module imports only from its own layer and the layers before it
+
+
+def _layer(module: str) -> int:
+    return max(i for i, p in enumerate(LAYERS) if module == p or module.startswith(p + "."))
+
+
+def layering_violations(graph: dict[str, set[str]]) -> list[str]:
+    return sorted(f"{m} -> {d}" for m, deps in graph.items() if m != "bench"
+                  for d in deps if d != "bench" and _layer(d) > _layer(m))
+
+
+def test_packages_are_layered():
+    g = import_graph()
+    bad = layering_violations(g)
+    assert not bad, "imports against the layering " + " < ".join(LAYERS) + ": " + ", ".join(bad)
+    g["bench.runtime.bus"].add("bench.orchestration.launcher")  # the runtime starting runs: against the layers
+    assert layering_violations(g) == ["bench.runtime.bus -> bench.orchestration.launcher"]

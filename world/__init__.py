@@ -20,6 +20,8 @@ if ENV_ID not in _gym.registry:
 def parallel_env(**kwargs):
     """The platoon world as a PettingZoo ``ParallelEnv`` (``world.parallel.PlatoonParallelEnv``); keyword
     arguments as ``world.env.PlatoonEnv``'s."""
-    from world.parallel import PlatoonParallelEnv  # pettingzoo and the simulator only when asked for
+    from world.parallel import (
+        PlatoonParallelEnv,  # pettingzoo and the simulator only when asked for
+    )
 
     return PlatoonParallelEnv(**kwargs)

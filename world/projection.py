@@ -35,7 +35,14 @@ from dataclasses import dataclass, field
 
 import numpy as np
 
-from world.actions import BRAKE, LEFT, N_ACTIONS, RIGHT, SHIELD_ACTIONS, all_joint_actions
+from world.actions import (
+    BRAKE,
+    LEFT,
+    N_ACTIONS,
+    RIGHT,
+    SHIELD_ACTIONS,
+    all_joint_actions,
+)
 from world.shield import DEFAULT_SHIELD, ShieldConfig
 from world.twin import TwinScene
 from world.twin_kernel import KIND_CAV

@@ -17,7 +17,15 @@ import numpy as np
 from world.actions import ACCELERATE, BRAKE, DECELERATE, LEFT, RIGHT
 from world.scene_columns import FIELDS_B, FIELDS_F, FIELDS_I  # noqa: F401 - re-exported: the scene's columns
 from world.shield import DEFAULT_SHIELD, ShieldConfig
-from world.twin_kernel import FREE, KIND_BROKEN, KIND_CAV, KIND_GHOST, KIND_HDV, KIND_STATIC, simulate
+from world.twin_kernel import (
+    FREE,
+    KIND_BROKEN,
+    KIND_CAV,
+    KIND_GHOST,
+    KIND_HDV,
+    KIND_STATIC,
+    simulate,
+)
 
 WINDOW_BEHIND = 25.0  # [m] simulated beyond the platoon's tail ...
 WINDOW_AHEAD = 35.0  # [m] ... and ahead of its leader,

@@ -150,7 +150,7 @@ def test_fsm_on_recorded_flow_oscillation_scenes():
 
 
 def test_fsm_run_switches_and_events():
-    from bench.inprocess import run_inprocess
+    from bench.runtime.inprocess import run_inprocess
 
     # the obstruction is in view from the start, in the platoon's lane (S2: the DRL layer takes the
     # platoon out of it); in the free lane, or past it, formation mode takes over
@@ -161,7 +161,7 @@ def test_fsm_run_switches_and_events():
 
 
 def test_leader_breakdown_dissolves_then_reforms():
-    from bench.formation_report import breakdown_case
+    from bench.experiments.formation_report import breakdown_case
 
     c = breakdown_case("tricod", seed=0)
     assert not c["collision"]
@@ -192,7 +192,7 @@ def test_lqr_keeps_a_time_headway_behind_traffic_and_a_short_gap_behind_a_mate()
 
 def test_reformation_proposes_the_way_back_and_only_when_the_lane_ahead_is_clear():
     from agents.reform import rejoin_probs
-    from bench.decision import AgentProposal, Decider
+    from bench.runtime.decision import AgentProposal, Decider
     from world.actions import ACCELERATE, CRUISE, RIGHT
 
     split = _scene()

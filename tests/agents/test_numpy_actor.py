@@ -57,7 +57,7 @@ def test_stale_or_broken_actor_file_is_not_used(tmp_path):
 
 def test_agent_process_runs_the_shipped_policy_without_torch():
     code = ("import sys, numpy as np\n"
-            "from bench.agent_node import AgentLogic\n"
+            "from bench.runtime.agent_node import AgentLogic\n"
             "a = AgentLogic(1, 'tricod')\n"
             "p = a.propose(0, 0, np.zeros((10, 6), np.float32))\n"
             "assert abs(sum(p.probs) - 1) < 1e-6\n"

@@ -5,7 +5,7 @@ import numpy as np
 from agents.fsm import PlatoonFSM
 from agents.lqr import FormationController, LQRConfig
 from agents.reform import cohere_probs, rejoin_probs
-from bench.decision import AgentProposal, Decider
+from bench.runtime.decision import AgentProposal, Decider
 from world.actions import ACCELERATE, CRUISE, DECELERATE, LEFT, RIGHT
 from world.observation import V_RANGE, X_RANGE
 from world.scene_columns import FIELDS_B, FIELDS_F, FIELDS_I

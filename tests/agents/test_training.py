@@ -130,7 +130,7 @@ def test_training_reward_is_crash_never_pays_and_a_paying_crash_is_refused(tmp_p
 
 
 def test_bench_validate_reads_reward_files(tmp_path):
-    from bench.validate import validate_file
+    from bench.orchestration.validate import validate_file
 
     assert "a crash never pays (margin 2.38)" in validate_file("configs/reward/crash_never_pays.yaml")
     assert "a crash can pay" in validate_file("configs/reward/paper.yaml")

@@ -9,10 +9,10 @@ from pathlib import Path
 import jsonschema
 import yaml
 
-from bench.compose import ROOT, WORK, compose_services
-from bench.deploy import deploy_options, load_topology
-from bench.launcher import n_cavs_of
-from bench.process_plan import process_commands
+from bench.orchestration.compose import ROOT, WORK, compose_services
+from bench.orchestration.deploy import deploy_options, load_topology
+from bench.orchestration.launcher import n_cavs_of
+from bench.orchestration.process_plan import process_commands
 
 SIX_HOSTS = ROOT / "configs" / "deploy" / "six_hosts.yaml"
 

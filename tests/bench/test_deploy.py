@@ -3,8 +3,8 @@ import shutil
 
 import pytest
 
-from bench import deploy as D
-from bench.validate import validate_file
+from bench.orchestration import deploy as D
+from bench.orchestration.validate import validate_file
 from world.typed_config import ConfigError
 
 ROOT = os.geteuid() == 0 and shutil.which("ip") is not None
@@ -50,7 +50,7 @@ def test_deploy_six_namespaces_with_partition_leaves_nothing_behind():
 @needs_root
 def test_deploy_cleans_up_on_failure(monkeypatch):
     before = set(D.leftovers())
-    import bench.launcher as L
+    import bench.orchestration.launcher as L
 
     def boom(*a, **k):
         assert len(set(D.leftovers()) - before) == 7  # six hosts and the switch exist now

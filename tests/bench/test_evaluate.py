@@ -4,7 +4,7 @@ import sys
 
 import pytest
 
-from bench.evaluate import evaluate, run_episodes, to_markdown, write_csv
+from bench.experiments.evaluate import evaluate, run_episodes, to_markdown, write_csv
 from world.scenario_config import DENSITY_LEVELS
 from world.typed_config import ConfigError
 
@@ -34,7 +34,7 @@ def test_eval_table_in_parallel_equals_serial(tmp_path):
 
 
 def test_seeds_option_parses_ranges_and_lists():
-    from bench.evaluate import parse_seeds
+    from bench.experiments.evaluate import parse_seeds
 
     assert parse_seeds("0-4") == [0, 1, 2, 3, 4] and parse_seeds("3,5,8") == [3, 5, 8]
     with pytest.raises(SystemExit, match="--seeds"):
@@ -51,7 +51,7 @@ def test_bad_eval_arguments_named_before_any_episode():
 
 
 def test_missing_density_level_policy_is_named_with_the_command_to_train_it():
-    from bench.cross_density import level_checkpoint
+    from bench.experiments.cross_density import level_checkpoint
 
     with pytest.raises(ConfigError, match=r"dqn_traffic_accident_hard\.zip.*bench train --algo dqn"):
         level_checkpoint("dqn", "traffic_accident", "hard")
@@ -59,7 +59,12 @@ def test_missing_density_level_policy_is_named_with_the_command_to_train_it():
 
 
 def test_cross_density_cells_use_the_level_policy_at_the_applied_density():
-    from bench.cross_density import LEVELS, cross_density, level_checkpoint, to_markdown
+    from bench.experiments.cross_density import (
+        LEVELS,
+        cross_density,
+        level_checkpoint,
+        to_markdown,
+    )
 
     t = cross_density(("ppo",), "traffic_accident", [0, 1], workers=2, progress=False)
     assert set(t) == {("ppo", tr, ap) for tr in LEVELS for ap in LEVELS}
@@ -75,7 +80,7 @@ def test_cross_density_cells_use_the_level_policy_at_the_applied_density():
 
 
 def test_distributed_subset_equals_inprocess(endpoint):
-    from bench.eval_distributed import compare_subset
+    from bench.experiments.eval_distributed import compare_subset
 
     t = evaluate(("tricod",), ("traffic_accident",), seeds=[3], workers=1, progress=False)
     rows = compare_subset(t, ("traffic_accident",), [3], endpoint=endpoint)

@@ -6,8 +6,8 @@ import sys
 import numpy as np
 import pytest
 
-from bench.evaluate import parse_seeds
-from bench.executors import run_tasks
+from bench.experiments.evaluate import parse_seeds
+from bench.orchestration.executors import run_tasks
 
 ray = pytest.importorskip("ray")
 

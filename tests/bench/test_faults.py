@@ -2,8 +2,14 @@ import threading
 
 import pytest
 
-from bench.faults import FaultInjector, FaultPlan, FaultRule, SequenceTracker, load_faults
-from bench.launcher import RunOptions, run
+from bench.orchestration.launcher import RunOptions, run
+from bench.runtime.faults import (
+    FaultInjector,
+    FaultPlan,
+    FaultRule,
+    SequenceTracker,
+    load_faults,
+)
 from world.typed_config import ConfigError
 
 
@@ -61,7 +67,7 @@ def test_end_of_stream_handled_before_the_last_message_is_no_fault():
 def test_delay_line_keeps_order_and_drains_at_close():
     import time
 
-    from bench.faults import DelayLine
+    from bench.runtime.faults import DelayLine
 
     got = []
     line = DelayLine(lambda k, p: got.append(p))
@@ -81,7 +87,7 @@ def test_delay_line_keeps_order_and_drains_at_close():
 def test_delay_line_message_put_while_draining_does_not_overtake():
     import time
 
-    from bench.faults import DelayLine
+    from bench.runtime.faults import DelayLine
 
     got, release = [], threading.Event()
 
@@ -168,8 +174,8 @@ def test_restarted_publisher_is_a_new_stream_not_duplicates():
 
 
 def _watch(endpoint, run_id, on_state):
-    from bench import protocol as P
-    from bench.bus import Bus
+    from bench.runtime import protocol as P
+    from bench.runtime.bus import Bus
 
     bus = Bus(endpoint, run_id, "test", "0")
     bus.subscribe(bus.key("world", "state"), P.WorldState, on_state)
@@ -177,11 +183,9 @@ def _watch(endpoint, run_id, on_state):
 
 
 def test_agent_killed_then_restarted_rejoins(endpoint):
-    import os
-    import signal
     import subprocess
 
-    from bench.launcher import agent_command
+    from bench.orchestration.launcher import agent_command
 
     # realtime (15 Hz): the 70 ticks between kill and restart take 4.7 s, time for a process to start
     # (in lockstep the world would race through them while the coordinator stands in)
@@ -215,8 +219,6 @@ def test_agent_killed_then_restarted_rejoins(endpoint):
 
 
 def test_coordinator_killed_in_accident_scenario_world_falls_back(endpoint):
-    import os
-    import signal
 
     state = {}
 
@@ -301,7 +303,7 @@ def test_coordinator_sigstop_then_sigcont(endpoint):
 
 
 def test_campaign_pairs_each_episode_with_the_baseline_of_its_seed():
-    from bench.campaign import rows
+    from bench.experiments.campaign import rows
 
     def result(case, kind, collisions, inj=None, det=None):
         eps = [{"seed": 7 + i, "collision": c, "steps": 10, "reward": 1.5 - c} for i, c in enumerate(collisions)]
@@ -322,7 +324,7 @@ def test_campaign_pairs_each_episode_with_the_baseline_of_its_seed():
 
 
 def test_campaign_runs_full_episodes_against_the_baseline():
-    from bench.campaign import campaign, rows
+    from bench.experiments.campaign import campaign, rows
 
     res = campaign(("human_interference",), (0, 1), workers=2, base_port=18700, only=("drop obs 30%", "world kill"))
     assert [r["case"] for r in res] == ["baseline", "drop obs 30%", "world kill"]

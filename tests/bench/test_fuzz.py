@@ -8,9 +8,9 @@ from collections import Counter
 
 import zenoh
 
-from bench import protocol as P
-from bench.bus import zenoh_config
-from bench.launcher import RunOptions, run
+from bench.orchestration.launcher import RunOptions, run
+from bench.runtime import protocol as P
+from bench.runtime.bus import zenoh_config
 
 N_MESSAGES = 10_000
 

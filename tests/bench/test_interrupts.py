@@ -13,7 +13,7 @@ from pathlib import Path
 
 import pytest
 
-from bench.launcher import LaunchError, RunOptions, run
+from bench.orchestration.launcher import LaunchError, RunOptions, run
 from world.typed_config import ConfigError
 
 ROOT = Path(__file__).resolve().parents[2]

@@ -3,7 +3,7 @@ import json
 import numpy as np
 import pytest
 
-from bench import protocol as P
+from bench.runtime import protocol as P
 from world.env import PlatoonEnv
 from world.twin import TwinScene
 
@@ -115,7 +115,7 @@ def test_keys_under_run_prefix():
 
 
 def test_perf_protocol_rows_measure_both_codecs_on_the_same_bytes():
-    from bench.perf_protocol import perf_protocol
+    from bench.perf.codec import perf_protocol
 
     (row,) = perf_protocol((20,), reps=2)
     assert set(row) >= {"vehicles", "encode_ms", "decode_ms", "baseline_encode_ms", "baseline_decode_ms"}

@@ -1,16 +1,15 @@
 """Integration tests: real router, world, agent and coordinator processes over Zenoh."""
 
 import os
-import signal
 import time
 
 import numpy as np
 import pytest
 
-from bench import protocol as P
-from bench.bus import Bus
-from bench.inprocess import run_inprocess
-from bench.launcher import LaunchError, RunOptions, run
+from bench.orchestration.launcher import LaunchError, RunOptions, run
+from bench.runtime import protocol as P
+from bench.runtime.bus import Bus
+from bench.runtime.inprocess import run_inprocess
 from dashboards.rrd_read import load_run
 from world.typed_config import ConfigError
 
@@ -178,7 +177,7 @@ def test_missing_fault_plan_fails_before_start(endpoint):
 
 
 def test_spawned_viewer_gets_a_memory_limit(tmp_path, monkeypatch):
-    from bench import launcher
+    from bench.orchestration import launcher
 
     started = []
     group = launcher.ProcessGroup(tmp_path)

@@ -7,10 +7,10 @@ import time
 import pytest
 import zenoh
 
-from bench import protocol as P
-from bench.bus import zenoh_config
-from bench.launcher import RunOptions, run
-from bench.security import make_profiles
+from bench.orchestration.launcher import RunOptions, run
+from bench.runtime import protocol as P
+from bench.runtime.bus import zenoh_config
+from bench.runtime.security import make_profiles
 from tests.conftest import free_endpoint
 
 ROGUE_ACTIONS = [{"kind": "brake", "action": 5, "accel": 0.0}] * 3

@@ -3,7 +3,7 @@ projection (2 m bumper gap over 1 s, no brake, circle contact) let the platoon c
 
 import pytest
 
-from bench.inprocess import run_inprocess
+from bench.runtime.inprocess import run_inprocess
 
 # seeds of the 100-episode table of commit 076b85f where TriCoD collided (docs/eval/eval.csv of then)
 CRASHED_BEFORE = [("human_interference", 12), ("traffic_accident", 3), ("flow_oscillation", 2)]
@@ -41,7 +41,7 @@ def test_s1_commands_are_checked_over_the_configured_look_ahead():
 
     import numpy as np
 
-    from bench.decision import AgentProposal, Decider
+    from bench.runtime.decision import AgentProposal, Decider
     from world.env import PlatoonEnv
     from world.shield import DEFAULT_SHIELD
     from world.twin import TwinScene

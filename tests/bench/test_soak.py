@@ -2,7 +2,7 @@
 
 import pytest
 
-from bench.launcher import RunOptions, run
+from bench.orchestration.launcher import RunOptions, run
 
 
 @pytest.mark.slow

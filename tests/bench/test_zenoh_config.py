@@ -7,9 +7,9 @@ import time
 
 import pytest
 
-from bench.bus import zenoh_config
-from bench.launcher import LaunchError, RunOptions, run
-from bench.process_plan import process_commands
+from bench.orchestration.launcher import LaunchError, RunOptions, run
+from bench.orchestration.process_plan import process_commands
+from bench.runtime.bus import zenoh_config
 from world.typed_config import ConfigError
 
 USER_CONFIG = """{
@@ -49,7 +49,7 @@ def test_every_process_gets_the_config_file(tmp_path):
 def test_run_joins_a_router_started_separately(tmp_path, endpoint):
     f = tmp_path / "zenoh.json5"
     f.write_text(USER_CONFIG)
-    router = subprocess.Popen([sys.executable, "-m", "bench.router", "--listen", endpoint, "--zenoh-config", str(f)],
+    router = subprocess.Popen([sys.executable, "-m", "bench.runtime.router", "--listen", endpoint, "--zenoh-config", str(f)],
                               stderr=subprocess.PIPE, text=True)
     try:
         assert "listening on" in router.stderr.readline()
@@ -81,9 +81,9 @@ def test_two_benches_on_one_router_never_cross_talk(endpoint):
     """Two runs at once on one router, each under its own run id: each equals its in-process twin."""
     import threading
 
-    from bench.inprocess import run_inprocess
+    from bench.runtime.inprocess import run_inprocess
 
-    router = subprocess.Popen([sys.executable, "-m", "bench.router", "--listen", endpoint], stderr=subprocess.PIPE,
+    router = subprocess.Popen([sys.executable, "-m", "bench.runtime.router", "--listen", endpoint], stderr=subprocess.PIPE,
                               text=True)
     out = {}
     try:

@@ -3,7 +3,7 @@
 import numpy as np
 import pytest
 
-from bench.launcher import RunOptions, run
+from bench.orchestration.launcher import RunOptions, run
 from dashboards.analyze import analyze_run, picture
 from dashboards.replay import replay
 from dashboards.rrd_read import load_run

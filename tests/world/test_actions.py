@@ -1,8 +1,15 @@
 import numpy as np
 import pytest
 
-from world.actions import (ACTION_NAMES, FROM_HIGHWAY_INDEX, HIGHWAY_ACTION, TO_HIGHWAY_INDEX, all_joint_actions,
-                           decode_joint, encode_joint)
+from world.actions import (
+    ACTION_NAMES,
+    FROM_HIGHWAY_INDEX,
+    HIGHWAY_ACTION,
+    TO_HIGHWAY_INDEX,
+    all_joint_actions,
+    decode_joint,
+    encode_joint,
+)
 
 
 def test_paper_order_maps_to_highway_env():

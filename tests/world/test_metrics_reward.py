@@ -1,8 +1,17 @@
 import numpy as np
 import pytest
 
-from world.metrics import (FORMATION_GAP, ROLE_CAV, ROLE_HDV, ROLE_STALLED, TTC_CAP, Trace, aggregate,
-                           episode_metrics, platoon_gaps)
+from world.metrics import (
+    FORMATION_GAP,
+    ROLE_CAV,
+    ROLE_HDV,
+    ROLE_STALLED,
+    TTC_CAP,
+    Trace,
+    aggregate,
+    episode_metrics,
+    platoon_gaps,
+)
 from world.reward import platoon_reward
 from world.scenario_config import RewardWeights
 

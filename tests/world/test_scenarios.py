@@ -3,7 +3,11 @@ import pytest
 
 from world.actions import CRUISE, DECELERATE
 from world.env import PlatoonEnv
-from world.scenario_config import DENSITY_LEVELS, available_scenarios, load_scenario_file
+from world.scenario_config import (
+    DENSITY_LEVELS,
+    available_scenarios,
+    load_scenario_file,
+)
 from world.vehicles import StalledVehicle
 
 
@@ -99,7 +103,8 @@ def test_scripted_cut_in_waits_for_a_gap():
 @pytest.mark.parametrize("scenario", ["human_interference", "traffic_accident", "flow_oscillation"])
 def test_no_cav_spawns_within_its_stopping_distance(scenario):
     """flow_oscillation seeds 3, 14, 18 spawned the leader at 25 m/s 10-15 m behind a 12 m/s HDV."""
-    from world.shield import DEFAULT_SHIELD as S, required_gap
+    from world.shield import DEFAULT_SHIELD as S
+    from world.shield import required_gap
 
     env = PlatoonEnv(scenario=scenario)
     for seed in list(range(20)):

@@ -6,8 +6,14 @@ import pytest
 
 from world.actions import ACCELERATE, BRAKE, CRUISE, DECELERATE, LEFT, RIGHT
 from world.env import PlatoonEnv, commands_for
-from world.projection import (joint_is_safe, project_exhaustive, project_priority, safe_joint_exists,
-                              safety_mask, safety_priority)
+from world.projection import (
+    joint_is_safe,
+    project_exhaustive,
+    project_priority,
+    safe_joint_exists,
+    safety_mask,
+    safety_priority,
+)
 from world.twin import TwinScene
 from world.twin_kernel import KIND_HDV
 

@@ -11,9 +11,9 @@ from pathlib import Path
 
 import numpy as np
 
-from bench.agent_node import AgentLogic
-from bench.coordinator_node import make_decider
-from bench.decision import AgentProposal
+from bench.runtime.agent_node import AgentLogic
+from bench.runtime.coordinator_node import make_decider
+from bench.runtime.decision import AgentProposal
 from world.env import PlatoonEnv
 from world.twin import FIELDS_B, FIELDS_F, FIELDS_I, TwinScene
 

@@ -14,10 +14,10 @@ import numpy as np
 
 from agents.lqr import FormationController
 from agents.policies import make_agent_policy
-from bench import protocol as P
-from bench.bus import Bus
-from bench.faults import fault_stats
-from bench.node_common import (
+from bench.runtime import protocol as P
+from bench.runtime.bus import Bus
+from bench.runtime.faults import fault_stats
+from bench.runtime.node_common import (
     StopFlag,
     base_parser,
     init_rerun,

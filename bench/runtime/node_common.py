@@ -11,7 +11,15 @@ import subprocess
 import threading
 from pathlib import Path
 
-from bench.process_plan import DEFAULT_ENDPOINT
+DEFAULT_ENDPOINT = "tcp/127.0.0.1:7447"  # the router every process connects to unless told otherwise
+
+
+def zenoh_file(config: str | None, name: str) -> str | None:
+    """The Zenoh config of process ``name``: ``config`` itself, or ``config/<name>.json5`` when ``config`` is a
+    directory of per-process profiles (``bench certs``)."""
+    if config and Path(config).is_dir():
+        return str(Path(config) / f"{name}.json5")
+    return config
 
 log = logging.getLogger("tricod")
 
@@ -52,7 +60,7 @@ class StopFlag:
 
 def source_commit() -> str:
     """The git commit of the bench's source ("unknown" outside a git checkout), "+dirty" with local changes."""
-    root = Path(__file__).resolve().parent.parent
+    root = Path(__file__).resolve().parents[2]  # the repository (bench/runtime/node_common.py)
     try:
         head = subprocess.run(["git", "-C", str(root), "rev-parse", "HEAD"], capture_output=True, text=True,
                               timeout=5)
@@ -85,6 +93,6 @@ def init_rerun(args, role: str, ident: str):
 def make_faults(args, role: str, ident: str):
     if not args.faults:
         return None
-    from bench.faults import FaultInjector, load_faults
+    from bench.runtime.faults import FaultInjector, load_faults
 
     return FaultInjector(load_faults(args.faults), seed_key=f"{args.run_id}/{role}/{ident}")

@@ -12,12 +12,12 @@ def validate_file(path: str | Path) -> str:
     p = Path(path)
     data = read_yaml(p)
     if "hosts" in data:
-        from bench.deploy import load_topology
+        from bench.orchestration.deploy import load_topology
 
         t = load_topology(p)
         return f"{p}: topology {t.name!r} OK: {len(t.hosts)} hosts, {len(t.partitions)} partition(s)"
     if "rules" in data:
-        from bench.faults import load_faults
+        from bench.runtime.faults import load_faults
 
         f = load_faults(p)
         return f"{p}: fault plan OK: {len(f.rules)} rule(s), seed {f.seed}"

@@ -15,10 +15,10 @@ from pathlib import Path
 
 import numpy as np
 
-from bench import protocol as P
-from bench.bus import Bus
-from bench.faults import fault_stats
-from bench.node_common import (
+from bench.runtime import protocol as P
+from bench.runtime.bus import Bus
+from bench.runtime.faults import fault_stats
+from bench.runtime.node_common import (
     StopFlag,
     base_parser,
     init_rerun,

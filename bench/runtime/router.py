@@ -7,9 +7,8 @@ import sys
 
 import zenoh
 
-from bench.bus import DEFAULT_ENDPOINT, zenoh_config
-from bench.node_common import StopFlag
-from bench.process_plan import zenoh_file
+from bench.runtime.bus import DEFAULT_ENDPOINT, zenoh_config
+from bench.runtime.node_common import StopFlag, zenoh_file
 
 
 def main(argv=None) -> int:

@@ -1,15 +1,16 @@
-"""Sub-commands of ``bench`` beyond ``perf`` (each imports its module lazily)."""
+"""The sub-commands of ``bench``: one parser function per command group, each command importing its module
+lazily (``bench --help`` starts in a fraction of a second)."""
 
 from __future__ import annotations
 
 import json
 import sys
 
-from bench.process_plan import DEFAULT_ENDPOINT
+from bench.orchestration.process_plan import DEFAULT_ENDPOINT
 
 
 def _run(args) -> int:
-    from bench.launcher import (
+    from bench.orchestration.launcher import (
         LaunchError,
         RunInterrupted,
         RunOptions,
@@ -43,7 +44,7 @@ def _run(args) -> int:
 
 
 def _agent(args) -> int:
-    from bench import agent_node
+    from bench.runtime import agent_node
 
     argv = ["--vehicle", str(args.vehicle), "--connect", args.connect, "--run-id", args.run_id,
             "--policy", args.policy, "--seed", str(args.seed)]
@@ -59,7 +60,7 @@ def _agent(args) -> int:
 def _train(args) -> int:
     from agents.train_config import load_train_config
     from agents.training import train, train_task
-    from bench.evaluate import parse_seeds
+    from bench.experiments.evaluate import parse_seeds
 
     cfg = load_train_config(args.config, n_envs=args.n_envs, reward=args.reward)
     seeds = parse_seeds(args.seeds) if args.seeds else [args.seed]
@@ -69,7 +70,7 @@ def _train(args) -> int:
         return 0
     from pathlib import Path
 
-    from bench.executors import run_tasks
+    from bench.orchestration.executors import run_tasks
 
     tasks = [(args.algo, args.scenario, s, args.steps, Path(args.out) / f"s{s}" if args.out else None, cfg,
               args.density) for s in seeds]
@@ -79,7 +80,7 @@ def _train(args) -> int:
 
 
 def _certs(args) -> int:
-    from bench.security import make_profiles
+    from bench.runtime.security import make_profiles
 
     files = make_profiles(args.out, args.n_cavs, args.endpoint)
     print(f"bench certs: wrote {len(files)} Zenoh profiles with mutual TLS and access control in {args.out}; "
@@ -88,7 +89,7 @@ def _certs(args) -> int:
 
 
 def _formation(args) -> int:
-    from bench import formation_report
+    from bench.experiments import formation_report
 
     return formation_report.main(args)
 
@@ -102,7 +103,7 @@ def _plot(args) -> int:
 
 
 def _compare(args) -> int:
-    from bench import compare
+    from bench.experiments import compare
 
     return compare.main(args)
 
@@ -121,17 +122,17 @@ def _replay(args) -> int:
 
 def _deploy(args) -> int:
     if args.emit == "compose":
-        from bench.compose import compose_file
+        from bench.orchestration.compose import compose_file
 
         print(compose_file(args.topology), end="")
         return 0
-    from bench import deploy
+    from bench.orchestration import deploy
 
     return deploy.main(args)
 
 
 def _validate(args) -> int:
-    from bench.validate import validate_file
+    from bench.orchestration.validate import validate_file
 
     print(validate_file(args.file))
     return 0
@@ -147,13 +148,13 @@ def _export_actor(args) -> int:
 
 
 def _campaign(args) -> int:
-    from bench import campaign
+    from bench.experiments import campaign
 
     return campaign.main(args)
 
 
 def _eval(args) -> int:
-    from bench import eval_cli
+    from bench.experiments import eval_cli
 
     return eval_cli.main(args)
 
@@ -166,8 +167,52 @@ def _executor_args(p) -> None:
 
 
 def add_commands(sub) -> None:
-    for add in (_add_eval, _add_faults, _add_deploy, _add_recordings, _add_reports, _add_run, _add_nodes, _add_train):
+    for add in (_add_perf, _add_eval, _add_faults, _add_deploy, _add_recordings, _add_reports, _add_run, _add_nodes, _add_train):
         add(sub)
+
+
+def _perf(args) -> int:
+    if args.what == "world":
+        from bench.perf.world import format_world, perf_world
+
+        hdvs = tuple(int(h) for h in args.hdvs.split(","))
+        res = perf_world(hdvs=hdvs, steps=args.steps)
+        print(json.dumps(res) if args.json else format_world(res))
+        return 0
+    if args.what == "levelk":
+        from bench.perf.world import format_levelk, perf_levelk
+
+        res = perf_levelk(steps=args.steps)
+        print(json.dumps(res) if args.json else format_levelk(res))
+        return 0
+    if args.what == "protocol":
+        from bench.perf.codec import format_protocol, perf_protocol
+
+        rows = perf_protocol(tuple(int(v) for v in args.vehicles.split(",")))
+        print(json.dumps(rows) if args.json else format_protocol(rows))
+        return 0
+    from bench.perf import suite as perf
+
+    return perf.main(args)
+
+
+def _add_perf(sub) -> None:
+    """bench perf."""
+    pp = sub.add_parser("perf", help="benchmarks: world | levelk | loop | twin | train | protocol")
+    pp.add_argument("what", choices=["world", "levelk", "loop", "twin", "train", "protocol"])
+    pp.add_argument("--json", action="store_true", help="one JSON object on stdout")
+    pp.add_argument("--hdvs", default="20,40,60", help="perf world: HDV counts")
+    pp.add_argument("--steps", type=int, default=300, help="perf world / levelk: steps per measurement")
+    pp.add_argument("--ticks", type=int, default=1000, help="perf loop: ticks")
+    pp.add_argument("--projection", choices=["identity", "priority", "exhaustive"], default="identity",
+                    help="perf loop: the coordinator's projection")
+    pp.add_argument("--n-cavs", type=int, default=3, help="perf loop: platoon size")
+    pp.add_argument("--vehicles", default="20,40,60", help="perf twin / protocol: scene sizes (vehicles + obstacles)")
+    pp.add_argument("--horizons", default="15,30", help="perf twin: look-ahead steps T_n")
+    pp.add_argument("--reps", type=int, default=20, help="perf twin: projections timed per row")
+    pp.add_argument("--no-scaling", action="store_true", help="perf twin: skip the N = 3..10 scaling rows")
+    pp.add_argument("--train-steps", type=int, default=2048, help="perf train: environment steps")
+    pp.set_defaults(func=_perf)
 
 
 def _add_eval(sub) -> None:

@@ -98,7 +98,7 @@ class Topology:
 def load_topology(path: str | Path) -> Topology:
     p = Path(path)
     topo = load_dataclass(Topology, read_yaml(p), source=p)
-    from bench.launcher import RunOptions, n_cavs_of
+    from bench.orchestration.launcher import RunOptions, n_cavs_of
 
     n = n_cavs_of(RunOptions(scenario=topo.run.scenario))
     agents = sorted(r for h in topo.hosts for r in h.roles if r.startswith("agent"))
@@ -110,7 +110,7 @@ def load_topology(path: str | Path) -> Topology:
 
 def deploy_options(topo: Topology, exec_prefix: dict | None = None, probe_prefix: list | None = None):
     """The ``RunOptions`` of a topology's run: the router at its host's address (namespaces and compose)."""
-    from bench.launcher import RunOptions
+    from bench.orchestration.launcher import RunOptions
 
     r = topo.run
     return RunOptions(scenario=r.scenario, variant=r.variant, policy=r.policy, episodes=r.episodes,
@@ -177,7 +177,7 @@ def deploy(path: str | Path) -> dict:
     topo = load_topology(path)
     if os.geteuid() != 0:
         raise PermissionError("bench deploy needs root to create network namespaces (run it as root or with sudo)")
-    from bench.launcher import run
+    from bench.orchestration.launcher import run
 
     net = Network(topo)
     old = {s: signal.getsignal(s) for s in (signal.SIGTERM,)}
@@ -223,7 +223,7 @@ def deploy(path: str | Path) -> dict:
 def main(args) -> int:
     import json
 
-    from bench.launcher import LaunchError, RunInterrupted, format_summary
+    from bench.orchestration.launcher import LaunchError, RunInterrupted, format_summary
 
     try:
         s = deploy(args.topology)

@@ -1,8 +1,8 @@
 """``bench perf protocol``: encode + decode (with validation) of one world state, msgspec vs the former codec.
 
-Rows for scenes of 20 / 40 / 60 vehicles (real scenes of the world, ``bench.perf_world.scene_env``): the
-schema's codec (``bench.protocol``) and, measured in the same run on the same message, the JSON codec it
-replaced (``bench.legacy_codec``: ``dataclasses.asdict`` + ``json``, ``json.loads`` + hand validation).
+Rows for scenes of 20 / 40 / 60 vehicles (real scenes of the world, ``bench.perf.world.scene_env``): the
+schema's codec (``bench.runtime.protocol``) and, measured in the same run on the same message, the JSON codec it
+replaced (``bench.perf.legacy_codec``: ``dataclasses.asdict`` + ``json``, ``json.loads`` + hand validation).
 Both decode to the same scene, checked before timing.
 """
 
@@ -23,9 +23,9 @@ def _best_ms(fn, reps: int) -> float:
 
 
 def perf_protocol(vehicles=(20, 40, 60), reps: int = 50) -> list[dict]:
-    from bench import legacy_codec as L
-    from bench import protocol as P
-    from bench.perf_world import scene_env
+    from bench.perf import legacy_codec as L
+    from bench.perf.world import scene_env
+    from bench.runtime import protocol as P
     from world.actions import CRUISE
     from world.twin import TwinScene
 

@@ -5,10 +5,17 @@ from __future__ import annotations
 import json
 from pathlib import Path
 
-from bench import cross_density as cd
-from bench.eval_distributed import compare_subset
-from bench.eval_distributed import to_markdown as dist_md
-from bench.evaluate import DRL, SCENARIOS, evaluate, parse_seeds, to_markdown, write_csv
+from bench.experiments import cross_density as cd
+from bench.experiments.eval_distributed import compare_subset
+from bench.experiments.eval_distributed import to_markdown as dist_md
+from bench.experiments.evaluate import (
+    DRL,
+    SCENARIOS,
+    evaluate,
+    parse_seeds,
+    to_markdown,
+    write_csv,
+)
 from world.scenario_config import load_scenario_file
 from world.shield import load_shield
 

@@ -7,11 +7,11 @@ import sys
 import threading
 import time
 
-from bench import protocol as P
-from bench.bus import Bus
-from bench.decision import PROJECTIONS, AgentProposal, Decider
-from bench.faults import fault_stats
-from bench.node_common import (
+from bench.runtime import protocol as P
+from bench.runtime.bus import Bus
+from bench.runtime.decision import PROJECTIONS, AgentProposal, Decider
+from bench.runtime.faults import fault_stats
+from bench.runtime.node_common import (
     StopFlag,
     base_parser,
     init_rerun,

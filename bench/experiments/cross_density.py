@@ -14,7 +14,7 @@ import csv
 import json
 from pathlib import Path
 
-from bench.evaluate import METRICS, run_parallel, summarize
+from bench.experiments.evaluate import METRICS, run_parallel, summarize
 from world.typed_config import ConfigError
 
 LEVELS = ("simple", "medium", "hard")

@@ -14,7 +14,7 @@ import time
 from dataclasses import dataclass, field
 from typing import Any
 
-from bench.protocol import (
+from bench.runtime.protocol import (
     ACCEL_LIMIT,
     MAX_CAVS,
     MAX_ENTITIES,

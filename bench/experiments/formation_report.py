@@ -16,9 +16,9 @@ obstruction: the lead vehicle moves at step 30, the obstruction is cleared by st
 
 from __future__ import annotations
 
-from bench.agent_node import AgentLogic
-from bench.coordinator_node import make_decider
-from bench.inprocess import decide_tick, run_inprocess
+from bench.runtime.agent_node import AgentLogic
+from bench.runtime.coordinator_node import make_decider
+from bench.runtime.inprocess import decide_tick, run_inprocess
 from world.env import PlatoonEnv
 from world.metrics import FORMATION_GAP
 

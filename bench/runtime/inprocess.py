@@ -9,9 +9,9 @@ from __future__ import annotations
 
 import numpy as np
 
-from bench.agent_node import AgentLogic
-from bench.coordinator_node import make_decider
-from bench.decision import AgentProposal
+from bench.runtime.agent_node import AgentLogic
+from bench.runtime.coordinator_node import make_decider
+from bench.runtime.decision import AgentProposal
 from world.env import PlatoonEnv
 from world.metrics import aggregate
 from world.shield import DEFAULT_SHIELD

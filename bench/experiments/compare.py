@@ -11,7 +11,7 @@ import numpy as np
 
 from agents.checkpoints import load_model, shipped
 from agents.policies import make_model_policy, play_episodes
-from bench.inprocess import run_inprocess
+from bench.runtime.inprocess import run_inprocess
 from world.env import PlatoonEnv
 
 SCENARIOS = ("human_interference", "traffic_accident", "flow_oscillation")

@@ -1,4 +1,4 @@
-"""Benchmarks: ``bench perf loop | twin | train`` (``perf world`` lives in ``bench.perf_world``).
+"""Benchmarks: ``bench perf loop | twin | train`` (``perf world`` lives in ``bench.perf.world``).
 
 Each prints its figure next to a baseline measured in the same run.
 """
@@ -22,7 +22,7 @@ def _echo_main(argv) -> int:
     """A process that answers every ping with a pong (the raw round-trip floor)."""
     import zenoh
 
-    from bench.bus import zenoh_config
+    from bench.runtime.bus import zenoh_config
 
     endpoint, ping, pong = argv
     s = zenoh.open(zenoh_config("client", connect=[endpoint]))
@@ -41,13 +41,13 @@ def raw_rtt(endpoint: str, n: int = 1000) -> np.ndarray:
     """Round trips [ms] of 200 B between this process and an echo process through a router."""
     import zenoh
 
-    from bench.bus import zenoh_config
+    from bench.runtime.bus import zenoh_config
 
-    router = subprocess.Popen([PY, "-m", "bench.router", "--listen", endpoint], stderr=subprocess.DEVNULL)
+    router = subprocess.Popen([PY, "-m", "bench.runtime.router", "--listen", endpoint], stderr=subprocess.DEVNULL)
     echo = None
     try:
         time.sleep(1.0)
-        echo = subprocess.Popen([PY, "-m", "bench.perf", "echo", endpoint, "perf/ping", "perf/pong"])
+        echo = subprocess.Popen([PY, "-m", "bench.perf.suite", "echo", endpoint, "perf/ping", "perf/pong"])
         s = zenoh.open(zenoh_config("client", connect=[endpoint]))
         got = threading.Event()
         s.declare_subscriber("perf/pong", lambda sample: got.set())
@@ -79,7 +79,7 @@ def perf_loop(ticks: int = 1000, endpoint: str = "tcp/127.0.0.1:17999", projecti
               n_cavs: int = 3) -> dict:
     """State published -> command received over ``ticks`` lockstep ticks (rule policy, the DRL path every
     tick: no FSM), where the time goes per stage, and the raw Zenoh round trip measured in the same run."""
-    from bench.launcher import RunOptions, run
+    from bench.orchestration.launcher import RunOptions, run
 
     episodes = 3
     opts = RunOptions(scenario="human_interference", variant="aggressive_crowd", policy="rule",
@@ -113,7 +113,7 @@ def perf_twin(vehicles=(20, 40, 60), horizons=(15, 30), reps: int = 20, baseline
     """Twin-world projection time vs deepcopy-and-step of stock highway-env, same scene."""
     import copy
 
-    from bench.perf_world import scene_env
+    from bench.perf.world import scene_env
     from world.actions import CRUISE, HIGHWAY_ACTION, all_joint_actions
     from world.projection import project_exhaustive, project_priority
     from world.stock import stock_env_like
@@ -158,7 +158,7 @@ def perf_twin(vehicles=(20, 40, 60), horizons=(15, 30), reps: int = 20, baseline
 
 
 def perf_twin_scaling(ns=(3, 4, 6, 8, 10), reps: int = 10) -> list[dict]:
-    from bench.perf_world import scene_env
+    from bench.perf.world import scene_env
     from world.actions import CRUISE, SHIELD_ACTIONS
     from world.projection import project_priority
     from world.twin import TwinScene

@@ -23,14 +23,14 @@ import uuid
 from dataclasses import dataclass, field
 from pathlib import Path
 
-from bench.process_plan import (  # noqa: F401 - agent_command re-exported
+from bench.orchestration.process_plan import (  # noqa: F401 - agent_command re-exported
     DEFAULT_ENDPOINT,
     PY,
     agent_command,
     process_commands,
     zenoh_file,
 )
-from bench.run_summary import format_summary, summarize  # noqa: F401 - format_summary re-exported
+from bench.orchestration.run_summary import format_summary, summarize  # noqa: F401 - format_summary re-exported
 from world.scenario_config import load_scenario_file
 from world.typed_config import ConfigError
 
@@ -215,7 +215,7 @@ def validate(opts: RunOptions) -> None:
 
         check_checkpoint_file(resolve_checkpoint(opts.checkpoint, opts.scenario))
     if opts.faults:
-        from bench.faults import load_faults
+        from bench.runtime.faults import load_faults
 
         load_faults(opts.faults)
     n = sf.variants[sorted(sf.variants)[0]].n_cavs
@@ -226,7 +226,7 @@ def validate(opts: RunOptions) -> None:
     if opts.router not in ("internal", "external"):
         raise ConfigError(f"--router {opts.router!r}: choose internal or external")
     if opts.zenoh_config:
-        from bench.bus import (
+        from bench.runtime.bus import (
             load_zenoh_file,  # zenoh only to check the file; the launcher opens no session
         )
 
@@ -353,7 +353,7 @@ def _start_and_wait(opts: RunOptions, run_id: str, n: int, work: Path, group: Pr
             raise LaunchError(f"router did not open {opts.endpoint} within 15 s:\n{group.tail('router')}")
         if not own and time.time() - t0 > 2:
             raise LaunchError(f"--router external: no router answers at {opts.endpoint}; start it first "
-                              f"(e.g. zenohd -l {opts.endpoint} or python -m bench.router --listen {opts.endpoint})")
+                              f"(e.g. zenohd -l {opts.endpoint} or python -m bench.runtime.router --listen {opts.endpoint})")
         time.sleep(0.05)
     print(f"bench: router at {opts.endpoint}, run id {run_id}; watch tricod/{run_id}/**", file=sys.stderr)
     for name, cmd in cmds.items():

@@ -10,13 +10,14 @@ from __future__ import annotations
 import sys
 from pathlib import Path
 
+from bench.runtime.node_common import DEFAULT_ENDPOINT, zenoh_file  # noqa: F401 - re-exported to the launcher
+
 PY = sys.executable
-DEFAULT_ENDPOINT = "tcp/127.0.0.1:7447"  # the router every process connects to unless told otherwise
 
 
 def agent_command(v: int, opts, run_id: str, python: str = PY) -> list[str]:
     """The agent of vehicle ``v`` without the options every node takes (see ``common_args``)."""
-    cmd = [python, "-m", "bench.agent_node", "--vehicle", str(v), "--policy", opts.policy, "--seed", str(opts.seed)]
+    cmd = [python, "-m", "bench.runtime.agent_node", "--vehicle", str(v), "--policy", opts.policy, "--seed", str(opts.seed)]
     if opts.checkpoint:
         cmd += ["--checkpoint", opts.checkpoint]
     elif opts.policy == "tricod":
@@ -26,14 +27,6 @@ def agent_command(v: int, opts, run_id: str, python: str = PY) -> list[str]:
 
         cmd += ["--checkpoint", str(resolve_checkpoint(None, opts.scenario))]
     return cmd
-
-
-def zenoh_file(config: str | None, name: str) -> str | None:
-    """The Zenoh config of process ``name``: ``config`` itself, or ``config/<name>.json5`` when ``config`` is a
-    directory of per-process profiles (``bench certs``)."""
-    if config and Path(config).is_dir():
-        return str(Path(config) / f"{name}.json5")
-    return config
 
 
 def common_args(opts, run_id: str, role: str, ident, work: Path, viewer_url: str | None = None) -> list[str]:
@@ -57,9 +50,9 @@ def process_commands(opts, run_id: str, n: int, work: Path, python: str = PY,
     not started by hand, world."""
     out: dict[str, list[str]] = {}
     if opts.router == "internal":
-        out["router"] = [python, "-m", "bench.router", "--listen", opts.endpoint] + \
+        out["router"] = [python, "-m", "bench.runtime.router", "--listen", opts.endpoint] + \
             (["--zenoh-config", zenoh_file(opts.zenoh_config, "router")] if opts.zenoh_config else [])
-    coord = [python, "-m", "bench.coordinator_node", "--n-cavs", str(n), "--projection", opts.projection,
+    coord = [python, "-m", "bench.runtime.coordinator_node", "--n-cavs", str(n), "--projection", opts.projection,
              "--horizon", str(opts.horizon), "--seed", str(opts.seed)] + (["--fsm"] if opts.fsm else []) + \
         (["--shield", opts.shield] if opts.shield else [])
     out["coordinator"] = coord + common_args(opts, run_id, "coordinator", 0, work, viewer_url)
@@ -67,7 +60,7 @@ def process_commands(opts, run_id: str, n: int, work: Path, python: str = PY,
         if v not in opts.external_agents:
             out[f"agent{v}"] = agent_command(v, opts, run_id, python) + common_args(opts, run_id, "agent", v, work,
                                                                                     viewer_url)
-    world = [python, "-m", "bench.world_server", "--scenario", opts.scenario, "--episodes", str(opts.episodes),
+    world = [python, "-m", "bench.runtime.world_server", "--scenario", opts.scenario, "--episodes", str(opts.episodes),
              "--seed", str(opts.seed), "--mode", opts.mode, "--deadline", str(opts.deadline),
              "--retransmit", str(opts.retransmit),
              "--join-timeout", str(opts.join_timeout), "--summary", str(work / "summary.json"),

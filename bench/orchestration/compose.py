@@ -1,7 +1,7 @@
 """``bench deploy TOPOLOGY --emit compose``: the topology as a compose file, one service per process.
 
-The services run the same command lines as the namespace deployment (``bench.process_plan``
-with ``bench.deploy.deploy_options``): the router at its host's address, every node
+The services run the same command lines as the namespace deployment (``bench.orchestration.process_plan``
+with ``bench.orchestration.deploy.deploy_options``): the router at its host's address, every node
 connecting to it.  Each topology host is a container on one bridge network with the host's
 address; a second process placed on the same host shares that container's network
 (``network_mode: service:...``).  The work directory (stats, the world's summary) is the
@@ -20,11 +20,11 @@ from pathlib import Path
 
 import yaml
 
-from bench.deploy import deploy_options, load_topology
-from bench.launcher import n_cavs_of
-from bench.process_plan import process_commands
+from bench.orchestration.deploy import deploy_options, load_topology
+from bench.orchestration.launcher import n_cavs_of
+from bench.orchestration.process_plan import process_commands
 
-ROOT = Path(__file__).resolve().parent.parent
+ROOT = Path(__file__).resolve().parents[2]  # the repository (bench/orchestration/compose.py)
 IMAGE = "tricod-bench:latest"
 WORK = Path("/work/run")  # the work directory inside every container
 NETWORK = "tricod"

@@ -3,7 +3,7 @@
 Every leaf process is a Zenoh *client* of one router (a Python session in router mode),
 multicast scouting off.  ``Bus.subscribe`` decodes and validates every sample; a bad
 one is counted in ``Bus.rejected`` (by reason) and logged, never raised.  Publishing
-goes through ``Bus.publish``, where fault injection hooks in (``bench.faults``).
+goes through ``Bus.publish``, where fault injection hooks in (``bench.runtime.faults``).
 """
 
 from __future__ import annotations
@@ -16,8 +16,9 @@ from typing import Callable
 
 import zenoh
 
-from bench import process_plan, protocol
-from bench.process_plan import DEFAULT_ENDPOINT  # noqa: F401 - re-exported
+from bench.runtime import protocol
+from bench.runtime.node_common import DEFAULT_ENDPOINT  # noqa: F401 - re-exported
+from bench.runtime.node_common import zenoh_file as _profile
 
 log = logging.getLogger("tricod.bus")
 
@@ -54,12 +55,12 @@ class Bus:
     def __init__(self, endpoint: str, run_id: str, role: str, ident: str = "0", faults=None,
                  zenoh_file: str | None = None):
         self.run_id, self.role, self.ident = run_id, role, ident
-        zenoh_file = process_plan.zenoh_file(zenoh_file, f"{role}{ident}" if role == "agent" else role)
+        zenoh_file = _profile(zenoh_file, f"{role}{ident}" if role == "agent" else role)
         self.session = zenoh.open(zenoh_config("client", connect=[endpoint], lease_ms=2000, file=zenoh_file))
         self.rejected: Counter = Counter()
         self.received: Counter = Counter()
-        self.faults = faults  # bench.faults.FaultInjector or None
-        from bench.faults import SequenceTracker
+        self.faults = faults  # bench.runtime.faults.FaultInjector or None
+        from bench.runtime.faults import SequenceTracker
 
         self.tracker = SequenceTracker()
         self._pubs: dict[str, zenoh.Publisher] = {}
@@ -72,7 +73,7 @@ class Bus:
         self._token = None
         self._lock = threading.Lock()
         self._pub_lock = threading.RLock()  # sequence order == put order, whichever thread publishes
-        from bench.faults import DelayLine
+        from bench.runtime.faults import DelayLine
 
         self._delays = DelayLine(self._put_safe)
 

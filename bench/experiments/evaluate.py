@@ -45,7 +45,7 @@ def _episodes(policy: str, scenario: str, seeds: list[int], density, checkpoint,
 
     torch.set_num_threads(1)
     if policy in ("tricod", "rule"):
-        from bench.inprocess import run_inprocess
+        from bench.runtime.inprocess import run_inprocess
 
         return [run_inprocess(scenario, seed=s, policy=policy, density=density, checkpoint=checkpoint, **shield)
                 ["per_episode"][0] for s in seeds]
@@ -87,11 +87,11 @@ def run_parallel(cells: dict, seeds: list[int], workers: int | None = None, prog
                  desc: str = "eval", shield: dict | None = None, executor: str = "process",
                  address: str | None = None) -> dict:
     """Episodes of every cell {key: (policy, scenario, density, checkpoint)} on ``seeds``, spread over
-    worker processes or Ray tasks (``bench.executors``; ``shield``: see ``run_episodes``); returns
+    worker processes or Ray tasks (``bench.orchestration.executors``; ``shield``: see ``run_episodes``); returns
     {key: [episode metrics in seed order]}."""
     from tqdm import tqdm
 
-    from bench.executors import run_tasks
+    from bench.orchestration.executors import run_tasks
 
     workers = workers or os.cpu_count() or 2
     chunk = max(1, int(np.ceil(len(seeds) / workers)))

@@ -1,0 +1,1 @@
+"""Benchmarks (bench perf): decision loop, twin world, training, protocol codec, world step."""

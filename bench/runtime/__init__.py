@@ -1,0 +1,1 @@
+"""The runtime: wire messages, the Zenoh bus, fault injection, the router and the three node kinds (world, agent, coordinator), the decision pipeline."""
