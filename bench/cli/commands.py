@@ -7,26 +7,19 @@ import json
 import sys
 
 from bench.orchestration.process_plan import DEFAULT_ENDPOINT
+from bench.orchestration.run_options import add_arguments as add_run_arguments
 
 
 def _run(args) -> int:
     from bench.orchestration.launcher import (
         LaunchError,
         RunInterrupted,
-        RunOptions,
         format_summary,
         run,
     )
+    from bench.orchestration.run_options import from_args
 
-    ext = [int(x) for x in args.external_agents.split(",") if x.strip()] if args.external_agents else []
-    opts = RunOptions(scenario=args.scenario, variant=args.variant, density=args.density, n_cavs=args.n_cavs,
-                      episodes=args.episodes, seed=args.seed, mode=args.mode, record=args.record, viewer=args.viewer,
-                      viewer_memory=args.viewer_memory_limit,
-                      policy=args.policy, checkpoint=args.checkpoint, projection=args.projection,
-                      fsm=not args.no_fsm, horizon=args.horizon, shield=args.shield, external_agents=ext,
-                      endpoint=args.endpoint, router=args.router, zenoh_config=args.zenoh_config,
-                      run_id=args.run_id, faults=args.faults, max_steps=args.max_steps, deadline=args.deadline,
-                      retransmit=args.retransmit, join_timeout=args.join_timeout, frame_every=args.frame_every, workdir=args.workdir)
+    opts = from_args(args)
     try:
         summary = run(opts)
     except LaunchError as exc:
@@ -310,42 +303,8 @@ def _add_reports(sub) -> None:
 def _add_run(sub) -> None:
     """bench run."""
     r = sub.add_parser("run", help="run the distributed bench (router, world, agents, coordinator)")
-    r.add_argument("--scenario", default="traffic_accident")
-    r.add_argument("--variant", default=None)
-    r.add_argument("--density", default=None, help="simple | medium | hard | veh/km/lane")
-    r.add_argument("--n-cavs", type=int, default=None)
-    r.add_argument("--episodes", type=int, default=1)
-    r.add_argument("--seed", type=int, default=0)
-    r.add_argument("--mode", choices=["lockstep", "realtime"], default="lockstep")
-    r.add_argument("--record", default=None, help="write the run's Rerun recording (.rrd)")
-    r.add_argument("--viewer", action="store_true", help="open (or serve) a Rerun viewer")
-    r.add_argument("--viewer-memory-limit", default="25%",
-                   help="the viewer's memory limit (e.g. 4GB or 25%%); beyond it the oldest data is dropped")
+    add_run_arguments(r)  # one per RunOptions field (bench.orchestration.run_options)
     r.add_argument("--json", action="store_true", help="print the summary as one JSON object")
-    r.add_argument("--policy", default="tricod", help="agents' policy: tricod | rule | cruise | random | lqr")
-    r.add_argument("--checkpoint", default=None)
-    r.add_argument("--projection", default="priority", choices=["identity", "priority", "exhaustive"])
-    r.add_argument("--no-fsm", action="store_true", help="always S2 (DRL + projection), never LQR")
-    r.add_argument("--horizon", type=int, default=15)
-    r.add_argument("--shield", default=None, help="shield YAML (default configs/shield.yaml)")
-    r.add_argument("--external-agents", default="", help="vehicles whose agents are started by hand, e.g. 1,2")
-    r.add_argument("--endpoint", default=DEFAULT_ENDPOINT, help="router endpoint")
-    r.add_argument("--router", choices=["internal", "external"], default="internal",
-                   help="internal: start a router at --endpoint; external: join the one already there")
-    r.add_argument("--zenoh-config", default=None,
-                   help="Zenoh config file (json5) every process's session starts from, or a directory of "
-                        "per-process profiles <process>.json5 (bench certs: mutual TLS, access control)")
-    r.add_argument("--run-id", default=None)
-    r.add_argument("--faults", default=None, help="fault-injection YAML")
-    r.add_argument("--max-steps", type=int, default=None)
-    r.add_argument("--deadline", type=float, default=10.0,
-                   help="lockstep command deadline [s]; without a live coordinator the world falls back at once")
-    r.add_argument("--retransmit", type=float, default=0.25,
-                   help="lockstep: re-send a tick whose command has not come after this [s] (receivers de-duplicate)")
-    r.add_argument("--join-timeout", type=float, default=60.0)
-    r.add_argument("--frame-every", type=int, default=0, help="log a rendered frame every N steps")
-    r.add_argument("--workdir", default=None,
-                   help="keep the run's logs, stats and Rerun parts here (default: a temporary directory, removed)")
     r.set_defaults(func=_run)
 
 

@@ -20,7 +20,6 @@ import tempfile
 import threading
 import time
 import uuid
-from dataclasses import dataclass, field
 from pathlib import Path
 
 from bench.orchestration.process_plan import (  # noqa: F401 - agent_command re-exported
@@ -30,44 +29,10 @@ from bench.orchestration.process_plan import (  # noqa: F401 - agent_command re-
     process_commands,
     zenoh_file,
 )
+from bench.orchestration.run_options import RunOptions  # noqa: F401 - re-exported: run() takes it
 from bench.orchestration.run_summary import format_summary, summarize  # noqa: F401 - format_summary re-exported
 from world.scenario_config import load_scenario_file
 from world.typed_config import ConfigError
-
-
-@dataclass
-class RunOptions:
-    scenario: str = "human_interference"
-    variant: str | None = None
-    density: str | None = None
-    n_cavs: int | None = None
-    episodes: int = 1
-    seed: int = 0
-    mode: str = "lockstep"
-    record: str | None = None
-    viewer: bool = False
-    viewer_memory: str = "25%"  # the spawned viewer's --memory-limit (it drops the oldest data beyond it)
-    workdir: str | None = None  # logs, stats, Rerun parts (kept); None: a temporary directory, removed
-    policy: str = "tricod"
-    checkpoint: str | None = None
-    projection: str = "priority"
-    fsm: bool = True
-    horizon: int = 15
-    shield: str | None = None  # shield YAML for the coordinator (default configs/shield.yaml)
-    external_agents: list[int] = field(default_factory=list)
-    endpoint: str = DEFAULT_ENDPOINT
-    router: str = "internal"  # internal: the run starts its own; external: join the router at endpoint
-    zenoh_config: str | None = None  # Zenoh config file (json5) every process's session starts from
-    run_id: str | None = None
-    faults: str | None = None
-    max_steps: int | None = None
-    deadline: float = 10.0  # lockstep command deadline [s] (no coordinator alive: fallback at once)
-    retransmit: float = 0.25  # lockstep: the world re-sends a tick whose command has not come after this [s]
-    join_timeout: float = 60.0
-    frame_every: int = 0
-    log_level: str = "WARNING"
-    exec_prefix: dict = field(default_factory=dict)  # role -> command prefix (e.g. ip netns exec NS)
-    probe_prefix: list = field(default_factory=list)  # where to probe the router's port from
 
 
 class LaunchError(RuntimeError):

@@ -1,0 +1,35 @@
+"""bench run's command line is generated from RunOptions: one definition, defaults that agree."""
+
+from dataclasses import fields
+
+import pytest
+
+from bench.cli.main import build_parser
+from bench.orchestration.run_options import RunOptions, from_args
+
+
+def _parse(*argv):
+    return from_args(build_parser().parse_args(["run", *argv]))
+
+
+def test_defaults_of_bench_run_are_those_of_run_options():
+    assert _parse() == RunOptions()
+    assert RunOptions().scenario == "traffic_accident"  # as bench train and the world node
+
+
+def test_every_option_reaches_run_options():
+    o = _parse("--scenario", "flow_oscillation", "--no-fsm", "--external-agents", "1,2", "--viewer-memory-limit",
+               "2GB", "--deadline", "0.5", "--max-steps", "30", "--mode", "realtime", "--viewer")
+    assert (o.scenario, o.fsm, o.external_agents, o.viewer_memory, o.deadline, o.max_steps, o.mode, o.viewer) == \
+        ("flow_oscillation", False, [1, 2], "2GB", 0.5, 30, "realtime", True)
+    flags = {a.dest for a in build_parser()._subparsers._group_actions[0].choices["run"]._actions}
+    assert {f.name for f in fields(RunOptions) if f.metadata["cli"]} <= flags
+
+
+def test_bad_values_are_refused_naming_the_option(capsys):
+    with pytest.raises(SystemExit):
+        _parse("--external-agents", "one")
+    assert "--external-agents" in capsys.readouterr().err
+    with pytest.raises(SystemExit):
+        _parse("--mode", "fast")
+    assert "--mode" in capsys.readouterr().err
