@@ -6,8 +6,8 @@ from __future__ import annotations
 import json
 import sys
 
-from bench.orchestration.process_plan import DEFAULT_ENDPOINT
 from bench.orchestration.run_options import add_arguments as add_run_arguments
+from bench.runtime.node_common import add_agent_arguments, add_node_arguments
 
 
 def _run(args) -> int:
@@ -39,15 +39,7 @@ def _run(args) -> int:
 def _agent(args) -> int:
     from bench.runtime import agent_node
 
-    argv = ["--vehicle", str(args.vehicle), "--connect", args.connect, "--run-id", args.run_id,
-            "--policy", args.policy, "--seed", str(args.seed)]
-    if args.checkpoint:
-        argv += ["--checkpoint", args.checkpoint]
-    for flag, val in (("--zenoh-config", args.zenoh_config), ("--record", args.record), ("--faults", args.faults),
-                      ("--stats", args.stats), ("--log-level", args.log_level)):
-        if val:
-            argv += [flag, val]
-    return agent_node.main(argv)
+    return agent_node.run(args)
 
 
 def _train(args) -> int:
@@ -317,17 +309,8 @@ def _add_nodes(sub) -> None:
     ce.set_defaults(func=_certs)
 
     a = sub.add_parser("agent", help="start one agent process by hand (hardware in the loop)")
-    a.add_argument("--vehicle", type=int, required=True)
-    a.add_argument("--connect", default=DEFAULT_ENDPOINT)
-    a.add_argument("--run-id", required=True)
-    a.add_argument("--policy", default="tricod")
-    a.add_argument("--checkpoint", default=None)
-    a.add_argument("--seed", type=int, default=0)
-    a.add_argument("--zenoh-config", default=None, help="Zenoh config file (json5) the session starts from")
-    a.add_argument("--record", default=None, help="write this agent's Rerun log to this .rrd")
-    a.add_argument("--faults", default=None, help="fault-injection YAML")
-    a.add_argument("--stats", default=None, help="write the agent's counters as JSON here at exit")
-    a.add_argument("--log-level", default=None)
+    add_node_arguments(a)  # every option of the agent node, as it defines them
+    add_agent_arguments(a)
     a.set_defaults(func=_agent)
 
     ex = sub.add_parser("export-actor", help="write a TriCoD checkpoint's actor as numpy weights (<name>.actor.npz), "

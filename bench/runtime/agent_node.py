@@ -19,6 +19,7 @@ from bench.runtime.bus import Bus
 from bench.runtime.faults import fault_stats
 from bench.runtime.node_common import (
     StopFlag,
+    add_agent_arguments,
     base_parser,
     init_rerun,
     make_faults,
@@ -29,10 +30,7 @@ from bench.runtime.node_common import (
 
 def parse(argv):
     p = base_parser("bench-agent")
-    p.add_argument("--vehicle", type=int, required=True, help="CAV index (0 = platoon leader)")
-    p.add_argument("--policy", default="tricod", help="tricod | rule | cruise | random")
-    p.add_argument("--checkpoint", default=None, help="TriCoD checkpoint (default: the shipped policy)")
-    p.add_argument("--seed", type=int, default=0)
+    add_agent_arguments(p)
     return p.parse_args(argv)
 
 
@@ -68,7 +66,11 @@ class AgentLogic:
 
 
 def main(argv=None) -> int:
-    args = parse(argv)
+    return run(parse(argv))
+
+
+def run(args) -> int:
+    """The agent process of ``args`` (``parse``'s, or ``bench agent``'s: the same options)."""
     setup_logging(args.log_level, f"agent{args.vehicle}")
     stop = StopFlag()
     logic = AgentLogic(args.vehicle, args.policy, args.seed, args.checkpoint)

@@ -26,6 +26,20 @@ log = logging.getLogger("tricod")
 
 def base_parser(prog: str) -> argparse.ArgumentParser:
     p = argparse.ArgumentParser(prog=prog)
+    add_node_arguments(p)
+    return p
+
+
+def add_agent_arguments(p: argparse.ArgumentParser) -> None:
+    """The agent node's own options (``bench.runtime.agent_node``; ``bench agent`` takes the same)."""
+    p.add_argument("--vehicle", type=int, required=True, help="CAV index (0 = platoon leader)")
+    p.add_argument("--policy", default="tricod", help="tricod | rule | cruise | random | lqr")
+    p.add_argument("--checkpoint", default=None, help="TriCoD checkpoint (default: the shipped policy)")
+    p.add_argument("--seed", type=int, default=0)
+
+
+def add_node_arguments(p: argparse.ArgumentParser) -> None:
+    """What every node takes: the router, the run, recording, stats, faults, logging."""
     p.add_argument("--connect", default=DEFAULT_ENDPOINT, help="Zenoh router endpoint")
     p.add_argument("--zenoh-config", default=None, help="Zenoh config file (json5) the session starts from")
     p.add_argument("--run-id", required=True)
@@ -35,7 +49,6 @@ def base_parser(prog: str) -> argparse.ArgumentParser:
     p.add_argument("--stats", default=None, help="write counters as JSON here at exit")
     p.add_argument("--faults", default=None, help="fault-injection YAML")
     p.add_argument("--log-level", default="WARNING")
-    return p
 
 
 def setup_logging(level: str, role: str) -> None:

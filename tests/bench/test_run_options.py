@@ -33,3 +33,14 @@ def test_bad_values_are_refused_naming_the_option(capsys):
     with pytest.raises(SystemExit):
         _parse("--mode", "fast")
     assert "--mode" in capsys.readouterr().err
+
+
+def test_bench_agent_takes_every_option_of_the_agent_node():
+    from bench.runtime import agent_node
+
+    argv = ["--vehicle", "2", "--run-id", "r1", "--connect", "tcp/10.0.0.1:7447", "--policy", "rule", "--seed", "4",
+            "--record", "a.rrd", "--recording-id", "r1", "--viewer-url", "rerun+http://h:9876/proxy",
+            "--stats", "s.json", "--faults", "f.yaml", "--zenoh-config", "z.json5", "--log-level", "INFO"]
+    via_bench = vars(build_parser().parse_args(["agent", *argv]))
+    node = vars(agent_node.parse(argv))
+    assert {k: v for k, v in via_bench.items() if k not in ("cmd", "func")} == node
