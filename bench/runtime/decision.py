@@ -18,6 +18,7 @@ from dataclasses import dataclass, field
 
 import numpy as np
 
+from agents.lqr import LQRConfig
 from agents.reform import cohere_probs, rejoin_probs
 from world.actions import (
     ACCELERATE,
@@ -34,6 +35,7 @@ from world.twin_kernel import KIND_CAV
 
 PROJECTIONS = ("identity", "priority", "exhaustive")
 KEEP_LANE = (ACCELERATE, DECELERATE, CRUISE)
+LQR_RANGE = LQRConfig().sense_range  # [m] the agents' LQR sees its predecessor this far
 STAND_IN_PROBS = CRUISE_PROBS  # a missing proposal: the conservative one
 
 
@@ -136,7 +138,7 @@ class Decider:
                 if active[i] and i not in stand_ins and cmds[i].kind == "meta" and cmds[i].action in KEEP_LANE
                 and changing[i] == 0 and scene["lane"][r] == scene["target_lane"][r]
                 and (j := scene.ahead_row(r)) >= 0 and kind[j] == KIND_CAV
-                and scene.headway(r) <= self.fsm.join_gap]  # the mate within the LQR's sensing range
+                and scene.headway(r) <= LQR_RANGE]  # the mate within the LQR's sensing range
         if not cand:
             return []
         actions = np.array([[c.action for c in cmds]] * 2)  # S2: meta-actions and the shield's BRAKE
