@@ -117,6 +117,7 @@ def rejoin_probs(scene: TwinScene, fsm: PlatoonFSM) -> np.ndarray | None:
             probs[i] = _probs((ACCELERATE, CRUISE, DECELERATE))
     return probs
 
+
 def _reorder(p: np.ndarray, first: tuple[int, ...] = (), last: tuple[int, ...] = ()) -> np.ndarray:
     """The ranking of ``p`` with ``first`` put first and ``last`` put last, as probabilities."""
     ranked = [int(a) for a in np.argsort(-p, kind="stable")]
@@ -127,10 +128,12 @@ def _reorder(p: np.ndarray, first: tuple[int, ...] = (), last: tuple[int, ...] =
 def cohere_probs(scene: TwinScene, probs: np.ndarray, fsm: PlatoonFSM | None = None) -> np.ndarray:
     """The DRL's (N, 5) proposals re-ranked so that followers follow their leader's lane.
 
-    The frontmost active member leads: its proposal stays.  A follower in (or going to)
-    another lane than the leader's ranks the change toward the leader's lane first; one in
-    the leader's lane ranks lane changes last.  Only the ranking changes: the shield still
-    takes the first safe option, so a follower swerves when nothing else is safe."""
+    The frontmost active member leads; while its lane is clear ahead (the FSM's enter
+    thresholds) it ranks its lane changes last, else its proposal stays.  A follower in (or
+    going to) another lane than the leader's ranks the change toward the leader's lane first
+    and the one away last; one in the leader's lane ranks lane changes last.  Only the ranking
+    changes (a re-ranked row carries the weights of ``_probs``): the shield still takes the
+    first safe option, so a member swerves when nothing else is safe."""
     rows = platoon_rows(scene)
     if rows.size < 2:
         return probs
