@@ -14,7 +14,7 @@ from pathlib import Path
 import numpy as np
 
 from dashboards.rrd_read import RecordedRun, load_run
-from world.metrics import ROLE_CAV, Trace, episode_metrics
+from world.metrics import ROLE_CAV, Trace, episode_metrics, platoon_gaps
 
 TAB10 = ("blue", "orange", "green", "red", "purple", "brown", "pink", "grey", "olive", "cyan")  # matplotlib C0..C9
 KEYS = ("avg_speed", "avg_headway", "leader_gap", "cohesion", "min_ttc", "max_drac", "collision", "passed")
@@ -79,8 +79,6 @@ def picture(path, out, episode: int = 0) -> str:
     matplotlib.use("Agg")
     import matplotlib.pyplot as plt
     from matplotlib.patches import Rectangle
-
-    from world.metrics import platoon_gaps
 
     run = load_run(path)
     trace, _ = episode_trace(run, episode)

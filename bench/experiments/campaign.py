@@ -23,6 +23,12 @@ import threading
 import time
 from pathlib import Path
 
+from bench.orchestration.deploy import deploy
+from bench.orchestration.executors import run_tasks
+from bench.orchestration.launcher import LaunchError, RunOptions, run
+from bench.runtime import protocol as P
+from bench.runtime.bus import Bus
+
 TOPICS = {"state": "world/state", "obs": "world/obs/*", "proposal": "agent/*/proposal", "command": "coord/command"}
 RATES = (0.1, 0.3, 0.5)
 NETWORK = {"duplicate": {"duplicate": 0.1}, "reorder": {"reorder": 0.1}, "corrupt": {"corrupt": 0.05}}
@@ -57,8 +63,6 @@ def cases() -> list[dict]:
 def _restarter(endpoint, target, at_step):
     """on_started hook: restart ``target`` at ``at_step`` of every episode (in a thread: the world goes on)."""
     def hook(group, run_id):
-        from bench.runtime import protocol as P
-        from bench.runtime.bus import Bus
 
         done: set = set()
         bus = Bus(endpoint, run_id, "campaign", "0")
@@ -76,8 +80,6 @@ def _restarter(endpoint, target, at_step):
 def _world_killer(endpoint, at_step, out):
     """on_started hook: SIGKILL the world (not a planned fault: the run must stop and say so)."""
     def hook(group, run_id):
-        from bench.runtime import protocol as P
-        from bench.runtime.bus import Bus
 
         bus = Bus(endpoint, run_id, "campaign", "0")
 
@@ -92,8 +94,6 @@ def _world_killer(endpoint, at_step, out):
 
 def _partition_run(scenario, seeds, policy):
     import yaml
-
-    from bench.orchestration.deploy import deploy
 
     topo = yaml.safe_load(Path("configs/deploy/six_hosts.yaml").read_text())
     topo["run"].update(scenario=scenario, seed=seeds[0], episodes=len(seeds), policy=policy, max_steps=None,
@@ -119,7 +119,6 @@ def _arange(a, b, step):
 
 def run_case(scenario: str, case: dict, seeds: list[int], port: int, policy: str = "rule") -> dict:
     """One case over all seeds: its run summary (``summary``) or the reason it failed (``error``)."""
-    from bench.orchestration.launcher import LaunchError, RunOptions, run
 
     endpoint = f"tcp/127.0.0.1:{port}"
     # lockstep: a lost message costs a retransmission, not a wrong result; re-sending after 30 ms (not 250)
@@ -259,8 +258,6 @@ def campaign(scenarios=SCENARIOS, seeds=tuple(range(20)), policy: str = "rule", 
     """Every case's result in grid order.  Pooled cases have their own router port; partitions create
     network namespaces of fixed addresses, so they run one at a time after the pool."""
     from tqdm import tqdm
-
-    from bench.orchestration.executors import run_tasks
 
     todo = [(sc, c) for sc in scenarios for c in cases() if not only or c["case"] in only or c["kind"] == "baseline"]
     pooled = [t for t in todo if t[1]["kind"] != "partition"]

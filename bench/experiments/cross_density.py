@@ -14,7 +14,9 @@ import csv
 import json
 from pathlib import Path
 
+from agents.checkpoints import TRAINED_DIR, shipped
 from bench.experiments.evaluate import METRICS, run_parallel, summarize
+from world.scenario_config import DENSITY_LEVELS, load_scenario_file
 from world.typed_config import ConfigError
 
 LEVELS = ("simple", "medium", "hard")
@@ -28,8 +30,6 @@ PAPER = {("hard", "simple"): (54.73, 50.24, 0.00, 0.12), ("hard", "medium"): (53
 
 def level_checkpoint(algo: str, scenario: str, level: str) -> Path:
     """The policy of ``algo`` trained on ``scenario`` at density ``level``; a clear error if missing."""
-    from agents.checkpoints import TRAINED_DIR, shipped
-    from world.scenario_config import DENSITY_LEVELS, load_scenario_file
 
     p = TRAINED_DIR / f"{algo}_{scenario}_{level}.zip"
     if p.is_file():

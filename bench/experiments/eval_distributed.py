@@ -11,6 +11,7 @@ from __future__ import annotations
 import math
 
 from bench.experiments.evaluate import METRICS
+from bench.orchestration.launcher import RunOptions, run
 
 
 def _same(a, b) -> bool:
@@ -20,7 +21,6 @@ def _same(a, b) -> bool:
 
 def compare_subset(table: dict, scenarios, seeds: list[int], endpoint: str = "tcp/127.0.0.1:7461") -> list[dict]:
     """One row per (scenario, seed): in-process vs ``bench run`` metrics and whether they agree."""
-    from bench.orchestration.launcher import RunOptions, run
 
     rows = []
     for sc in scenarios:

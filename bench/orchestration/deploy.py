@@ -20,6 +20,14 @@ import uuid
 from dataclasses import dataclass, field
 from pathlib import Path
 
+from bench.orchestration.launcher import (
+    LaunchError,
+    RunInterrupted,
+    RunOptions,
+    format_summary,
+    n_cavs_of,
+    run,
+)
 from world.typed_config import ConfigError, load_dataclass, read_yaml
 
 
@@ -98,7 +106,6 @@ class Topology:
 def load_topology(path: str | Path) -> Topology:
     p = Path(path)
     topo = load_dataclass(Topology, read_yaml(p), source=p)
-    from bench.orchestration.launcher import RunOptions, n_cavs_of
 
     n = n_cavs_of(RunOptions(scenario=topo.run.scenario))
     agents = sorted(r for h in topo.hosts for r in h.roles if r.startswith("agent"))
@@ -110,7 +117,6 @@ def load_topology(path: str | Path) -> Topology:
 
 def deploy_options(topo: Topology, exec_prefix: dict | None = None, probe_prefix: list | None = None):
     """The ``RunOptions`` of a topology's run: the router at its host's address (namespaces and compose)."""
-    from bench.orchestration.launcher import RunOptions
 
     r = topo.run
     return RunOptions(scenario=r.scenario, variant=r.variant, policy=r.policy, episodes=r.episodes,
@@ -177,7 +183,6 @@ def deploy(path: str | Path) -> dict:
     topo = load_topology(path)
     if os.geteuid() != 0:
         raise PermissionError("bench deploy needs root to create network namespaces (run it as root or with sudo)")
-    from bench.orchestration.launcher import run
 
     net = Network(topo)
     old = {s: signal.getsignal(s) for s in (signal.SIGTERM,)}
@@ -222,8 +227,6 @@ def deploy(path: str | Path) -> dict:
 
 def main(args) -> int:
     import json
-
-    from bench.orchestration.launcher import LaunchError, RunInterrupted, format_summary
 
     try:
         s = deploy(args.topology)

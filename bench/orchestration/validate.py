@@ -5,6 +5,11 @@ from __future__ import annotations
 from dataclasses import fields
 from pathlib import Path
 
+from agents.train_config import load_reward, load_train_config
+from bench.orchestration.deploy import load_topology
+from bench.runtime.faults import load_faults
+from world.scenario_config import load_scenario_file
+from world.shield import ShieldConfig, load_shield
 from world.typed_config import ConfigError, read_yaml
 
 
@@ -12,27 +17,22 @@ def validate_file(path: str | Path) -> str:
     p = Path(path)
     data = read_yaml(p)
     if "hosts" in data:
-        from bench.orchestration.deploy import load_topology
 
         t = load_topology(p)
         return f"{p}: topology {t.name!r} OK: {len(t.hosts)} hosts, {len(t.partitions)} partition(s)"
     if "rules" in data:
-        from bench.runtime.faults import load_faults
 
         f = load_faults(p)
         return f"{p}: fault plan OK: {len(f.rules)} rule(s), seed {f.seed}"
     if "variants" in data or "base" in data:
-        from world.scenario_config import load_scenario_file
 
         s = load_scenario_file(p)
         return f"{p}: scenario {s.name!r} OK: variants {sorted(s.variants)}"
     if "learning_rate" in data or "n_steps" in data:
-        from agents.train_config import load_train_config
 
         load_train_config(p)
         return f"{p}: training config OK"
     if "collision" in data or "headway" in data:
-        from agents.train_config import load_reward
 
         w = load_reward(p)
         lo, _ = w.step_bounds(3, 8.0)
@@ -40,7 +40,6 @@ def validate_file(path: str | Path) -> str:
         return (f"{p}: reward OK: w_C {w.collision}; for 3 CAVs at gamma 0.8 a crash "
                 + ("never pays" if margin > 0 else f"can pay (crash-free steps down to {lo:.2f})")
                 + f" (margin {margin:.2f})")
-    from world.shield import ShieldConfig, load_shield
 
     if data and set(data) <= {f.name for f in fields(ShieldConfig)}:
         sh = load_shield(p)

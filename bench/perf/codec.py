@@ -10,6 +10,12 @@ from __future__ import annotations
 
 import time
 
+from bench.perf import legacy_codec as L
+from bench.perf.world import scene_env
+from bench.runtime import protocol as P
+from world.actions import CRUISE
+from world.twin import TwinScene
+
 
 def _best_ms(fn, reps: int) -> float:
     """The median of ``reps`` timings of ``fn`` [ms] (one call is too short for one timing)."""
@@ -23,11 +29,6 @@ def _best_ms(fn, reps: int) -> float:
 
 
 def perf_protocol(vehicles=(20, 40, 60), reps: int = 50) -> list[dict]:
-    from bench.perf import legacy_codec as L
-    from bench.perf.world import scene_env
-    from bench.runtime import protocol as P
-    from world.actions import CRUISE
-    from world.twin import TwinScene
 
     rows = []
     for nv in vehicles:

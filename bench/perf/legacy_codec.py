@@ -23,6 +23,7 @@ from bench.runtime.protocol import (
     DecodeError,
 )
 from world.actions import COMMAND_KINDS, SHIELD_ACTIONS
+from world.scene_columns import FIELDS_B, FIELDS_F, FIELDS_I
 
 
 # ------------------------------------------------------------------ messages
@@ -185,7 +186,6 @@ def _validate_world_state(d):
     scene = d["scene"]
     if not isinstance(scene, dict):
         raise DecodeError("invalid-field", "scene must be an object")
-    from world.scene_columns import FIELDS_B, FIELDS_F, FIELDS_I
 
     n = None
     for name in FIELDS_F + FIELDS_I + FIELDS_B:

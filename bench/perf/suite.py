@@ -14,6 +14,15 @@ import time
 
 import numpy as np
 
+from agents.train_config import load_train_config
+from bench.orchestration.launcher import RunOptions, run
+from bench.perf.world import scene_env
+from bench.runtime.bus import zenoh_config
+from world.actions import CRUISE, HIGHWAY_ACTION, SHIELD_ACTIONS, all_joint_actions
+from world.projection import project_exhaustive, project_priority
+from world.stock import stock_env_like
+from world.twin import TwinScene
+
 PY = sys.executable
 
 
@@ -21,8 +30,6 @@ PY = sys.executable
 def _echo_main(argv) -> int:
     """A process that answers every ping with a pong (the raw round-trip floor)."""
     import zenoh
-
-    from bench.runtime.bus import zenoh_config
 
     endpoint, ping, pong = argv
     s = zenoh.open(zenoh_config("client", connect=[endpoint]))
@@ -40,8 +47,6 @@ def _echo_main(argv) -> int:
 def raw_rtt(endpoint: str, n: int = 1000) -> np.ndarray:
     """Round trips [ms] of 200 B between this process and an echo process through a router."""
     import zenoh
-
-    from bench.runtime.bus import zenoh_config
 
     router = subprocess.Popen([PY, "-m", "bench.runtime.router", "--listen", endpoint], stderr=subprocess.DEVNULL)
     echo = None
@@ -79,7 +84,6 @@ def perf_loop(ticks: int = 1000, endpoint: str = "tcp/127.0.0.1:17999", projecti
               n_cavs: int = 3) -> dict:
     """State published -> command received over ``ticks`` lockstep ticks (rule policy, the DRL path every
     tick: no FSM), where the time goes per stage, and the raw Zenoh round trip measured in the same run."""
-    from bench.orchestration.launcher import RunOptions, run
 
     episodes = 3
     opts = RunOptions(scenario="human_interference", variant="aggressive_crowd", policy="rule",
@@ -112,12 +116,6 @@ def format_loop(r: dict) -> str:
 def perf_twin(vehicles=(20, 40, 60), horizons=(15, 30), reps: int = 20, baseline_candidates: int = 3) -> list[dict]:
     """Twin-world projection time vs deepcopy-and-step of stock highway-env, same scene."""
     import copy
-
-    from bench.perf.world import scene_env
-    from world.actions import CRUISE, HIGHWAY_ACTION, all_joint_actions
-    from world.projection import project_exhaustive, project_priority
-    from world.stock import stock_env_like
-    from world.twin import TwinScene
 
     rows = []
     for nv in vehicles:
@@ -158,10 +156,6 @@ def perf_twin(vehicles=(20, 40, 60), horizons=(15, 30), reps: int = 20, baseline
 
 
 def perf_twin_scaling(ns=(3, 4, 6, 8, 10), reps: int = 10) -> list[dict]:
-    from bench.perf.world import scene_env
-    from world.actions import CRUISE, SHIELD_ACTIONS
-    from world.projection import project_priority
-    from world.twin import TwinScene
 
     out = []
     for n in ns:
@@ -195,11 +189,10 @@ def format_twin(rows, scaling) -> str:
 
 # --------------------------------------------------------------- perf train
 def perf_train(steps: int = 2048, n_envs: int | None = None) -> dict:
-    import torch
+    import torch  # torch and stable-baselines3: only perf train needs them
 
     from agents.ctde import make_tricod_model
     from agents.ctde_vec import make_vec_env
-    from agents.train_config import load_train_config
 
     torch.set_num_threads(1)
     cfg = load_train_config(n_envs=n_envs)
