@@ -73,7 +73,9 @@ def check_checkpoint_file(path: str | Path) -> Path:
 
 def load_model(path: str | Path, algo: str, env=None):
     """Load an SB3 checkpoint, turning every failure into a ConfigError naming the file."""
-    from agents.train_config import model_class
+    from agents.train_config import (
+        model_class,  # lazy: stable-baselines3 and torch: only when a checkpoint is loaded
+    )
 
     p = Path(path)
     if not p.is_file():
@@ -112,7 +114,9 @@ class ActorPolicy:
     name = "tricod"
 
     def __init__(self, model, path: Path):
-        from agents.ctde import MaskedCTDEPolicy
+        from agents.ctde import (
+            MaskedCTDEPolicy,  # lazy: torch: only when a checkpoint is loaded
+        )
 
         if not isinstance(model.policy, MaskedCTDEPolicy):
             raise ConfigError(f"checkpoint {path}: not a TriCoD policy ({type(model.policy).__name__})")

@@ -22,7 +22,9 @@ def _worker(conn, scenario, density, n_cavs, overrides, seed_base, use_mask, hor
     import torch
 
     torch.set_num_threads(1)
-    from world.env import PlatoonEnv
+    from world.env import (
+        PlatoonEnv,  # lazy: highway-env, in the worker, after torch is limited to one thread
+    )
 
     env = PlatoonEnv(scenario=scenario, density=density, n_cavs=n_cavs, overrides=overrides)
     episode = 0

@@ -14,6 +14,8 @@ from __future__ import annotations
 
 import numpy as np
 
+from agents.checkpoints import ActorPolicy, resolve_checkpoint
+from agents.numpy_actor import NumpyActor
 from world.actions import (
     ACCELERATE,
     CRUISE,
@@ -23,6 +25,7 @@ from world.actions import (
     decode_joint,
 )
 from world.observation import V_RANGE, X_RANGE, Y_RANGE_DEFAULT
+from world.typed_config import ConfigError
 
 
 class AgentPolicy:
@@ -108,7 +111,9 @@ class ModelPolicy:
 
     def act(self, env) -> np.ndarray:
         if self.algo == "tricod":
-            from agents.ctde import actor_probs_for_env
+            from agents.ctde import (
+                actor_probs_for_env,  # lazy: torch: only for a TriCoD model
+            )
 
             probs = actor_probs_for_env(self.model, env)
             return probs.argmax(axis=1)
@@ -152,12 +157,9 @@ def make_agent_policy(name: str, seed: int = 0, checkpoint: str | None = None) -
     if name in AGENT_POLICIES:
         return AGENT_POLICIES[name]()
     if name == "tricod":
-        from agents.checkpoints import ActorPolicy, resolve_checkpoint
-        from agents.numpy_actor import NumpyActor
 
         path = resolve_checkpoint(checkpoint)
         # the exported numpy actor where it matches the checkpoint (no torch in the process), else torch
         return NumpyActor.for_checkpoint(path) or ActorPolicy.load(path)
-    from world.typed_config import ConfigError
 
     raise ConfigError(f"unknown policy {name!r}; choose one of {sorted(AGENT_POLICIES) + ['tricod']}")

@@ -21,6 +21,10 @@ import numpy as np
 from gymnasium import spaces
 from stable_baselines3.common.callbacks import BaseCallback
 
+from agents.ctde import make_tricod_model
+from agents.ctde_vec import make_vec_env
+from agents.numpy_actor import export
+from agents.policies import make_model_policy, play_episodes
 from agents.train_config import ALGOS, TrainConfig, make_env, model_class, reward_path
 from world.actions import decode_joint, joint_size
 from world.env import PlatoonEnv
@@ -171,7 +175,6 @@ def _baseline_model(algo: str, env, cfg: TrainConfig, seed: int):
 
 def evaluate_policy_fn(algo: str, scenario: str, density, cfg: TrainConfig, n_cavs=None):
     """A function model -> {mean_reward, std_reward, collision_rate} over ``cfg.eval_episodes``."""
-    from agents.policies import make_model_policy, play_episodes
 
     def evaluate(model) -> dict:
         env = make_env(scenario, density, cfg, n_cavs)
@@ -204,8 +207,6 @@ def train(algo: str, scenario: str, seed: int, steps: int | None, out: Path | No
     check_reward(cfg, make_env(scenario, density, cfg, n_cavs))
     k = 1
     if algo == "tricod":
-        from agents.ctde import make_tricod_model
-        from agents.ctde_vec import make_vec_env
 
         vec = make_vec_env(scenario, density, seed, cfg, n_cavs)
         k = vec.n_cavs
@@ -228,7 +229,6 @@ def train(algo: str, scenario: str, seed: int, steps: int | None, out: Path | No
     model.save(out / "checkpoint.zip")
     model.save(out / "final.zip")
     if algo == "tricod":  # the actor as numpy weights: agent processes run it without torch
-        from agents.numpy_actor import export
 
         export(out / "final.zip", model.policy)
         export(out / "checkpoint.zip", model.policy)

@@ -27,6 +27,7 @@ from __future__ import annotations
 import numpy as np
 import rerun as rr
 
+from dashboards.blueprint import default_blueprint
 from world.actions import COMMAND_KINDS
 from world.metrics import (
     ROLE_CAV,
@@ -65,7 +66,6 @@ class RunLogger:
         x0, x1 = 0.0, 3000.0
         strips = [[[x0, -2.0 + 4.0 * k], [x1, -2.0 + 4.0 * k]] for k in range(lanes + 1)]
         self.rec.log("world/lanes", rr.LineStrips2D(strips, colors=[(200, 200, 200)]), static=True)
-        from dashboards.blueprint import default_blueprint
 
         self.rec.send_blueprint(default_blueprint(env.n_cavs), make_active=True, make_default=True)
         self._static_done = True

@@ -98,3 +98,32 @@ def test_packages_are_layered():
     assert not bad, "imports against the layering " + " < ".join(LAYERS) + ": " + ", ".join(bad)
     g["bench.runtime.bus"].add("bench.orchestration.launcher")  # the runtime starting runs: against the layers
     assert layering_violations(g) == ["bench.runtime.bus -> bench.orchestration.launcher"]
+
+
+LAZY_BY_DESIGN = {"bench/cli/commands.py"}  # each command imports its module when run (its docstring says so)
+
+
+def lazy_imports_without_reason(root: Path = ROOT) -> list[str]:
+    """Function-level imports of our modules with no comment (on their lines or the line before) saying why."""
+    out = []
+    for pkg in PACKAGES:
+        for f in (root / pkg).rglob("*.py"):
+            rel = f.relative_to(root).as_posix()
+            if rel in LAZY_BY_DESIGN:
+                continue
+            lines = f.read_text().splitlines()
+            for fn in ast.walk(ast.parse("\n".join(lines))):
+                if not isinstance(fn, (ast.FunctionDef, ast.AsyncFunctionDef)):
+                    continue
+                for n in ast.walk(fn):
+                    mod = n.module if isinstance(n, ast.ImportFrom) else (n.names[0].name if isinstance(n, ast.Import)
+                                                                         else None)
+                    if mod and mod.split(".")[0] in PACKAGES:
+                        text = lines[max(n.lineno - 2, 0):n.end_lineno]
+                        if not any("#" in t for t in text):
+                            out.append(f"{rel}:{n.lineno}")
+    return sorted(set(out))
+
+
+def test_function_level_imports_of_our_modules_say_why():
+    assert not lazy_imports_without_reason(), lazy_imports_without_reason()

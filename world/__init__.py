@@ -20,7 +20,7 @@ if ENV_ID not in _gym.registry:
 def parallel_env(**kwargs):
     """The platoon world as a PettingZoo ``ParallelEnv`` (``world.parallel.PlatoonParallelEnv``); keyword
     arguments as ``world.env.PlatoonEnv``'s."""
-    from world.parallel import (
+    from world.parallel import (  # lazy: pettingzoo: only for the ParallelEnv
         PlatoonParallelEnv,  # pettingzoo and the simulator only when asked for
     )
 

@@ -5,6 +5,7 @@ from __future__ import annotations
 import argparse
 import sys
 
+from bench.cli.commands import add_commands
 from world.typed_config import ConfigError
 
 
@@ -12,7 +13,6 @@ def build_parser() -> argparse.ArgumentParser:
     p = argparse.ArgumentParser(prog="bench", description="TriCoD platooning testbench")
     sub = p.add_subparsers(dest="cmd", required=True)
 
-    from bench.cli.commands import add_commands
 
     add_commands(sub)
     return p

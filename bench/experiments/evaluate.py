@@ -45,20 +45,27 @@ def _episodes(policy: str, scenario: str, seeds: list[int], density, checkpoint,
 
     torch.set_num_threads(1)
     if policy in ("tricod", "rule"):
-        from bench.runtime.inprocess import run_inprocess
+        from bench.runtime.inprocess import (
+            run_inprocess,  # lazy: each policy kind imports what it runs
+        )
 
         return [run_inprocess(scenario, seed=s, policy=policy, density=density, checkpoint=checkpoint, **shield)
                 ["per_episode"][0] for s in seeds]
-    from world.env import PlatoonEnv
+    from world.env import (
+        PlatoonEnv,  # lazy: highway-env: only for the DRL baselines and planners
+    )
 
     env = PlatoonEnv(scenario=scenario, density=density)
     if policy in DRL:
-        from agents.checkpoints import load_model, resolve_checkpoint
-        from agents.policies import make_model_policy, play_episodes
+        from agents.checkpoints import (  # lazy: torch, stable-baselines3
+            load_model,
+            resolve_checkpoint,
+        )
+        from agents.policies import make_model_policy, play_episodes  # lazy: with the checkpoints (torch)
 
         path = resolve_checkpoint(checkpoint, scenario, algo=policy)
         return play_episodes(env, make_model_policy(policy, load_model(path, policy, env=env)), seeds)
-    from agents.platoon_lc import SiPLC, SuPLC
+    from agents.platoon_lc import SiPLC, SuPLC  # lazy: only for the planners
     from world.twin import TwinScene
 
     planner = {"suplc": SuPLC, "siplc": SiPLC}[policy]()
@@ -91,7 +98,9 @@ def run_parallel(cells: dict, seeds: list[int], workers: int | None = None, prog
     {key: [episode metrics in seed order]}."""
     from tqdm import tqdm
 
-    from bench.orchestration.executors import run_tasks
+    from bench.orchestration.executors import (
+        run_tasks,  # lazy: Ray or a process pool: only to run tasks
+    )
 
     workers = workers or os.cpu_count() or 2
     chunk = max(1, int(np.ceil(len(seeds) / workers)))

@@ -171,16 +171,21 @@ def validate(opts: RunOptions) -> None:
         raise ConfigError(f"--mode {opts.mode!r}: choose lockstep or realtime")
     if opts.episodes < 1:
         raise ConfigError(f"--episodes {opts.episodes}: must be at least 1")
-    from agents.policies import AGENT_POLICIES
+    from agents.policies import (
+        AGENT_POLICIES,  # lazy: checks of the options, only on a run
+    )
 
     if opts.policy not in list(AGENT_POLICIES) + ["tricod", "lqr"]:
         raise ConfigError(f"--policy {opts.policy!r}: choose one of {sorted(AGENT_POLICIES) + ['lqr', 'tricod']}")
     if opts.policy == "tricod":
-        from agents.checkpoints import check_checkpoint_file, resolve_checkpoint
+        from agents.checkpoints import (  # lazy: only for tricod
+            check_checkpoint_file,
+            resolve_checkpoint,
+        )
 
         check_checkpoint_file(resolve_checkpoint(opts.checkpoint, opts.scenario))
     if opts.faults:
-        from bench.runtime.faults import load_faults
+        from bench.runtime.faults import load_faults  # lazy: only with a fault plan
 
         load_faults(opts.faults)
     n = sf.variants[sorted(sf.variants)[0]].n_cavs
@@ -191,7 +196,7 @@ def validate(opts: RunOptions) -> None:
     if opts.router not in ("internal", "external"):
         raise ConfigError(f"--router {opts.router!r}: choose internal or external")
     if opts.zenoh_config:
-        from bench.runtime.bus import (
+        from bench.runtime.bus import (  # lazy: zenoh only to read a config file: the launcher opens no session
             load_zenoh_file,  # zenoh only to check the file; the launcher opens no session
         )
 

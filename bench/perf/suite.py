@@ -189,10 +189,10 @@ def format_twin(rows, scaling) -> str:
 
 # --------------------------------------------------------------- perf train
 def perf_train(steps: int = 2048, n_envs: int | None = None) -> dict:
-    import torch  # torch and stable-baselines3: only perf train needs them
+    import torch
 
-    from agents.ctde import make_tricod_model
-    from agents.ctde_vec import make_vec_env
+    from agents.ctde import make_tricod_model  # lazy: torch and stable-baselines3, only perf train needs them
+    from agents.ctde_vec import make_vec_env  # lazy: as above
 
     torch.set_num_threads(1)
     cfg = load_train_config(n_envs=n_envs)

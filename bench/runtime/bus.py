@@ -17,6 +17,7 @@ from typing import Callable
 import zenoh
 
 from bench.runtime import protocol
+from bench.runtime.faults import DelayLine, SequenceTracker
 from bench.runtime.node_common import DEFAULT_ENDPOINT  # noqa: F401 - re-exported
 from bench.runtime.node_common import zenoh_file as _profile
 
@@ -60,7 +61,6 @@ class Bus:
         self.rejected: Counter = Counter()
         self.received: Counter = Counter()
         self.faults = faults  # bench.runtime.faults.FaultInjector or None
-        from bench.runtime.faults import SequenceTracker
 
         self.tracker = SequenceTracker()
         self._pubs: dict[str, zenoh.Publisher] = {}
@@ -73,7 +73,6 @@ class Bus:
         self._token = None
         self._lock = threading.Lock()
         self._pub_lock = threading.RLock()  # sequence order == put order, whichever thread publishes
-        from bench.runtime.faults import DelayLine
 
         self._delays = DelayLine(self._put_safe)
 

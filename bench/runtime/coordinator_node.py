@@ -7,6 +7,7 @@ import sys
 import threading
 import time
 
+from agents.fsm import PlatoonFSM
 from bench.runtime import protocol as P
 from bench.runtime.bus import Bus
 from bench.runtime.decision import PROJECTIONS, AgentProposal, Decider
@@ -20,7 +21,7 @@ from bench.runtime.node_common import (
     write_stats,
 )
 from world.shield import DEFAULT_SHIELD, ShieldConfig, load_shield
-from world.twin import TwinScene
+from world.twin import TwinScene, warm_up
 
 
 def parse(argv):
@@ -39,7 +40,6 @@ def make_decider(n_cavs: int, projection: str, horizon: int, seed: int, fsm: boo
                  shield: ShieldConfig = DEFAULT_SHIELD) -> Decider:
     machine = None
     if fsm:
-        from agents.fsm import PlatoonFSM
 
         machine = PlatoonFSM()
     return Decider(n_cavs, projection, horizon, shield, seed=seed, fsm=machine, record_trajectories=record)
@@ -83,7 +83,6 @@ class Coordinator:
                                     record=self.rr is not None,
                                     shield=load_shield(args.shield) if args.shield else DEFAULT_SHIELD)
         if args.projection != "identity":
-            from world.twin import warm_up
 
             warm_up()  # the first decision must not pay for loading the kernel
         self.bus = Bus(args.connect, args.run_id, "coordinator", "0", faults=make_faults(args, "coordinator", "0"),

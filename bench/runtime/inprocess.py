@@ -9,6 +9,7 @@ from __future__ import annotations
 
 import numpy as np
 
+from agents.checkpoints import resolve_checkpoint
 from bench.runtime.agent_node import AgentLogic
 from bench.runtime.coordinator_node import make_decider
 from bench.runtime.decision import AgentProposal
@@ -33,7 +34,6 @@ def run_inprocess(scenario: str, seed: int = 0, episodes: int = 1, policy: str =
     env = PlatoonEnv(scenario=scenario, density=density, variant=variant, n_cavs=n_cavs)
     n = env.n_cavs
     if policy == "tricod" and checkpoint is None:
-        from agents.checkpoints import resolve_checkpoint
 
         checkpoint = str(resolve_checkpoint(None, scenario))
     agents = [AgentLogic(v, policy, seed, checkpoint) for v in range(n)]

@@ -98,7 +98,7 @@ def init_rerun(args, role: str, ident: str):
     """Initialise Rerun for this process (None when neither recording nor viewing)."""
     if not args.record and not args.viewer_url:
         return None
-    from dashboards import rr_log
+    from dashboards import rr_log  # lazy: rerun: only in a recording process
 
     return rr_log.RunLogger(args.recording_id or args.run_id, role, ident, args.record, args.viewer_url)
 
@@ -106,6 +106,9 @@ def init_rerun(args, role: str, ident: str):
 def make_faults(args, role: str, ident: str):
     if not args.faults:
         return None
-    from bench.runtime.faults import FaultInjector, load_faults
+    from bench.runtime.faults import (  # lazy: only with a fault plan (the CLI imports this module for its defaults)
+        FaultInjector,
+        load_faults,
+    )
 
     return FaultInjector(load_faults(args.faults), seed_key=f"{args.run_id}/{role}/{ident}")
