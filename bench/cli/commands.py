@@ -6,8 +6,8 @@ from __future__ import annotations
 import json
 import sys
 
-from bench.orchestration.run_options import add_arguments as add_run_arguments
 from bench.runtime.node_common import add_agent_arguments, add_node_arguments
+from bench.runtime.run_options import add_arguments as add_run_arguments
 
 
 def _run(args) -> int:
@@ -17,7 +17,7 @@ def _run(args) -> int:
         format_summary,
         run,
     )
-    from bench.orchestration.run_options import from_args
+    from bench.runtime.run_options import from_args
 
     opts = from_args(args)
     try:
@@ -295,7 +295,7 @@ def _add_reports(sub) -> None:
 def _add_run(sub) -> None:
     """bench run."""
     r = sub.add_parser("run", help="run the distributed bench (router, world, agents, coordinator)")
-    add_run_arguments(r)  # one per RunOptions field (bench.orchestration.run_options)
+    add_run_arguments(r)  # one per RunOptions field (bench.runtime.run_options)
     r.add_argument("--json", action="store_true", help="print the summary as one JSON object")
     r.set_defaults(func=_run)
 

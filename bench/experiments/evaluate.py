@@ -61,7 +61,10 @@ def _episodes(policy: str, scenario: str, seeds: list[int], density, checkpoint,
             load_model,
             resolve_checkpoint,
         )
-        from agents.policies import make_model_policy, play_episodes  # lazy: with the checkpoints (torch)
+        from agents.policies import (  # lazy: with the checkpoints (torch)
+            make_model_policy,
+            play_episodes,
+        )
 
         path = resolve_checkpoint(checkpoint, scenario, algo=policy)
         return play_episodes(env, make_model_policy(policy, load_model(path, policy, env=env)), seeds)

@@ -29,8 +29,8 @@ from bench.orchestration.process_plan import (  # noqa: F401 - agent_command re-
     process_commands,
     zenoh_file,
 )
-from bench.orchestration.run_options import RunOptions  # noqa: F401 - re-exported: run() takes it
 from bench.orchestration.run_summary import format_summary, summarize  # noqa: F401 - format_summary re-exported
+from bench.runtime.run_options import RunOptions  # noqa: F401 - re-exported: run() takes it
 from world.scenario_config import load_scenario_file
 from world.typed_config import ConfigError
 

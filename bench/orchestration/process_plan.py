@@ -11,6 +11,7 @@ import sys
 from pathlib import Path
 
 from bench.runtime.node_common import DEFAULT_ENDPOINT, zenoh_file  # noqa: F401 - re-exported to the launcher
+from bench.runtime.run_options import WORLD_OPTIONS, node_args
 
 PY = sys.executable
 
@@ -60,14 +61,7 @@ def process_commands(opts, run_id: str, n: int, work: Path, python: str = PY,
         if v not in opts.external_agents:
             out[f"agent{v}"] = agent_command(v, opts, run_id, python) + common_args(opts, run_id, "agent", v, work,
                                                                                     viewer_url)
-    world = [python, "-m", "bench.runtime.world_server", "--scenario", opts.scenario, "--episodes", str(opts.episodes),
-             "--seed", str(opts.seed), "--mode", opts.mode, "--deadline", str(opts.deadline),
-             "--retransmit", str(opts.retransmit),
-             "--join-timeout", str(opts.join_timeout), "--summary", str(work / "summary.json"),
-             "--frame-every", str(opts.frame_every), "--policy", opts.policy]
-    for flag, val in (("--variant", opts.variant), ("--density", opts.density), ("--n-cavs", opts.n_cavs),
-                      ("--max-steps", opts.max_steps)):
-        if val is not None:
-            world += [flag, str(val)]
+    world = [python, "-m", "bench.runtime.world_server", *node_args(opts, WORLD_OPTIONS),
+             "--summary", str(work / "summary.json")]
     out["world"] = world + common_args(opts, run_id, "world", 0, work, viewer_url)
     return out

@@ -191,7 +191,9 @@ def format_twin(rows, scaling) -> str:
 def perf_train(steps: int = 2048, n_envs: int | None = None) -> dict:
     import torch
 
-    from agents.ctde import make_tricod_model  # lazy: torch and stable-baselines3, only perf train needs them
+    from agents.ctde import (
+        make_tricod_model,  # lazy: torch and stable-baselines3, only perf train needs them
+    )
     from agents.ctde_vec import make_vec_env  # lazy: as above
 
     torch.set_num_threads(1)

@@ -27,26 +27,16 @@ from bench.runtime.node_common import (
     source_commit,
     write_stats,
 )
+from bench.runtime.run_options import WORLD_OPTIONS
+from bench.runtime.run_options import add_arguments as add_run_arguments
 from world.env import FALLBACK_COMMAND, CavCommand, PlatoonEnv
 from world.twin import TwinScene
 
 
 def parse(argv):
     p = base_parser("bench-world")
-    p.add_argument("--scenario", default="traffic_accident")  # as bench run and bench train
-    p.add_argument("--variant", default=None)
-    p.add_argument("--density", default=None)
-    p.add_argument("--n-cavs", type=int, default=None)
-    p.add_argument("--episodes", type=int, default=1)
-    p.add_argument("--seed", type=int, default=0)
-    p.add_argument("--max-steps", type=int, default=None, help="cut episodes after this many steps")
-    p.add_argument("--mode", choices=["lockstep", "realtime"], default="lockstep")
-    p.add_argument("--deadline", type=float, default=10.0, help="lockstep: wait this long for a command [s]")
-    p.add_argument("--join-timeout", type=float, default=60.0, help="wait this long for agents/coordinator [s]")
-    p.add_argument("--retransmit", type=float, default=0.25, help="lockstep: re-send a tick after [s]")
-    p.add_argument("--frame-every", type=int, default=0, help="log a rendered frame every N steps (0: never)")
+    add_run_arguments(p, WORLD_OPTIONS)  # as bench run defines them (bench.runtime.run_options)
     p.add_argument("--summary", default=None, help="write the run summary JSON here")
-    p.add_argument("--policy", default="", help="the agents' policy (recording metadata only)")
     return p.parse_args(argv)
 
 

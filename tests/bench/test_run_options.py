@@ -5,7 +5,7 @@ from dataclasses import fields
 import pytest
 
 from bench.cli.main import build_parser
-from bench.orchestration.run_options import RunOptions, from_args
+from bench.runtime.run_options import RunOptions, from_args
 
 
 def _parse(*argv):
@@ -44,3 +44,16 @@ def test_bench_agent_takes_every_option_of_the_agent_node():
     via_bench = vars(build_parser().parse_args(["agent", *argv]))
     node = vars(agent_node.parse(argv))
     assert {k: v for k, v in via_bench.items() if k not in ("cmd", "func")} == node
+
+
+def test_the_world_node_gets_the_run_options_it_takes():
+    from bench.runtime import world_server
+    from bench.runtime.run_options import WORLD_OPTIONS, node_args
+
+    opts = RunOptions(scenario="flow_oscillation", variant="stop_and_go", density="hard", n_cavs=4, episodes=3,
+                      seed=7, max_steps=90, mode="realtime", deadline=2.5, join_timeout=9.0, retransmit=0.05,
+                      frame_every=5, policy="rule")
+    args = world_server.parse(["--run-id", "r", *node_args(opts, WORLD_OPTIONS)])
+    assert {k: getattr(args, k) for k in WORLD_OPTIONS} == {k: getattr(opts, k) for k in WORLD_OPTIONS}
+    defaults = world_server.parse(["--run-id", "r", *node_args(RunOptions(), WORLD_OPTIONS)])
+    assert {k: getattr(defaults, k) for k in WORLD_OPTIONS} == {k: getattr(RunOptions(), k) for k in WORLD_OPTIONS}

@@ -74,13 +74,22 @@ def _int_list(text: str) -> list[int]:
         raise argparse.ArgumentTypeError(f"expected comma-separated vehicle numbers, got {text!r}") from None
 
 
-def add_arguments(parser: argparse.ArgumentParser) -> None:
-    """One ``--flag`` per ``RunOptions`` field that the command line sets."""
+# the options the world node takes from a run (bench.runtime.world_server), as bench run names them
+WORLD_OPTIONS = ("scenario", "variant", "density", "n_cavs", "episodes", "seed", "max_steps", "mode", "deadline",
+                 "join_timeout", "retransmit", "frame_every", "policy")
+
+
+def _flag(f) -> str:
+    return f.metadata["flag"] or "--" + f.name.replace("_", "-")
+
+
+def add_arguments(parser: argparse.ArgumentParser, names: tuple[str, ...] | None = None) -> None:
+    """One ``--flag`` per ``RunOptions`` field that the command line sets (only ``names``, if given)."""
     for f in fields(RunOptions):
         md = f.metadata
-        if not md.get("cli", True):
+        if not md.get("cli", True) or (names is not None and f.name not in names):
             continue
-        flag = md["flag"] or "--" + f.name.replace("_", "-")
+        flag = _flag(f)
         kw = {"dest": f.name, "help": md["help"]}
         if f.default is True:
             parser.add_argument(flag, action="store_false", **kw)
@@ -91,6 +100,19 @@ def add_arguments(parser: argparse.ArgumentParser) -> None:
         else:
             typ = _TYPES[str(f.type).split(" ")[0].split("|")[0]]
             parser.add_argument(flag, type=typ, default=f.default, choices=md["choices"], **kw)
+
+
+def node_args(opts: RunOptions, names: tuple[str, ...]) -> list[str]:
+    """The command-line arguments that pass ``names`` of ``opts`` to a node parsing them with ``add_arguments``."""
+    out = []
+    for f in fields(RunOptions):
+        if f.name in names:
+            v = getattr(opts, f.name)
+            if isinstance(v, bool):
+                out += [_flag(f)] if v != f.default else []
+            elif v is not None:
+                out += [_flag(f), str(v)]
+    return out
 
 
 def from_args(args: argparse.Namespace) -> RunOptions:
