@@ -11,7 +11,7 @@ import sys
 from pathlib import Path
 
 from bench.runtime.node_common import DEFAULT_ENDPOINT, zenoh_file  # noqa: F401 - re-exported to the launcher
-from bench.runtime.run_options import WORLD_OPTIONS, node_args
+from bench.runtime.run_options import COORDINATOR_OPTIONS, WORLD_OPTIONS, node_args
 
 PY = sys.executable
 
@@ -53,9 +53,7 @@ def process_commands(opts, run_id: str, n: int, work: Path, python: str = PY,
     if opts.router == "internal":
         out["router"] = [python, "-m", "bench.runtime.router", "--listen", opts.endpoint] + \
             (["--zenoh-config", zenoh_file(opts.zenoh_config, "router")] if opts.zenoh_config else [])
-    coord = [python, "-m", "bench.runtime.coordinator_node", "--n-cavs", str(n), "--projection", opts.projection,
-             "--horizon", str(opts.horizon), "--seed", str(opts.seed)] + (["--fsm"] if opts.fsm else []) + \
-        (["--shield", opts.shield] if opts.shield else [])
+    coord = [python, "-m", "bench.runtime.coordinator_node", "--n-cavs", str(n), *node_args(opts, COORDINATOR_OPTIONS)]
     out["coordinator"] = coord + common_args(opts, run_id, "coordinator", 0, work, viewer_url)
     for v in range(n):
         if v not in opts.external_agents:

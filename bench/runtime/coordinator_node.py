@@ -10,7 +10,7 @@ import time
 from agents.fsm import PlatoonFSM
 from bench.runtime import protocol as P
 from bench.runtime.bus import Bus
-from bench.runtime.decision import PROJECTIONS, AgentProposal, Decider
+from bench.runtime.decision import AgentProposal, Decider
 from bench.runtime.faults import fault_stats
 from bench.runtime.node_common import (
     StopFlag,
@@ -20,6 +20,8 @@ from bench.runtime.node_common import (
     setup_logging,
     write_stats,
 )
+from bench.runtime.run_options import COORDINATOR_OPTIONS
+from bench.runtime.run_options import add_arguments as add_run_arguments
 from world.shield import DEFAULT_SHIELD, ShieldConfig, load_shield
 from world.twin import TwinScene, warm_up
 
@@ -27,12 +29,8 @@ from world.twin import TwinScene, warm_up
 def parse(argv):
     p = base_parser("bench-coordinator")
     p.add_argument("--n-cavs", type=int, required=True)
-    p.add_argument("--projection", choices=PROJECTIONS, default="priority")
-    p.add_argument("--horizon", type=int, default=15, help="twin-world horizon T_n [steps]")
-    p.add_argument("--fsm", action="store_true", help="switch to LQR (S1) in routine traffic")
+    add_run_arguments(p, COORDINATOR_OPTIONS)  # as bench run defines them (bench.runtime.run_options)
     p.add_argument("--deadline", type=float, default=1.0, help="wait this long for proposals [s]")
-    p.add_argument("--seed", type=int, default=0)
-    p.add_argument("--shield", default=None, help="shield YAML (default configs/shield.yaml)")
     return p.parse_args(argv)
 
 

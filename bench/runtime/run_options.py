@@ -79,6 +79,10 @@ WORLD_OPTIONS = ("scenario", "variant", "density", "n_cavs", "episodes", "seed",
                  "join_timeout", "retransmit", "frame_every", "policy")
 
 
+# ... and the coordinator (bench.runtime.coordinator_node; its own --deadline is the proposals' deadline)
+COORDINATOR_OPTIONS = ("projection", "fsm", "horizon", "shield", "seed")
+
+
 def _flag(f) -> str:
     return f.metadata["flag"] or "--" + f.name.replace("_", "-")
 

@@ -57,3 +57,12 @@ def test_the_world_node_gets_the_run_options_it_takes():
     assert {k: getattr(args, k) for k in WORLD_OPTIONS} == {k: getattr(opts, k) for k in WORLD_OPTIONS}
     defaults = world_server.parse(["--run-id", "r", *node_args(RunOptions(), WORLD_OPTIONS)])
     assert {k: getattr(defaults, k) for k in WORLD_OPTIONS} == {k: getattr(RunOptions(), k) for k in WORLD_OPTIONS}
+
+
+def test_the_coordinator_gets_the_run_options_it_takes():
+    from bench.runtime import coordinator_node
+    from bench.runtime.run_options import COORDINATOR_OPTIONS, node_args
+
+    for opts in (RunOptions(), RunOptions(projection="exhaustive", fsm=False, horizon=30, shield="s.yaml", seed=3)):
+        args = coordinator_node.parse(["--run-id", "r", "--n-cavs", "3", *node_args(opts, COORDINATOR_OPTIONS)])
+        assert {k: getattr(args, k) for k in COORDINATOR_OPTIONS} == {k: getattr(opts, k) for k in COORDINATOR_OPTIONS}
