@@ -16,15 +16,14 @@ from agents.lqr import FormationController
 from agents.policies import make_agent_policy
 from bench.runtime import protocol as P
 from bench.runtime.bus import Bus
-from bench.runtime.faults import fault_stats
 from bench.runtime.node_common import (
     StopFlag,
     add_agent_arguments,
     base_parser,
+    finish_node,
     init_rerun,
     make_faults,
     setup_logging,
-    write_stats,
 )
 
 
@@ -111,10 +110,7 @@ def run(args) -> int:
             pass
         return 0
     finally:
-        write_stats(args.stats, {**counters, "rejected": dict(bus.rejected), **fault_stats(bus)})
-        bus.close()
-        if rr is not None:
-            rr.close()
+        finish_node(bus, rr, counters, args.stats)
 
 
 if __name__ == "__main__":

@@ -11,14 +11,13 @@ from agents.fsm import PlatoonFSM
 from bench.runtime import protocol as P
 from bench.runtime.bus import Bus
 from bench.runtime.decision import AgentProposal, Decider
-from bench.runtime.faults import fault_stats
 from bench.runtime.node_common import (
     StopFlag,
     base_parser,
+    finish_node,
     init_rerun,
     make_faults,
     setup_logging,
-    write_stats,
 )
 from bench.runtime.run_options import COORDINATOR_OPTIONS
 from bench.runtime.run_options import add_arguments as add_run_arguments
@@ -184,14 +183,8 @@ class Coordinator:
                 _event(self.bus, st.step, typ, cav, detail, st.episode)
 
     def close(self) -> None:
-        c, bus = self.counters, self.bus
-        c["rejected"] = dict(bus.rejected)
-        c["duplicate_proposals"] = self.box.duplicates
-        c.update(fault_stats(bus))
-        write_stats(self.args.stats, c)
-        bus.close()
-        if self.rr is not None:
-            self.rr.close()
+        self.counters["duplicate_proposals"] = self.box.duplicates
+        finish_node(self.bus, self.rr, self.counters, self.args.stats)
 
 
 def main(argv=None) -> int:

@@ -112,3 +112,18 @@ def make_faults(args, role: str, ident: str):
     )
 
     return FaultInjector(load_faults(args.faults), seed_key=f"{args.run_id}/{role}/{ident}")
+
+
+def finish_node(bus, rr, counters: dict, *paths) -> None:
+    """A node's last act: its counters with the bus's rejected messages and fault counts written to each of
+    ``paths`` (None skipped), then the bus and the Rerun log closed."""
+    from bench.runtime.faults import fault_stats  # lazy: as make_faults
+
+    counters["rejected"] = dict(bus.rejected)
+    counters.update(fault_stats(bus))
+    for path in paths:
+        if path:
+            write_stats(path, counters)
+    bus.close()
+    if rr is not None:
+        rr.close()

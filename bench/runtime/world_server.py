@@ -17,15 +17,14 @@ import numpy as np
 
 from bench.runtime import protocol as P
 from bench.runtime.bus import Bus
-from bench.runtime.faults import fault_stats
 from bench.runtime.node_common import (
     StopFlag,
     base_parser,
+    finish_node,
     init_rerun,
     make_faults,
     setup_logging,
     source_commit,
-    write_stats,
 )
 from bench.runtime.run_options import WORLD_OPTIONS
 from bench.runtime.run_options import add_arguments as add_run_arguments
@@ -243,7 +242,6 @@ class WorldServer:
         """Counts written whatever happened; the coordinator's stream ends awaited (a loss at the end of the
         commands would go unseen otherwise)."""
         bus, stats = self.bus, self.stats
-        stats["rejected"] = dict(bus.rejected)
         stats["duplicate_commands"] = self.box.duplicates
         coordinator_up = not self.no_coordinator()
         try:
@@ -252,13 +250,7 @@ class WorldServer:
                 bus.wait_end("coordinator/0", 1.0)
         except Exception:  # noqa: BLE001 - the session may be gone; the stats are written regardless
             pass
-        stats.update(fault_stats(bus))
-        write_stats(self.args.stats, stats)
-        if self.args.summary:
-            write_stats(self.args.summary, stats)
-        bus.close()
-        if self.rr is not None:
-            self.rr.close()
+        finish_node(bus, self.rr, stats, self.args.stats, self.args.summary)
 
 
 def main(argv=None) -> int:
