@@ -50,13 +50,12 @@ def test_deploy_six_namespaces_with_partition_leaves_nothing_behind():
 @needs_root
 def test_deploy_cleans_up_on_failure(monkeypatch):
     before = set(D.leftovers())
-    import bench.orchestration.launcher as L
 
     def boom(*a, **k):
         assert len(set(D.leftovers()) - before) == 7  # six hosts and the switch exist now
         raise KeyboardInterrupt
 
-    monkeypatch.setattr(L, "run", boom)
+    monkeypatch.setattr(D, "run", boom)  # the launcher's run, as deploy calls it
     with pytest.raises(KeyboardInterrupt):
         D.deploy(TOPO)
     assert set(D.leftovers()) == before
