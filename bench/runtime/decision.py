@@ -132,21 +132,19 @@ class Decider:
         """In S2, a member directly behind a mate in its lane whose projected action keeps the lane
         follows with its LQR acceleration (formation keeping inside the split platoon), when the one-tick
         check of S1 commands finds it safe and no other CAV less safe; ``cmds`` is changed in place."""
-        cav, kind = scene.cav_rows(), scene["kind"]
+        cav = scene.cav_rows()
         changing = lane_changes(scene, self.shield)
         cand = [i for i, r in enumerate(cav)
                 if active[i] and i not in stand_ins and cmds[i].kind == "meta" and cmds[i].action in KEEP_LANE
                 and changing[i] == 0 and scene["lane"][r] == scene["target_lane"][r]
-                and (j := scene.ahead_row(r)) >= 0 and kind[j] == KIND_CAV
-                and scene.headway(r) <= LQR_RANGE]  # the mate within the LQR's sensing range
+                and _mate_within(scene, r, LQR_RANGE)]  # the mate within the LQR's sensing range
         if not cand:
             return []
         actions = np.array([[c.action for c in cmds]] * 2)  # S2: meta-actions and the shield's BRAKE
         accels = np.full((2, self.n), np.nan)
         for i in cand:
             actions[1, i], accels[1, i] = CRUISE, props[i].accel
-        margin, collided, _, _ = scene.predict(actions, self.shield.s1_check_steps, shield=self.shield, accels=accels)
-        safe = ~collided & (margin >= 0.0)
+        safe = self._safe_one_tick(scene, actions, accels)
         if not (safe[1, cand].all() and (safe[1] | ~safe[0])[active].all()):
             return []
         for i in cand:
@@ -156,9 +154,23 @@ class Decider:
     def _s1_safe(self, scene: TwinScene, cmds: list[CavCommand], active: np.ndarray) -> bool:
         """The joint LQR command keeps every active CAV collision-free and at or above the shield's margin."""
         accels = np.array([[c.accel if c.kind == "accel" else np.nan for c in cmds]])
-        actions = np.full((1, self.n), 4, dtype=np.int64)  # CRUISE: target lanes held
+        actions = np.full((1, self.n), CRUISE, dtype=np.int64)  # target lanes held
+        return bool(self._safe_one_tick(scene, actions, accels)[0][active].all())
+
+    def _safe_one_tick(self, scene: TwinScene, actions: np.ndarray, accels: np.ndarray) -> np.ndarray:
+        """(B, N): each CAV collision-free and at or above the shield's margin over the S1 look-ahead
+        (``s1_check_steps``) under each candidate (actions, fixed accelerations where not NaN)."""
         margin, collided, _, _ = scene.predict(actions, self.shield.s1_check_steps, shield=self.shield, accels=accels)
-        return bool(((~collided[0]) & (margin[0] >= 0.0))[active].all())
+        return ~collided & (margin >= 0.0)
+
+
+def _mate_within(scene: TwinScene, row: int, gap: float) -> bool:
+    """The nearest entity ahead of ``row`` in its lane is a platoon mate at most ``gap`` away (bumper)."""
+    j = scene.ahead_row(row)
+    if j < 0 or scene["kind"][j] != KIND_CAV:
+        return False
+    x, ln = scene["x"], scene["length"]
+    return bool(x[j] - x[row] - (ln[j] + ln[row]) / 2 <= gap)
 
 
 def _num(x: float) -> float:
