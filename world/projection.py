@@ -111,10 +111,36 @@ def _ranked(probs: np.ndarray) -> np.ndarray:
     return np.argsort(-np.asarray(probs, dtype=float), axis=-1, kind="stable")
 
 
+class _JointMemo:
+    """Each joint action of one decision simulated once: the kernel runs every candidate on its own from the
+    scene, so a row's margins do not depend on the batch it was simulated in (results equal to the digit)."""
+
+    def __init__(self, scene: TwinScene, steps: int, shield: ShieldConfig):
+        self.scene, self.steps, self.shield = scene, steps, shield
+        self.known: dict[bytes, tuple[np.ndarray, np.ndarray]] = {}
+
+    def __call__(self, cands: np.ndarray):
+        """margin, collided, ok (B, N) of the joint actions ``cands`` (B, N)."""
+        keys = [c.tobytes() for c in np.ascontiguousarray(cands, dtype=np.int64)]
+        new = [k for k in dict.fromkeys(keys) if k not in self.known]
+        if new:
+            joint = np.array([np.frombuffer(k, dtype=np.int64) for k in new])
+            margin, collided, _, _ = self.scene.predict(joint, self.steps, shield=self.shield)
+            self.known.update(zip(new, zip(margin, collided)))
+        margin = np.array([self.known[k][0] for k in keys])
+        collided = np.array([self.known[k][1] for k in keys])
+        return margin, collided, (~collided) & (margin >= 0.0)
+
+
 def project_priority(scene: TwinScene, probs: np.ndarray, steps: int = 15,
                      shield: ShieldConfig = DEFAULT_SHIELD, rng: np.random.Generator | None = None,
-                     record: bool = False, active: np.ndarray | None = None) -> ProjectionResult:
-    """The strict Algorithm 1 (module docstring). ``probs`` (N, 5): action probabilities (paper order)."""
+                     record: bool = False, active: np.ndarray | None = None, lazy: bool = True) -> ProjectionResult:
+    """The strict Algorithm 1 (module docstring). ``probs`` (N, 5): action probabilities (paper order).
+
+    ``lazy``: a CAV's options are simulated lazily, its most probable feasible option (and the current
+    joint action) first, the others only when that one is not safe; the choice is the same as with all
+    simulated (``lazy=False``): that option is the first of tier 1 whenever it is in it.  Each joint
+    action is simulated once per call (``_JointMemo``)."""
     probs = np.asarray(probs, dtype=float)
     n = probs.shape[0]
     active = np.ones(n, bool) if active is None else np.asarray(active, bool)
@@ -126,34 +152,36 @@ def project_priority(scene: TwinScene, probs: np.ndarray, steps: int = 15,
     joint = proposal.copy()
     order = [int(k) for k in np.argsort(-safety_priority(scene, rng), kind="stable") if active[k]]
     res = ProjectionResult(actions=joint, order=order)
-
-    def predict(cands, rec: bool = False):
-        margin, collided, traj, rows = scene.predict(cands, steps, record=rec, shield=shield)
-        res.candidates += len(cands)
-        ok = (~collided) & (margin >= 0.0)
-        if rec:
-            res.trajectories, res.rows = traj[0, :, :, :2], rows
-        return margin, collided, ok
-
+    predict = _JointMemo(scene, steps, shield)
     first: dict[int, float] = {}
 
     def assess(i: int) -> int:
         """CAV i's choice against the others at ``joint``."""
         cands = np.tile(joint, (SHIELD_ACTIONS, 1))
         cands[:, i] = opts[i]
-        margin, collided, ok = predict(cands)
+        base = int(np.flatnonzero(opts[i] == joint[i])[0])
+        top = int(np.argmax(feasible[i]))  # the most probable feasible option
+        rows = (([] if i in first else [0]) + [top, base]) if lazy else list(range(SHIELD_ACTIONS))
+        margin, collided, ok = predict(cands[rows])
         first.setdefault(i, float(np.where(collided[0, i], -1.0, margin[0, i])))  # the proposal's margin
-        base = ok[int(np.flatnonzero(opts[i] == joint[i])[0])]
         others = active.copy()
         others[i] = False
-        keep = others & base  # other CAVs that are safe now stay safe
-        others_ok = ok[:, keep].all(axis=1)
+        keep = others & ok[rows.index(base)]  # other CAVs that are safe now stay safe
         starting = np.array([_lateral(a) and changing[i] == 0 for a in opts[i]])
         busy = any(changing[j] != 0 or (_lateral(joint[j]) and changing[j] == 0) for j in np.flatnonzero(others))
-        if busy and shield.lane_change_discipline:  # a second change at once: only if all others stay safe
-            others_ok &= ~starting | ok[:, others].all(axis=1)
-        safe = feasible[i] & ok[:, i] & others_ok
         abort = np.array([_lateral(a) and changing[i] != 0 for a in opts[i]])
+
+        def safe_rows(idx, ok):
+            safe = feasible[i, idx] & ok[:, i] & ok[:, keep].all(axis=1)
+            if busy and shield.lane_change_discipline:  # a second change at once: only if all others stay safe
+                safe &= ~starting[idx] | ok[:, others].all(axis=1)
+            return safe
+
+        if lazy:
+            if safe_rows([top], ok[[rows.index(top)]])[0] and not abort[top]:
+                return int(opts[i, top])
+            margin, collided, ok = predict(cands)
+        safe = safe_rows(slice(None), ok)
         free = feasible[i] & ~collided[:, i]
         for tier in (safe & ~abort, safe):
             if tier.any():
@@ -168,12 +196,16 @@ def project_priority(scene: TwinScene, probs: np.ndarray, steps: int = 15,
     for i in order:  # second pass: every CAV not safe, or not at its proposal, under the final joint action
         if not ok[0, i] or joint[i] != proposal[i]:
             joint[i] = assess(i)
-    margin, collided, ok = predict(joint[None, :], record)  # the final joint (its trajectories if recorded)
+    margin, collided, ok = predict(joint[None, :])  # the final joint
+    if record:  # its trajectories
+        _, _, traj, res.rows = scene.predict(joint[None, :], steps, record=True, shield=shield)
+        res.trajectories = traj[0, :, :, :2]
     for i in order:
         if joint[i] != opts[i, 0]:
             res.replaced.append(Replacement(i, int(opts[i, 0]), int(joint[i]), first[i], float(margin[0, i]),
                                             bool(collided[0, i])))
     res.margins, res.safe = np.where(collided[0], -1.0, margin[0]), ok[0] & active
+    res.candidates = len(predict.known)  # joint actions simulated
     return res
 
 

@@ -168,3 +168,29 @@ def test_second_pass_finds_the_safe_action_an_early_cav_missed():
     _, collided, _, _ = scene.predict(res.actions[None, :], 15)
     assert not collided.any()
     assert {r.cav for r in res.replaced} >= {1, 2}
+
+
+def test_lazy_priority_projection_chooses_as_if_every_option_were_simulated():
+    """Over scenes with lane changes under way and proposals that are often unsafe (random probabilities),
+    the lazy projection returns the full one's joint action, margins and replacements, simulating less."""
+    rng = np.random.default_rng(3)
+    counts = {True: 0, False: 0}
+    for scenario, n_cavs in (("traffic_accident", 3), ("flow_oscillation", 5)):
+        env = PlatoonEnv(scenario=scenario, density="hard", n_cavs=n_cavs)
+        env.reset(seed=11)
+        for step in range(60):
+            scene = TwinScene.from_env(env)
+            alpha = ([1.0] * 5, [3, 3, 0.3, 0.3, 0.3], [0.1, 0.1, 0.1, 0.1, 3])[step % 3]  # any / lateral / cruise
+            probs = rng.dirichlet(alpha, size=n_cavs)
+            out = {}
+            for lazy in (True, False):
+                out[lazy] = project_priority(scene, probs, rng=np.random.default_rng(step), lazy=lazy)
+                counts[lazy] += out[lazy].candidates
+            a, b = out[True], out[False]
+            assert a.actions.tolist() == b.actions.tolist() and a.order == b.order
+            assert np.array_equal(a.margins, b.margins) and np.array_equal(a.safe, b.safe)
+            assert [vars(r) for r in a.replaced] == [vars(r) for r in b.replaced]
+            margin, collided, _, _ = scene.predict(a.actions[None, :])  # each joint simulated once, but right
+            assert np.array_equal(a.margins, np.where(collided[0], -1.0, margin[0]))
+            env.step_commands(commands_for(a.actions))  # the shield's choices: lane changes get under way
+    assert counts[True] < counts[False]
