@@ -14,7 +14,7 @@ from dataclasses import dataclass, field
 
 import numpy as np
 
-from world.actions import ACCELERATE, BRAKE, DECELERATE, LEFT, RIGHT
+from world.actions import ACCELERATE, BRAKE, DECELERATE, LEFT, RIGHT, SHIELD_ACTIONS
 from world.scene_columns import FIELDS_B, FIELDS_F, FIELDS_I  # noqa: F401 - re-exported: the scene's columns
 from world.shield import DEFAULT_SHIELD, ShieldConfig
 from world.twin_kernel import (
@@ -56,11 +56,15 @@ class TwinScene:
         return len(self.arrays["x"])
 
     def cav_rows(self) -> np.ndarray:
-        rows = np.full(self.n_cavs, -1, dtype=np.int64)
-        ci = self.arrays["cav_index"]
-        for r in np.flatnonzero(ci >= 0):
-            rows[ci[r]] = r
-        return rows
+        """Row of each CAV (-1 where it is gone); computed once per scene (a scene is a snapshot)."""
+        rows = self.__dict__.get("_cav_rows")
+        if rows is None:
+            rows = np.full(self.n_cavs, -1, dtype=np.int64)
+            ci = self.arrays["cav_index"]
+            for r in np.flatnonzero(ci >= 0):
+                rows[ci[r]] = r
+            self.__dict__["_cav_rows"] = rows
+        return rows.copy()
 
     # ------------------------------------------------------------- building
     @classmethod
@@ -126,13 +130,24 @@ class TwinScene:
 
     # ------------------------------------------------------------ quantities
     def ahead_row(self, row: int) -> int:
-        """Row of the nearest entity ahead of ``row`` in its lane (-1 if none)."""
-        x, lane = self["x"], self["lane"]
-        ahead = (lane == lane[row]) & (x > x[row])
-        ahead[row] = False
-        if not ahead.any():
-            return -1
-        return int(np.flatnonzero(ahead)[np.argmin(x[ahead])])
+        """Row of the nearest entity ahead of ``row`` in its lane (-1 if none; of equally near ones the
+        first row); all rows' at the first call (a scene is a snapshot)."""
+        ahead = self.__dict__.get("_ahead")
+        if ahead is None:
+            x, lane = self["x"], self["lane"]
+            order = np.lexsort((np.arange(self.size), x, lane))  # by lane, then x, then row
+            ahead = np.full(self.size, -1, dtype=np.int64)
+            lane_of = x_of = None
+            group_first = ahead_first = -1
+            for r in order[::-1]:  # from the front of the last lane backwards
+                if lane[r] != lane_of:
+                    lane_of, x_of, group_first = lane[r], None, -1
+                if x[r] != x_of:  # a new group of level rows: the one ahead of it is the group just left
+                    x_of, ahead_first = x[r], group_first
+                group_first = r  # visited backwards: the group's lowest row so far
+                ahead[r] = ahead_first
+            self.__dict__["_ahead"] = ahead
+        return int(ahead[row])
 
     def headway(self, row: int) -> float:
         """Bumper gap [m] from ``row`` to the nearest entity ahead in its lane (inf if none)."""
@@ -166,20 +181,26 @@ class TwinScene:
                 out.append(beyond[np.argmin(x[beyond])])
         return np.array(sorted(set(out)), dtype=np.int64)
 
-    def _cav_targets(self, rows: np.ndarray) -> list[tuple[int, int, int, int, float, float]]:
-        """Per steerable CAV within ``rows``: (CAV index, column, lane for LEFT, lane for RIGHT,
-        speed for ACCELERATE, speed for DECELERATE)."""
+    def _cav_targets(self, rows: np.ndarray):
+        """The steerable CAVs within ``rows``: (CAV indices (K,), their columns (K,), target lane and
+        target speed per action (K, SHIELD_ACTIONS): LEFT / RIGHT re-target the lane, ACCELERATE /
+        DECELERATE the speed, the others keep the current targets)."""
         col = {int(r): c for c, r in enumerate(rows)}
-        out = []
         top = len(CAV_SPEEDS) - 1
+        ks, cols, lanes, speeds = [], [], [], []
         for k, r in enumerate(self.cav_rows()):
             if r < 0 or self["kind"][r] != KIND_CAV or int(r) not in col:
                 continue
-            lane = int(self["target_lane"][r])
+            lane, speed = self["target_lane"][r], self["target_speed"][r]
             idx = int(np.clip(np.round(self["speed"][r] / CAV_SPEEDS[-1] * top), 0, top))
-            out.append((k, col[int(r)], max(lane - 1, 0), min(lane + 1, self.n_lanes - 1),
-                        CAV_SPEEDS[min(idx + 1, top)], CAV_SPEEDS[max(idx - 1, 0)]))
-        return out
+            ln, sp = [lane] * SHIELD_ACTIONS, [speed] * SHIELD_ACTIONS
+            ln[LEFT], ln[RIGHT] = max(int(lane) - 1, 0), min(int(lane) + 1, self.n_lanes - 1)
+            sp[ACCELERATE], sp[DECELERATE] = CAV_SPEEDS[min(idx + 1, top)], CAV_SPEEDS[max(idx - 1, 0)]
+            ks.append(k), cols.append(col[int(r)]), lanes.append(ln), speeds.append(sp)
+        shape = (len(ks), SHIELD_ACTIONS)
+        return (np.array(ks, dtype=np.int64), np.array(cols, dtype=np.int64),
+                np.array(lanes, dtype=self["target_lane"].dtype).reshape(shape),
+                np.array(speeds, dtype=float).reshape(shape))
 
     def candidate_targets(self, actions: np.ndarray, steps: int = 15, accels: np.ndarray | None = None,
                           brake: float | None = None):
@@ -187,21 +208,21 @@ class TwinScene:
         ``actions`` (B, N; ``BRAKE`` = -``brake`` [m/s^2] to standstill).  ``accels`` (B, N), where not
         NaN, gives a CAV a commanded acceleration instead (the LQR's) with its target lane held."""
         actions = np.asarray(actions, dtype=np.int64)
-        rows, _args, _cav_rows, cav_targets = self._prepared(steps)
+        rows, _args, _cav_rows, (ks, cols, lane_of, speed_of) = self._prepared(steps)
         tl = np.tile(self["target_lane"][rows], (actions.shape[0], 1))
         tv = np.tile(self["target_speed"][rows], (actions.shape[0], 1))
         ac = np.full(tl.shape, 2 * FREE)
-        brake = DEFAULT_SHIELD.cav_brake_max if brake is None else brake
-        for k, c, left, right, faster, slower in cav_targets:
-            act = actions[:, k]
-            tl[act == LEFT, c] = left
-            tl[act == RIGHT, c] = right
-            tv[act == ACCELERATE, c] = faster
-            tv[act == DECELERATE, c] = slower
-            ac[act == BRAKE, c] = -brake
+        if len(ks):
+            brake = DEFAULT_SHIELD.cav_brake_max if brake is None else brake
+            act = actions[:, ks]
+            k = np.arange(len(ks))
+            tl[:, cols], tv[:, cols] = lane_of[k, act], speed_of[k, act]
+            fixed = ac[:, cols]
+            fixed[act == BRAKE] = -brake
             if accels is not None:
-                fixed = np.isfinite(accels[:, k])
-                ac[fixed, c] = accels[fixed, k]
+                given = accels[:, ks]
+                fixed = np.where(np.isfinite(given), given, fixed)
+            ac[:, cols] = fixed
         return tl, tv, ac
 
     def _prepared(self, steps: int):

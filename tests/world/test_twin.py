@@ -194,3 +194,20 @@ def test_lazy_priority_projection_chooses_as_if_every_option_were_simulated():
             assert np.array_equal(a.margins, np.where(collided[0], -1.0, margin[0]))
             env.step_commands(commands_for(a.actions))  # the shield's choices: lane changes get under way
     assert counts[True] < counts[False]
+
+
+def test_ahead_row_is_the_nearest_entity_ahead_in_the_lane_first_row_of_level_ones():
+    rng = np.random.default_rng(0)
+    env = PlatoonEnv(scenario="traffic_accident", density="hard")
+    env.reset(seed=3)
+    base = TwinScene.from_env(env)
+    for t in range(60):
+        a = {k: v.copy() for k, v in base.arrays.items()}
+        m = len(a["x"])
+        a["x"] = rng.integers(0, 6, m).astype(float) if t % 2 else rng.uniform(0, 100, m)  # many level rows
+        a["lane"] = rng.integers(0, 3, m)
+        sc = TwinScene(a, n_lanes=3)
+        for r in range(m):
+            ahead = np.flatnonzero((a["lane"] == a["lane"][r]) & (a["x"] > a["x"][r]))
+            want = int(ahead[np.argmin(a["x"][ahead])]) if len(ahead) else -1
+            assert sc.ahead_row(r) == want
