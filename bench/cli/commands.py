@@ -192,6 +192,8 @@ def _add_perf(sub) -> None:
     pp.add_argument("--projection", choices=["identity", "priority", "exhaustive"], default="identity",
                     help="perf loop: the coordinator's projection")
     pp.add_argument("--n-cavs", type=int, default=3, help="perf loop: platoon size")
+    pp.add_argument("--links", choices=["direct", "routed"], default="direct",
+                    help="perf loop: processes connected to each other, or every message through the router")
     pp.add_argument("--vehicles", default="20,40,60", help="perf twin / protocol: scene sizes (vehicles + obstacles)")
     pp.add_argument("--horizons", default="15,30", help="perf twin: look-ahead steps T_n")
     pp.add_argument("--reps", type=int, default=20, help="perf twin: projections timed per row")

@@ -33,7 +33,7 @@ def agent_command(v: int, opts, run_id: str, python: str = PY) -> list[str]:
 def common_args(opts, run_id: str, role: str, ident, work: Path, viewer_url: str | None = None) -> list[str]:
     """What every node takes: the router, the run, its stats file, logging, recording, faults, Zenoh config."""
     c = ["--connect", opts.endpoint, "--run-id", run_id, "--stats", str(work / f"{role}{ident}.json"),
-         "--log-level", opts.log_level]
+         "--log-level", opts.log_level, "--links", opts.links]
     if opts.record:
         c += ["--record", str(work / "rrd" / f"{role}{ident}.rrd"), "--recording-id", run_id]
     if viewer_url:

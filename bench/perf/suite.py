@@ -17,7 +17,7 @@ import numpy as np
 from agents.train_config import load_train_config
 from bench.orchestration.launcher import RunOptions, run
 from bench.perf.world import scene_env
-from bench.runtime.bus import zenoh_config
+from bench.runtime.bus import session_config
 from world.actions import CRUISE, HIGHWAY_ACTION, SHIELD_ACTIONS, all_joint_actions
 from world.projection import project_exhaustive, project_priority
 from world.stock import stock_env_like
@@ -31,9 +31,9 @@ def _echo_main(argv) -> int:
     """A process that answers every ping with a pong (the raw round-trip floor)."""
     import zenoh
 
-    endpoint, ping, pong = argv
-    s = zenoh.open(zenoh_config("client", connect=[endpoint]))
-    pub = s.declare_publisher(pong, congestion_control=zenoh.CongestionControl.BLOCK)
+    endpoint, ping, pong, links = argv
+    s = zenoh.open(session_config(endpoint, links))
+    pub = s.declare_publisher(pong, congestion_control=zenoh.CongestionControl.BLOCK, express=True)
     s.declare_subscriber(ping, lambda sample: pub.put(sample.payload.to_bytes()))
     tok = s.liveliness().declare_token(pong + "/alive")
     try:
@@ -44,19 +44,20 @@ def _echo_main(argv) -> int:
         s.close()
 
 
-def raw_rtt(endpoint: str, n: int = 1000) -> np.ndarray:
-    """Round trips [ms] of 200 B between this process and an echo process through a router."""
+def raw_rtt(endpoint: str, n: int = 1000, links: str = "direct") -> np.ndarray:
+    """Round trips [ms] of 200 B between this process and an echo process that joined the same router, with
+    the run's links (direct: peer to peer; routed: through the router)."""
     import zenoh
 
     router = subprocess.Popen([PY, "-m", "bench.runtime.router", "--listen", endpoint], stderr=subprocess.DEVNULL)
     echo = None
     try:
         time.sleep(1.0)
-        echo = subprocess.Popen([PY, "-m", "bench.perf.suite", "echo", endpoint, "perf/ping", "perf/pong"])
-        s = zenoh.open(zenoh_config("client", connect=[endpoint]))
+        echo = subprocess.Popen([PY, "-m", "bench.perf.suite", "echo", endpoint, "perf/ping", "perf/pong", links])
+        s = zenoh.open(session_config(endpoint, links))
         got = threading.Event()
         s.declare_subscriber("perf/pong", lambda sample: got.set())
-        pub = s.declare_publisher("perf/ping", congestion_control=zenoh.CongestionControl.BLOCK)
+        pub = s.declare_publisher("perf/ping", congestion_control=zenoh.CongestionControl.BLOCK, express=True)
         payload = b"x" * 200
         t0 = time.time()
         while True:  # wait for the echo to be connected
@@ -81,18 +82,18 @@ def raw_rtt(endpoint: str, n: int = 1000) -> np.ndarray:
 
 
 def perf_loop(ticks: int = 1000, endpoint: str = "tcp/127.0.0.1:17999", projection: str = "identity",
-              n_cavs: int = 3) -> dict:
+              n_cavs: int = 3, links: str = "direct") -> dict:
     """State published -> command received over ``ticks`` lockstep ticks (rule policy, the DRL path every
     tick: no FSM), where the time goes per stage, and the raw Zenoh round trip measured in the same run."""
 
     episodes = 3
     opts = RunOptions(scenario="human_interference", variant="aggressive_crowd", policy="rule",
                       projection=projection, fsm=False, episodes=episodes, max_steps=math.ceil(ticks / episodes),
-                      endpoint=endpoint, n_cavs=n_cavs)
+                      endpoint=endpoint, n_cavs=n_cavs, links=links)
     s = run(opts)
     lat = np.array(s["latency_ms"], dtype=float)
-    rtt = raw_rtt(endpoint.rsplit(":", 1)[0] + ":" + str(int(endpoint.rsplit(":", 1)[1]) + 1))
-    return {"ticks": int(lat.size), "projection": projection, "n_cavs": n_cavs, "stages": s["stage_ms"],
+    rtt = raw_rtt(endpoint.rsplit(":", 1)[0] + ":" + str(int(endpoint.rsplit(":", 1)[1]) + 1), links=links)
+    return {"ticks": int(lat.size), "projection": projection, "n_cavs": n_cavs, "links": links, "stages": s["stage_ms"],
             "p50_ms": round(float(np.percentile(lat, 50)), 3),
             "p99_ms": round(float(np.percentile(lat, 99)), 3), "max_ms": round(float(lat.max()), 3),
             "raw_rtt_p50_ms": round(float(np.percentile(rtt, 50)), 3),
@@ -102,10 +103,11 @@ def perf_loop(ticks: int = 1000, endpoint: str = "tcp/127.0.0.1:17999", projecti
 
 def format_loop(r: dict) -> str:
     stages = "".join(f"\n    {k:<17} p50 {v['p50']:7.3f} ms  p99 {v['p99']:7.3f} ms" for k, v in r["stages"].items())
-    return (f"decision loop, lockstep, {r['n_cavs']} CAVs, {r['projection']} projection, {r['ticks']} ticks\n"
+    return (f"decision loop, lockstep, {r['n_cavs']} CAVs, {r['projection']} projection, {r['links']} links, "
+            f"{r['ticks']} ticks\n"
             f"  state published -> command received: p50 {r['p50_ms']:.2f} ms  p99 {r['p99_ms']:.2f} ms  "
             f"max {r['max_ms']:.2f} ms\n"
-            f"  raw Zenoh round trip (200 B, same router):  p50 {r['raw_rtt_p50_ms']:.3f} ms  "
+            f"  raw Zenoh round trip (200 B, same links):  p50 {r['raw_rtt_p50_ms']:.3f} ms  "
             f"p99 {r['raw_rtt_p99_ms']:.3f} ms\n"
             f"  overhead above the raw round trip (p50): {r['overhead_p50_ms']:.2f} ms\n"
             f"  stages (agents = state sent -> last proposal sent; coordinator = proposals in -> command out):"
@@ -221,7 +223,7 @@ def _ints(text: str, option: str) -> list[int]:
 
 def main(args) -> int:
     if args.what == "loop":
-        r = perf_loop(args.ticks, projection=args.projection, n_cavs=args.n_cavs)
+        r = perf_loop(args.ticks, projection=args.projection, n_cavs=args.n_cavs, links=args.links)
         print(json.dumps(r) if args.json else format_loop(r))
     elif args.what == "twin":
         rows = perf_twin(_ints(args.vehicles, "--vehicles"), _ints(args.horizons, "--horizons"), reps=args.reps)

@@ -23,6 +23,7 @@ from bench.runtime.node_common import (
     finish_node,
     init_rerun,
     make_faults,
+    ready,
     setup_logging,
 )
 
@@ -75,7 +76,7 @@ def run(args) -> int:
     logic = AgentLogic(args.vehicle, args.policy, args.seed, args.checkpoint)
     rr = init_rerun(args, "agent", str(args.vehicle))
     bus = Bus(args.connect, args.run_id, "agent", str(args.vehicle),
-              faults=make_faults(args, "agent", str(args.vehicle)), zenoh_file=args.zenoh_config)
+              faults=make_faults(args, "agent", str(args.vehicle)), zenoh_file=args.zenoh_config, links=args.links)
     counters = {"proposals": 0, "stale_obs": 0}
     out_key = bus.key("agent", args.vehicle, "proposal")
 
@@ -103,7 +104,7 @@ def run(args) -> int:
         bus.subscribe(bus.key("world", "obs", args.vehicle), P.LocalObs, on_obs)
         bus.watch_stream_ends()
         bus.prepare(out_key)
-        bus.declare_alive()
+        ready(bus)
         print(f"agent {args.vehicle}: policy {args.policy}, joined run {args.run_id} at {args.connect}",
               file=sys.stderr, flush=True)
         while not stop.wait(0.2):

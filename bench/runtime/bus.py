@@ -1,7 +1,11 @@
 """Zenoh plumbing: sessions, typed publishers/subscribers with validation, liveliness.
 
-Every leaf process is a Zenoh *client* of one router (a Python session in router mode),
-multicast scouting off.  ``Bus.subscribe`` decodes and validates every sample; a bad
+Every leaf process joins through one router (a Python session in router mode), multicast
+scouting off.  ``links="direct"`` (the bench's processes by default): the process is a Zenoh
+*peer* that connects to the router and, told of the others by the router's gossip, to each of
+them, so a message takes one hop; ``"routed"`` (observers, tests, and every process of a run
+with a Zenoh config file, whose access control the router enforces): a *client* of the router,
+every message through it.  ``Bus.subscribe`` decodes and validates every sample; a bad
 one is counted in ``Bus.rejected`` (by reason) and logged, never raised.  Publishing
 goes through ``Bus.publish``, where fault injection hooks in (``bench.runtime.faults``).
 """
@@ -50,14 +54,38 @@ def zenoh_config(mode: str, connect: list[str] | None = None, listen: list[str] 
     return conf
 
 
+LINKS = ("direct", "routed")
+
+
+def peer_listen(endpoint: str) -> str:
+    """Where a direct-links process listens for its peers: any free port on the router's loopback when
+    the router is local, else on every interface (the other hosts reach it at its own address)."""
+    proto, _, rest = endpoint.partition("/")
+    host = rest.rsplit(":", 1)[0]
+    local = host in ("127.0.0.1", "localhost", "[::1]")
+    return f"{proto}/{host if local else '0.0.0.0'}:0"
+
+
+def session_config(endpoint: str, links: str, lease_ms: int | None = None, file: str | None = None) -> zenoh.Config:
+    """A leaf process's session joining the router at ``endpoint``: a peer with direct links, or a client."""
+    if links not in LINKS:
+        raise ValueError(f"links {links!r}: choose one of {LINKS}")
+    if links == "routed":
+        return zenoh_config("client", connect=[endpoint], lease_ms=lease_ms, file=file)
+    conf = zenoh_config("peer", connect=[endpoint], listen=[peer_listen(endpoint)], lease_ms=lease_ms, file=file)
+    conf.insert_json5("scouting/gossip/enabled", "true")
+    return conf
+
+
 class Bus:
     """One Zenoh client session of one process, under the run prefix ``tricod/<run_id>``."""
 
     def __init__(self, endpoint: str, run_id: str, role: str, ident: str = "0", faults=None,
-                 zenoh_file: str | None = None):
+                 zenoh_file: str | None = None, links: str = "routed"):
         self.run_id, self.role, self.ident = run_id, role, ident
         zenoh_file = _profile(zenoh_file, f"{role}{ident}" if role == "agent" else role)
-        self.session = zenoh.open(zenoh_config("client", connect=[endpoint], lease_ms=2000, file=zenoh_file))
+        self.links = "routed" if zenoh_file else links  # a profile's access control needs every message routed
+        self.session = zenoh.open(session_config(endpoint, self.links, lease_ms=2000, file=zenoh_file))
         self.rejected: Counter = Counter()
         self.received: Counter = Counter()
         self.faults = faults  # bench.runtime.faults.FaultInjector or None
@@ -113,15 +141,18 @@ class Bus:
         """Declare publishers ahead of the first message (a first put must not race its declaration)."""
         for key in keys:
             if key not in self._pubs:
-                self._pubs[key] = self.session.declare_publisher(
-                    key, congestion_control=zenoh.CongestionControl.BLOCK)
+                self._pubs[key] = self._declare(key)
 
     def _put(self, key: str, payload: bytes) -> None:
         pub = self._pubs.get(key)
         if pub is None:
-            pub = self.session.declare_publisher(key, congestion_control=zenoh.CongestionControl.BLOCK)
-            self._pubs[key] = pub
+            pub = self._pubs[key] = self._declare(key)
         pub.put(payload)
+
+    def _declare(self, key: str):
+        """A publisher that blocks rather than drops, and sends each message at once (express: not held
+        for a batch; a tick is a handful of messages, each on the critical path)."""
+        return self.session.declare_publisher(key, congestion_control=zenoh.CongestionControl.BLOCK, express=True)
 
     def put_raw(self, key: str, payload: bytes) -> None:
         self._put(key, payload)

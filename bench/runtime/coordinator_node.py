@@ -17,6 +17,7 @@ from bench.runtime.node_common import (
     finish_node,
     init_rerun,
     make_faults,
+    ready,
     setup_logging,
 )
 from bench.runtime.run_options import COORDINATOR_OPTIONS
@@ -83,7 +84,7 @@ class Coordinator:
 
             warm_up()  # the first decision must not pay for loading the kernel
         self.bus = Bus(args.connect, args.run_id, "coordinator", "0", faults=make_faults(args, "coordinator", "0"),
-                       zenoh_file=args.zenoh_config)
+                       zenoh_file=args.zenoh_config, links=args.links)
         self.alive_agents: set[int] = set()
         self.lock = threading.Lock()
         self.states: queue.Queue = queue.Queue()
@@ -121,7 +122,7 @@ class Coordinator:
         bus.subscribe(bus.key("agent", "*", "proposal"), P.Proposal, self.box.put)
         bus.subscribe(bus.key("world", "state"), P.WorldState, lambda m, k: self.states.put((m, time.time())))
         bus.prepare(bus.key("coord", "command"), bus.key("events"))
-        bus.declare_alive()
+        ready(bus)
 
     def newest_state(self):
         """The newest state received (after a stall, the backlog is skipped), or None after 0.2 s."""

@@ -3,6 +3,7 @@
 from __future__ import annotations
 
 import argparse
+import gc
 import json
 import logging
 import os
@@ -42,6 +43,9 @@ def add_node_arguments(p: argparse.ArgumentParser) -> None:
     """What every node takes: the router, the run, recording, stats, faults, logging."""
     p.add_argument("--connect", default=DEFAULT_ENDPOINT, help="Zenoh router endpoint")
     p.add_argument("--zenoh-config", default=None, help="Zenoh config file (json5) the session starts from")
+    p.add_argument("--links", default="direct", choices=("direct", "routed"),
+                   help="direct: connect to the other processes (peers found through the router); routed: every "
+                        "message through the router (always so with --zenoh-config)")
     p.add_argument("--run-id", required=True)
     p.add_argument("--record", default=None, help="write this process's Rerun log to this .rrd")
     p.add_argument("--recording-id", default=None)
@@ -112,6 +116,14 @@ def make_faults(args, role: str, ident: str):
     )
 
     return FaultInjector(load_faults(args.faults), seed_key=f"{args.run_id}/{role}/{ident}")
+
+
+def ready(bus) -> None:
+    """A node's start done: what it allocated so far moved out of the garbage collector's reach (no
+    collection pause walks it mid-tick, ``gc.freeze``), then its liveliness token announced."""
+    gc.collect()
+    gc.freeze()
+    bus.declare_alive()
 
 
 def finish_node(bus, rr, counters: dict, *paths) -> None:

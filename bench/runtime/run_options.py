@@ -50,6 +50,9 @@ class RunOptions:
     zenoh_config: str | None = opt(None, "Zenoh config file (json5) every process's session starts from, or a "
                                    "directory of per-process profiles <process>.json5 (bench certs: mutual TLS, "
                                    "access control)")
+    links: str = opt("direct", "direct: the processes connect to each other (Zenoh peers, found through the "
+                     "router; one hop a message); routed: every message through the router (clients; always so "
+                     "with --zenoh-config, whose access control the router enforces)", choices=("direct", "routed"))
     run_id: str | None = opt(None, "the run's id (default: a new one)")
     faults: str | None = opt(None, "fault-injection YAML")
     max_steps: int | None = opt(None, "cut episodes after this many steps")

@@ -23,6 +23,7 @@ from bench.runtime.node_common import (
     finish_node,
     init_rerun,
     make_faults,
+    ready,
     setup_logging,
     source_commit,
 )
@@ -88,7 +89,7 @@ class WorldServer:
         self.n = self.env.n_cavs
         self.rr = init_rerun(args, "world", "0")
         self.bus = Bus(args.connect, args.run_id, "world", "0", faults=make_faults(args, "world", "0"),
-                       zenoh_file=args.zenoh_config)
+                       zenoh_file=args.zenoh_config, links=args.links)
         self.alive: dict[str, set] = {"agent": set(), "coordinator": set()}
         self.alive_lock = threading.Lock()
         self.box = CommandBox()
@@ -113,7 +114,7 @@ class WorldServer:
         bus.subscribe(bus.key("coord", "command"), P.Command, self.box.put)
         bus.prepare(bus.key("world", "state"), bus.key("events"), bus.key("world", "summary"),
                     *[bus.key("world", "obs", v) for v in range(n)])
-        bus.declare_alive()
+        ready(bus)
 
     def wait_for_nodes(self, stop) -> bool:
         """Until the coordinator and every agent are alive; False (with the reason printed) on timeout."""
@@ -133,11 +134,11 @@ class WorldServer:
     # ------------------------------------------------------------------ ticks
     def publish_tick(self, state: P.WorldState, obs) -> None:
         bus = self.bus
-        bus.publish(bus.key("world", "state"), state)
-        for vid in range(self.n):
+        for vid in range(self.n):  # the agents' first: they are the tick's critical path
             o = P.LocalObs(episode=state.episode, step=state.step, vid=vid, obs=obs[vid].astype(float).tolist(),
                            tick=state.tick)
             bus.publish(bus.key("world", "obs", vid), o)
+        bus.publish(bus.key("world", "state"), state)
 
     def await_command(self, state: P.WorldState, obs, t_pub: float, until: float) -> P.Command | None:
         """The tick's command; in lockstep the tick is re-sent (receivers de-duplicate) until it comes."""

@@ -18,8 +18,9 @@ def test_perf_twin_json_rows():
         assert {"vehicles", "horizon", "mode", "ms", "baseline_ms", "ratio"} <= set(r)
         assert r["ms"] > 0 and r["baseline_ms"] > 0
         assert abs(r["ratio"] - r["baseline_ms"] / r["ms"]) <= 0.01 * r["ratio"] + 0.1
-    # 3 CAVs: six options (five meta-actions and the brake) per CAV and pass, and two joint checks, vs 6^3
-    assert rows[1]["candidates"] == 216 and 6 * 3 + 2 <= rows[0]["candidates"] <= 2 * 6 * 3 + 2
+    # 3 CAVs, distinct joint actions simulated: priority at least the proposal and at most six options (five
+    # meta-actions and the brake) per CAV and pass (each joint once), exhaustive all 6^3
+    assert rows[1]["candidates"] == 216 and 1 <= rows[0]["candidates"] <= 2 * 6 * 3 + 2
 
 
 def test_perf_twin_rejects_bad_lists():
