@@ -19,6 +19,7 @@ import numpy as np
 from numba import njit
 
 KIND_HDV, KIND_CAV, KIND_STATIC, KIND_BROKEN, KIND_GHOST = 0, 1, 2, 3, 4
+STANDING_SPEED = 1.0  # [m/s] a body slower than this stays where it is within the look-ahead (a crashed one's peer)
 BIG = 1e9
 # order of the shield parameters (world.shield.ShieldConfig.kernel_params)
 P_DMIN, P_RHO_HDV, P_RHO_MATE, P_B_HDV, P_B_CAV, P_B_REAR, P_RHO_REAR, P_LC_DONE, P_STOPPING, P_RECT = range(10)
@@ -230,13 +231,14 @@ def _rear_margin(i, r, x, v, kind, length, sp):
 def _cav_margin(i, x, y, v, ch, sh, kind, crashed, length, width, brake_dec, tl, n_lanes, lane_w,
                 members, count, sp):
     """The shield's margin of CAV i now: the worst over the lanes its body overlaps and its target lane, and
-    over standing bodies that reach into its path from another lane."""
+    over standing bodies (crashed, static, or below ``STANDING_SPEED``) that reach into its path from another
+    lane: askew, a crashed car, or one turned across the lanes by a lane change at walking pace."""
     ext = _half_extent(0.0, 1.0, ch[i], sh[i], length[i], width[i])
     lo = max(int(np.ceil((y[i] - ext) / lane_w - 0.5)), 0)
     hi = min(int(np.floor((y[i] + ext) / lane_w + 0.5)), n_lanes - 1)
     d = BIG
-    for j in range(x.shape[0]):  # standing bodies ahead overlapping i laterally, whatever lane their centre
-        if j != i and x[j] > x[i] and (kind[j] == KIND_STATIC or crashed[j]):  # is in (a crashed car askew)
+    for j in range(x.shape[0]):  # bodies ahead overlapping i laterally, whatever lane their centre is in
+        if j != i and x[j] > x[i] and (kind[j] == KIND_STATIC or crashed[j] or abs(v[j]) < STANDING_SPEED):
             if abs(y[j] - y[i]) < ext + _half_extent(0.0, 1.0, ch[j], sh[j], length[j], width[j]):
                 d = min(d, _lead_margin(i, j, x, v, kind, crashed, length, brake_dec, sp))
     for ln in range(min(lo, tl[i]), max(hi, tl[i]) + 1):

@@ -118,3 +118,14 @@ def test_a_crashed_car_askew_across_lanes_is_in_the_platoons_lane():
         sc = scene([(300.0, 0, 24.0, 0)], askew=(345.0, y, h))
         margin, collided, _, _ = sc.predict(np.array([[CRUISE]]), 1)
         assert (margin[0, 0] < 0.0) == blocked and not collided.any()
+
+
+def test_a_mate_turned_across_the_lanes_at_walking_pace_is_ahead_of_the_one_behind():
+    """10 CAVs, traffic_accident at hard density, seed 14 (development): two CAVs queued behind the accident
+    stood turned 45 degrees mid lane change (centre in lane 2, body reaching into lane 1); the tail, in lane 1
+    3.5 m behind, kept creeping toward its mate further ahead under the LQR, one safe tick at a time, into it."""
+    for heading, y, blocked in ((0.785, 7.35, True), (0.0, 8.0, False)):
+        sc = scene([(475.0, 1, 0.5, 0), (454.5, 2, 0.12, 1), (450.5, 1, 0.07, 2)])
+        sc.arrays["y"][1], sc.arrays["heading"][1] = y, heading
+        margin, collided, _, _ = sc.predict(np.array([[CRUISE] * 3]), 1, accels=np.array([[np.nan, np.nan, 3.0]]))
+        assert (margin[0, 2] < 0.0) == blocked and not collided.any()
