@@ -76,6 +76,7 @@ def summarize(work: Path, n: int) -> dict:
         "fallbacks": int(world.get("fallbacks", 0)),
         "fallback_steps": int(world.get("fallback_steps", 0)),
         "deadline_misses": int(world.get("deadline_misses", 0)),
+        "missed_ticks": world.get("missed_ticks", []),  # [episode, step] of each
         "rejected_messages": int(sum(rejected.values())),
         "rejected_by_reason": rejected,
         "steps": int(world.get("steps", 0)),
@@ -110,8 +111,9 @@ def summarize(work: Path, n: int) -> dict:
 def format_summary(s: dict) -> str:
     keys = ["episodes", "collision_rate", "pass_rate", "avg_speed", "avg_headway", "leader_gap", "cohesion", "s1_share",
             "min_ttc", "max_drac", "reward",
-            "steps", "fallbacks", "rejected_messages", "replaced_actions", "stand_ins", "mode_switches",
-            "agents_lost", "agents_joined", "latency_p50_ms", "latency_p99_ms", "startup_s"]
+            "steps", "fallbacks", "deadline_misses", "rejected_messages", "replaced_actions", "stand_ins",
+            "mode_switches", "agents_lost", "agents_joined", "latency_p50_ms", "latency_p99_ms", "latency_max_ms",
+            "startup_s"]
     lines = [f"{'metric':<20}{'value':>14}"]
     for k in keys:
         v = s.get(k)

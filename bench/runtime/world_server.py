@@ -93,8 +93,9 @@ class WorldServer:
         self.alive: dict[str, set] = {"agent": set(), "coordinator": set()}
         self.alive_lock = threading.Lock()
         self.box = CommandBox()
-        self.stats = {"fallbacks": 0, "fallback_steps": 0, "deadline_misses": 0, "latency_ms": [], "episodes": [],
-                      "steps": 0, "retransmits": 0, "log_ms": [], "command_transit_ms": [], "tick_late_ms": []}
+        self.stats = {"fallbacks": 0, "fallback_steps": 0, "deadline_misses": 0, "missed_ticks": [], "latency_ms": [],
+                      "episodes": [], "steps": 0, "retransmits": 0, "log_ms": [], "command_transit_ms": [],
+                      "tick_late_ms": []}
         self.tick = 0  # global tick across episodes (the Rerun "step" timeline)
 
     # ------------------------------------------------------------------ set-up
@@ -157,6 +158,7 @@ class WorldServer:
         stats, n = self.stats, self.n
         if cmd is None:
             stats["deadline_misses"] += 1
+            stats["missed_ticks"].append([ep, step])
             stats["fallback_steps"] += 1
             stats["fallbacks"] += n
             _event(self.bus, ep, step, "fallback", -1, {"reason": "no command"})

@@ -147,7 +147,18 @@ def test_realtime_mode_runs_at_the_tick_rate(endpoint):
     # each tick starts on its wall-clock schedule, never ahead of it (unpaced ticks would start early)
     j = s["tick_jitter_ms"]
     assert j is not None and -0.5 < j["p50"] <= j["p99"] <= j["max"]
-    assert s["deadline_misses"] <= 45
+    assert s["deadline_misses"] <= 45 and len(s["missed_ticks"]) == s["deadline_misses"]
+    assert all(ep == 0 and 0 <= step < 45 for ep, step in s["missed_ticks"])
+
+
+def test_realtime_mode_names_the_ticks_whose_command_came_too_late(endpoint, tmp_path):
+    faults = tmp_path / "drop.yaml"  # every third command lost: those ticks get no command in time
+    faults.write_text('seed: 3\nrules:\n  - {key: "coord/command", drop: 0.34}\n')
+    s = run(RunOptions(scenario="human_interference", policy="rule", mode="realtime", max_steps=30,
+                       endpoint=endpoint, faults=str(faults)))
+    assert s["steps"] == 30 and 3 <= s["deadline_misses"] == len(s["missed_ticks"]) == s["fallback_steps"]
+    assert all(ep == 0 and 0 <= step < 30 for ep, step in s["missed_ticks"])
+    assert s["missed_ticks"] == sorted(s["missed_ticks"])
 
 
 def test_external_agent_joins_by_hand(endpoint):
