@@ -78,7 +78,8 @@ def session_config(endpoint: str, links: str, lease_ms: int | None = None, file:
 
 
 class Bus:
-    """One Zenoh client session of one process, under the run prefix ``tricod/<run_id>``."""
+    """One Zenoh session (a peer with direct links, or a client) of one process, under the run prefix
+    ``tricod/<run_id>``."""
 
     def __init__(self, endpoint: str, run_id: str, role: str, ident: str = "0", faults=None,
                  zenoh_file: str | None = None, links: str = "routed"):
