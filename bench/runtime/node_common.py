@@ -9,6 +9,7 @@ import logging
 import os
 import signal
 import subprocess
+import sys
 import threading
 from pathlib import Path
 
@@ -118,11 +119,15 @@ def make_faults(args, role: str, ident: str):
     return FaultInjector(load_faults(args.faults), seed_key=f"{args.run_id}/{role}/{ident}")
 
 
+SWITCH_INTERVAL_S = 2e-4  # a thread that waits for the GIL gets it this soon (Python's default: 5 ms)
+
+
 def ready(bus) -> None:
     """A node's start done: what it allocated so far moved out of the garbage collector's reach (no
     collection pause walks it mid-tick, ``gc.freeze``), then its liveliness token announced."""
     gc.collect()
     gc.freeze()
+    sys.setswitchinterval(SWITCH_INTERVAL_S)
     bus.declare_alive()
 
 
