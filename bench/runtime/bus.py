@@ -22,7 +22,7 @@ import zenoh
 
 from bench.runtime import protocol
 from bench.runtime.faults import DelayLine, SequenceTracker
-from bench.runtime.node_common import DEFAULT_ENDPOINT  # noqa: F401 - re-exported
+from bench.runtime.node_common import DEFAULT_ENDPOINT, LINKS  # noqa: F401 - DEFAULT_ENDPOINT re-exported
 from bench.runtime.node_common import zenoh_file as _profile
 
 log = logging.getLogger("tricod.bus")
@@ -52,9 +52,6 @@ def zenoh_config(mode: str, connect: list[str] | None = None, listen: list[str] 
     if lease_ms:
         conf.insert_json5("transport/link/tx/lease", str(int(lease_ms)))
     return conf
-
-
-LINKS = ("direct", "routed")
 
 
 def peer_listen(endpoint: str) -> str:

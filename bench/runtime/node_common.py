@@ -13,6 +13,7 @@ import sys
 import threading
 from pathlib import Path
 
+LINKS = ("direct", "routed")  # how a process reaches the others: peer links, or every message through the router
 DEFAULT_ENDPOINT = "tcp/127.0.0.1:7447"  # the router every process connects to unless told otherwise
 
 
@@ -44,7 +45,7 @@ def add_node_arguments(p: argparse.ArgumentParser) -> None:
     """What every node takes: the router, the run, recording, stats, faults, logging."""
     p.add_argument("--connect", default=DEFAULT_ENDPOINT, help="Zenoh router endpoint")
     p.add_argument("--zenoh-config", default=None, help="Zenoh config file (json5) the session starts from")
-    p.add_argument("--links", default="direct", choices=("direct", "routed"),
+    p.add_argument("--links", default="direct", choices=LINKS,
                    help="direct: connect to the other processes (peers found through the router); routed: every "
                         "message through the router (always so with --zenoh-config)")
     p.add_argument("--run-id", required=True)

@@ -10,7 +10,7 @@ from __future__ import annotations
 import argparse
 from dataclasses import MISSING, dataclass, field, fields
 
-from bench.runtime.node_common import DEFAULT_ENDPOINT
+from bench.runtime.node_common import DEFAULT_ENDPOINT, LINKS
 
 
 def opt(default=MISSING, help: str | None = None, flag: str | None = None, choices=None, cli: bool = True,
@@ -52,7 +52,7 @@ class RunOptions:
                                    "access control)")
     links: str = opt("direct", "direct: the processes connect to each other (Zenoh peers, found through the "
                      "router; one hop a message); routed: every message through the router (clients; always so "
-                     "with --zenoh-config, whose access control the router enforces)", choices=("direct", "routed"))
+                     "with --zenoh-config, whose access control the router enforces)", choices=LINKS)
     run_id: str | None = opt(None, "the run's id (default: a new one)")
     faults: str | None = opt(None, "fault-injection YAML")
     max_steps: int | None = opt(None, "cut episodes after this many steps")
