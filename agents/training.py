@@ -26,7 +26,7 @@ from agents.ctde_vec import make_vec_env
 from agents.numpy_actor import export
 from agents.policies import make_model_policy, play_episodes
 from agents.train_config import ALGOS, TrainConfig, make_env, model_class, reward_path
-from world.actions import decode_joint, joint_size
+from world.actions import CRUISE_PROBS, decode_joint, joint_size
 from world.env import PlatoonEnv
 from world.typed_config import ConfigError
 from world.vehicles import PlatoonVehicle
@@ -173,6 +173,27 @@ def _baseline_model(algo: str, env, cfg: TrainConfig, seed: int):
     raise ConfigError(f"unknown algorithm {algo!r}; choose one of {list(ALGOS)}")
 
 
+def conservative_logits(n_cavs: int) -> np.ndarray:
+    """Log-probabilities of every joint action (quinary code) when each CAV makes the conservative proposal
+    (``CRUISE_PROBS``: cruise 0.8, decelerate 0.13, accelerate 0.03, a lane change 0.02 each)."""
+    logp = np.log(np.asarray(CRUISE_PROBS, dtype=float))
+    codes = np.arange(joint_size(n_cavs))
+    return sum(logp[(codes // 5 ** (n_cavs - 1 - i)) % 5] for i in range(n_cavs))
+
+
+def start_conservative(model, n_cavs: int) -> None:
+    """An actor-critic baseline's first policy: the conservative proposal of every CAV.  SB3 initialises the
+    action head with gain 0.01, so its logits are ~0 and the bias alone sets the first policy; a uniform
+    start over the 5^N joint actions changes some CAV's lane in 1 - 0.6^N of the steps (78 % for N = 3)."""
+    import torch
+
+    net = getattr(model.policy, "action_net", None)
+    if net is None:
+        raise ConfigError(f"init_policy conservative: {type(model).__name__} has no action head (ppo, a2c, rppo)")
+    with torch.no_grad():
+        net.bias.copy_(torch.as_tensor(conservative_logits(n_cavs), dtype=net.bias.dtype))
+
+
 def evaluate_policy_fn(algo: str, scenario: str, density, cfg: TrainConfig, n_cavs=None):
     """A function model -> {mean_reward, std_reward, collision_rate} over ``cfg.eval_episodes``."""
 
@@ -206,6 +227,9 @@ def train(algo: str, scenario: str, seed: int, steps: int | None, out: Path | No
     ckpt = out / "checkpoint.zip"
     check_reward(cfg, make_env(scenario, density, cfg, n_cavs))
     k = 1
+    if algo == "tricod" and cfg.init_policy != "uniform":
+        raise ConfigError(f"init_policy {cfg.init_policy}: only for the baselines ppo, a2c, rppo (TriCoD's actor "
+                          "starts uniform; its mask keeps it safe)")
     if algo == "tricod":
 
         vec = make_vec_env(scenario, density, seed, cfg, n_cavs)
@@ -219,6 +243,8 @@ def train(algo: str, scenario: str, seed: int, steps: int | None, out: Path | No
         env = Monitor(JointActionEnv(make_env(scenario, density, cfg, n_cavs)))
         env.reset(seed=seed)
         model = _baseline_model(algo, env, cfg, seed)
+        if cfg.init_policy == "conservative":
+            start_conservative(model, env.unwrapped.n_cavs)
         if ckpt.exists():
             model = model_class(algo).load(ckpt, env=env, device="cpu")
     done_steps = model.num_timesteps // k
