@@ -20,8 +20,9 @@ TRAINED_DIR = Path(__file__).resolve().parent / "trained"
 DEFAULT_SCENARIO = "traffic_accident"
 
 
-def shipped(algo: str, scenario: str) -> Path:
-    return TRAINED_DIR / f"{algo}_{scenario}.zip"
+def shipped(algo: str, scenario: str, seed: int = 0) -> Path:
+    """The shipped policy of ``algo`` on ``scenario`` of training seed ``seed`` (seed 0: the plain file)."""
+    return TRAINED_DIR / (f"{algo}_{scenario}.zip" if seed == 0 else f"{algo}_{scenario}_s{seed}.zip")
 
 
 def trained_on(scenario: str) -> str | None:
@@ -32,21 +33,25 @@ def trained_on(scenario: str) -> str | None:
         return None
 
 
-def resolve_checkpoint(path: str | Path | None, scenario: str | None = None, algo: str = "tricod") -> Path:
-    """The checkpoint to load: ``path`` if given, else the shipped one for ``scenario``, else for the scenario
-    it is ``trained_on`` (a stress test trains nothing of its own), else the default."""
+def resolve_checkpoint(path: str | Path | None, scenario: str | None = None, algo: str = "tricod",
+                       seed: int = 0) -> Path:
+    """The checkpoint to load: ``path`` if given, else the shipped one of training seed ``seed`` for
+    ``scenario``, else for the scenario it is ``trained_on`` (a stress test trains nothing of its own), else
+    the default."""
     if path is not None:
         p = Path(path)
         if not p.is_file():
             raise ConfigError(f"checkpoint {p}: no such file")
         return p
-    if scenario and shipped(algo, scenario).is_file():
-        return shipped(algo, scenario)
+    if scenario and shipped(algo, scenario, seed).is_file():
+        return shipped(algo, scenario, seed)
     for sc in ((trained_on(scenario) if scenario else None), DEFAULT_SCENARIO):  # the file read only if needed
-        if sc is not None and shipped(algo, sc).is_file():
-            return shipped(algo, sc)
-    raise ConfigError(f"no shipped {algo} policy in {TRAINED_DIR} for scenario {scenario!r}; "
-                      f"train one: bench train --algo {algo} --scenario {scenario or DEFAULT_SCENARIO}")
+        if sc is not None and shipped(algo, sc, seed).is_file():
+            return shipped(algo, sc, seed)
+    what = f"{algo} policy" + (f" of training seed {seed}" if seed else "")
+    raise ConfigError(f"no shipped {what} in {TRAINED_DIR} for scenario {scenario!r}; train one: bench train "
+                      f"--algo {algo} --scenario {scenario or DEFAULT_SCENARIO} --seed {seed}, and copy its final.zip "
+                      f"to {shipped(algo, scenario or DEFAULT_SCENARIO, seed).name}")
 
 
 SB3_ENTRIES = ("data", "policy.pth")  # what every stable-baselines3 checkpoint zip holds

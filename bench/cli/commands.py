@@ -219,6 +219,10 @@ def _add_eval(sub) -> None:
     ev.add_argument("--projection", default="priority", choices=["identity", "priority", "exhaustive"],
                     help="TriCoD's projection (ablations)")
     ev.add_argument("--shield", default=None, help="shield YAML for TriCoD (default configs/shield.yaml)")
+    ev.add_argument("--training-seeds", default=None,
+                    help="evaluate tricod and the DRL baselines with the shipped checkpoint of each of these "
+                         "training seeds (A-B or a list; default: seed 0's), one row each, and report their mean "
+                         "+- sd across the seeds")
     ev.add_argument("--cross-density", action="store_true",
                     help="trained at simple/medium/hard x applied at each (tricod and a DRL baseline, one scenario)")
     _executor_args(ev)

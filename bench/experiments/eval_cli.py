@@ -11,8 +11,10 @@ from bench.experiments.eval_distributed import to_markdown as dist_md
 from bench.experiments.evaluate import (
     DRL,
     SCENARIOS,
+    across_training_seeds,
     evaluate,
     parse_seeds,
+    seeds_markdown,
     to_markdown,
     write_csv,
 )
@@ -51,12 +53,19 @@ def main(args) -> int:
     if args.shield or args.projection != "priority":
         shield = {"projection": args.projection} | ({"shield": load_shield(args.shield)} if args.shield else {})
         what += f" --projection {args.projection}" + (f" --shield {args.shield}" if args.shield else "")
+    training = parse_seeds(args.training_seeds, "--training-seeds") if args.training_seeds else None
+    if training is not None:
+        if args.distributed:
+            raise SystemExit("bench eval: --distributed compares the seed-0 policy; leave out --training-seeds")
+        what += f" --training-seeds {args.training_seeds}"
     table = evaluate(policies, scenarios, seeds=seeds, workers=args.workers, shield=shield,
-                     executor=args.executor, address=args.address)
+                     executor=args.executor, address=args.address, training_seeds=training)
     cmd = f"bench eval --scenarios {names} --policies {','.join(policies)} {what}"
     if args.distributed:
         cmd += f" --distributed {args.distributed}"
     md = to_markdown(table, cmd)
+    if training is not None:
+        md += "\n\n" + seeds_markdown(table, training)
     ok = True
     if args.distributed:
         rows = compare_subset(table, scenarios, seeds[:args.distributed])
@@ -67,7 +76,9 @@ def main(args) -> int:
         out.mkdir(parents=True, exist_ok=True)
         (out / "eval.md").write_text(md + "\n")
         write_csv(table, out / "eval.csv")
-        (out / "eval.json").write_text(json.dumps(
-            {sc: {p: {k: v for k, v in s.items() if k != "per_episode"} for p, s in r.items()}
-             for sc, r in table.items()}, indent=1))
+        summary = {sc: {p: {k: v for k, v in s.items() if k != "per_episode"} for p, s in r.items()}
+                   for sc, r in table.items()}
+        if training is not None:  # [mean, sd, seeds] per metric
+            summary["across_training_seeds"] = across_training_seeds(table)
+        (out / "eval.json").write_text(json.dumps(summary, indent=1))
     return 0 if ok else 1

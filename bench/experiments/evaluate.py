@@ -127,17 +127,67 @@ def summarize(eps: list[dict]) -> dict:
     return out
 
 
+TRAINED = ("tricod",) + DRL  # the policies with training seeds
+
+
 def evaluate(policies, scenarios, episodes: int | None = None, seed: int = 0, workers: int | None = None,
              density=None, progress: bool = True, seeds: list[int] | None = None, shield: dict | None = None,
-             executor: str = "process", address: str | None = None) -> dict:
-    """{scenario: {policy: summary}} with per-episode results under ``"per_episode"``."""
+             executor: str = "process", address: str | None = None, training_seeds: list[int] | None = None) -> dict:
+    """{scenario: {policy: summary}} with per-episode results under ``"per_episode"``.  ``training_seeds``: a
+    trained policy (``TRAINED``) is evaluated with the shipped checkpoint of each of these training seeds, as
+    rows ``"<policy> s<k>"`` (default: seed 0's, as ``"<policy>"``); the planners once."""
+    from agents.checkpoints import resolve_checkpoint  # no torch: finds the files only
+
     seeds = list(range(seed, seed + episodes)) if seeds is None else list(seeds)
-    cells = {(sc, p): (p, sc, density, None) for sc in scenarios for p in policies}
+    cells = {}
+    for sc in scenarios:
+        for p in policies:
+            if training_seeds is None or p not in TRAINED:
+                cells[sc, p] = (p, sc, density, None)
+            else:  # every checkpoint found before any worker starts
+                cells.update({(sc, f"{p} s{k}"): (p, sc, density, str(resolve_checkpoint(None, sc, p, seed=k)))
+                              for k in training_seeds})
+    policies = list(dict.fromkeys(key[1] for key in cells))
     eps = run_parallel(cells, seeds, workers, progress, shield=shield, executor=executor, address=address)
-    return {sc: {p: summarize(eps[sc, p]) | {"per_episode": eps[sc, p]} for p in policies} for sc in scenarios}
+    return {sc: {p: summarize(eps[sc, p]) | {"per_episode": eps[sc, p]} for p in policies if (sc, p) in eps}
+            for sc in scenarios}
 
 
-def parse_seeds(text: str) -> list[int]:
+def across_training_seeds(table: dict) -> dict:
+    """{scenario: {policy: {metric: (mean, sd, k)}}} over the rows ``"<policy> s<k>"`` of ``table`` (the
+    training seeds' episode means: their mean and standard deviation)."""
+    out: dict = {}
+    for sc, rows in table.items():
+        groups: dict = {}
+        for name, s in rows.items():
+            base, _, tag = name.rpartition(" s")
+            if base and tag.isdigit():
+                groups.setdefault(base, []).append(s)
+        for p, per in groups.items():
+            out.setdefault(sc, {})[p] = {}
+            for k in METRICS:
+                v = np.array([s[k] for s in per if s[k] is not None], dtype=float)
+                out[sc][p][k] = (float(v.mean()), float(v.std(ddof=1)) if v.size > 1 else 0.0, int(v.size)) \
+                    if v.size else None
+    return out
+
+
+def seeds_markdown(table: dict, training_seeds: list[int]) -> str:
+    """The table across training seeds: mean +- standard deviation of the seeds' episode means."""
+    cols = ("avg_speed", "avg_headway", "s1_share", "min_ttc", "collision", "passed", "reward")
+    lines = [f"## Across training seeds {','.join(map(str, training_seeds))}\n\nmean +- standard deviation over "
+             "the training seeds of each seed's mean over the episodes above.\n",
+             "| scenario | model | seeds | avg speed m/s | avg HWD m | S1 share | min TTC s | collision rate | "
+             "pass rate | reward |", "|---|---|---|---|---|---|---|---|---|---|"]
+    for sc, rows in across_training_seeds(table).items():
+        for p, m in rows.items():
+            k = next((c[2] for c in m.values() if c is not None), 0)
+            cells = ["-" if m[c] is None else f"{m[c][0]:.2f} +- {m[c][1]:.2f}" for c in cols]
+            lines.append(f"| {sc} | {p} | {k} | " + " | ".join(cells) + " |")
+    return "\n".join(lines)
+
+
+def parse_seeds(text: str, option: str = "--seeds") -> list[int]:
     """``"0-99"`` or ``"3,5,8"`` -> seeds."""
     try:
         if "-" in text.strip("-"):
@@ -146,9 +196,9 @@ def parse_seeds(text: str) -> list[int]:
         else:
             seeds = [int(v) for v in text.split(",") if v.strip()]
     except ValueError:
-        raise SystemExit(f"bench eval: --seeds takes A-B or a comma-separated list of integers, got {text!r}")
+        raise SystemExit(f"bench eval: {option} takes A-B or a comma-separated list of integers, got {text!r}")
     if not seeds:
-        raise SystemExit(f"bench eval: --seeds {text!r} names no seed")
+        raise SystemExit(f"bench eval: {option} {text!r} names no seed")
     return seeds
 
 

@@ -44,7 +44,11 @@ def test_seeds_option_parses_ranges_and_lists():
 def test_bad_eval_arguments_named_before_any_episode():
     for args, words in ((["--policies", "tricod,ppx"], "ppx"), (["--scenarios", "nowhere"], "nowhere"),
                         (["--cross-density", "--scenarios", "traffic_accident,flow_oscillation"], "one scenario"),
-                        (["--policies", "ppo", "--distributed", "1"], "add tricod")):
+                        (["--policies", "ppo", "--distributed", "1"], "add tricod"),
+                        (["--training-seeds", "x"], "--training-seeds"),
+                        (["--training-seeds", "0-1", "--distributed", "1"], "leave out --training-seeds"),
+                        (["--policies", "ppo", "--training-seeds", "0-1", "--episodes", "1"],
+                         "ppo policy of training seed 1")):
         out = subprocess.run([sys.executable, "-m", "bench.cli", "eval", *args], capture_output=True, text=True,
                              timeout=120)
         assert out.returncode != 0 and words in out.stderr + out.stdout, (args, out.stderr)
@@ -87,3 +91,20 @@ def test_distributed_subset_equals_inprocess(endpoint):
     assert rows[0]["differs"] == [], rows
     assert "s1_share" in rows[0]["distributed"]  # the world server counts the coordinator's S1 commands
     assert rows[0]["distributed"]["reward"] == t["traffic_accident"]["tricod"]["per_episode"][0]["reward"]
+
+
+def test_eval_across_training_seeds_uses_each_seeds_checkpoint():
+    """``--training-seeds``: one row per shipped checkpoint (seed 0's is the default one: the same episodes to
+    the last digit), planners once, and the seeds' mean and standard deviation of their episode means."""
+    from bench.experiments.evaluate import across_training_seeds, seeds_markdown
+
+    t = evaluate(["tricod", "suplc"], ["human_interference"], seeds=[3], workers=2, progress=False,
+                 training_seeds=[0, 1])["human_interference"]
+    assert list(t) == ["tricod s0", "tricod s1", "suplc"]
+    plain = evaluate(["tricod"], ["human_interference"], seeds=[3], workers=1, progress=False)["human_interference"]
+    assert t["tricod s0"]["per_episode"] == plain["tricod"]["per_episode"]
+    r0, r1 = t["tricod s0"]["reward"], t["tricod s1"]["reward"]
+    assert r0 != r1  # another policy drove
+    mean, sd, k = across_training_seeds({"human_interference": t})["human_interference"]["tricod"]["reward"]
+    assert k == 2 and abs(mean - (r0 + r1) / 2) < 1e-9 and abs(sd - abs(r0 - r1) / 2 ** 0.5) < 1e-9
+    assert "| human_interference | tricod | 2 |" in seeds_markdown({"human_interference": t}, [0, 1])
