@@ -33,9 +33,10 @@ class TrainConfig:
     mask_horizon: int = field(default=15, metadata={"range": (1, 200)})  # T_n [steps]
     duration: float = field(default=20.0, metadata={"range": (1.0, 3600.0)})  # training episode length [s]
     reward: str = "crash_never_pays"  # configs/reward/<name>.yaml or a path: the training reward
-    # the baselines' policy at the start (ppo, a2c, rppo): uniform over the joint actions, or the conservative
-    # proposal of every CAV (world.actions.CRUISE_PROBS) as the action head's bias
-    init_policy: str = field(default="uniform", metadata={"choices": ("uniform", "conservative")})
+    # the baselines' policy at the start (ppo, a2c, rppo): uniform over the joint actions, the conservative
+    # proposal of every CAV (world.actions.CRUISE_PROBS), or the braking one (BRAKING_PROBS), as the action
+    # head's bias (agents.training.start_from)
+    init_policy: str = field(default="uniform", metadata={"choices": ("uniform", "conservative", "braking")})
 
 
 def load_train_config(path: str | Path | None = None, **overrides) -> TrainConfig:

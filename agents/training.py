@@ -173,25 +173,29 @@ def _baseline_model(algo: str, env, cfg: TrainConfig, seed: int):
     raise ConfigError(f"unknown algorithm {algo!r}; choose one of {list(ALGOS)}")
 
 
-def conservative_logits(n_cavs: int) -> np.ndarray:
-    """Log-probabilities of every joint action (quinary code) when each CAV makes the conservative proposal
-    (``CRUISE_PROBS``: cruise 0.8, decelerate 0.13, accelerate 0.03, a lane change 0.02 each)."""
-    logp = np.log(np.asarray(CRUISE_PROBS, dtype=float))
+# a CAV's action probabilities (paper order: LEFT, RIGHT, ACCELERATE, DECELERATE, CRUISE) at the start
+BRAKING_PROBS = (0.02, 0.02, 0.03, 0.80, 0.13)  # decelerate first: all-DECELERATE survives (docs/learning.md)
+INIT_PROBS = {"conservative": CRUISE_PROBS, "braking": BRAKING_PROBS}
+
+
+def joint_logits(n_cavs: int, probs=CRUISE_PROBS) -> np.ndarray:
+    """Log-probabilities of every joint action (quinary code) when each CAV draws from ``probs``."""
+    logp = np.log(np.asarray(probs, dtype=float))
     codes = np.arange(joint_size(n_cavs))
     return sum(logp[(codes // 5 ** (n_cavs - 1 - i)) % 5] for i in range(n_cavs))
 
 
-def start_conservative(model, n_cavs: int) -> None:
-    """An actor-critic baseline's first policy: the conservative proposal of every CAV.  SB3 initialises the
-    action head with gain 0.01, so its logits are ~0 and the bias alone sets the first policy; a uniform
-    start over the 5^N joint actions changes some CAV's lane in 1 - 0.6^N of the steps (78 % for N = 3)."""
+def start_from(model, n_cavs: int, probs=CRUISE_PROBS) -> None:
+    """An actor-critic baseline's first policy: every CAV drawing from ``probs``.  SB3 initialises the action
+    head with gain 0.01, so its logits are ~0 and the bias alone sets the first policy; a uniform start over
+    the 5^N joint actions changes some CAV's lane in 1 - 0.6^N of the steps (78 % for N = 3)."""
     import torch
 
     net = getattr(model.policy, "action_net", None)
     if net is None:
-        raise ConfigError(f"init_policy conservative: {type(model).__name__} has no action head (ppo, a2c, rppo)")
+        raise ConfigError(f"init_policy: {type(model).__name__} has no action head to set (ppo, a2c, rppo)")
     with torch.no_grad():
-        net.bias.copy_(torch.as_tensor(conservative_logits(n_cavs), dtype=net.bias.dtype))
+        net.bias.copy_(torch.as_tensor(joint_logits(n_cavs, probs), dtype=net.bias.dtype))
 
 
 def evaluate_policy_fn(algo: str, scenario: str, density, cfg: TrainConfig, n_cavs=None):
@@ -243,8 +247,8 @@ def train(algo: str, scenario: str, seed: int, steps: int | None, out: Path | No
         env = Monitor(JointActionEnv(make_env(scenario, density, cfg, n_cavs)))
         env.reset(seed=seed)
         model = _baseline_model(algo, env, cfg, seed)
-        if cfg.init_policy == "conservative":
-            start_conservative(model, env.unwrapped.n_cavs)
+        if cfg.init_policy != "uniform":
+            start_from(model, env.unwrapped.n_cavs, INIT_PROBS[cfg.init_policy])
         if ckpt.exists():
             model = model_class(algo).load(ckpt, env=env, device="cpu")
     done_steps = model.num_timesteps // k

@@ -141,23 +141,26 @@ def test_bench_validate_reads_reward_files(tmp_path):
 
 
 def test_a_baseline_can_start_from_the_conservative_policy():
-    """``init_policy: conservative``: PPO's first policy is every CAV's conservative proposal (all cruise the most
-    probable joint action, probability 0.8^3); uniform stays SB3's start; DQN has no such head and is refused."""
+    """``init_policy``: PPO's first policy is every CAV's conservative (braking) proposal, all cruise (all
+    decelerate) the most probable joint action at 0.8^3; uniform stays SB3's start; DQN has no such head."""
     from stable_baselines3 import DQN, PPO
 
-    from agents.training import JointActionEnv, start_conservative
-    from world.actions import CRUISE, encode_joint
+    from agents.training import BRAKING_PROBS, JointActionEnv, start_from
+    from world.actions import CRUISE, DECELERATE, encode_joint
 
     env = JointActionEnv(PlatoonEnv(scenario="human_interference"))
     obs, _ = env.reset(seed=0)
     model = PPO("MlpPolicy", env, n_steps=32, batch_size=32, seed=0, device="cpu")
     before = model.policy.get_distribution(model.policy.obs_to_tensor(obs)[0]).distribution.probs[0].detach()
     assert float(before.max()) < 2.0 / 125  # SB3's start: close to uniform over the 125 joint actions
-    start_conservative(model, 3)
+    start_from(model, 3)
     p = model.policy.get_distribution(model.policy.obs_to_tensor(obs)[0]).distribution.probs[0].detach().numpy()
     assert int(np.argmax(p)) == encode_joint([CRUISE] * 3) and abs(p.max() - 0.8**3) < 0.01
     assert abs(p.sum() - 1.0) < 1e-5
+    start_from(model, 3, BRAKING_PROBS)
+    p = model.policy.get_distribution(model.policy.obs_to_tensor(obs)[0]).distribution.probs[0].detach().numpy()
+    assert int(np.argmax(p)) == encode_joint([DECELERATE] * 3) and abs(p.max() - 0.8**3) < 0.01
     with pytest.raises(ConfigError, match="no action head"):
-        start_conservative(DQN("MlpPolicy", env, seed=0, device="cpu", buffer_size=100), 3)
+        start_from(DQN("MlpPolicy", env, seed=0, device="cpu", buffer_size=100), 3)
     with pytest.raises(ConfigError, match="init_policy"):
         load_train_config(init_policy="greedy")

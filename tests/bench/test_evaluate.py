@@ -47,8 +47,8 @@ def test_bad_eval_arguments_named_before_any_episode():
                         (["--policies", "ppo", "--distributed", "1"], "add tricod"),
                         (["--training-seeds", "x"], "--training-seeds"),
                         (["--training-seeds", "0-1", "--distributed", "1"], "leave out --training-seeds"),
-                        (["--policies", "ppo", "--training-seeds", "0-1", "--episodes", "1"],
-                         "ppo policy of training seed 1")):
+                        (["--policies", "ppo", "--training-seeds", "0,7", "--episodes", "1"],
+                         "ppo policy of training seed 7")):
         out = subprocess.run([sys.executable, "-m", "bench.cli", "eval", *args], capture_output=True, text=True,
                              timeout=120)
         assert out.returncode != 0 and words in out.stderr + out.stdout, (args, out.stderr)
