@@ -1,5 +1,6 @@
 import os
 import shutil
+from pathlib import Path
 
 import pytest
 
@@ -37,10 +38,16 @@ def test_deploy_needs_root_says_so(monkeypatch):
 
 
 @needs_root
-def test_deploy_six_namespaces_with_partition_leaves_nothing_behind():
+def test_deploy_six_namespaces_with_partition_leaves_nothing_behind(tmp_path):
+    # three episodes and the cut at 1 s: the partition (wall time) falls inside the run however fast the
+    # lockstep loop runs (one 450-step episode took about 2 s after the start, the shipped cut is at 2 s)
+    text = Path(TOPO).read_text()
+    assert "episodes: 1," in text and "at_s: 2.0," in text
+    topo = tmp_path / "six_hosts.yaml"
+    topo.write_text(text.replace("episodes: 1,", "episodes: 3,").replace("at_s: 2.0,", "at_s: 1.0,"))
     before = set(D.leftovers())
-    s = D.deploy(TOPO)
-    assert s["steps"] == 450 and s["collision_rate"] == 0.0
+    s = D.deploy(str(topo))
+    assert s["steps"] == 3 * 450 and s["collision_rate"] == 0.0
     assert len({h["netns"] for h in s["hosts"].values()}) == 6
     assert len(s["partitions"]) == 2 and s["stand_ins"] > 0  # agent 1 was cut off for 2 s
     assert set(D.leftovers()) == before
