@@ -26,7 +26,7 @@ from agents.ctde_vec import make_vec_env
 from agents.numpy_actor import export
 from agents.policies import make_model_policy, play_episodes
 from agents.train_config import ALGOS, TrainConfig, make_env, model_class, reward_path
-from world.actions import CRUISE_PROBS, decode_joint, joint_size
+from world.actions import CRUISE_PROBS, all_joint_actions, decode_joint, joint_size
 from world.env import PlatoonEnv
 from world.typed_config import ConfigError
 from world.vehicles import PlatoonVehicle
@@ -180,9 +180,7 @@ INIT_PROBS = {"conservative": CRUISE_PROBS, "braking": BRAKING_PROBS}
 
 def joint_logits(n_cavs: int, probs=CRUISE_PROBS) -> np.ndarray:
     """Log-probabilities of every joint action (quinary code) when each CAV draws from ``probs``."""
-    logp = np.log(np.asarray(probs, dtype=float))
-    codes = np.arange(joint_size(n_cavs))
-    return sum(logp[(codes // 5 ** (n_cavs - 1 - i)) % 5] for i in range(n_cavs))
+    return np.log(np.asarray(probs, dtype=float))[all_joint_actions(n_cavs)].sum(axis=1)
 
 
 def start_from(model, n_cavs: int, probs=CRUISE_PROBS) -> None:
@@ -231,10 +229,10 @@ def train(algo: str, scenario: str, seed: int, steps: int | None, out: Path | No
     ckpt = out / "checkpoint.zip"
     check_reward(cfg, make_env(scenario, density, cfg, n_cavs))
     k = 1
-    if algo == "tricod" and cfg.init_policy != "uniform":
-        raise ConfigError(f"init_policy {cfg.init_policy}: only for the baselines ppo, a2c, rppo (TriCoD's actor "
-                          "starts uniform; its mask keeps it safe)")
     if algo == "tricod":
+        if cfg.init_policy != "uniform":
+            raise ConfigError(f"init_policy {cfg.init_policy}: only for the baselines ppo, a2c, rppo (TriCoD's "
+                              "actor starts uniform; its mask keeps it safe)")
 
         vec = make_vec_env(scenario, density, seed, cfg, n_cavs)
         k = vec.n_cavs

@@ -237,8 +237,9 @@ def _cav_margin(i, x, y, v, ch, sh, kind, crashed, length, width, brake_dec, tl,
     lo = max(int(np.ceil((y[i] - ext) / lane_w - 0.5)), 0)
     hi = min(int(np.floor((y[i] + ext) / lane_w + 0.5)), n_lanes - 1)
     d = BIG
-    for j in range(x.shape[0]):  # standing bodies ahead overlapping i laterally, whatever lane their centre
-        if j != i and x[j] > x[i] and (kind[j] == KIND_STATIC or crashed[j] or abs(v[j]) < STANDING_SPEED):  # is in
+    # standing bodies ahead overlapping i laterally, whatever lane their centre is in
+    for j in range(x.shape[0]):
+        if j != i and x[j] > x[i] and (kind[j] == KIND_STATIC or crashed[j] or abs(v[j]) < STANDING_SPEED):
             if abs(y[j] - y[i]) < ext + _half_extent(0.0, 1.0, ch[j], sh[j], length[j], width[j]):
                 d = min(d, _lead_margin(i, j, x, v, kind, crashed, length, brake_dec, sp))
     for ln in range(min(lo, tl[i]), max(hi, tl[i]) + 1):

@@ -147,10 +147,11 @@ def evaluate(policies, scenarios, episodes: int | None = None, seed: int = 0, wo
             else:  # every checkpoint found before any worker starts
                 cells.update({(sc, f"{p} s{k}"): (p, sc, density, str(resolve_checkpoint(None, sc, p, seed=k)))
                               for k in training_seeds})
-    policies = list(dict.fromkeys(key[1] for key in cells))
     eps = run_parallel(cells, seeds, workers, progress, shield=shield, executor=executor, address=address)
-    return {sc: {p: summarize(eps[sc, p]) | {"per_episode": eps[sc, p]} for p in policies if (sc, p) in eps}
-            for sc in scenarios}
+    table: dict = {sc: {} for sc in scenarios}
+    for sc, p in cells:
+        table[sc][p] = summarize(eps[sc, p]) | {"per_episode": eps[sc, p]}
+    return table
 
 
 def across_training_seeds(table: dict) -> dict:
