@@ -294,12 +294,16 @@ def test_router_restart_mid_episode(endpoint):
 
 
 def test_coordinator_sigstop_then_sigcont(endpoint):
-    # between steps 30 and 80 the world goes on without the coordinator
+    # between steps 30 and 80 (3.3 s, longer than the 2 s lease) the world goes on without the coordinator.
+    # In real time: in lockstep the world races through the fallback ticks once the coordinator's lease has
+    # expired, and can end the episode before the resumed coordinator's session is back (a CI run did).
     s = _stop_then_continue(endpoint, "coordinator", 30, 80, RunOptions(
-        scenario="traffic_accident", variant="block_left_two", policy="rule", max_steps=300, endpoint=endpoint))
-    assert s["steps"] == 300 and s["collision_rate"] == 0.0
-    assert s["fallback_steps"] >= 40  # the world drove while the coordinator was frozen ...
-    assert s["fallback_steps"] < 200  # ... and the coordinator took over again after SIGCONT
+        scenario="traffic_accident", variant="block_left_two", policy="rule", max_steps=200, endpoint=endpoint,
+        mode="realtime"))
+    assert s["steps"] == 200 and s["collision_rate"] == 0.0
+    missed = [step for _ep, step in s["missed_ticks"]]
+    assert len([t for t in missed if 30 <= t <= 80]) >= 40  # the world drove while the coordinator was frozen ...
+    assert len([t for t in missed if t > 110]) <= 5  # ... and the coordinator commands again 2 s after SIGCONT
 
 
 def test_campaign_pairs_each_episode_with_the_baseline_of_its_seed():
