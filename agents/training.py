@@ -13,6 +13,7 @@ Outputs in ``--out`` (default ``runs/train/<algo>_<scenario>_s<seed>``): ``progr
 from __future__ import annotations
 
 import csv
+import json
 import time
 from pathlib import Path
 
@@ -75,12 +76,21 @@ def default_out(algo: str, scenario: str, seed: int, density=None) -> Path:
     return Path("runs/train") / f"{algo}_{scenario}{tag}_s{seed}"
 
 
+def better(row: dict, best: dict | None) -> bool:
+    """Whether evaluation ``row`` beats ``best``: fewer collisions first, then a higher mean reward."""
+    return best is None or (row["collision_rate"], -row["mean_reward"]) < (best["collision_rate"],
+                                                                          -best["mean_reward"])
+
+
 class TrainLogger(BaseCallback):
-    """Progress bar, per-episode CSV, periodic evaluation and checkpoints."""
+    """Progress bar, per-episode CSV, periodic evaluation (the best so far kept as ``best.zip``, its row in
+    ``best.json``: model selection on the validation episodes, never on an evaluation table's seeds) and
+    checkpoints."""
 
     def __init__(self, out: Path, cfg: TrainConfig, total: int, evaluate, steps_per_env_step: int = 1,
-                 progress: bool = True):
+                 progress: bool = True, export_actor: bool = False):
         super().__init__()
+        self.export_actor = export_actor  # TriCoD: the actor's numpy weights beside best.zip too
         self.progress = progress
         self.out, self.cfg, self.total, self.evaluate = out, cfg, total, evaluate
         self.k = steps_per_env_step  # SB3 timesteps per platoon step (N for CTDE)
@@ -126,6 +136,12 @@ class TrainLogger(BaseCallback):
             self.next_eval += self.cfg.eval_every
             row = {"env_steps": now, **self.evaluate(self.model)}
             _append_csv(self.out / "eval.csv", row)
+            best_file = self.out / "best.json"
+            if better(row, json.loads(best_file.read_text()) if best_file.exists() else None):
+                self.model.save(self.out / "best.zip")
+                if self.export_actor:
+                    export(self.out / "best.zip", self.model.policy)
+                best_file.write_text(json.dumps(row) + "\n")
             self.bar.set_postfix(eval_reward=f"{row['mean_reward']:.1f}")
         if now >= self.next_ckpt:
             self.next_ckpt += self.cfg.checkpoint_every
@@ -252,7 +268,8 @@ def train(algo: str, scenario: str, seed: int, steps: int | None, out: Path | No
     done_steps = model.num_timesteps // k
     remaining = total - done_steps
     if remaining > 0:
-        cb = TrainLogger(out, cfg, total, evaluate_policy_fn(algo, scenario, density, cfg, n_cavs), k, progress)
+        cb = TrainLogger(out, cfg, total, evaluate_policy_fn(algo, scenario, density, cfg, n_cavs), k, progress,
+                         export_actor=algo == "tricod")
         model.learn(total_timesteps=remaining * k, callback=cb, reset_num_timesteps=False)
     model.save(out / "checkpoint.zip")
     model.save(out / "final.zip")

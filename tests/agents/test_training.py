@@ -1,3 +1,6 @@
+import csv
+import json
+
 import numpy as np
 import pytest
 import torch as th
@@ -11,7 +14,7 @@ from agents.ctde import (
 )
 from agents.ctde_vec import make_vec_env
 from agents.train_config import load_train_config
-from agents.training import train
+from agents.training import better, train
 from world.env import PlatoonEnv
 from world.typed_config import ConfigError
 
@@ -26,11 +29,29 @@ def test_smoke_training_every_algorithm(tmp_path, algo):
     assert (out / "final.zip").is_file() and (out / "progress.csv").is_file() and (out / "eval.csv").is_file()
     rows = (out / "progress.csv").read_text().strip().splitlines()
     assert len(rows) >= 2 and rows[0].startswith("env_steps,episode_reward")
+    _assert_best_is_the_best_evaluation(out, algo)
     # resumable: a second call continues from the checkpoint up to the new budget
     train(algo, "human_interference", 0, 180, tmp_path / algo, cfg)
     m = load_model(out / "checkpoint.zip", algo)
     k = 3 if algo == "tricod" else 1
     assert m.num_timesteps // k >= 180
+    _assert_best_is_the_best_evaluation(out, algo)  # over the evaluations of both calls
+
+
+def _assert_best_is_the_best_evaluation(out, algo):
+    evals = list(csv.DictReader((out / "eval.csv").open()))
+    best = json.loads((out / "best.json").read_text())
+    assert len(evals) >= 1 and (out / "best.zip").is_file()
+    key = min((float(r["collision_rate"]), -float(r["mean_reward"])) for r in evals)
+    assert key == (best["collision_rate"], -best["mean_reward"])
+    assert load_model(out / "best.zip", algo).num_timesteps > 0
+
+
+def test_the_best_evaluation_is_fewest_collisions_then_highest_reward():
+    a = {"collision_rate": 0.0, "mean_reward": -50.0}
+    b = {"collision_rate": 0.33, "mean_reward": 80.0}
+    c = {"collision_rate": 0.0, "mean_reward": -10.0}
+    assert better(a, None) and better(a, b) and not better(b, a) and better(c, a) and not better(a, a)
 
 
 def test_mask_zero_probability_in_rollout_and_update():
