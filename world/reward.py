@@ -9,6 +9,9 @@
     r_F = clip((v - v_min)/(v_max - v_min), 0, 1)
     r_A = 1 - |a / a_max|          r_S = -1/N sum_i |v_i - v_mean|
 
+Not in the paper, for the DRL baselines: with ``ttc`` > 0 in the weights, R_ind also has
+w_T r_T, r_T = -max(0, 1 - TTC / ttc_horizon) (TTC to the vehicle ahead in the lane, ``ttc_ahead``).
+
 With ``gap_error_cap`` / ``speed_error_cap`` set (configs/reward/crash_never_pays.yaml), the
 errors of r_H and r_S are clipped at the cap; unset (configs/reward/paper.yaml), as printed.
 
@@ -38,13 +41,33 @@ class RewardTerms:
     r_ind: np.ndarray  # (n,)
     r_sys: float
     r_global: float
+    r_t: np.ndarray | None = None  # (n,) the TTC term; None when the weights leave it out
 
     def as_dict(self) -> dict:
         return {
             "r_C": self.r_c.tolist(), "r_L": self.r_l.tolist(), "r_F": self.r_f.tolist(),
             "r_A": self.r_a.tolist(), "r_M": self.r_m, "r_H": self.r_h, "r_S": self.r_s,
             "R_ind": self.r_ind.tolist(), "R_sys": self.r_sys, "R_global": self.r_global,
+            **({"r_T": self.r_t.tolist()} if self.r_t is not None else {}),
         }
+
+
+def ttc_ahead(rows: np.ndarray, x: np.ndarray, vx: np.ndarray, lane: np.ndarray, length: np.ndarray) -> np.ndarray:
+    """(n,) time to collision [s] of each entity ``rows`` with the nearest entity ahead in its lane (inf
+    when nothing is ahead or it is not closing in): bumper gap over closing speed, 0 once touching."""
+    rows = np.asarray(rows, dtype=int)
+    out = np.full(len(rows), np.inf)
+    for k, i in enumerate(rows):
+        dx = x - x[i]
+        ahead = (lane == lane[i]) & (dx > 0)
+        ahead[i] = False
+        if not ahead.any():
+            continue
+        j = np.flatnonzero(ahead)[np.argmin(dx[ahead])]
+        closing = vx[i] - vx[j]
+        if closing > 0:
+            out[k] = max(dx[j] - (length[i] + length[j]) / 2, 0.0) / closing
+    return out
 
 
 def platoon_reward(
@@ -58,6 +81,7 @@ def platoon_reward(
     length: np.ndarray,
     n_lanes: int,
     w: RewardWeights,
+    ttc: np.ndarray | None = None,
 ) -> RewardTerms:
     """Reward of the platoon members given as arrays of equal length n >= 1."""
     crashed = np.asarray(crashed, dtype=bool)
@@ -66,6 +90,12 @@ def platoon_reward(
     r_f = np.clip((np.asarray(speed, float) - w.v_min) / (w.v_max - w.v_min), 0.0, 1.0)
     r_a = 1.0 - np.abs(np.asarray(accel, float) / w.a_max)
     r_ind = w.collision * r_c + w.lane * r_l + w.speed * r_f + w.accel * r_a
+    r_t = None
+    if w.ttc:
+        if ttc is None:
+            raise ValueError("platoon_reward: the weights have a TTC term (ttc > 0) but no ttc was given")
+        r_t = -np.clip(1.0 - np.asarray(ttc, float) / w.ttc_horizon, 0.0, 1.0)
+        r_ind = r_ind + w.ttc * r_t
 
     n = len(r_c)
     r_m = 1.0 - len(set(np.asarray(lane).tolist())) / n_lanes
@@ -83,4 +113,4 @@ def platoon_reward(
     r_s = -float(np.mean(dv if w.speed_error_cap is None else np.minimum(dv, w.speed_error_cap)))
     r_sys = w.lanes_used * r_m + w.headway * r_h + w.speed_sync * r_s
     r_global = float(np.mean(r_ind)) + r_sys
-    return RewardTerms(r_c, r_l, r_f, r_a, r_m, r_h, r_s, r_ind, r_sys, r_global)
+    return RewardTerms(r_c, r_l, r_f, r_a, r_m, r_h, r_s, r_ind, r_sys, r_global, r_t)

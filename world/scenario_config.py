@@ -177,6 +177,11 @@ class RewardWeights:
     # the episode by a crash can pay.
     gap_error_cap: float | None = field(default=None, metadata={"range": (0.0, 1000.0)})  # [m]
     speed_error_cap: float | None = field(default=None, metadata={"range": (0.0, 100.0)})  # [m/s]
+    # Not in the paper: w_T of a time-to-collision term r_T = -max(0, 1 - TTC / ttc_horizon) per member,
+    # TTC to the vehicle ahead in its lane (0 at or beyond the horizon, -1 at contact); 0 leaves it out.
+    # A dense warning before a crash, for the DRL baselines (docs/learning.md).
+    ttc: float = field(default=0.0, metadata={"range": (0.0, 100.0)})  # w_T
+    ttc_horizon: float = field(default=3.0, metadata={"range": (0.1, 60.0)})  # [s]
 
     def validate(self) -> None:
         if self.v_max <= self.v_min:
@@ -192,7 +197,8 @@ class RewardWeights:
         parts = [span(self.lane, -1.0, 0.0),  # |y - y_c| <= half a lane (4 m): cos in [0, 1]
                  span(self.speed, 0.0, 1.0),
                  span(self.accel, 1.0 - accel_bound / self.a_max, 1.0),
-                 span(self.lanes_used, 0.0, 1.0 - 1.0 / n_lanes)]
+                 span(self.lanes_used, 0.0, 1.0 - 1.0 / n_lanes),
+                 span(self.ttc, -1.0, 0.0)]
         for w, cap in ((self.headway, self.gap_error_cap), (self.speed_sync, self.speed_error_cap)):
             parts.append(span(w, -cap, 0.0) if cap is not None else (0.0, 0.0) if w == 0 else
                          (-float("inf"), 0.0) if w > 0 else (0.0, float("inf")))

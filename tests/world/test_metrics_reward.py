@@ -12,7 +12,7 @@ from world.metrics import (
     episode_metrics,
     platoon_gaps,
 )
-from world.reward import platoon_reward
+from world.reward import platoon_reward, ttc_ahead
 from world.scenario_config import RewardWeights
 
 
@@ -203,3 +203,25 @@ def test_capped_errors_bound_the_step_and_a_crash_never_pays():
     assert capped.crash_margin(3, 3, 0.8, 8.0) == pytest.approx(-0.71 / 0.2 - hi + 20 / 3)
     assert capped.crash_margin(3, 3, 0.8, 8.0) > 0 > capped.crash_margin(5, 3, 0.8, 8.0)
     assert RewardWeights(collision=5, gap_error_cap=20, speed_error_cap=5).crash_margin(3, 3, 0.8, 8.0) < 0
+
+
+def test_ttc_term_warns_a_member_closing_in_and_counts_in_the_crash_margin():
+    # rows: member 0 at x 0 closing 10 m/s on an HDV 25 m ahead (gap 20 m: TTC 2 s), member 1 in another lane
+    # behind a faster car (not closing), member 2 alone in its lane
+    x, vx = np.array([0.0, 0.0, 50.0, 25.0, 10.0]), np.array([25.0, 25.0, 25.0, 15.0, 30.0])
+    lane, length = np.array([1, 0, 2, 1, 0]), np.full(5, 5.0)
+    ttc = ttc_ahead(np.array([0, 1, 2]), x, vx, lane, length)
+    assert ttc[0] == pytest.approx(2.0) and ttc[1] == np.inf and ttc[2] == np.inf
+    w = RewardWeights(collision=400, gap_error_cap=20, speed_error_cap=5, ttc=0.5, ttc_horizon=3.0)
+    state = dict(crashed=[False] * 3, y=[4.0, 0.0, 8.0], lane_center_y=[4.0, 0.0, 8.0], speed=[25, 25, 25],
+                 accel=[0, 0, 0], x=[0, 0, 50], lane=[1, 0, 2], length=[5] * 3, n_lanes=3)
+    t = platoon_reward(**state, w=w, ttc=ttc)
+    assert t.r_t == pytest.approx([-1 / 3, 0.0, 0.0])
+    plain = platoon_reward(**state, w=RewardWeights(collision=400, gap_error_cap=20, speed_error_cap=5))
+    assert plain.r_t is None and "r_T" not in plain.as_dict()
+    assert t.r_ind == pytest.approx(plain.r_ind + 0.5 * np.array([-1 / 3, 0.0, 0.0]))
+    assert w.step_bounds(3, 8.0)[0] == pytest.approx(-0.71 - 0.5)
+    assert w.crash_margin(3, 3, 0.99, 8.0) > 0 > RewardWeights(collision=250, gap_error_cap=20, speed_error_cap=5,
+                                                               ttc=0.5).crash_margin(3, 3, 0.99, 8.0)
+    with pytest.raises(ValueError, match="ttc"):
+        platoon_reward(**state, w=w)
