@@ -112,6 +112,8 @@ class TrainLogger(BaseCallback):
         self.next_eval = (done // self.cfg.eval_every + 1) * self.cfg.eval_every
         self.next_ckpt = (done // self.cfg.checkpoint_every + 1) * self.cfg.checkpoint_every
         self._last = done
+        best = self.out / "best.json"  # a resumed run compares with the best of its earlier part
+        self.best = json.loads(best.read_text()) if best.exists() else None
 
     def _on_step(self) -> bool:
         rewards = self.locals["rewards"]
@@ -136,12 +138,12 @@ class TrainLogger(BaseCallback):
             self.next_eval += self.cfg.eval_every
             row = {"env_steps": now, **self.evaluate(self.model)}
             _append_csv(self.out / "eval.csv", row)
-            best_file = self.out / "best.json"
-            if better(row, json.loads(best_file.read_text()) if best_file.exists() else None):
+            if better(row, self.best):
+                self.best = row
                 self.model.save(self.out / "best.zip")
                 if self.export_actor:
                     export(self.out / "best.zip", self.model.policy)
-                best_file.write_text(json.dumps(row) + "\n")
+                (self.out / "best.json").write_text(json.dumps(row) + "\n")
             self.bar.set_postfix(eval_reward=f"{row['mean_reward']:.1f}")
         if now >= self.next_ckpt:
             self.next_ckpt += self.cfg.checkpoint_every

@@ -16,9 +16,9 @@ from gymnasium import spaces
 from highway_env.envs.common.abstract import AbstractEnv
 
 from world.actions import FALLBACK_COMMAND, N_ACTIONS, CavCommand, commands_for  # noqa: F401 - re-exported
-from world.metrics import ROLE_CAV, ROLE_STALLED, Trace, episode_metrics
+from world.metrics import ROLE_CAV, ROLE_STALLED, Trace, episode_metrics, ttc_ahead
 from world.observation import FEATURES, Snapshot, global_observation, local_observations
-from world.reward import platoon_reward, ttc_ahead
+from world.reward import platoon_reward
 from world.scenario_config import ScenarioConfig, ScenarioFile, load_scenario_file
 from world.scenarios import LANE_WIDTH, Scene, build_scene, realized_density
 from world.typed_config import ConfigError
@@ -181,7 +181,7 @@ class PlatoonEnv(AbstractEnv):
         if len(idx) == 0:
             idx = np.arange(self.n_cavs)
         w = self.cfg.reward
-        ttc = ttc_ahead(idx, pos[:, 0], vel[:, 0], lane, self._length) if w.ttc else None
+        ttc = ttc_ahead(self.trace(last=True))[0, idx] if w.ttc else None
         terms = platoon_reward(
             crashed=crashed[idx], y=pos[idx, 1], lane_center_y=lane[idx] * LANE_WIDTH, speed=vel[idx, 0],
             accel=self._accel[idx], x=pos[idx, 0], lane=lane[idx], length=self._length[idx],

@@ -141,6 +141,15 @@ def _mean(a: np.ndarray) -> float:
     return float(np.nanmean(a)) if np.isfinite(a).any() else float("nan")
 
 
+def ttc_ahead(trace: Trace) -> np.ndarray:
+    """(T, N) time to collision [s] of each CAV with the nearest entity ahead in its lane, whatever it is
+    (inf when none or not closing in): bumper gap (0 once touching) over closing speed."""
+    fa, _ = neighbours(trace)
+    gap, closing, valid = _pair(trace, np.broadcast_to(trace.cav_cols, fa.shape), fa)
+    ok = valid & (closing > 0)
+    return np.where(ok, np.maximum(gap, 0.0) / np.where(ok, closing, 1.0), np.inf)
+
+
 def ttc_series(trace: Trace) -> np.ndarray:
     """(T, N) minimum TTC of each member against adjacent HDVs/stalled vehicles, capped."""
     fa, fb = neighbours(trace)

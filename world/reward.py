@@ -10,7 +10,7 @@
     r_A = 1 - |a / a_max|          r_S = -1/N sum_i |v_i - v_mean|
 
 Not in the paper, for the DRL baselines: with ``ttc`` > 0 in the weights, R_ind also has
-w_T r_T, r_T = -max(0, 1 - TTC / ttc_horizon) (TTC to the vehicle ahead in the lane, ``ttc_ahead``).
+w_T r_T, r_T = -max(0, 1 - TTC / ttc_horizon) (TTC to the vehicle ahead in the lane, ``world.metrics.ttc_ahead``).
 
 With ``gap_error_cap`` / ``speed_error_cap`` set (configs/reward/crash_never_pays.yaml), the
 errors of r_H and r_S are clipped at the cap; unset (configs/reward/paper.yaml), as printed.
@@ -50,24 +50,6 @@ class RewardTerms:
             "R_ind": self.r_ind.tolist(), "R_sys": self.r_sys, "R_global": self.r_global,
             **({"r_T": self.r_t.tolist()} if self.r_t is not None else {}),
         }
-
-
-def ttc_ahead(rows: np.ndarray, x: np.ndarray, vx: np.ndarray, lane: np.ndarray, length: np.ndarray) -> np.ndarray:
-    """(n,) time to collision [s] of each entity ``rows`` with the nearest entity ahead in its lane (inf
-    when nothing is ahead or it is not closing in): bumper gap over closing speed, 0 once touching."""
-    rows = np.asarray(rows, dtype=int)
-    out = np.full(len(rows), np.inf)
-    for k, i in enumerate(rows):
-        dx = x - x[i]
-        ahead = (lane == lane[i]) & (dx > 0)
-        ahead[i] = False
-        if not ahead.any():
-            continue
-        j = np.flatnonzero(ahead)[np.argmin(dx[ahead])]
-        closing = vx[i] - vx[j]
-        if closing > 0:
-            out[k] = max(dx[j] - (length[i] + length[j]) / 2, 0.0) / closing
-    return out
 
 
 def platoon_reward(

@@ -11,8 +11,9 @@ from world.metrics import (
     aggregate,
     episode_metrics,
     platoon_gaps,
+    ttc_ahead,
 )
-from world.reward import platoon_reward, ttc_ahead
+from world.reward import platoon_reward
 from world.scenario_config import RewardWeights
 
 
@@ -209,8 +210,11 @@ def test_ttc_term_warns_a_member_closing_in_and_counts_in_the_crash_margin():
     # rows: member 0 at x 0 closing 10 m/s on an HDV 25 m ahead (gap 20 m: TTC 2 s), member 1 in another lane
     # behind a faster car (not closing), member 2 alone in its lane
     x, vx = np.array([0.0, 0.0, 50.0, 25.0, 10.0]), np.array([25.0, 25.0, 25.0, 15.0, 30.0])
-    lane, length = np.array([1, 0, 2, 1, 0]), np.full(5, 5.0)
-    ttc = ttc_ahead(np.array([0, 1, 2]), x, vx, lane, length)
+    lane = np.array([1, 0, 2, 1, 0])
+    one = Trace(x=x[None], y=lane[None] * 4.0, vx=vx[None], lane=lane[None], crashed=np.zeros((1, 5), bool),
+                active=np.array([[True] * 3 + [False] * 2]), role=np.array([ROLE_CAV] * 3 + [ROLE_HDV] * 2),
+                length=np.full(5, 5.0), cav_cols=np.arange(3))
+    ttc = ttc_ahead(one)[0]
     assert ttc[0] == pytest.approx(2.0) and ttc[1] == np.inf and ttc[2] == np.inf
     w = RewardWeights(collision=400, gap_error_cap=20, speed_error_cap=5, ttc=0.5, ttc_horizon=3.0)
     state = dict(crashed=[False] * 3, y=[4.0, 0.0, 8.0], lane_center_y=[4.0, 0.0, 8.0], speed=[25, 25, 25],
