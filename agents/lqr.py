@@ -19,7 +19,8 @@ The leader tracks its cruise speed: u = k_v (v_ref - v).  Behind a vehicle that 
 platoon member (an HDV: its commands are unknown) a CAV keeps the time headway ``h_traffic``
 of an ACC instead, with the gain designed for it, and never exceeds the cruise command:
 u = min(-K_traffic x, k_v (v_ref - v)).  Behind a mate far away the LQR would close at any speed:
-it is capped at k_v (min(v_p + close_max, v_max) - v).
+it is capped at k_v (min(v_p + c(e), v_max) - v), c(e) = max(close_max, min(sqrt(2 b_c e), close_max_far)):
+a wide gap closes faster, slowing as it shrinks (``closing_speed``).
 """
 
 from __future__ import annotations
@@ -48,7 +49,11 @@ class LQRConfig:
     leader_gain: float = 0.5  # k_v [1/s]
     v_ref: float = 25.0  # leader cruise speed [m/s]
     v_max: float = 30.0  # no CAV is driven faster [m/s] (the top of the meta-actions' target speeds)
-    close_max: float = 3.0  # a follower closes on its mate at most this fast [m/s]
+    close_max: float = 3.0  # a follower closes on its mate at most this fast [m/s] ...
+    # ... or, from a wide gap, as fast as it can lose the speed again at close_decel before the reference
+    # gap: sqrt(2 close_decel e) for a gap error e, at most close_max_far (close_decel 0: close_max only)
+    close_decel: float = 0.5  # [m/s^2]
+    close_max_far: float = 8.0  # [m/s]
     accel_limit: tuple[float, float] = (-6.0, 3.0)  # [m/s^2]
     sense_range: float = 60.0  # predecessor searched within this gap [m]
     lane_tolerance: float = 2.0  # |dy| below this counts as the same lane [m]
@@ -160,9 +165,16 @@ class FormationController:
             u = float(-((self.k if mate else self.k_traffic) @ x)[0])
             if not mate:
                 u = min(u, cruise)
-            else:  # closing a wide gap: at most close_max faster than the mate, never above v_max
-                u = min(u, self.cfg.leader_gain * (min(v + dv + self.cfg.close_max, self.cfg.v_max) - v))
+            else:  # closing a wide gap: at most closing_speed faster than the mate, never above v_max
+                u = min(u, self.cfg.leader_gain * (min(v + dv + closing_speed(x[0], self.cfg), self.cfg.v_max) - v))
         return float(min(max(u, lo), hi))
+
+
+def closing_speed(gap_error: float, cfg: LQRConfig = LQRConfig()) -> float:
+    """How much faster than its mate a follower may drive to close a gap ``gap_error`` [m] too wide: close_max,
+    or, farther, the speed it can shed at close_decel within the gap error (at most close_max_far)."""
+    far = np.sqrt(2.0 * cfg.close_decel * max(gap_error, 0.0))
+    return float(max(cfg.close_max, min(far, cfg.close_max_far)))
 
 
 def predecessor(obs: np.ndarray, cfg: LQRConfig = LQRConfig()) -> tuple[float, float, bool] | None:

@@ -9,13 +9,16 @@ shield as any proposal (so a member still swerves when nothing else is safe):
   lane to rejoin in is clear ahead by the FSM's hold thresholds: the lane most members are in
   (or, if that is not clear, the leader's).  A member in another lane asks to change one lane
   toward it, dropping back first when a vehicle there is beside it or slower just ahead (its
-  slot is behind it); a member in that lane with a merging member just ahead drops back to
-  open the gap; the leader waits (decelerates) for a member falling behind, down to
+  slot is behind it); a member in that lane with a merging member beside or just ahead drops
+  back to open the gap, however slow the merging one is; a member with an obstacle (a stalled
+  object, a broken-down or crashed car) between it and the platoon's front in that lane passes
+  the obstacle first in the nearest lane free up to it (``_detour``); the leader waits (decelerates) for a member falling behind, down to
   ``WAIT_MIN_SPEED``; a member beyond the join gap closes up; the others cruise.
 * ``cohere_probs`` (cohesion), in every other S2 tick: the actors' proposals with the
   followers' lane changes away from the leader's lane ranked last and the change toward it
   first; the leader's lane changes ranked last while its lane is clear ahead (it changes lanes
-  for a reason, not for speed, so that the followers need not chase it).
+  for a reason, not for speed, so that the followers need not chase it), and its ACCELERATE
+  while its nearest mate is more than ``LEADER_RUNS_AWAY`` behind.
 
 Once all members share the lane within the join gap, the scene is routine and S1's LQR closes
 the gaps.
@@ -25,10 +28,12 @@ from __future__ import annotations
 
 import numpy as np
 
-from agents.fsm import PlatoonFSM, platoon_rows
+from agents.fsm import PlatoonFSM, askew, platoon_rows
 from world.actions import ACCELERATE, CRUISE, DECELERATE, LEFT, N_ACTIONS, RIGHT
 from world.twin import TwinScene
+from world.twin_kernel import KIND_BROKEN, KIND_STATIC
 
+LEADER_RUNS_AWAY = 16.0  # [m] in S2 the leader ranks ACCELERATE last while its nearest mate is this far behind
 WAIT_MIN_SPEED = 10.0  # [m/s] the leader waits for the platoon down to this speed
 
 
@@ -71,14 +76,36 @@ def _slot_behind(scene: TwinScene, row: int, lane: int, within: float) -> bool:
 
 def _opens_gap(scene: TwinScene, row: int, mergers: np.ndarray, within: float) -> bool:
     """A member about to merge is beside or just ahead of ``row`` (within ``within``, before the vehicle
-    ahead of ``row``) and not slower: ``row`` drops back to open the gap."""
-    x, v = scene["x"], scene["speed"]
+    ahead of ``row``): ``row`` drops back to open the gap (also behind a slower one: one stuck in a blocked
+    lane merges only into a gap that its mate holds open)."""
+    x = scene["x"]
     dx = x[mergers] - x[row]
     ahead = scene.ahead_row(row)
-    near = (dx > -scene["length"][row]) & (dx < within) & (v[mergers] > v[row] - 2.0)
+    near = (dx > -scene["length"][row]) & (dx < within)
     if ahead >= 0:
         near &= x[mergers] < x[ahead]
     return bool(near.any())
+
+
+def _obstacle_ends(scene: TwinScene, lane: int, x0: float, x1: float) -> float | None:
+    """The front end of the farthest obstacle (a stalled object, a broken-down CAV, a crashed vehicle) reaching
+    into ``lane`` between ``x0`` (a member's centre, a car length of margin behind) and ``x1``; None if none."""
+    x, half, kind = scene["x"], scene["length"] / 2, scene["kind"]
+    fixed = ((kind == KIND_STATIC) | (kind == KIND_BROKEN) | scene["crashed"]) & askew(scene, lane)
+    there = fixed & (x + half > x0 - 5.0) & (x - half < x1)
+    return float((x + half)[there].max()) if there.any() else None
+
+
+def _detour(scene: TwinScene, row: int, target: int, front: float) -> int | None:
+    """The lane in which member ``row`` makes for the platoon's front at ``front`` [m]: ``target`` if no obstacle
+    stands in it in between, else the lane nearest to its own in which none stands up to the obstacle's end
+    (its own first: it drives past, then rejoins), else None."""
+    end = _obstacle_ends(scene, target, scene["x"][row], front)
+    if end is None:
+        return target
+    own = int(scene["lane"][row])
+    free = [ln for ln in range(scene.n_lanes) if ln != target and _obstacle_ends(scene, ln, scene["x"][row], end) is None]
+    return min(free, key=lambda ln: (abs(ln - own), abs(ln - target))) if free else None
 
 
 def rejoin_probs(scene: TwinScene, fsm: PlatoonFSM) -> np.ndarray | None:
@@ -103,7 +130,13 @@ def rejoin_probs(scene: TwinScene, fsm: PlatoonFSM) -> np.ndarray | None:
         if r not in rows:
             continue
         k = int(np.flatnonzero(order == r)[0])
-        if lanes[r] != target:
+        want = _detour(scene, r, target, x[order[lanes[order] == target][0]]) if k > 0 else target
+        if want is None:  # every lane is blocked before the platoon's front: it stays behind
+            probs[i] = _probs((DECELERATE, CRUISE))
+        elif want != target:  # the rejoin lane is blocked before its front: pass the obstacle where it is free
+            probs[i] = (_probs((CRUISE, ACCELERATE, DECELERATE)) if want == lanes[r] else
+                        _probs((LEFT if lanes[r] > want else RIGHT, CRUISE, DECELERATE)))
+        elif lanes[r] != target:
             toward = LEFT if lanes[r] > target else RIGHT  # lanes are numbered from the left
             slot = DECELERATE if _slot_behind(scene, r, target, fsm.side_range) else CRUISE
             probs[i] = _probs((toward, slot, CRUISE, DECELERATE))
@@ -147,8 +180,12 @@ def cohere_probs(scene: TwinScene, probs: np.ndarray, fsm: PlatoonFSM | None = N
         if r not in rows:
             continue
         if r == lead:
+            behind = x[lead] - max(x[q] for q in rows if q != lead) - 5.0  # bumper gap to the nearest member
+            last = (ACCELERATE,) if behind > LEADER_RUNS_AWAY else ()  # no speeding away from the platoon
             if fsm is not None and fsm.clear_ahead(scene, r, others):
-                out[i] = _reorder(out[i], last=(LEFT, RIGHT))
+                last += (LEFT, RIGHT)
+            if last:
+                out[i] = _reorder(out[i], last=last)
             continue
         if lanes[r] != pl:
             out[i] = _reorder(out[i], first=(LEFT if lanes[r] > pl else RIGHT,), last=(RIGHT if lanes[r] > pl else LEFT,))

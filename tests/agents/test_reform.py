@@ -1,16 +1,17 @@
 """Cohesion in S2, reformation, and standing hazards across lanes, on small hand-built scenes."""
 
 import numpy as np
+import pytest
 
 from agents.fsm import PlatoonFSM
-from agents.lqr import FormationController, LQRConfig
+from agents.lqr import FormationController, LQRConfig, closing_speed
 from agents.reform import cohere_probs, rejoin_probs
 from bench.runtime.decision import AgentProposal, Decider
 from world.actions import ACCELERATE, CRUISE, DECELERATE, LEFT, RIGHT
 from world.observation import V_RANGE, X_RANGE
 from world.scene_columns import FIELDS_B, FIELDS_F, FIELDS_I
 from world.twin import TwinScene
-from world.twin_kernel import KIND_CAV, KIND_HDV
+from world.twin_kernel import KIND_CAV, KIND_HDV, KIND_STATIC
 
 DRL_CHANGE_LEFT = np.array([0.6, 0.1, 0.1, 0.1, 0.1])  # the actor's favourite: a lane change to the left
 
@@ -77,6 +78,9 @@ def test_a_merging_member_falls_back_to_its_slot_and_a_mate_opens_the_gap():
     sc = scene([(100.0, 1, 25.0, 0), (80.0, 1, 25.0, 1), (86.0, 2, 25.0, 2)])
     p = rejoin_probs(sc, _fsm(sc))
     assert p.argmax(axis=1).tolist() == [CRUISE, DECELERATE, LEFT]
+    # ... also when the merging member is slower (stuck in a blocked lane, it can only merge into a held gap)
+    sc = scene([(100.0, 1, 25.0, 0), (80.0, 1, 25.0, 1), (86.0, 2, 5.0, 2)])
+    assert rejoin_probs(sc, _fsm(sc)).argmax(axis=1).tolist()[1] == DECELERATE
     # spread beyond the join gap: the leader waits, the member behind the gap closes up
     sc = scene([(100.0, 1, 25.0, 0), (30.0, 1, 25.0, 1), (18.0, 1, 25.0, 2)])
     fsm = _fsm(sc)
@@ -96,11 +100,23 @@ def test_s2_followers_behind_a_mate_keep_formation_with_the_lqr():
     # the projected meta-action; the leader: the projected meta-action
     assert [c.kind for c in d.commands] == ["meta", "accel", "meta"]
     assert d.commands[1].accel == 1.7 and ("lqr_follow", -1, {"cavs": [1]}) in d.events
-    # far behind a mate the LQR closes at most close_max faster than the mate
+    # far behind a mate the LQR closes at most closing_speed faster than the mate, never above v_max
     o = np.zeros((10, 6))
-    o[0] = [1, 0, 0, 2 * (25.0 + V_RANGE) / (2 * V_RANGE) - 1, 0, 1]  # own speed 25 m/s
-    o[1] = [1, 64.0 / X_RANGE, 0, 0, 0, 1.0]  # a mate 59 m ahead (bumper), same speed
-    assert FormationController(1, cfg).accel(o) == min(cfg.leader_gain * cfg.close_max, cfg.accel_limit[1])
+    o[0] = [1, 0, 0, 2 * (20.0 + V_RANGE) / (2 * V_RANGE) - 1, 0, 1]  # own speed 20 m/s
+    o[1] = [1, 35.0 / X_RANGE, 0, 0, 0, 1.0]  # a mate 30 m ahead (bumper), same speed
+    e = 30.0 - (cfg.d0 + cfg.h * 20.0)  # 24 m too wide: sqrt(2 * 0.5 * 24) = 4.9 m/s
+    assert FormationController(1, cfg).accel(o) == pytest.approx(cfg.leader_gain * closing_speed(e, cfg))
+    assert closing_speed(e, cfg) == pytest.approx(np.sqrt(24.0))
+    o[0, 3] = 2 * (27.0 + V_RANGE) / (2 * V_RANGE) - 1  # at 27 m/s: v_max 30 caps it
+    assert FormationController(1, cfg).accel(o) == pytest.approx(cfg.leader_gain * (cfg.v_max - 27.0))
+
+
+def test_closing_speed_is_fast_from_a_wide_gap_and_close_max_near_it():
+    cfg = LQRConfig()
+    assert closing_speed(-5.0, cfg) == closing_speed(2.0, cfg) == cfg.close_max  # near: as before
+    assert closing_speed(36.0, cfg) == pytest.approx(6.0)  # sqrt(2 * 0.5 * 36)
+    assert closing_speed(500.0, cfg) == cfg.close_max_far
+    assert closing_speed(500.0, LQRConfig(close_decel=0.0)) == cfg.close_max
 
 
 def test_a_crashed_car_askew_across_lanes_is_in_the_platoons_lane():
@@ -129,3 +145,39 @@ def test_a_mate_turned_across_the_lanes_at_walking_pace_is_ahead_of_the_one_behi
         sc.arrays["y"][1], sc.arrays["heading"][1] = y, heading
         margin, collided, _, _ = sc.predict(np.array([[CRUISE] * 3]), 1, accels=np.array([[np.nan, np.nan, 3.0]]))
         assert (margin[0, 2] < 0.0) == blocked and not collided.any()
+
+
+def test_in_s2_the_leader_does_not_speed_away_from_a_mate_far_behind():
+    drl_faster = np.tile([0.05, 0.05, 0.7, 0.1, 0.1], (3, 1))  # the actor's favourite: ACCELERATE
+    far = scene([(100.0, 1, 25.0, 0), (60.0, 1, 25.0, 1), (48.0, 1, 25.0, 2)])  # a 35 m gap behind the leader
+    p = cohere_probs(far, drl_faster, _fsm(far))
+    # the leader's ACCELERATE ranked below cruising and braking (and, its lane clear, the lane changes last)
+    assert np.argsort(-p[0]).tolist()[:3] == [DECELERATE, CRUISE, ACCELERATE]
+    assert p[1:].argmax(axis=1).tolist() == [ACCELERATE, ACCELERATE]
+    near = scene([(100.0, 1, 25.0, 0), (88.0, 1, 25.0, 1), (76.0, 1, 25.0, 2)])  # 7 m: it may accelerate
+    assert cohere_probs(near, drl_faster, _fsm(near)).argmax(axis=1).tolist() == [ACCELERATE] * 3
+
+
+def test_a_member_passes_an_obstacle_in_a_free_lane_before_it_rejoins():
+    """TA seed 611 (development): the leader rejoined lane 1 past a stalled car; the middle member stood behind
+    that car in lane 1 and the tail stood beside it, half way into lane 1, for the rest of the episode."""
+    def stalled(vehicles):
+        sc = scene(vehicles + [(130.0, 1, 0.0, -1)])
+        sc.arrays["kind"][-1] = KIND_STATIC
+        return sc
+
+    sc = stalled([(200.0, 1, 20.0, 0), (100.0, 1, 10.0, 1), (128.0, 0, 10.0, 2)])
+    sc.arrays["target_lane"][2] = 1  # the tail is changing into lane 1, beside the stalled car
+    fsm = _fsm(sc)
+    assert fsm.last_threat == "split"
+    # both make for lane 0, free up to the car: the middle changes into it, the tail turns back into it
+    assert rejoin_probs(sc, fsm).argmax(axis=1).tolist()[1:] == [LEFT, LEFT]
+    # in lane 0 behind the car the tail drives on (no change into the car's lane); past it, it rejoins lane 1
+    for x_tail, action in ((110.0, CRUISE), (140.0, RIGHT)):
+        sc = stalled([(200.0, 1, 20.0, 0), (170.0, 1, 10.0, 1), (x_tail, 0, 10.0, 2)])
+        assert rejoin_probs(sc, _fsm(sc)).argmax(axis=1).tolist()[2] == action
+    # nowhere free up to the car (lanes 0 and 2 blocked there too): the middle stays behind
+    sc = stalled([(200.0, 1, 20.0, 0), (100.0, 1, 10.0, 1), (90.0, 1, 10.0, 2), (125.0, 0, 0.0, -1),
+                  (125.0, 2, 0.0, -1)])
+    sc.arrays["kind"][-3:] = KIND_STATIC
+    assert rejoin_probs(sc, _fsm(sc)).argmax(axis=1).tolist()[1] == DECELERATE
