@@ -72,3 +72,12 @@ def test_s1_commands_are_checked_over_the_configured_look_ahead():
     tick = Decider(3, shield=DEFAULT_SHIELD, fsm=AlwaysS1()).decide(sc, props, 0, 0)
     assert tick.mode == "S1" and [c.kind for c in tick.commands] == ["accel"] * 3
     assert np.isclose(tick.commands[0].accel, -2.5)
+
+
+@pytest.mark.xfail(strict=True, reason="open (issue 14): the shield predicts no HDV lane change before it starts; "
+                   "docs/eval/eval.md, flow_oscillation seed 77")
+def test_no_hdv_changes_lanes_into_a_member_passing_a_slow_queue():
+    # flow_oscillation seed 77, step 332: the platoon at 24-30 m/s in lane 1 passes a queue at 8-15 m/s in
+    # lane 0; an aggressive HDV there changes lanes when the tail is 2 m ahead of it and hits its rear quarter
+    ep = run_inprocess("flow_oscillation", seed=77, policy="tricod")["per_episode"][0]
+    assert not ep["collision"] and ep["steps"] == 451, ep
