@@ -12,8 +12,9 @@ shield as any proposal (so a member still swerves when nothing else is safe):
   slot is behind it); a member in that lane with a merging member beside or just ahead drops
   back to open the gap, however slow the merging one is; a member with an obstacle (a stalled
   object, a broken-down or crashed car) between it and the platoon's front in that lane passes
-  the obstacle first in the nearest lane free up to it (``_detour``); the leader waits (decelerates) for a member falling behind, down to
-  ``WAIT_MIN_SPEED``; a member beyond the join gap closes up; the others cruise.
+  the obstacle first in the nearest lane free up to it (``_detour``); the leader waits
+  (decelerates) for a member falling behind, down to ``WAIT_MIN_SPEED``; a member beyond the
+  join gap closes up; the others cruise.
 * ``cohere_probs`` (cohesion), in every other S2 tick: the actors' proposals with the
   followers' lane changes away from the leader's lane ranked last and the change toward it
   first; the leader's lane changes ranked last while its lane is clear ahead (it changes lanes
@@ -125,12 +126,13 @@ def rejoin_probs(scene: TwinScene, fsm: PlatoonFSM) -> np.ndarray | None:
     lanes = scene["target_lane"]  # where each member is, or is going
     half = scene["length"] / 2
     gaps = x[order[:-1]] - x[order[1:]] - half[order[:-1]] - half[order[1:]]  # gaps[k]: order[k] to order[k+1]
+    front = x[order[lanes[order] == target][0]]  # the platoon's front member in the rejoin lane
     probs = np.tile(_probs((CRUISE, DECELERATE, ACCELERATE)), (len(cav), 1))
     for i, r in enumerate(cav):
         if r not in rows:
             continue
         k = int(np.flatnonzero(order == r)[0])
-        want = _detour(scene, r, target, x[order[lanes[order] == target][0]]) if k > 0 else target
+        want = _detour(scene, r, target, front) if k > 0 else target
         if want is None:  # every lane is blocked before the platoon's front: it stays behind
             probs[i] = _probs((DECELERATE, CRUISE))
         elif want != target:  # the rejoin lane is blocked before its front: pass the obstacle where it is free
