@@ -37,6 +37,10 @@ class TrainConfig:
     # proposal of every CAV (world.actions.CRUISE_PROBS), or the braking one (BRAKING_PROBS), as the action
     # head's bias (agents.training.start_from)
     init_policy: str = field(default="uniform", metadata={"choices": ("uniform", "conservative", "braking")})
+    # the baselines (dqn, a2c, ppo, rppo): rewards divided by the running std of the discounted return
+    # (stable-baselines3's VecNormalize, observations untouched), so that a crash's penalty does not make
+    # the value loss swamp the policy's gradient under the shared gradient-norm clip (docs/learning.md)
+    norm_reward: bool = False
 
 
 def load_train_config(path: str | Path | None = None, **overrides) -> TrainConfig:

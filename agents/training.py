@@ -117,6 +117,8 @@ class TrainLogger(BaseCallback):
 
     def _on_step(self) -> bool:
         rewards = self.locals["rewards"]
+        if hasattr(self.training_env, "get_original_reward"):  # VecNormalize (norm_reward): log the reward itself
+            rewards = self.training_env.get_original_reward()
         dones = self.locals["dones"]
         infos = self.locals["infos"]
         for i in range(0, len(rewards), self.k):
@@ -228,6 +230,21 @@ def evaluate_policy_fn(algo: str, scenario: str, density, cfg: TrainConfig, n_ca
     return evaluate
 
 
+def baseline_env(scenario: str, density, cfg: TrainConfig, n_cavs=None, seed: int = 0):
+    """A baseline's training environment (joint actions on the global observation; with ``norm_reward``
+    wrapped in VecNormalize, rewards only) and its platoon size."""
+    from stable_baselines3.common.monitor import Monitor
+
+    env = Monitor(JointActionEnv(make_env(scenario, density, cfg, n_cavs)))
+    env.reset(seed=seed)
+    n = env.unwrapped.n_cavs
+    if cfg.norm_reward:
+        from stable_baselines3.common.vec_env import DummyVecEnv, VecNormalize
+
+        env = VecNormalize(DummyVecEnv([lambda e=env: e]), norm_obs=False, norm_reward=True, gamma=cfg.gamma)
+    return env, n
+
+
 def train_task(args: tuple) -> str:
     """One training of a sweep (``bench train --seeds``): ``train(*args)`` without a progress bar."""
     algo, scenario, seed, steps, out, cfg, density = args
@@ -258,13 +275,10 @@ def train(algo: str, scenario: str, seed: int, steps: int | None, out: Path | No
         if ckpt.exists():
             model = model_class(algo).load(ckpt, env=vec, device="cpu")
     else:
-        from stable_baselines3.common.monitor import Monitor
-
-        env = Monitor(JointActionEnv(make_env(scenario, density, cfg, n_cavs)))
-        env.reset(seed=seed)
+        env, n = baseline_env(scenario, density, cfg, n_cavs, seed)
         model = _baseline_model(algo, env, cfg, seed)
         if cfg.init_policy != "uniform":
-            start_from(model, env.unwrapped.n_cavs, INIT_PROBS[cfg.init_policy])
+            start_from(model, n, INIT_PROBS[cfg.init_policy])
         if ckpt.exists():
             model = model_class(algo).load(ckpt, env=env, device="cpu")
     done_steps = model.num_timesteps // k

@@ -185,3 +185,26 @@ def test_a_baseline_can_start_from_the_conservative_policy():
         start_from(DQN("MlpPolicy", env, seed=0, device="cpu", buffer_size=100), 3)
     with pytest.raises(ConfigError, match="init_policy"):
         load_train_config(init_policy="greedy")
+
+
+def test_norm_reward_scales_what_the_baseline_learns_from_not_what_is_logged(tmp_path):
+    """``norm_reward``: the baseline learns from rewards divided by the running std of the return (VecNormalize,
+    observations untouched); progress.csv still logs the environment's own reward.  With a learning rate too
+    small to change any sampled action, the first episode's logged reward is the same with and without."""
+    from stable_baselines3.common.vec_env import VecNormalize
+
+    from agents.training import baseline_env
+
+    env, n = baseline_env("human_interference", None, load_train_config(**TINY, norm_reward=True))
+    assert isinstance(env, VecNormalize) and env.norm_reward and not env.norm_obs and n == 3
+    env.reset()
+    _, r, _, _ = env.step(np.array([0]))
+    assert r[0] != env.get_original_reward()[0]  # what the model sees is scaled
+    assert not isinstance(baseline_env("human_interference", None, load_train_config(**TINY))[0], VecNormalize)
+    first = {}
+    for norm in (False, True):
+        cfg = load_train_config(**TINY, learning_rate=1e-7, norm_reward=norm)
+        out = train("ppo", "human_interference", 0, 100, tmp_path / str(norm), cfg)
+        first[norm] = float(next(csv.DictReader((out / "progress.csv").open()))["episode_reward"])
+    assert first[True] == pytest.approx(first[False], abs=1e-3), first
+    assert abs(first[True]) > 1.0  # a reward the normalisation would have changed
