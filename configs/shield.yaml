@@ -10,6 +10,7 @@ cav_brake_max: 8.0    # [m/s^2] a CAV's emergency brake (PlatoonVehicle.BRAKE_MA
 rear_brake: 6.0       # [m/s^2] a CAV changing lanes keeps a gap from which the vehicle behind in the
 rear_response: 0.2    # [s]     target lane can stop if the CAV brakes at rear_brake (no reckless cut-in)
 lane_change_done: 0.5 # [m] a lane change counts as finished within this of the target lane's centre
-s1_check_steps: 1     # [steps] look-ahead of the S1 (LQR) joint command: the LQR re-decides every tick, so
-                      # its command is judged over one (RSS: at or above the margin after the tick, the
-                      # emergency brake is still available at the next); 15 (held) vetoes S1 in routine traffic
+s1_check_steps: 1     # [steps] margin look-ahead of the S1 (LQR) joint command: the LQR re-decides every tick,
+                      # so its margin is judged over one (RSS: at or above the margin after the tick, the
+                      # emergency brake is still available at the next); 15 (held) vetoes S1 in routine
+                      # traffic.  Contact is judged over the projection's horizon, the command held.

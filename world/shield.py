@@ -40,7 +40,7 @@ class ShieldConfig:
     rear_brake: float = field(default=6.0, metadata={"range": (0.5, 15.0)})  # rear HDV brakes at least this
     rear_response: float = field(default=0.2, metadata={"range": (0.0, 3.0)})  # ... after this
     lane_change_done: float = field(default=0.5, metadata={"range": (0.01, 2.0)})  # |y - target| below: done
-    s1_check_steps: int = field(default=1, metadata={"range": (1, 200)})  # look-ahead for S1 (LQR) commands
+    s1_check_steps: int = field(default=1, metadata={"range": (1, 200)})  # margin look-ahead for S1 (LQR) commands
     # the elements, each of which can be switched off for an ablation (docs/twin.md)
     stopping_distance: bool = True  # off: the margin is the bare bumper gap less d_min
     emergency_brake: bool = True  # off: BRAKE is not among the options

@@ -4,9 +4,10 @@ It re-implements, on arrays, what highway-env does each simulation step on a str
 road: HDVs decide with MOBIL (every ``LANE_CHANGE_DELAY``) and IDM, CAVs track a target
 lane and target speed with highway-env's lateral controller and proportional speed
 control, everybody moves with the kinematic bicycle model, crashed vehicles brake to a
-stop, HDVs and ghosts never reverse (as ``world.vehicles.HDV``).  Collision test: oriented
-rectangles (separating axes).  Margin: the shield's stopping-distance margin per CAV and step
-(``_cav_margin``, ``world.shield``).  A candidate may hold a fixed acceleration for a CAV
+stop, HDVs and ghosts never reverse (as ``world.vehicles.HDV``).  Collision test:
+highway-env's, oriented rectangles (separating axes) that overlap or will within one step
+at their velocities (``_collide``).  Margin: the shield's stopping-distance margin per CAV
+and step (``_cav_margin``, ``world.shield``).  A candidate may hold a fixed acceleration for a CAV
 (``ac_c``): the emergency brake is -cav_brake_max, stopping at standstill.
 
 All compiled functions stay in this one file: numba's disk cache does not follow imports, so a
@@ -154,22 +155,37 @@ def _collide_circles(i, j, x, y, ch, sh, length, width):
 
 
 @njit(inline="always", **J)
-def _collide(i, j, x, y, ch, sh, length, width, rect=True):
-    """Oriented rectangles overlap (separating-axis test on the four edge normals)."""
+def _collide(i, j, x, y, ch, sh, v, length, width, dt, rect=True):
+    """highway-env's contact test: the oriented rectangles overlap, or will within one step (``dt``) at their
+    velocities.  highway-env counts both as a crash (``RoadObject.handle_collisions``: a pair whose projections
+    on an edge normal overlap once one of them is swept by the relative displacement gets an impact, and
+    ``Vehicle.step`` marks it crashed), so two cars that pass within one step's travel of each other crash
+    although their bodies never touch.  Separating-axis test on the four edge normals, each interval swept as
+    ``utils.are_polygons_intersecting`` does; the distance pre-check takes the faster of the two (highway-env:
+    the first of the pair), so the twin never misses a crash that highway-env would count.  Returns 2 where
+    the bodies overlap (crashed now), 1 where they will within the step (highway-env: crashed at the next
+    step, after it moved once more on its own command), else 0; ``dt`` = 0: the plain overlap test."""
     dx, dy = x[j] - x[i], y[j] - y[i]
-    reach = 0.5 * (np.sqrt(length[i] ** 2 + width[i] ** 2) + np.sqrt(length[j] ** 2 + width[j] ** 2))
+    s = max(abs(v[i]), abs(v[j])) * dt
+    reach = 0.5 * (np.sqrt(length[i] ** 2 + width[i] ** 2) + np.sqrt(length[j] ** 2 + width[j] ** 2)) + s
     if abs(dx) > reach or abs(dy) > reach:
-        return False
+        return 0
     if not rect:
-        return _collide_circles(i, j, x, y, ch, sh, length, width)
+        return 2 if _collide_circles(i, j, x, y, ch, sh, length, width) else 0
+    ddx = (v[i] * ch[i] - v[j] * ch[j]) * dt  # displacement of i relative to j in one step
+    ddy = (v[i] * sh[i] - v[j] * sh[j]) * dt
+    overlap = True
     for a in range(4):
         k = i if a < 2 else j
         ux, uy = (ch[k], sh[k]) if a % 2 == 0 else (-sh[k], ch[k])
         r = (_half_extent(ux, uy, ch[i], sh[i], length[i], width[i])
              + _half_extent(ux, uy, ch[j], sh[j], length[j], width[j]))
-        if abs(dx * ux + dy * uy) >= r:
-            return False
-    return True
+        c = dx * ux + dy * uy
+        p = ddx * ux + ddy * uy
+        if c - max(p, 0.0) >= r or c - min(p, 0.0) <= -r:
+            return 0
+        overlap = overlap and abs(c) < r
+    return 2 if overlap else 1
 
 
 @njit(inline="always", **J)
@@ -276,7 +292,7 @@ def simulate(x0, y0, h0, v0s, lane0, kind, crashed0, length, width,
     work = (np.empty(m), np.empty(m), np.empty(m), np.empty(m), np.empty(m), np.empty(m), np.empty(m),
             np.empty(m), np.empty(m), np.empty(m), np.empty(m), np.empty(m, np.int64), np.empty(m, np.int64),
             np.empty(m, np.bool_), np.empty(m, np.int64), np.empty((n_lanes, m), np.int64),
-            np.empty(n_lanes, np.int64))
+            np.empty(n_lanes, np.int64), np.empty(m, np.bool_))
     for b in range(nb):
         _run_one(b, x0, y0, h0, v0s, lane0, kind, crashed0, length, width, a_i, b_i, t_i, s0_i, d_i, pol, gain,
                  brake_imp, accmax, timer0, lc_en, brake_dec, accel0, tl_c, tv_c, ac_c, cav_rows, cav_of, order0, sp,
@@ -290,13 +306,14 @@ def _run_one(b, x0, y0, h0, v0s, lane0, kind, crashed0, length, width, a_i, b_i,
              n_lanes, lane_w, limit, dt, steps, record, margin, collided, traj, work):
     m = x0.shape[0]
     nc = cav_rows.shape[0]
-    x, y, h, v, ch, sh, tv, timer, acc, st, sb, lane, tl, crashed, order, members, count = work
+    x, y, h, v, ch, sh, tv, timer, acc, st, sb, lane, tl, crashed, order, members, count, pend = work
     lmax = 0.0
     for i in range(m):
         x[i], y[i], h[i], v[i] = x0[i], y0[i], h0[i], v0s[i]
         ch[i], sh[i] = np.cos(h[i]), np.sin(h[i])
         lane[i], tl[i], tv[i] = lane0[i], tl_c[b, i], tv_c[b, i]
         timer[i], crashed[i], order[i] = timer0[i], crashed0[i], order0[i]
+        pend[i] = False  # contact within the last step: crashed after this one
         lmax = max(lmax, length[i])
     _sort_lanes(order, x, y, n_lanes, lane_w, members, count)
     for t in range(steps):
@@ -370,17 +387,28 @@ def _run_one(b, x0, y0, h0, v0s, lane0, kind, crashed0, length, width, a_i, b_i,
             lane[i] = min(max(li, 0), n_lanes - 1)
         _sort_lanes(order, x, y, n_lanes, lane_w, members, count)
         # --- collisions (sweep in x) and margins ---
+        vmax = 0.0
+        for i in range(m):
+            vmax = max(vmax, abs(v[i]))
+            if pend[i]:  # highway-env: the impact of the last step's contact lands now
+                crashed[i], pend[i] = True, False
+        sweep = lmax + 0.5 + vmax * dt  # no pair farther apart in x can touch within a step
         for p in range(m):
             i = order[p]
             for q in range(p + 1, m):
                 j = order[q]
-                if x[j] - x[i] > lmax + 0.5:
+                if x[j] - x[i] > sweep:
                     break
                 if kind[i] == KIND_STATIC and kind[j] == KIND_STATIC:
                     continue
-                if _collide(i, j, x, y, ch, sh, length, width, sp[P_RECT] > 0.5):
-                    crashed[i] = crashed[i] or kind[i] != KIND_STATIC
-                    crashed[j] = crashed[j] or kind[j] != KIND_STATIC
+                hit = _collide(i, j, x, y, ch, sh, v, length, width, dt, sp[P_RECT] > 0.5)
+                if hit:
+                    if hit == 2:
+                        crashed[i] = crashed[i] or kind[i] != KIND_STATIC
+                        crashed[j] = crashed[j] or kind[j] != KIND_STATIC
+                    else:
+                        pend[i] = pend[i] or (kind[i] != KIND_STATIC and not crashed[i])
+                        pend[j] = pend[j] or (kind[j] != KIND_STATIC and not crashed[j])
                     if cav_of[i] >= 0:
                         collided[b, cav_of[i]] = True
                     if cav_of[j] >= 0:

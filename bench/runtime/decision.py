@@ -2,8 +2,8 @@
 
 proposals -> stand-ins for the missing -> FSM mode -> (S2) reformation or cohesion re-ranking
 (``agents.reform``), twin-world projection of the ranked probabilities, and the LQR for the
-followers directly behind a mate that keep their lane (when the one-tick check of S1 commands
-finds it safe), or (S1) the LQR accelerations, checked by the same shield (a joint LQR command
+followers directly behind a mate that keep their lane (when the check of S1 commands finds it
+safe), or (S1) the LQR accelerations, checked by the same shield (a joint LQR command
 the twin world does not find safe for every CAV is replaced, for this tick, by the projection
 of the stand-in proposals) -> joint command.  The shield's ``BRAKE`` goes
 out as a ``brake`` command.  The in-process
@@ -130,8 +130,8 @@ class Decider:
     def _follow_mates(self, scene: TwinScene, cmds: list[CavCommand], props: list[AgentProposal],
                       stand_ins: list[int], active: np.ndarray) -> list[int]:
         """In S2, a member directly behind a mate in its lane whose projected action keeps the lane
-        follows with its LQR acceleration (formation keeping inside the split platoon), when the one-tick
-        check of S1 commands finds it safe and no other CAV less safe; ``cmds`` is changed in place."""
+        follows with its LQR acceleration (formation keeping inside the split platoon), when the check of S1
+        commands (``_lqr_safe``) finds it safe and no other CAV less safe; ``cmds`` is changed in place."""
         cav = scene.cav_rows()
         changing = lane_changes(scene, self.shield)
         cand = [i for i, r in enumerate(cav)
@@ -144,7 +144,7 @@ class Decider:
         accels = np.full((2, self.n), np.nan)
         for i in cand:
             actions[1, i], accels[1, i] = CRUISE, props[i].accel
-        safe = self._safe_one_tick(scene, actions, accels)
+        safe = self._lqr_safe(scene, actions, accels)
         if not (safe[1, cand].all() and (safe[1] | ~safe[0])[active].all()):
             return []
         for i in cand:
@@ -155,13 +155,20 @@ class Decider:
         """The joint LQR command keeps every active CAV collision-free and at or above the shield's margin."""
         accels = np.array([[c.accel if c.kind == "accel" else np.nan for c in cmds]])
         actions = np.full((1, self.n), CRUISE, dtype=np.int64)  # target lanes held
-        return bool(self._safe_one_tick(scene, actions, accels)[0][active].all())
+        return bool(self._lqr_safe(scene, actions, accels)[0][active].all())
 
-    def _safe_one_tick(self, scene: TwinScene, actions: np.ndarray, accels: np.ndarray) -> np.ndarray:
-        """(B, N): each CAV collision-free and at or above the shield's margin over the S1 look-ahead
-        (``s1_check_steps``) under each candidate (actions, fixed accelerations where not NaN)."""
+    def _lqr_safe(self, scene: TwinScene, actions: np.ndarray, accels: np.ndarray) -> np.ndarray:
+        """(B, N): each CAV at or above the shield's margin over the S1 look-ahead (``s1_check_steps``) and
+        collision-free over the projection's horizon under each candidate (actions, fixed accelerations
+        where not NaN, held).  The margin after one tick alone leaves the emergency brake for the next, which
+        saves a CAV from what is ahead of it, not from a car merging into its side or rear (flow_oscillation
+        seeds 77 and 1057: an HDV cutting in behind a member that passes it)."""
         margin, collided, _, _ = scene.predict(actions, self.shield.s1_check_steps, shield=self.shield, accels=accels)
-        return ~collided & (margin >= 0.0)
+        ok = ~collided & (margin >= 0.0)
+        if self.horizon > self.shield.s1_check_steps:
+            _, collided, _, _ = scene.predict(actions, self.horizon, shield=self.shield, accels=accels)
+            ok &= ~collided
+        return ok
 
 
 def _mate_within(scene: TwinScene, row: int, gap: float) -> bool:

@@ -74,10 +74,12 @@ def test_s1_commands_are_checked_over_the_configured_look_ahead():
     assert np.isclose(tick.commands[0].accel, -2.5)
 
 
-@pytest.mark.xfail(strict=True, reason="open (issue 14): the shield predicts no HDV lane change before it starts; "
-                   "docs/eval/eval.md, flow_oscillation seed 77")
-def test_no_hdv_changes_lanes_into_a_member_passing_a_slow_queue():
-    # flow_oscillation seed 77, step 332: the platoon at 24-30 m/s in lane 1 passes a queue at 8-15 m/s in
-    # lane 0; an aggressive HDV there changes lanes when the tail is 2 m ahead of it and hits its rear quarter
-    ep = run_inprocess("flow_oscillation", seed=77, policy="tricod")["per_episode"][0]
+@pytest.mark.parametrize("seed", [77, 1057])
+def test_no_hdv_changes_lanes_into_a_member_passing_a_slow_queue(seed):
+    # flow_oscillation: the platoon passes a queue at 8-15 m/s in the next lane at 23-30 m/s; an aggressive
+    # HDV there changes lanes when a member is 1-2 m ahead of it.  highway-env counts the contact within the
+    # next step's travel as a crash (seed 77, step 332: the bodies 0.4 m apart), which the twin did not; and
+    # the member drove its LQR acceleration (S1 at 77, lqr_follow in S2 at 1057) judged over one tick, where
+    # the projection's 15 steps saw the merge and took DECELERATE.
+    ep = run_inprocess("flow_oscillation", seed=seed, policy="tricod")["per_episode"][0]
     assert not ep["collision"] and ep["steps"] == 451, ep

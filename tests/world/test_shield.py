@@ -119,12 +119,13 @@ def rect(x, y, h, length=5.0, width=2.0):
     return dict(x=x, y=y, h=h, length=length, width=width)
 
 
-def collide(a, b):
+def collide(a, b, dt=0.0):
     x = np.array([a["x"], b["x"]])
     y = np.array([a["y"], b["y"]])
     h = np.array([a["h"], b["h"]])
-    return _collide(0, 1, x, y, np.cos(h), np.sin(h), np.array([a["length"], b["length"]]),
-                    np.array([a["width"], b["width"]]))
+    v = np.array([a.get("v", 0.0), b.get("v", 0.0)])
+    return _collide(0, 1, x, y, np.cos(h), np.sin(h), v, np.array([a["length"], b["length"]]),
+                    np.array([a["width"], b["width"]]), dt) > 0
 
 
 def polygon(r):
@@ -148,6 +149,40 @@ def test_corner_contact_is_detected():
         b = rect(rng.uniform(-7, 7), rng.uniform(-3.5, 3.5), rng.uniform(-0.4, 0.4))
         hw, _, _ = utils.are_polygons_intersecting(polygon(a), polygon(b), np.zeros(2), np.zeros(2))
         assert collide(a, b) == hw, (a, b)
+
+
+def test_contact_within_one_step_counts_as_a_crash_as_in_highway_env():
+    """highway-env crashes a pair whose swept projections overlap (``will_intersect``: an impact, crashed at the
+    next step) although the bodies never touch: flow_oscillation seed 77, step 331, an HDV merging at 15 m/s
+    with 17 degrees of heading 0.4 m behind the rear corner of the tail passing at 28.5 m/s.  The twin's test
+    must count what highway-env counts, and more only where highway-env's pre-check (the first car's speed,
+    where the twin takes the faster) skips the pair."""
+    from highway_env.road.road import Road, RoadNetwork
+    from highway_env.vehicle.kinematics import Vehicle
+
+    dt = 1 / 15
+    hdv, tail = dict(x=659.24, y=1.09, h=0.282, v=15.11), dict(x=663.33, y=4.0, h=0.0, v=28.48)
+    hdv.update(length=5.0, width=2.0)
+    tail.update(length=5.0, width=2.0)
+    assert not collide(hdv, tail)  # the bodies apart ...
+    assert collide(hdv, tail, dt)  # ... but within one step's travel
+    road = Road(RoadNetwork.straight_road_network(3))
+    rng = np.random.default_rng(1)
+    extra = 0
+    for _ in range(3000):
+        a = dict(x=0.0, y=rng.uniform(-0.5, 0.5), h=rng.uniform(-0.35, 0.35), v=rng.uniform(0, 35),
+                 length=5.0, width=2.0)
+        b = dict(x=rng.uniform(-9, 9), y=rng.uniform(-4, 4), h=rng.uniform(-0.35, 0.35), v=rng.uniform(0, 35),
+                 length=5.0, width=2.0)
+        va, vb = (Vehicle(road, [r["x"], r["y"]], r["h"], r["v"]) for r in (a, b))
+        hit, will, _ = va._is_colliding(vb, dt)
+        ours = collide(a, b, dt)
+        if hit or will:
+            assert ours, (a, b)
+        elif ours:  # only where highway-env's pre-check, on a's speed alone, skipped the pair
+            extra += 1
+            assert np.hypot(b["x"] - a["x"], b["y"] - a["y"]) > va.diagonal + a["v"] * dt, (a, b)
+    assert extra < 100
 
 
 def test_a_started_lane_change_stays_committed():
