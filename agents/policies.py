@@ -103,13 +103,23 @@ class ModelPolicy:
 
     def __init__(self, algo: str, model):
         self.algo, self.model = algo, model
+        self.repeat = int(getattr(model, "action_repeat", 1))  # a baseline trained with action_repeat
         self.state = None
         self.start = True
+        self.held, self.left = None, 0
 
     def reset(self) -> None:
         self.state, self.start = None, True
+        self.held, self.left = None, 0
 
     def act(self, env) -> np.ndarray:
+        if self.left > 0:  # the decision still held (action_repeat)
+            self.left -= 1
+            return self.held
+        self.held, self.left = self._decide(env), self.repeat - 1
+        return self.held
+
+    def _decide(self, env) -> np.ndarray:
         if self.algo == "tricod":
             from agents.ctde import (
                 actor_probs_for_env,  # lazy: torch: only for a TriCoD model

@@ -41,6 +41,9 @@ class TrainConfig:
     # (stable-baselines3's VecNormalize, observations untouched), so that a crash's penalty does not make
     # the value loss swamp the policy's gradient under the shared gradient-norm clip (docs/learning.md)
     norm_reward: bool = False
+    # the baselines: each decision held for this many world steps (1: the paper's 15 Hz decisions).  Stored in
+    # the checkpoint (the model's ``action_repeat``), so that every evaluation plays the policy the same way
+    action_repeat: int = field(default=1, metadata={"range": (1, 15)})
 
 
 def load_train_config(path: str | Path | None = None, **overrides) -> TrainConfig:

@@ -34,10 +34,14 @@ from world.vehicles import PlatoonVehicle
 
 
 class JointActionEnv(gym.Wrapper):
-    """Centralized control: global observation in, one joint action (quinary code) out."""
+    """Centralized control: global observation in, one joint action (quinary code) out, held for ``repeat``
+    world steps (their rewards summed; the episode's end cuts it short)."""
 
-    def __init__(self, env: PlatoonEnv):
+    def __init__(self, env: PlatoonEnv, repeat: int = 1):
         super().__init__(env)
+        if repeat < 1:
+            raise ConfigError(f"action_repeat {repeat}: must be >= 1")
+        self.repeat = repeat
         n = env.n_cavs
         shape = (int(np.prod(env.observation_space.shape)),)
         self.observation_space = spaces.Box(-1.0, 1.0, shape=shape, dtype=np.float32)
@@ -49,22 +53,28 @@ class JointActionEnv(gym.Wrapper):
 
     def step(self, action):
         acts = decode_joint(int(action), self.env.unwrapped.n_cavs)
-        obs, r, term, trunc, info = self.env.step(acts)
-        return obs.reshape(-1), r, term, trunc, info
+        total = 0.0
+        for _ in range(self.repeat):
+            obs, r, term, trunc, info = self.env.step(acts)
+            total += r
+            if term or trunc:
+                break
+        return obs.reshape(-1), total, term, trunc, info
 
 
 def check_reward(cfg: TrainConfig, env: PlatoonEnv, log=print) -> float:
     """Refuse a training reward under which a crash can pay (the paper's own weights excepted,
     kept for comparison: they are trained with a warning).  Returns the crash margin."""
     w = env.cfg.reward
-    margin = w.crash_margin(env.n_cavs, env.cfg.lanes, cfg.gamma, PlatoonVehicle.BRAKE_MAX)
+    gamma = cfg.gamma ** (1.0 / cfg.action_repeat)  # per world step (gamma discounts a held decision)
+    margin = w.crash_margin(env.n_cavs, env.cfg.lanes, gamma, PlatoonVehicle.BRAKE_MAX)
     if margin > 0:
         return margin
     lo, hi = w.step_bounds(env.cfg.lanes, PlatoonVehicle.BRAKE_MAX)
-    why = (f"reward {reward_path(cfg.reward)}: a crash can pay for {env.n_cavs} CAVs at gamma {cfg.gamma} "
+    why = (f"reward {reward_path(cfg.reward)}: a crash can pay for {env.n_cavs} CAVs at gamma {gamma:.4g} per step "
            f"(crash-free steps are worth as little as {lo:.2f}")
     why += ("; cap gap_error_cap and speed_error_cap)" if lo == -float("inf") else
-            f"; collision must exceed {env.n_cavs * (hi - lo / (1 - cfg.gamma)):.2f}, is {w.collision})")
+            f"; collision must exceed {env.n_cavs * (hi - lo / (1 - gamma)):.2f}, is {w.collision})")
     if reward_path(cfg.reward).resolve() != reward_path("paper").resolve():
         raise ConfigError(why)
     log(f"warning: {why}")
@@ -88,8 +98,9 @@ class TrainLogger(BaseCallback):
     checkpoints."""
 
     def __init__(self, out: Path, cfg: TrainConfig, total: int, evaluate, steps_per_env_step: int = 1,
-                 progress: bool = True, export_actor: bool = False):
+                 progress: bool = True, export_actor: bool = False, env_steps_per_step: int = 1):
         super().__init__()
+        self.repeat = env_steps_per_step  # world steps per SB3 timestep (a baseline's action_repeat)
         self.export_actor = export_actor  # TriCoD: the actor's numpy weights beside best.zip too
         self.progress = progress
         self.out, self.cfg, self.total, self.evaluate = out, cfg, total, evaluate
@@ -101,7 +112,7 @@ class TrainLogger(BaseCallback):
         self.next_ckpt = None
 
     def env_steps(self) -> int:
-        return self.num_timesteps // self.k
+        return self.num_timesteps * self.repeat // self.k
 
     def _on_training_start(self) -> None:
         from tqdm import tqdm
@@ -128,7 +139,9 @@ class TrainLogger(BaseCallback):
                 m = infos[i].get("episode_metrics", {})
                 _append_csv(self.out / "progress.csv", {
                     "env_steps": self.env_steps(), "episode_reward": round(self.ep_rewards[i], 4),
-                    "episode_length": self.ep_lens[i], "collision": int(bool(m.get("collision", False))),
+                    # world steps (with action_repeat from the metrics, whose trace holds the initial state too)
+                    "episode_length": self.ep_lens[i] if self.repeat == 1 else int(m["steps"]) - 1,
+                    "collision": int(bool(m.get("collision", False))),
                     "avg_speed": round(m.get("avg_speed", float("nan")), 3),
                     "avg_headway": round(m.get("avg_headway", float("nan")), 3), "time": round(time.time(), 1)})
                 self.ep_rewards[i] = 0.0
@@ -222,6 +235,7 @@ def evaluate_policy_fn(algo: str, scenario: str, density, cfg: TrainConfig, n_ca
     def evaluate(model) -> dict:
         env = make_env(scenario, density, cfg, n_cavs)
         eps = play_episodes(env, make_model_policy(algo, model), range(100_000, 100_000 + cfg.eval_episodes))
+        # (make_model_policy holds each decision for the model's action_repeat, set in train)
         rewards = [e["reward"] for e in eps]
         coll = [e["collision"] for e in eps]
         return {"mean_reward": round(float(np.mean(rewards)), 4), "std_reward": round(float(np.std(rewards)), 4),
@@ -235,7 +249,7 @@ def baseline_env(scenario: str, density, cfg: TrainConfig, n_cavs=None, seed: in
     wrapped in VecNormalize, rewards only) and its platoon size."""
     from stable_baselines3.common.monitor import Monitor
 
-    env = Monitor(JointActionEnv(make_env(scenario, density, cfg, n_cavs)))
+    env = Monitor(JointActionEnv(make_env(scenario, density, cfg, n_cavs), cfg.action_repeat))
     env.reset(seed=seed)
     n = env.unwrapped.n_cavs
     if cfg.norm_reward:
@@ -263,8 +277,10 @@ def train(algo: str, scenario: str, seed: int, steps: int | None, out: Path | No
     out.mkdir(parents=True, exist_ok=True)
     ckpt = out / "checkpoint.zip"
     check_reward(cfg, make_env(scenario, density, cfg, n_cavs))
-    k = 1
+    k, repeat = 1, cfg.action_repeat
     if algo == "tricod":
+        if repeat != 1:
+            raise ConfigError(f"action_repeat {repeat}: only for the baselines (TriCoD decides at every step)")
         if cfg.init_policy != "uniform":
             raise ConfigError(f"init_policy {cfg.init_policy}: only for the baselines ppo, a2c, rppo (TriCoD's "
                               "actor starts uniform; its mask keeps it safe)")
@@ -281,12 +297,13 @@ def train(algo: str, scenario: str, seed: int, steps: int | None, out: Path | No
             start_from(model, n, INIT_PROBS[cfg.init_policy])
         if ckpt.exists():
             model = model_class(algo).load(ckpt, env=env, device="cpu")
-    done_steps = model.num_timesteps // k
+        model.action_repeat = repeat  # saved with the model (SB3 saves its attributes): evaluations replay it
+    done_steps = model.num_timesteps * repeat // k
     remaining = total - done_steps
     if remaining > 0:
         cb = TrainLogger(out, cfg, total, evaluate_policy_fn(algo, scenario, density, cfg, n_cavs), k, progress,
-                         export_actor=algo == "tricod")
-        model.learn(total_timesteps=remaining * k, callback=cb, reset_num_timesteps=False)
+                         export_actor=algo == "tricod", env_steps_per_step=repeat)
+        model.learn(total_timesteps=-(-remaining * k // repeat), callback=cb, reset_num_timesteps=False)
     model.save(out / "checkpoint.zip")
     model.save(out / "final.zip")
     if algo == "tricod":  # the actor as numpy weights: agent processes run it without torch

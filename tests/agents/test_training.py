@@ -208,3 +208,37 @@ def test_norm_reward_scales_what_the_baseline_learns_from_not_what_is_logged(tmp
         first[norm] = float(next(csv.DictReader((out / "progress.csv").open()))["episode_reward"])
     assert first[True] == pytest.approx(first[False], abs=1e-3), first
     assert abs(first[True]) > 1.0  # a reward the normalisation would have changed
+
+
+def test_action_repeat_holds_each_joint_decision_and_evaluations_replay_it(tmp_path):
+    """``action_repeat``: one baseline decision is the joint action held for k world steps, their rewards
+    summed; k is saved in the checkpoint, so an evaluation (``make_model_policy``) asks the model once per k
+    steps; progress.csv counts world steps; TriCoD refuses it."""
+    from agents.policies import make_model_policy, play_episodes
+    from agents.training import JointActionEnv
+    from world.actions import DECELERATE, encode_joint
+
+    held = JointActionEnv(PlatoonEnv(scenario="human_interference"), repeat=3)
+    plain = PlatoonEnv(scenario="human_interference")
+    held.reset(seed=0)
+    plain.reset(seed=0)
+    obs, r, *_ = held.step(encode_joint([DECELERATE] * 3))
+    rewards = [plain.step([DECELERATE] * 3)[1] for _ in range(3)]
+    assert np.array_equal(obs, plain.observation().reshape(-1)) and r == pytest.approx(sum(rewards))
+    assert held.unwrapped.steps == plain.steps == 3
+
+    cfg = load_train_config(**TINY, action_repeat=3, gamma=0.5)  # 0.79 per world step: crash_never_pays holds
+    out = train("ppo", "human_interference", 0, 96, tmp_path / "rep", cfg)
+    model = load_model(out / "final.zip", "ppo")
+    assert model.action_repeat == 3 and model.num_timesteps * 3 >= 96
+    first = next(csv.DictReader((out / "progress.csv").open()))
+    steps, length = int(first["env_steps"]), int(first["episode_length"])  # world steps, not decisions:
+    assert steps % 3 == 0 and 0 <= steps - length < 3 and length > 15  # the last decision cut short by the end
+    asked = []
+    predict = model.predict
+    model.predict = lambda *a, **kw: asked.append(1) or predict(*a, **kw)
+    env = PlatoonEnv(scenario="human_interference", overrides={"duration": 3.0})
+    ep = play_episodes(env, make_model_policy("ppo", model), [5])[0]
+    assert env.steps == ep["steps"] - 1 and len(asked) == -(-env.steps // 3)
+    with pytest.raises(ConfigError, match="action_repeat 3: only for the baselines"):
+        train("tricod", "human_interference", 0, 10, tmp_path / "t", cfg)
