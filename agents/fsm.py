@@ -60,7 +60,7 @@ class PlatoonFSM:
     join_gap: float = 60.0  # [m] bumper gap of a follower to its predecessor (the LQR's sensing range)
     blocked_range: float = 200.0  # [m] a standing vehicle this close ahead blocks the lane (d_vision)
     side_range: float = 30.0  # [m] lane changes into the platoon's lane watched this far behind its tail
-    enter_dwell: int = 15  # [steps] 1 s at 15 Hz
+    enter_dwell: int = 8  # [steps] about 0.5 s at 15 Hz
     exit_dwell: int = 1  # [steps]
 
     def __post_init__(self):
