@@ -5,7 +5,7 @@ from __future__ import annotations
 from dataclasses import fields
 from pathlib import Path
 
-from agents.train_config import load_reward, load_train_config
+from agents.train_config import TrainConfig, load_reward, load_train_config
 from bench.orchestration.deploy import load_topology
 from bench.runtime.faults import load_faults
 from world.scenario_config import load_scenario_file
@@ -28,7 +28,7 @@ def validate_file(path: str | Path) -> str:
 
         s = load_scenario_file(p)
         return f"{p}: scenario {s.name!r} OK: variants {sorted(s.variants)}"
-    if "learning_rate" in data or "n_steps" in data:
+    if "learning_rate" in data or "n_steps" in data or (data and set(data) <= {f.name for f in fields(TrainConfig)}):
 
         load_train_config(p)
         return f"{p}: training config OK"

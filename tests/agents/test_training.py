@@ -161,6 +161,23 @@ def test_bench_validate_reads_reward_files(tmp_path):
         validate_file(bad)
 
 
+def test_bench_validate_reads_every_shipped_training_config(tmp_path):
+    """Every ``configs/train/*.yaml`` is recognised as a training config and checked (a recipe that sets only
+    gamma, reward and init_policy too); a bad value names its key."""
+    from pathlib import Path
+
+    from bench.orchestration.validate import validate_file
+
+    files = sorted(Path("configs/train").glob("*.yaml"))
+    assert len(files) >= 5
+    for f in files:
+        assert validate_file(f) == f"{f}: training config OK"
+    bad = tmp_path / "t.yaml"
+    bad.write_text("gamma: 0.97\naction_repeat: 0\n")
+    with pytest.raises(ConfigError, match="action_repeat"):
+        validate_file(bad)
+
+
 def test_a_baseline_can_start_from_the_conservative_policy():
     """``init_policy``: PPO's first policy is every CAV's conservative (braking) proposal, all cruise (all
     decelerate) the most probable joint action at 0.8^3; uniform stays SB3's start; DQN has no such head."""
