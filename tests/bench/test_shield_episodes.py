@@ -17,9 +17,11 @@ def test_the_shield_keeps_the_platoon_out_of_the_crashes_it_had(scenario, seed):
 
 
 def test_identity_projection_collides_where_the_shield_does_not():
-    bare = run_inprocess("human_interference", seed=12, policy="tricod", projection="identity")
+    # seed 0: the first seed at which the unshielded pipeline collides at fault (seed 12 until the FSM's
+    # entry dwell went from 15 steps to 8, which changes every episode's course)
+    bare = run_inprocess("human_interference", seed=0, policy="tricod", projection="identity")
     assert bare["per_episode"][0]["collision"] and bare["per_episode"][0]["collision_at_fault"]
-    shielded = run_inprocess("human_interference", seed=12, policy="tricod", projection="priority")
+    shielded = run_inprocess("human_interference", seed=0, policy="tricod", projection="priority")
     assert not shielded["per_episode"][0]["collision"]
 
 
