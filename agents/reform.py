@@ -19,7 +19,11 @@ shield as any proposal (so a member still swerves when nothing else is safe):
   followers' lane changes away from the leader's lane ranked last and the change toward it
   first; the leader's lane changes ranked last while its lane is clear ahead (it changes lanes
   for a reason, not for speed, so that the followers need not chase it), and its ACCELERATE
-  while its nearest mate is more than ``LEADER_RUNS_AWAY`` behind.
+  while its nearest mate is more than ``LEADER_RUNS_AWAY`` behind; and every member whose lane is blocked by
+  an obstacle within the FSM's ``blocked_range`` ranks the change toward the nearest lane free of standing
+  bodies (the obstacle, cars queued behind it) first, while it still moves at speed (``_way_round``): one
+  that queues behind the accident stops, and a car at a standstill can change lanes only into a gap the
+  size of the free lane's stopping distance.
 
 Once all members share the lane within the join gap, the scene is routine and S1's LQR closes
 the gaps.
@@ -35,7 +39,7 @@ from world.twin import TwinScene
 from world.twin_kernel import KIND_BROKEN, KIND_STATIC
 
 LEADER_RUNS_AWAY = 16.0  # [m] in S2 the leader ranks ACCELERATE last while its nearest mate is this far behind
-WAIT_MIN_SPEED = 10.0  # [m/s] the leader waits for the platoon down to this speed
+WAIT_MIN_SPEED = 5.0  # [m/s] the leader waits for the platoon down to this speed (a step of the speed targets)
 
 
 def _probs(order: tuple[int, ...]) -> np.ndarray:
@@ -109,6 +113,28 @@ def _detour(scene: TwinScene, row: int, target: int, front: float) -> int | None
     return min(free, key=lambda ln: (abs(ln - own), abs(ln - target))) if free else None
 
 
+def _standing_ends(scene: TwinScene, lane: int, x0: float, x1: float, members: np.ndarray) -> float | None:
+    """The front end of the farthest standing body (an obstacle, or a car queued or stalled: not a member)
+    reaching into ``lane`` between ``x0`` (less a car length) and ``x1``; None if none."""
+    x, half = scene["x"], scene["length"] / 2
+    there = askew(scene, lane) & (x + half > x0 - 5.0) & (x - half < x1)
+    there[members] = False
+    return float((x + half)[there].max()) if there.any() else None
+
+
+def _way_round(scene: TwinScene, row: int, members: np.ndarray, reach: float) -> int | None:
+    """When an obstacle (a stalled object, a broken-down or crashed car: it will not move) stands in member
+    ``row``'s lane within ``reach``: the lane nearest to its own free of standing bodies (the obstacle's,
+    cars queued behind it) up to the end of the farthest standing in its own lane there; else None (also when
+    no lane is free).  Cars halted in a queue without an obstacle ahead will move again: they do not count."""
+    own, x = int(scene["lane"][row]), scene["x"][row]
+    if _obstacle_ends(scene, own, x, x + reach) is None:
+        return None
+    end = _standing_ends(scene, own, x, x + reach, members)
+    free = [ln for ln in range(scene.n_lanes) if ln != own and _standing_ends(scene, ln, x, end, members) is None]
+    return min(free, key=lambda ln: abs(ln - own)) if free else None
+
+
 def rejoin_probs(scene: TwinScene, fsm: PlatoonFSM) -> np.ndarray | None:
     """(N, 5) proposals of the reformation, or None when the scene does not call for it."""
     if fsm.last_threat not in ("split", "spread"):
@@ -166,7 +192,9 @@ def cohere_probs(scene: TwinScene, probs: np.ndarray, fsm: PlatoonFSM | None = N
     The frontmost active member leads; while its lane is clear ahead (the FSM's enter
     thresholds) it ranks its lane changes last, else its proposal stays.  A follower in (or
     going to) another lane than the leader's ranks the change toward the leader's lane first
-    and the one away last; one in the leader's lane ranks lane changes last.  Only the ranking
+    and the one away last; one in the leader's lane ranks lane changes last.  Before all these, a
+    member (leader or follower) in a lane blocked by an obstacle ranks the change toward the nearest
+    lane free of standing bodies first and the one away last (each on its own: the platoon rejoins later).  Only the ranking
     changes (a re-ranked row carries the weights of ``_probs``): the shield still takes the
     first safe option, so a member swerves when nothing else is safe."""
     rows = platoon_rows(scene)
@@ -180,6 +208,12 @@ def cohere_probs(scene: TwinScene, probs: np.ndarray, fsm: PlatoonFSM | None = N
     others[rows] = False
     for i, r in enumerate(cav):
         if r not in rows:
+            continue
+        way = (_way_round(scene, r, rows, fsm.blocked_range)
+               if fsm is not None and lanes[r] == scene["lane"][r] else None)
+        if way is not None:  # an obstacle stands just ahead in its lane: every member makes its own way round it
+            toward, away = (LEFT, RIGHT) if way < lanes[r] else (RIGHT, LEFT)
+            out[i] = _reorder(out[i], first=(toward,), last=(away,))
             continue
         if r == lead:
             behind = x[lead] - max(x[q] for q in rows if q != lead) - 5.0  # bumper gap to the nearest member

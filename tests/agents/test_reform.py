@@ -181,3 +181,52 @@ def test_a_member_passes_an_obstacle_in_a_free_lane_before_it_rejoins():
                   (125.0, 2, 0.0, -1)])
     sc.arrays["kind"][-3:] = KIND_STATIC
     assert rejoin_probs(sc, _fsm(sc)).argmax(axis=1).tolist()[1] == DECELERATE
+
+
+def test_members_in_a_blocked_lane_each_make_for_the_nearest_free_lane():
+    """An accident across the left two lanes 150 m ahead, an HDV queued behind it in lane 0: every member in
+    lane 0 (leader and followers, whatever the actor favours) ranks the change toward lane 2, the nearest lane
+    free of both, first and the one away last; one already changing lanes, and one whose lane is blocked only beyond the FSM's blocked range,
+    keep the ranking they had (development seed 528: the whole platoon queued behind the accident and stood
+    there, too slow to merge into the moving free lane, from step 200 to the time limit)."""
+    def accident(vehicles):
+        sc = scene(vehicles + [(150.0, 0, 0.0, -1), (152.0, 1, 0.0, -1), (138.0, 0, 0.0, -1)])
+        sc.arrays["kind"][-3:-1] = KIND_STATIC
+        return sc
+
+    platoon = [(100.0, 0, 20.0, 0), (88.0, 0, 20.0, 1), (76.0, 0, 20.0, 2)]
+    sc = accident(platoon)
+    p = cohere_probs(sc, np.tile(DRL_CHANGE_LEFT, (3, 1)), _fsm(sc))
+    assert p.argmax(axis=1).tolist() == [RIGHT] * 3
+    assert np.argsort(-p, axis=1)[:, -1].tolist() == [LEFT] * 3
+    # the accident in lane 0 alone: lane 1 is the nearest lane free of it and of the queue
+    sc = scene(platoon + [(150.0, 0, 0.0, -1), (138.0, 0, 0.0, -1)])
+    sc.arrays["kind"][-2] = KIND_STATIC
+    assert cohere_probs(sc, np.tile(DRL_CHANGE_LEFT, (3, 1)), _fsm(sc)).argmax(axis=1).tolist() == [RIGHT] * 3
+    # an HDV halted in a queue with no obstacle ahead (it will drive on): the actor's choice stands for the
+    # leader, the followers keep the leader's lane
+    queued = scene(platoon + [(138.0, 0, 0.0, -1)])
+    assert cohere_probs(queued, np.tile(DRL_CHANGE_LEFT, (3, 1)), _fsm(queued)).argmax(axis=1).tolist() == \
+        [LEFT, ACCELERATE, ACCELERATE]
+    # the tail already changing into lane 1: its ranking is the cohesion's (toward the leader's lane first)
+    sc = accident(platoon)
+    sc.arrays["target_lane"][2] = 1
+    assert cohere_probs(sc, np.tile(DRL_CHANGE_LEFT, (3, 1)), _fsm(sc)).argmax(axis=1).tolist()[2] == LEFT
+    # the same accident 250 m ahead, beyond the blocked range: nothing blocks, the leader keeps its lane
+    far = scene(platoon + [(350.0, 0, 0.0, -1), (352.0, 1, 0.0, -1)])
+    assert cohere_probs(far, np.tile(DRL_CHANGE_LEFT, (3, 1)), _fsm(far)).argmax(axis=1).tolist() == [ACCELERATE] * 3
+
+
+def test_in_reformation_the_leader_waits_for_a_member_far_behind_down_to_5_m_s():
+    """A member 35 m behind the leader (beyond half the join gap), the tail merging behind it: the leader past an
+    slows for it at 8 m/s, and drives on once below 5 m/s (with the limit at 10 m/s the leader past the
+    accident drove on far ahead of members stuck behind it: docs/formation.md)."""
+    def split(v):
+        return scene([(200.0, 1, v, 0), (160.0, 1, v, 1), (150.0, 2, v, 2)])
+
+    sc = split(8.0)
+    fsm = _fsm(sc)
+    assert fsm.last_threat == "split"
+    assert rejoin_probs(sc, fsm).argmax(axis=1).tolist() == [DECELERATE, CRUISE, LEFT]
+    sc = split(4.0)
+    assert rejoin_probs(sc, _fsm(sc)).argmax(axis=1).tolist()[0] == CRUISE
