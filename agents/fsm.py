@@ -29,7 +29,7 @@ from dataclasses import dataclass
 import numpy as np
 
 from world.twin import TwinScene
-from world.twin_kernel import KIND_CAV
+from world.twin_kernel import KIND_CAV, SLIDE_TIME
 
 STANDING = 1.0  # [m/s] slower than this: standing (stalled, broken down, queued at a halt)
 CAV_HALF_WIDTH = 1.0  # [m] PlatoonVehicle.WIDTH / 2
@@ -37,11 +37,16 @@ CAV_HALF_WIDTH = 1.0  # [m] PlatoonVehicle.WIDTH / 2
 
 def askew(scene: TwinScene, lane: int) -> np.ndarray:
     """(M,) standing bodies (a crashed car askew across two lanes) reaching into the path of a vehicle
-    driving on the centre of ``lane``, whatever lane their centre is in."""
-    y, h = scene["y"], scene["heading"]
+    driving on the centre of ``lane``, whatever lane their centre is in.  A crashed car still sliding counts
+    in every lane it reaches into on its way to rest (``SLIDE_TIME``; TA seed 7: one slid from the next lane
+    into the platoon's, 0.07 m outside its path when first judged)."""
+    y, h, v = scene["y"], scene["heading"], scene["speed"]
     ext = 0.5 * scene["length"] * np.abs(np.sin(h)) + 0.5 * scene["width"] * np.abs(np.cos(h))
-    standing = (scene["speed"] < STANDING) | scene["crashed"]
-    return standing & (np.abs(y - lane * scene.lane_width) < ext + CAV_HALF_WIDTH)
+    standing = (v < STANDING) | scene["crashed"]
+    rest = y + np.where(scene["crashed"], np.maximum(v, 0.0) * np.sin(h) * SLIDE_TIME, 0.0)
+    c = lane * scene.lane_width
+    off = np.maximum(0.0, np.maximum(np.minimum(y, rest) - c, c - np.maximum(y, rest)))  # centre line to the way
+    return standing & (off < ext + CAV_HALF_WIDTH)
 
 
 def platoon_rows(scene: TwinScene) -> np.ndarray:

@@ -21,6 +21,8 @@ from numba import njit
 
 KIND_HDV, KIND_CAV, KIND_STATIC, KIND_BROKEN, KIND_GHOST = 0, 1, 2, 3, 4
 STANDING_SPEED = 1.0  # [m/s] a body slower than this stays where it is within the look-ahead (a crashed one's peer)
+SLIDE_TIME = 1.0  # [s] highway-env brakes a crashed car at -v (``Vehicle.clip_actions``), steering 0: it slides
+                  # v x 1 s further along its heading to rest, beyond the look-ahead's reach
 BIG = 1e9
 # order of the shield parameters (world.shield.ShieldConfig.kernel_params)
 P_DMIN, P_RHO_HDV, P_RHO_MATE, P_B_HDV, P_B_CAV, P_B_REAR, P_RHO_REAR, P_LC_DONE, P_STOPPING, P_RECT = range(10)
@@ -253,10 +255,13 @@ def _cav_margin(i, x, y, v, ch, sh, kind, crashed, length, width, brake_dec, tl,
     lo = max(int(np.ceil((y[i] - ext) / lane_w - 0.5)), 0)
     hi = min(int(np.floor((y[i] + ext) / lane_w + 0.5)), n_lanes - 1)
     d = BIG
-    # standing bodies ahead overlapping i laterally, whatever lane their centre is in
+    # standing bodies ahead overlapping i laterally, whatever lane their centre is in (a crashed one anywhere
+    # on its way to rest)
     for j in range(x.shape[0]):
         if j != i and x[j] > x[i] and (kind[j] == KIND_STATIC or crashed[j] or abs(v[j]) < STANDING_SPEED):
-            if abs(y[j] - y[i]) < ext + _half_extent(0.0, 1.0, ch[j], sh[j], length[j], width[j]):
+            rest = y[j] + (max(v[j], 0.0) * sh[j] * SLIDE_TIME if crashed[j] else 0.0)
+            off = max(0.0, max(min(y[j], rest) - y[i], y[i] - max(y[j], rest)))
+            if off < ext + _half_extent(0.0, 1.0, ch[j], sh[j], length[j], width[j]):
                 d = min(d, _lead_margin(i, j, x, v, kind, crashed, length, brake_dec, sp))
     for ln in range(min(lo, tl[i]), max(hi, tl[i]) + 1):
         if ln != tl[i] and (ln < lo or ln > hi):

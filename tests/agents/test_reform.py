@@ -136,6 +136,22 @@ def test_a_crashed_car_askew_across_lanes_is_in_the_platoons_lane():
         assert (margin[0, 0] < 0.0) == blocked and not collided.any()
 
 
+def test_a_crashed_car_still_sliding_counts_in_the_lanes_it_slides_into():
+    """TA seed 7 of the evaluation again (commit da9754f): an HDV crashed at 2.1 m/s, heading -0.64 rad, its centre
+    at y = 4.48 m; by its pose its body stayed outside lane 0's path (by 0.07 m at the closest), but highway-env
+    brakes a crashed car at -v and it slid another 1.25 m toward lane 0, to rest in it.  The leader, in S1 in
+    lane 0, drove on and ran into it.  The FSM and the shield judge such a car along its way to rest."""
+    platoon = [(300.0, 0, 20.0, 0), (287.0, 0, 20.0, 1), (274.0, 0, 20.0, 2)]
+    for v, blocked in ((2.1, True), (0.0, False)):
+        sc = scene(platoon, askew=(360.0, 4.48, -0.638))
+        sc.arrays["speed"][-1] = v
+        assert PlatoonFSM().threat(sc) == ("ahead" if blocked else "")
+        lone = scene([(300.0, 0, 20.0, 0)], askew=(330.0, 4.48, -0.638))
+        lone.arrays["speed"][-1] = v
+        margin, collided, _, _ = lone.predict(np.array([[CRUISE]]), 1)
+        assert (margin[0, 0] < 0.0) == blocked and not collided.any()
+
+
 def test_a_mate_turned_across_the_lanes_at_walking_pace_is_ahead_of_the_one_behind():
     """10 CAVs, traffic_accident at hard density, seed 14 (development): two CAVs queued behind the accident
     stood turned 45 degrees mid lane change (centre in lane 2, body reaching into lane 1); the tail, in lane 1
