@@ -152,9 +152,10 @@ def test_fsm_on_recorded_flow_oscillation_scenes():
 def test_fsm_run_switches_and_events():
     from bench.runtime.inprocess import run_inprocess
 
-    # the obstruction is in view from the start, in the platoon's lane (S2: the DRL layer takes the
-    # platoon out of it); in the free lane, or past it, formation mode takes over
-    first = run_inprocess("hil_static_obstruction", seed=0, policy="rule", max_steps=60)
+    # the obstruction is in view from the start, in the platoon's lane (S2: the members make their way round
+    # it, into the free lane, which takes a lane change: ~1 s); in the free lane, or past it, formation mode
+    # takes over (since commit da9754f at step 19, all members having changed lanes together; 60+ before)
+    first = run_inprocess("hil_static_obstruction", seed=0, policy="rule", max_steps=10)
     assert first["mode_switches"] == 0 and first["s1_steps"] == 0
     r = run_inprocess("hil_static_obstruction", seed=0, policy="rule", max_steps=400)
     assert r["mode_switches"] >= 1 and r["s1_steps"] > 0 and r["collision_rate"] == 0.0
