@@ -211,7 +211,7 @@ def cohere_probs(scene: TwinScene, probs: np.ndarray, fsm: PlatoonFSM | None = N
             continue
         way = (_way_round(scene, r, rows, fsm.blocked_range)
                if fsm is not None and lanes[r] == scene["lane"][r] else None)
-        if way is not None:  # an obstacle stands just ahead in its lane: every member makes its own way round it
+        if way is not None:  # an obstacle blocks its lane ahead: every member makes its own way round it
             toward, away = (LEFT, RIGHT) if way < lanes[r] else (RIGHT, LEFT)
             out[i] = _reorder(out[i], first=(toward,), last=(away,))
             continue
