@@ -92,13 +92,19 @@ def _opens_gap(scene: TwinScene, row: int, mergers: np.ndarray, within: float) -
     return bool(near.any())
 
 
+def _ends(scene: TwinScene, bodies: np.ndarray, x0: float, x1: float) -> float | None:
+    """The front end of the farthest of ``bodies`` (a mask) between ``x0`` (less a car length) and ``x1``."""
+    x, half = scene["x"], scene["length"] / 2
+    there = bodies & (x + half > x0 - 5.0) & (x - half < x1)
+    return float((x + half)[there].max()) if there.any() else None
+
+
 def _obstacle_ends(scene: TwinScene, lane: int, x0: float, x1: float) -> float | None:
     """The front end of the farthest obstacle (a stalled object, a broken-down CAV, a crashed vehicle) reaching
     into ``lane`` between ``x0`` (a member's centre, a car length of margin behind) and ``x1``; None if none."""
-    x, half, kind = scene["x"], scene["length"] / 2, scene["kind"]
-    fixed = ((kind == KIND_STATIC) | (kind == KIND_BROKEN) | scene["crashed"]) & askew(scene, lane)
-    there = fixed & (x + half > x0 - 5.0) & (x - half < x1)
-    return float((x + half)[there].max()) if there.any() else None
+    kind = scene["kind"]
+    fixed = (kind == KIND_STATIC) | (kind == KIND_BROKEN) | scene["crashed"]
+    return _ends(scene, fixed & askew(scene, lane), x0, x1)
 
 
 def _detour(scene: TwinScene, row: int, target: int, front: float) -> int | None:
@@ -116,10 +122,9 @@ def _detour(scene: TwinScene, row: int, target: int, front: float) -> int | None
 def _standing_ends(scene: TwinScene, lane: int, x0: float, x1: float, members: np.ndarray) -> float | None:
     """The front end of the farthest standing body (an obstacle, or a car queued or stalled: not a member)
     reaching into ``lane`` between ``x0`` (less a car length) and ``x1``; None if none."""
-    x, half = scene["x"], scene["length"] / 2
-    there = askew(scene, lane) & (x + half > x0 - 5.0) & (x - half < x1)
-    there[members] = False
-    return float((x + half)[there].max()) if there.any() else None
+    standing = askew(scene, lane)
+    standing[members] = False
+    return _ends(scene, standing, x0, x1)
 
 
 def _way_round(scene: TwinScene, row: int, members: np.ndarray, reach: float) -> int | None:
