@@ -119,6 +119,18 @@ class ModelPolicy:
         self.held, self.left = self._decide(env), self.repeat - 1
         return self.held
 
+    def normalize(self, obs: np.ndarray) -> np.ndarray:
+        """A baseline trained with ``norm_obs``: its observation standardised by the training statistics
+        (those of the live training env while it trains, else those saved in the checkpoint)."""
+        venv = self.model.get_vec_normalize_env() if hasattr(self.model, "get_vec_normalize_env") else None
+        if venv is not None and venv.norm_obs:
+            return venv.normalize_obs(obs)
+        norm = getattr(self.model, "obs_norm", None)
+        if norm is None:
+            return obs
+        z = (obs - norm["mean"]) / np.sqrt(norm["var"] + norm["epsilon"])
+        return np.clip(z, -norm["clip"], norm["clip"]).astype(np.float32)
+
     def _decide(self, env) -> np.ndarray:
         if self.algo == "tricod":
             from agents.ctde import (
@@ -127,7 +139,7 @@ class ModelPolicy:
 
             probs = actor_probs_for_env(self.model, env)
             return probs.argmax(axis=1)
-        obs = env.observation().reshape(1, -1)
+        obs = self.normalize(env.observation().reshape(1, -1))
         if self.algo == "rppo":
             a, self.state = self.model.predict(obs, state=self.state, episode_start=np.array([self.start]),
                                                deterministic=True)

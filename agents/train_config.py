@@ -41,6 +41,10 @@ class TrainConfig:
     # (stable-baselines3's VecNormalize, observations untouched), so that a crash's penalty does not make
     # the value loss swamp the policy's gradient under the shared gradient-norm clip (docs/learning.md)
     norm_reward: bool = False
+    # the baselines: observations standardised by their running mean and std (VecNormalize's norm_obs, clipped
+    # at 10 std).  The global observation puts a follower's 8 m gap at 0.04 and 1 m/s of closing speed at 0.0125
+    # (highway-env's ranges: 200 m, 80 m/s); the statistics travel in the checkpoint (the model's ``obs_norm``)
+    norm_obs: bool = False
     # the baselines: each decision held for this many world steps (1: the paper's 15 Hz decisions).  Stored in
     # the checkpoint (the model's ``action_repeat``), so that every evaluation plays the policy the same way
     action_repeat: int = field(default=1, metadata={"range": (1, 15)})

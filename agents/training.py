@@ -155,6 +155,7 @@ class TrainLogger(BaseCallback):
             _append_csv(self.out / "eval.csv", row)
             if better(row, self.best):
                 self.best = row
+                keep_obs_norm(self.model)
                 self.model.save(self.out / "best.zip")
                 if self.export_actor:
                     export(self.out / "best.zip", self.model.policy)
@@ -162,6 +163,7 @@ class TrainLogger(BaseCallback):
             self.bar.set_postfix(eval_reward=f"{row['mean_reward']:.1f}")
         if now >= self.next_ckpt:
             self.next_ckpt += self.cfg.checkpoint_every
+            keep_obs_norm(self.model)
             self.model.save(self.out / "checkpoint.zip")
         return True
 
@@ -252,11 +254,30 @@ def baseline_env(scenario: str, density, cfg: TrainConfig, n_cavs=None, seed: in
     env = Monitor(JointActionEnv(make_env(scenario, density, cfg, n_cavs), cfg.action_repeat))
     env.reset(seed=seed)
     n = env.unwrapped.n_cavs
-    if cfg.norm_reward:
+    if cfg.norm_reward or cfg.norm_obs:
         from stable_baselines3.common.vec_env import DummyVecEnv, VecNormalize
 
-        env = VecNormalize(DummyVecEnv([lambda e=env: e]), norm_obs=False, norm_reward=True, gamma=cfg.gamma)
+        env = VecNormalize(DummyVecEnv([lambda e=env: e]), norm_obs=cfg.norm_obs, norm_reward=cfg.norm_reward,
+                           gamma=cfg.gamma)
     return env, n
+
+
+def keep_obs_norm(model) -> None:
+    """Copy the training env's observation statistics into the model (``obs_norm``), so that a saved
+    checkpoint normalises its observations as in training (``agents.policies.ModelPolicy``)."""
+    venv = model.get_vec_normalize_env()
+    if venv is not None and venv.norm_obs:
+        model.obs_norm = {"mean": venv.obs_rms.mean.copy(), "var": venv.obs_rms.var.copy(),
+                          "count": float(venv.obs_rms.count), "clip": float(venv.clip_obs),
+                          "epsilon": float(venv.epsilon)}
+
+
+def restore_obs_norm(model) -> None:
+    """A resumed training continues from the checkpoint's observation statistics."""
+    venv, norm = model.get_vec_normalize_env(), getattr(model, "obs_norm", None)
+    if venv is not None and venv.norm_obs and norm is not None:
+        venv.obs_rms.mean, venv.obs_rms.var = norm["mean"].copy(), norm["var"].copy()
+        venv.obs_rms.count = norm["count"]
 
 
 def train_task(args: tuple) -> str:
@@ -297,6 +318,7 @@ def train(algo: str, scenario: str, seed: int, steps: int | None, out: Path | No
             start_from(model, n, INIT_PROBS[cfg.init_policy])
         if ckpt.exists():
             model = model_class(algo).load(ckpt, env=env, device="cpu")
+            restore_obs_norm(model)
         model.action_repeat = repeat  # saved with the model (SB3 saves its attributes): evaluations replay it
     done_steps = model.num_timesteps * repeat // k
     remaining = total - done_steps
@@ -304,6 +326,7 @@ def train(algo: str, scenario: str, seed: int, steps: int | None, out: Path | No
         cb = TrainLogger(out, cfg, total, evaluate_policy_fn(algo, scenario, density, cfg, n_cavs), k, progress,
                          export_actor=algo == "tricod", env_steps_per_step=repeat)
         model.learn(total_timesteps=-(-remaining * k // repeat), callback=cb, reset_num_timesteps=False)
+    keep_obs_norm(model)
     model.save(out / "checkpoint.zip")
     model.save(out / "final.zip")
     if algo == "tricod":  # the actor as numpy weights: agent processes run it without torch

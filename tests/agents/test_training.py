@@ -259,3 +259,41 @@ def test_action_repeat_holds_each_joint_decision_and_evaluations_replay_it(tmp_p
     assert env.steps == ep["steps"] - 1 and len(asked) == -(-env.steps // 3)
     with pytest.raises(ConfigError, match="action_repeat 3: only for the baselines"):
         train("tricod", "human_interference", 0, 10, tmp_path / "t", cfg)
+
+
+def test_norm_obs_standardises_what_the_baseline_sees_and_the_checkpoint_carries_the_statistics(tmp_path):
+    """``norm_obs``: the baseline sees observations standardised by their running mean and std (VecNormalize);
+    the statistics are saved in the checkpoint (``obs_norm``), so a loaded model plays exactly as the live one
+    did at the end of training, on the observations it was trained on."""
+    from stable_baselines3.common.vec_env import VecNormalize
+
+    from agents.policies import make_model_policy
+    from agents.training import baseline_env
+
+    env, _ = baseline_env("human_interference", None, load_train_config(**TINY, norm_obs=True))
+    assert isinstance(env, VecNormalize) and env.norm_obs and not env.norm_reward
+    cfg = load_train_config(**TINY, norm_obs=True)
+    out = train("ppo", "human_interference", 0, 200, tmp_path / "n", cfg)
+    model = load_model(out / "final.zip", "ppo")
+    norm = model.obs_norm
+    assert norm["count"] > 200 and norm["var"].shape == norm["mean"].shape == model.observation_space.shape
+    assert np.all(norm["var"] >= 0) and np.any(norm["var"] > 1e-6)
+    policy = make_model_policy("ppo", model)
+    world = PlatoonEnv(scenario="human_interference")
+    world.reset(seed=5)
+    raw = world.observation().reshape(1, -1)
+    z = policy.normalize(raw)
+    expect = np.clip((raw - norm["mean"]) / np.sqrt(norm["var"] + norm["epsilon"]), -norm["clip"], norm["clip"])
+    assert np.allclose(z, expect, atol=1e-6) and not np.allclose(z, raw)
+    # the action is the model's on the standardised observation, not on the raw one
+    from world.actions import decode_joint
+
+    a = int(model.predict(z, deterministic=True)[0][0])
+    assert list(policy.act(world)) == list(decode_joint(a, 3))
+    # a resumed training starts from the saved statistics
+    from agents.training import restore_obs_norm
+
+    env2, _ = baseline_env("human_interference", None, cfg)
+    model.set_env(env2)
+    restore_obs_norm(model)
+    assert np.array_equal(env2.obs_rms.mean, norm["mean"]) and env2.obs_rms.count == norm["count"]
