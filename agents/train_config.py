@@ -34,9 +34,10 @@ class TrainConfig:
     duration: float = field(default=20.0, metadata={"range": (1.0, 3600.0)})  # training episode length [s]
     reward: str = "crash_never_pays"  # configs/reward/<name>.yaml or a path: the training reward
     # the baselines' policy at the start (ppo, a2c, rppo): uniform over the joint actions, the conservative
-    # proposal of every CAV (world.actions.CRUISE_PROBS), or the braking one (BRAKING_PROBS), as the action
-    # head's bias (agents.training.start_from)
-    init_policy: str = field(default="uniform", metadata={"choices": ("uniform", "conservative", "braking")})
+    # proposal of every CAV (world.actions.CRUISE_PROBS), the braking one (BRAKING_PROBS), as the action
+    # head's bias (agents.training.start_from), or the rule planner cloned (agents.imitation: ppo, a2c)
+    init_policy: str = field(default="uniform", metadata={"choices": ("uniform", "conservative", "braking", "rule")})
+    clone_episodes: int = field(default=30, metadata={"range": (1, 10_000)})  # init_policy rule: demonstrations
     # the baselines (dqn, a2c, ppo, rppo): rewards divided by the running std of the discounted return
     # (stable-baselines3's VecNormalize, observations untouched), so that a crash's penalty does not make
     # the value loss swamp the policy's gradient under the shared gradient-norm clip (docs/learning.md)

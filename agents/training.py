@@ -231,6 +231,29 @@ def start_from(model, n_cavs: int, probs=CRUISE_PROBS) -> None:
         net.bias.copy_(torch.as_tensor(joint_logits(n_cavs, probs), dtype=net.bias.dtype))
 
 
+def clone_rule(model, algo: str, scenario: str, density, cfg: TrainConfig, n_cavs, out: Path, log=print) -> dict:
+    """``init_policy: rule``: the baseline's first policy (and critic) fitted to the rule planner's joint
+    actions (``agents.imitation``); with ``norm_obs`` the observation statistics start as the demonstrations'.
+    Writes ``clone.json`` (accuracy, value error, demonstrations that collided)."""
+    from agents.imitation import clone_into, demonstrations
+
+    if algo not in ("ppo", "a2c"):
+        raise ConfigError(f"init_policy rule: {algo} has no actor-critic policy to clone into (ppo, a2c)")
+    demo_env = JointActionEnv(make_env(scenario, density, cfg, n_cavs), cfg.action_repeat)
+    gamma = cfg.gamma
+    obs, acts, rets, crashed = demonstrations(demo_env, cfg.clone_episodes, gamma)
+    venv = model.get_vec_normalize_env()
+    if venv is not None and venv.norm_obs:
+        venv.obs_rms.mean, venv.obs_rms.var, venv.obs_rms.count = obs.mean(0), obs.var(0), float(len(obs))
+        obs = venv.normalize_obs(obs)
+    if venv is not None and venv.norm_reward:  # the critic learns returns in the normalised scale
+        rets = rets / np.sqrt(venv.ret_rms.var + venv.epsilon)
+    row = clone_into(model, obs, acts, rets) | {"episodes": cfg.clone_episodes, "collided": crashed}
+    (out / "clone.json").write_text(json.dumps(row) + "\n")
+    log(f"init_policy rule: cloned {row}")
+    return row
+
+
 def evaluate_policy_fn(algo: str, scenario: str, density, cfg: TrainConfig, n_cavs=None):
     """A function model -> {mean_reward, std_reward, collision_rate} over ``cfg.eval_episodes``."""
 
@@ -314,7 +337,9 @@ def train(algo: str, scenario: str, seed: int, steps: int | None, out: Path | No
     else:
         env, n = baseline_env(scenario, density, cfg, n_cavs, seed)
         model = _baseline_model(algo, env, cfg, seed)
-        if cfg.init_policy != "uniform":
+        if cfg.init_policy == "rule" and not ckpt.exists():
+            clone_rule(model, algo, scenario, density, cfg, n_cavs, out)
+        elif cfg.init_policy in INIT_PROBS:
             start_from(model, n, INIT_PROBS[cfg.init_policy])
         if ckpt.exists():
             model = model_class(algo).load(ckpt, env=env, device="cpu")

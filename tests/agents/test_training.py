@@ -297,3 +297,44 @@ def test_norm_obs_standardises_what_the_baseline_sees_and_the_checkpoint_carries
     model.set_env(env2)
     restore_obs_norm(model)
     assert np.array_equal(env2.obs_rms.mean, norm["mean"]) and env2.obs_rms.count == norm["count"]
+
+
+def test_init_policy_rule_clones_the_rule_planner_into_the_baseline_before_it_learns(tmp_path):
+    """``init_policy: rule``: before PPO's first update its policy is fitted to the rule planner's joint actions
+    (behaviour cloning on demonstration episodes of their own seeds) and its critic to their returns; the saved
+    checkpoint, with its observation statistics, acts as the planner did.  DQN has no actor to clone into."""
+    from stable_baselines3 import DQN
+
+    from agents.imitation import CLONE_SEED0, clone_into, demonstrations
+    from agents.policies import RuleBasedPolicy, make_model_policy
+    from agents.train_config import make_env
+    from agents.training import JointActionEnv, _baseline_model, clone_rule
+    from world.actions import encode_joint
+
+    cfg = load_train_config(**TINY, gamma=0.99, reward="crash_heavy_g099", init_policy="rule", clone_episodes=2,
+                            norm_obs=True)
+    out = train("ppo", "human_interference", 0, 64, tmp_path / "r", cfg)
+    row = json.loads((out / "clone.json").read_text())
+    assert row["accuracy"] > 0.9 and row["collided"] == 0 and row["samples"] >= 2 * 40
+    model = load_model(out / "final.zip", "ppo")
+    assert model.obs_norm["count"] >= row["samples"]  # the statistics started as the demonstrations'
+    # with a learning rate too small for PPO to move it, the checkpoint acts as the planner did
+    cfg_still = load_train_config(**TINY, learning_rate=1e-7, gamma=0.99, reward="crash_heavy_g099",
+                                  init_policy="rule", clone_episodes=4, norm_obs=True)
+    model = load_model(train("ppo", "human_interference", 0, 32, tmp_path / "s", cfg_still) / "final.zip", "ppo")
+    env = JointActionEnv(make_env("human_interference", None, cfg_still))
+    obs, acts, rets, _ = demonstrations(env, 4, 0.99)  # the demonstrations it was cloned from
+    pred = model.predict(make_model_policy("ppo", model).normalize(obs), deterministic=True)[0]
+    assert np.mean(pred == acts) > 0.8  # the saved checkpoint, its saved statistics (updated by 32 steps since)
+    planner = RuleBasedPolicy()
+    env.reset(seed=CLONE_SEED0)
+    first = encode_joint([int(np.argmax(planner.probs(o))) for o in env.unwrapped.observation()])
+    assert acts[0] == first and len(rets) == len(acts) and rets[-1] == pytest.approx(rets[-1])
+    # the critic learned the returns: far closer than a constant guess
+    fresh = _baseline_model("ppo", env, cfg_still, 0)
+    before = clone_into(fresh, obs, acts, rets, epochs=0)
+    after = clone_into(fresh, obs, acts, rets, epochs=20)
+    assert after["value_rmse"] < 0.5 * before["value_rmse"] and after["accuracy"] > before["accuracy"]
+    with pytest.raises(ConfigError, match="init_policy rule"):
+        clone_rule(DQN("MlpPolicy", env, seed=0, device="cpu", buffer_size=100), "dqn", "human_interference",
+                   None, cfg, None, tmp_path)
