@@ -24,7 +24,7 @@ from world.actions import (
     N_ACTIONS,
     decode_joint,
 )
-from world.observation import V_RANGE, X_RANGE, Y_RANGE_DEFAULT
+from world.observation import V_RANGE, X_RANGE, Y_RANGE_DEFAULT, global_features
 from world.typed_config import ConfigError
 
 
@@ -139,7 +139,8 @@ class ModelPolicy:
 
             probs = actor_probs_for_env(self.model, env)
             return probs.argmax(axis=1)
-        obs = self.normalize(env.observation().reshape(1, -1))
+        kind = getattr(self.model, "baseline_obs", "kinematics")  # what it was trained on
+        obs = self.normalize(global_features(env.observation(), kind, env.cfg.lanes).reshape(1, -1))
         if self.algo == "rppo":
             a, self.state = self.model.predict(obs, state=self.state, episode_start=np.array([self.start]),
                                                deterministic=True)

@@ -46,6 +46,9 @@ class TrainConfig:
     # at 10 std).  The global observation puts a follower's 8 m gap at 0.04 and 1 m/s of closing speed at 0.0125
     # (highway-env's ranges: 200 m, 80 m/s); the statistics travel in the checkpoint (the model's ``obs_norm``)
     norm_obs: bool = False
+    # the baselines' global observation: the CAVs' local observations flattened (the paper's), or ``lanes``: for
+    # each CAV the nearest body ahead and behind in its lane and the two beside (world.observation.lane_features)
+    baseline_obs: str = field(default="kinematics", metadata={"choices": ("kinematics", "lanes")})
     # the baselines: each decision held for this many world steps (1: the paper's 15 Hz decisions).  Stored in
     # the checkpoint (the model's ``action_repeat``), so that every evaluation plays the policy the same way
     action_repeat: int = field(default=1, metadata={"range": (1, 15)})

@@ -29,27 +29,35 @@ from agents.policies import make_model_policy, play_episodes
 from agents.train_config import ALGOS, TrainConfig, make_env, model_class, reward_path
 from world.actions import CRUISE_PROBS, all_joint_actions, decode_joint, joint_size
 from world.env import PlatoonEnv
+from world.observation import BASELINE_OBS, LANE_FEATURES, global_features
 from world.typed_config import ConfigError
 from world.vehicles import PlatoonVehicle
 
 
 class JointActionEnv(gym.Wrapper):
-    """Centralized control: global observation in, one joint action (quinary code) out, held for ``repeat``
-    world steps (their rewards summed; the episode's end cuts it short)."""
+    """Centralized control: global observation in (the CAVs' local observations flattened, or with
+    ``features="lanes"`` their per-lane view, ``world.observation.lane_features``), one joint action (quinary
+    code) out, held for ``repeat`` world steps (their rewards summed; the episode's end cuts it short)."""
 
-    def __init__(self, env: PlatoonEnv, repeat: int = 1):
+    def __init__(self, env: PlatoonEnv, repeat: int = 1, features: str = "kinematics"):
         super().__init__(env)
         if repeat < 1:
             raise ConfigError(f"action_repeat {repeat}: must be >= 1")
-        self.repeat = repeat
+        if features not in BASELINE_OBS:
+            raise ConfigError(f"baseline_obs {features!r}: choose one of {BASELINE_OBS}")
+        self.repeat, self.features = repeat, features
         n = env.n_cavs
-        shape = (int(np.prod(env.observation_space.shape)),)
-        self.observation_space = spaces.Box(-1.0, 1.0, shape=shape, dtype=np.float32)
+        shape = (int(np.prod(env.observation_space.shape)) if features == "kinematics" else n * LANE_FEATURES,)
+        bound = 1.0 if features == "kinematics" else 10.0
+        self.observation_space = spaces.Box(-bound, bound, shape=shape, dtype=np.float32)
         self.action_space = spaces.Discrete(joint_size(n))
 
     def reset(self, **kw):
         obs, info = self.env.reset(**kw)
-        return obs.reshape(-1), info
+        return self.flat(obs), info
+
+    def flat(self, obs: np.ndarray) -> np.ndarray:
+        return global_features(obs, self.features, self.env.unwrapped.cfg.lanes)
 
     def step(self, action):
         acts = decode_joint(int(action), self.env.unwrapped.n_cavs)
@@ -59,7 +67,7 @@ class JointActionEnv(gym.Wrapper):
             total += r
             if term or trunc:
                 break
-        return obs.reshape(-1), total, term, trunc, info
+        return self.flat(obs), total, term, trunc, info
 
 
 def check_reward(cfg: TrainConfig, env: PlatoonEnv, log=print) -> float:
@@ -239,7 +247,7 @@ def clone_rule(model, algo: str, scenario: str, density, cfg: TrainConfig, n_cav
 
     if algo not in ("ppo", "a2c"):
         raise ConfigError(f"init_policy rule: {algo} has no actor-critic policy to clone into (ppo, a2c)")
-    demo_env = JointActionEnv(make_env(scenario, density, cfg, n_cavs), cfg.action_repeat)
+    demo_env = JointActionEnv(make_env(scenario, density, cfg, n_cavs), cfg.action_repeat, cfg.baseline_obs)
     gamma = cfg.gamma
     obs, acts, rets, crashed = demonstrations(demo_env, cfg.clone_episodes, gamma)
     venv = model.get_vec_normalize_env()
@@ -274,7 +282,7 @@ def baseline_env(scenario: str, density, cfg: TrainConfig, n_cavs=None, seed: in
     wrapped in VecNormalize, rewards only) and its platoon size."""
     from stable_baselines3.common.monitor import Monitor
 
-    env = Monitor(JointActionEnv(make_env(scenario, density, cfg, n_cavs), cfg.action_repeat))
+    env = Monitor(JointActionEnv(make_env(scenario, density, cfg, n_cavs), cfg.action_repeat, cfg.baseline_obs))
     env.reset(seed=seed)
     n = env.unwrapped.n_cavs
     if cfg.norm_reward or cfg.norm_obs:
@@ -345,6 +353,7 @@ def train(algo: str, scenario: str, seed: int, steps: int | None, out: Path | No
             model = model_class(algo).load(ckpt, env=env, device="cpu")
             restore_obs_norm(model)
         model.action_repeat = repeat  # saved with the model (SB3 saves its attributes): evaluations replay it
+        model.baseline_obs = cfg.baseline_obs  # likewise: evaluations build the observation it was trained on
     done_steps = model.num_timesteps * repeat // k
     remaining = total - done_steps
     if remaining > 0:

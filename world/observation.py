@@ -88,3 +88,51 @@ def local_observations(snap: Snapshot, lanes: int, d_vision: float, k: int, lane
 def global_observation(local: np.ndarray) -> np.ndarray:
     """The centralized critic's input: all local observations, flattened."""
     return local.reshape(-1)
+
+
+LANE_FEATURES = 18  # per CAV: ego (speed, lane, lateral speed), then 5 for each of left / own / right lane
+GAP_SCALE, GAP_CAP, CLOSING_SCALE = 50.0, 2.0, 10.0  # [m], [GAP_SCALE], [m/s]
+
+
+def lane_features(local: np.ndarray, lanes: int, lane_width: float = 4.0, length: float = OBSERVER_LENGTH) -> np.ndarray:
+    """(N, LANE_FEATURES) per-lane view of each CAV's local observation (a baseline's ``baseline_obs: lanes``):
+    its speed / 30 m/s, lane / (lanes - 1) and lateral speed / 5 m/s, then for the lane to its left, its own and
+    the one to its right: whether the lane exists, the gap to the nearest body ahead in it (bumper to bumper,
+    / 50 m, capped at 2: none within sight) and how fast it closes (/ 10 m/s), the same behind.  Lanes of
+    the others from their lateral offset; the rows are those the CAV sees (``local_observations``)."""
+    n = local.shape[0]
+    out = np.zeros((n, LANE_FEATURES), dtype=np.float32)
+    y_range = lane_width * lanes
+    for i in range(n):
+        ego = local[i, 0]
+        v, y = ego[3] * V_RANGE, ego[2] * y_range
+        lane = int(np.clip(np.rint(y / lane_width), 0, lanes - 1))
+        out[i, :3] = v / 30.0, lane / max(lanes - 1, 1), ego[4] * V_RANGE / 5.0
+        rel = local[i, 1:]
+        rel = rel[rel[:, 0] > 0.5]
+        dx = rel[:, 1] * X_RANGE
+        their = np.rint((y + rel[:, 2] * y_range) / lane_width)
+        dvx = rel[:, 3] * V_RANGE
+        for k, d in enumerate((-1, 0, 1)):
+            col = 3 + 5 * k
+            if not 0 <= lane + d < lanes:  # no lane: all 0 (gaps 0: blocked)
+                continue
+            out[i, col] = 1.0
+            here = their == lane + d
+            for sign, off in ((1, 1), (-1, 3)):  # ahead, behind
+                sel = here & (sign * dx > 0)
+                if sel.any():
+                    j = np.flatnonzero(sel)[np.argmin(sign * dx[sel])]
+                    out[i, col + off] = min(max(sign * dx[j] - length, 0.0) / GAP_SCALE, GAP_CAP)
+                    out[i, col + off + 1] = -sign * dvx[j] / CLOSING_SCALE
+                else:
+                    out[i, col + off] = GAP_CAP
+    return out
+
+
+BASELINE_OBS = ("kinematics", "lanes")  # a baseline's global observation: the paper's, or the per-lane view
+
+
+def global_features(local: np.ndarray, kind: str, lanes: int) -> np.ndarray:
+    """A joint-action baseline's input: every CAV's local observation flattened, or their lane features."""
+    return local.reshape(-1) if kind == "kinematics" else lane_features(local, lanes).reshape(-1)

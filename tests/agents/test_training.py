@@ -338,3 +338,22 @@ def test_init_policy_rule_clones_the_rule_planner_into_the_baseline_before_it_le
     with pytest.raises(ConfigError, match="init_policy rule"):
         clone_rule(DQN("MlpPolicy", env, seed=0, device="cpu", buffer_size=100), "dqn", "human_interference",
                    None, cfg, None, tmp_path)
+
+
+def test_baseline_obs_lanes_is_what_the_baseline_learns_on_and_what_its_evaluation_builds(tmp_path):
+    """``baseline_obs: lanes``: the joint-action baseline's input is every CAV's per-lane view
+    (``world.observation.lane_features``); the checkpoint remembers it, so an evaluation builds the same."""
+    from agents.policies import make_model_policy
+    from world.actions import decode_joint
+    from world.observation import LANE_FEATURES, lane_features
+
+    with pytest.raises(ConfigError, match="baseline_obs"):
+        load_train_config(baseline_obs="pixels")
+    cfg = load_train_config(**TINY, baseline_obs="lanes", norm_obs=True)
+    model = load_model(train("ppo", "human_interference", 0, 64, tmp_path / "l", cfg) / "final.zip", "ppo")
+    assert model.baseline_obs == "lanes" and model.observation_space.shape == (3 * LANE_FEATURES,)
+    world = PlatoonEnv(scenario="human_interference")
+    world.reset(seed=2)
+    policy = make_model_policy("ppo", model)
+    z = policy.normalize(lane_features(world.observation(), world.cfg.lanes).reshape(1, -1))
+    assert list(policy.act(world)) == list(decode_joint(int(model.predict(z, deterministic=True)[0][0]), 3))
