@@ -38,6 +38,7 @@ class TrainConfig:
     # head's bias (agents.training.start_from), or the rule planner cloned (agents.imitation: ppo, a2c)
     init_policy: str = field(default="uniform", metadata={"choices": ("uniform", "conservative", "braking", "rule")})
     clone_episodes: int = field(default=30, metadata={"range": (1, 10_000)})  # init_policy rule: demonstrations
+    clone_epochs: int = field(default=30, metadata={"range": (0, 10_000)})  # init_policy rule: passes over them
     # the baselines (dqn, a2c, ppo, rppo): rewards divided by the running std of the discounted return
     # (stable-baselines3's VecNormalize, observations untouched), so that a crash's penalty does not make
     # the value loss swamp the policy's gradient under the shared gradient-norm clip (docs/learning.md)

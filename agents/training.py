@@ -256,7 +256,8 @@ def clone_rule(model, algo: str, scenario: str, density, cfg: TrainConfig, n_cav
         obs = venv.normalize_obs(obs)
     if venv is not None and venv.norm_reward:  # the critic learns returns in the normalised scale
         rets = rets / np.sqrt(venv.ret_rms.var + venv.epsilon)
-    row = clone_into(model, obs, acts, rets) | {"episodes": cfg.clone_episodes, "collided": crashed}
+    row = clone_into(model, obs, acts, rets, epochs=cfg.clone_epochs) | {"episodes": cfg.clone_episodes,
+                                                                       "collided": crashed}
     (out / "clone.json").write_text(json.dumps(row) + "\n")
     log(f"init_policy rule: cloned {row}")
     return row
