@@ -24,6 +24,7 @@ from stable_baselines3.common.callbacks import BaseCallback
 
 from agents.ctde import make_tricod_model
 from agents.ctde_vec import make_vec_env
+from agents.imitation import clone_into, demonstrations
 from agents.numpy_actor import export
 from agents.policies import make_model_policy, play_episodes
 from agents.train_config import ALGOS, TrainConfig, make_env, model_class, reward_path
@@ -243,8 +244,6 @@ def clone_rule(model, algo: str, scenario: str, density, cfg: TrainConfig, n_cav
     """``init_policy: rule``: the baseline's first policy (and critic) fitted to the rule planner's joint
     actions (``agents.imitation``); with ``norm_obs`` the observation statistics start as the demonstrations'.
     Writes ``clone.json`` (accuracy, value error, demonstrations that collided)."""
-    from agents.imitation import clone_into, demonstrations
-
     if algo not in ("ppo", "a2c"):
         raise ConfigError(f"init_policy rule: {algo} has no actor-critic policy to clone into (ppo, a2c)")
     demo_env = JointActionEnv(make_env(scenario, density, cfg, n_cavs), cfg.action_repeat, cfg.baseline_obs)
