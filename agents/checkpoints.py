@@ -13,6 +13,7 @@ from pathlib import Path
 import numpy as np
 
 from world.actions import N_ACTIONS
+from world.observation import LANE_FEATURES
 from world.scenario_config import load_scenario_file
 from world.typed_config import ConfigError
 
@@ -105,10 +106,12 @@ def _check_compatible(p: Path, algo: str, model, env) -> None:
             raise ConfigError(f"checkpoint {p}: observation size {shape[0]} does not match this scenario "
                               f"({want} = {env.n_cavs} CAVs x {k} local features + mask); wrong N or rows?")
     else:
-        want = (int(np.prod(env.observation_space.shape)),)
+        kind = getattr(model, "baseline_obs", "kinematics")  # the observation it was trained on
+        per_cav = LANE_FEATURES if kind == "lanes" else int(np.prod(env.observation_space.shape[1:]))
+        want = (env.n_cavs * per_cav,)
         if shape != want:
             raise ConfigError(f"checkpoint {p}: observation size {shape} does not match {want} "
-                              f"({env.n_cavs} CAVs); wrong N or rows?")
+                              f"({env.n_cavs} CAVs, baseline_obs {kind}); wrong N or rows?")
         if getattr(model.action_space, "n", None) != N_ACTIONS ** env.n_cavs:
             raise ConfigError(f"checkpoint {p}: {model.action_space} actions, expected 5^{env.n_cavs}")
 

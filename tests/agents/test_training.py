@@ -354,6 +354,9 @@ def test_baseline_obs_lanes_is_what_the_baseline_learns_on_and_what_its_evaluati
     assert model.baseline_obs == "lanes" and model.observation_space.shape == (3 * LANE_FEATURES,)
     world = PlatoonEnv(scenario="human_interference")
     world.reset(seed=2)
+    load_model(tmp_path / "l" / "final.zip", "ppo", env=world)  # its size checked against the lane view
+    with pytest.raises(ConfigError, match="baseline_obs lanes"):
+        load_model(tmp_path / "l" / "final.zip", "ppo", env=PlatoonEnv(scenario="human_interference", n_cavs=4))
     policy = make_model_policy("ppo", model)
     z = policy.normalize(lane_features(world.observation(), world.cfg.lanes).reshape(1, -1))
     assert list(policy.act(world)) == list(decode_joint(int(model.predict(z, deterministic=True)[0][0]), 3))
