@@ -5,6 +5,7 @@ from __future__ import annotations
 from dataclasses import asdict, dataclass, field
 from pathlib import Path
 
+from world.observation import BASELINE_OBS
 from world.scenario_config import CONFIG_DIR, RewardWeights
 from world.typed_config import load_dataclass, read_yaml
 
@@ -49,7 +50,7 @@ class TrainConfig:
     norm_obs: bool = False
     # the baselines' global observation: the CAVs' local observations flattened (the paper's), or ``lanes``: for
     # each CAV the nearest body ahead and behind in its lane and the two beside (world.observation.lane_features)
-    baseline_obs: str = field(default="kinematics", metadata={"choices": ("kinematics", "lanes")})
+    baseline_obs: str = field(default="kinematics", metadata={"choices": BASELINE_OBS})
     # the baselines: each decision held for this many world steps (1: the paper's 15 Hz decisions).  Stored in
     # the checkpoint (the model's ``action_repeat``), so that every evaluation plays the policy the same way
     action_repeat: int = field(default=1, metadata={"range": (1, 15)})

@@ -247,8 +247,7 @@ def clone_rule(model, algo: str, scenario: str, density, cfg: TrainConfig, n_cav
     if algo not in ("ppo", "a2c"):
         raise ConfigError(f"init_policy rule: {algo} has no actor-critic policy to clone into (ppo, a2c)")
     demo_env = JointActionEnv(make_env(scenario, density, cfg, n_cavs), cfg.action_repeat, cfg.baseline_obs)
-    gamma = cfg.gamma
-    obs, acts, rets, crashed = demonstrations(demo_env, cfg.clone_episodes, gamma)
+    obs, acts, rets, crashed = demonstrations(demo_env, cfg.clone_episodes, cfg.gamma)
     venv = model.get_vec_normalize_env()
     if venv is not None and venv.norm_obs:
         venv.obs_rms.mean, venv.obs_rms.var, venv.obs_rms.count = obs.mean(0), obs.var(0), float(len(obs))
