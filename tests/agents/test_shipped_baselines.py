@@ -1,7 +1,8 @@
-"""The shipped PPO and A2C baselines (``agents/trained/{ppo,a2c}_<scenario>[_s<k>].zip``): the rule planner's
-clone on the per-lane view, then PPO or A2C (``configs/train/baseline_lanes_gentle.yaml``, ``docs/learning.md``).  They must learn
-to survive without the shield (the baselines issue's mark: collision rate <= 0.5), which they do only when
-they are played on the observation, and with the statistics, they were trained on."""
+"""The shipped PPO and A2C baselines (``agents/trained/{ppo,a2c}_<scenario>[_s<k>].zip``): the rule
+planner's clone on the per-lane view, then PPO or A2C (``configs/train/baseline_lanes_gentle.yaml``,
+``docs/learning.md``).  They must learn to survive without the shield (the baselines issue's mark:
+collision rate <= 0.5), which they do only when they are played on the observation, and with the
+statistics, they were trained on."""
 import numpy as np
 import pytest
 
