@@ -303,7 +303,9 @@ def test_coordinator_sigstop_then_sigcont(endpoint):
     assert s["steps"] == 200 and s["collision_rate"] == 0.0
     missed = [step for _ep, step in s["missed_ticks"]]
     assert len([t for t in missed if 30 <= t <= 80]) >= 40  # the world drove while the coordinator was frozen ...
-    assert len([t for t in missed if t > 110]) <= 5  # ... and the coordinator commands again 2 s after SIGCONT
+    # ... and the coordinator commands again 2 s after SIGCONT: a coordinator that stayed away would miss all 90
+    # ticks after 110. A loaded CI machine misses a few in bursts (a run missed 154 and 181-185), so not zero.
+    assert len([t for t in missed if t > 110]) <= 20
 
 
 def test_campaign_pairs_each_episode_with_the_baseline_of_its_seed():
