@@ -203,9 +203,13 @@ def _baseline_model(algo: str, env, cfg: TrainConfig, seed: int):
                    gae_lambda=cfg.gae_lambda, ent_coef=cfg.beta2, vf_coef=cfg.beta1,
                    policy_kwargs={"net_arch": net}, seed=seed, verbose=0, device="cpu")
     if algo == "dqn":
+        # started from the planner (init_policy rule), it explores at the final rate from the start: a uniform
+        # joint action changes some CAV's lane in 78 % of the steps and would undo the clone
+        eps0 = 0.05 if cfg.init_policy == "rule" else 1.0
         return DQN("MlpPolicy", env, learning_rate=cfg.learning_rate, batch_size=cfg.batch_size, gamma=cfg.gamma,
                    buffer_size=50_000, learning_starts=1000, train_freq=4, target_update_interval=1000,
-                   exploration_fraction=0.3, policy_kwargs={"net_arch": net}, seed=seed, verbose=0, device="cpu")
+                   exploration_fraction=0.3, exploration_initial_eps=eps0, exploration_final_eps=0.05,
+                   policy_kwargs={"net_arch": net}, seed=seed, verbose=0, device="cpu")
     if algo == "rppo":
         from sb3_contrib import RecurrentPPO
 
@@ -240,22 +244,25 @@ def start_from(model, n_cavs: int, probs=CRUISE_PROBS) -> None:
         net.bias.copy_(torch.as_tensor(joint_logits(n_cavs, probs), dtype=net.bias.dtype))
 
 
+CLONEABLE = ("ppo", "a2c", "rppo", "dqn")  # the baselines init_policy rule can start from the planner
+
+
 def clone_rule(model, algo: str, scenario: str, density, cfg: TrainConfig, n_cavs, out: Path, log=print) -> dict:
     """``init_policy: rule``: the baseline's first policy (and critic) fitted to the rule planner's joint
     actions (``agents.imitation``); with ``norm_obs`` the observation statistics start as the demonstrations'.
     Writes ``clone.json`` (accuracy, value error, demonstrations that collided)."""
-    if algo not in ("ppo", "a2c"):
-        raise ConfigError(f"init_policy rule: {algo} has no actor-critic policy to clone into (ppo, a2c)")
+    if algo not in CLONEABLE:
+        raise ConfigError(f"init_policy rule: {algo} has no policy to clone into ({', '.join(CLONEABLE)})")
     demo_env = JointActionEnv(make_env(scenario, density, cfg, n_cavs), cfg.action_repeat, cfg.baseline_obs)
-    obs, acts, rets, crashed = demonstrations(demo_env, cfg.clone_episodes, cfg.gamma)
+    obs, acts, rets, crashed, lengths = demonstrations(demo_env, cfg.clone_episodes, cfg.gamma)
     venv = model.get_vec_normalize_env()
     if venv is not None and venv.norm_obs:
         venv.obs_rms.mean, venv.obs_rms.var, venv.obs_rms.count = obs.mean(0), obs.var(0), float(len(obs))
         obs = venv.normalize_obs(obs)
     if venv is not None and venv.norm_reward:  # the critic learns returns in the normalised scale
         rets = rets / np.sqrt(venv.ret_rms.var + venv.epsilon)
-    row = clone_into(model, obs, acts, rets, epochs=cfg.clone_epochs) | {"episodes": cfg.clone_episodes,
-                                                                       "collided": crashed}
+    row = clone_into(model, obs, acts, rets, epochs=cfg.clone_epochs, lengths=lengths) | {
+        "episodes": cfg.clone_episodes, "collided": crashed}
     (out / "clone.json").write_text(json.dumps(row) + "\n")
     log(f"init_policy rule: cloned {row}")
     return row

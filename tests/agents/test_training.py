@@ -302,9 +302,7 @@ def test_norm_obs_standardises_what_the_baseline_sees_and_the_checkpoint_carries
 def test_init_policy_rule_clones_the_rule_planner_into_the_baseline_before_it_learns(tmp_path):
     """``init_policy: rule``: before PPO's first update its policy is fitted to the rule planner's joint actions
     (behaviour cloning on demonstration episodes of their own seeds) and its critic to their returns; the saved
-    checkpoint, with its observation statistics, acts as the planner did.  DQN has no actor to clone into."""
-    from stable_baselines3 import DQN
-
+    checkpoint, with its observation statistics, acts as the planner did.  TriCoD is never cloned."""
     from agents.imitation import CLONE_SEED0, clone_into, demonstrations
     from agents.policies import RuleBasedPolicy, make_model_policy
     from agents.train_config import make_env
@@ -323,7 +321,7 @@ def test_init_policy_rule_clones_the_rule_planner_into_the_baseline_before_it_le
                                   init_policy="rule", clone_episodes=4, norm_obs=True)
     model = load_model(train("ppo", "human_interference", 0, 32, tmp_path / "s", cfg_still) / "final.zip", "ppo")
     env = JointActionEnv(make_env("human_interference", None, cfg_still))
-    obs, acts, rets, _ = demonstrations(env, 4, 0.99)  # the demonstrations it was cloned from
+    obs, acts, rets, _, lengths = demonstrations(env, 4, 0.99)  # the demonstrations it was cloned from
     pred = model.predict(make_model_policy("ppo", model).normalize(obs), deterministic=True)[0]
     assert np.mean(pred == acts) > 0.8  # the saved checkpoint, its saved statistics (updated by 32 steps since)
     planner = RuleBasedPolicy()
@@ -335,9 +333,37 @@ def test_init_policy_rule_clones_the_rule_planner_into_the_baseline_before_it_le
     before = clone_into(fresh, obs, acts, rets, epochs=0)
     after = clone_into(fresh, obs, acts, rets, epochs=20)
     assert after["value_rmse"] < 0.5 * before["value_rmse"] and after["accuracy"] > before["accuracy"]
+    assert sum(lengths) == len(acts) and len(lengths) == 4
     with pytest.raises(ConfigError, match="init_policy rule"):
-        clone_rule(DQN("MlpPolicy", env, seed=0, device="cpu", buffer_size=100), "dqn", "human_interference",
-                   None, cfg, None, tmp_path)
+        clone_rule(fresh, "tricod", "human_interference", None, cfg, None, tmp_path)
+
+
+@pytest.mark.parametrize("algo", ["rppo", "dqn"])
+def test_init_policy_rule_clones_the_planner_into_recurrent_ppo_and_dqn(tmp_path, algo):
+    """RecurrentPPO's LSTM policy is cloned one demonstration episode per sequence (from the zero state it
+    starts every episode with), DQN's Q-network as in DQfD (the planner's action on top of softmax(Q / T), its
+    Q on the return); the greedy action becomes the planner's.  A cloned DQN explores at 5 % from its first step
+    and its target network starts as the fitted one."""
+    from agents.imitation import clone_into, demonstrations
+    from agents.train_config import make_env
+    from agents.training import JointActionEnv, _baseline_model
+
+    cfg = load_train_config(**TINY, gamma=0.99, reward="crash_heavy_g099", init_policy="rule")
+    env = JointActionEnv(make_env("human_interference", None, cfg))
+    obs, acts, rets, crashed, lengths = demonstrations(env, 3, 0.99)
+    assert crashed == 0 and len(lengths) == 3
+    model = _baseline_model(algo, env, cfg, 0)
+    before = clone_into(model, obs, acts, rets, epochs=0, lengths=lengths)
+    after = clone_into(model, obs, acts, rets, epochs=120, lengths=lengths)
+    assert after["accuracy"] > 0.8 > before["accuracy"] and after["value_rmse"] < 0.5 * before["value_rmse"]
+    if algo == "dqn":
+        q, q_target = model.policy.q_net, model.policy.q_net_target
+        assert all(th.equal(a, b) for a, b in zip(q.state_dict().values(), q_target.state_dict().values()))
+        assert model.exploration_schedule(1.0) == pytest.approx(0.05)  # progress 1.0: the first step
+        assert np.mean(model.predict(obs, deterministic=True)[0] == acts) == pytest.approx(after["accuracy"], abs=1e-4)
+    else:
+        with pytest.raises(ValueError, match="episode lengths"):
+            clone_into(model, obs, acts, rets, epochs=1, lengths=lengths[:-1])
 
 
 def test_baseline_obs_lanes_is_what_the_baseline_learns_on_and_what_its_evaluation_builds(tmp_path):
