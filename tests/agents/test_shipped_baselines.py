@@ -1,8 +1,8 @@
-"""The shipped PPO and A2C baselines (``agents/trained/{ppo,a2c}_<scenario>[_s<k>].zip``): the rule
-planner's clone on the per-lane view, then PPO or A2C (``configs/train/baseline_lanes_gentle.yaml``,
-``docs/learning.md``).  They must learn to survive without the shield (the baselines issue's mark:
+"""The shipped DRL baselines (``agents/trained/<algo>_<scenario>[_s<k>].zip``): the rule planner's clone
+on the per-lane view, then PPO, A2C, DQN or RecurrentPPO (``configs/train/baseline_lanes_gentle.yaml``,
+``docs/learning.md``).  PPO and A2C must learn to survive without the shield (the baselines issue's mark:
 collision rate <= 0.5), which they do only when they are played on the observation, and with the
-statistics, they were trained on."""
+statistics, they were trained on.  (DQN and RecurrentPPO lose the clone's safety in training: not asserted.)"""
 import numpy as np
 import pytest
 
@@ -13,7 +13,7 @@ SEEDS = [1000, 1001, 1002, 1003, 1004, 1005]  # the first fresh seeds of docs/ev
 
 
 @pytest.mark.parametrize("scenario", SCENARIOS)
-@pytest.mark.parametrize("algo,seeds", [("ppo", (0, 1, 2)), ("a2c", (0,))])
+@pytest.mark.parametrize("algo,seeds", [("ppo", (0, 1, 2)), ("a2c", (0,)), ("dqn", (0,)), ("rppo", (0,))])
 def test_shipped_baseline_carries_what_it_was_trained_on(algo, seeds, scenario):
     for k in seeds:
         model = load_model(shipped(algo, scenario, k), algo)
