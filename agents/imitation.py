@@ -10,8 +10,8 @@ under the training reward, so that the first policy updates see sensible advanta
 policy is fitted the same way, one demonstration episode per sequence.  DQN has no actor: its Q-network is
 fitted as in learning from demonstrations for Q-learning (DQfD, Hester et al. 2018), Q of the planner's
 action regressed on the return and the planner's action put on top (``q_loss``), so that its greedy action
-is the planner's.  The episodes use their own seeds
-(``CLONE_SEED0`` on), none of the evaluation tables' or the validation's.
+is the planner's.  The episodes use their own seeds (``CLONE_SEED0`` on), none of the evaluation tables' or
+the validation's.
 """
 
 from __future__ import annotations
@@ -93,7 +93,8 @@ def clone_into(model, obs: np.ndarray, actions: np.ndarray, returns: np.ndarray,
     if hasattr(policy, "q_net_target"):  # DQN: the target network starts as the fitted one
         policy.q_net_target.load_state_dict(policy.q_net.state_dict())
     with th.no_grad():
-        parts = [_greedy_and_value(policy, x[idx], a[idx]) for idx in (batches if order is not None else [slice(None)])]
+        whole = batches if order is not None else [slice(None)]  # a recurrent policy: episode by episode
+        parts = [_greedy_and_value(policy, x[idx], a[idx]) for idx in whole]
         greedy, value = th.cat([p[0] for p in parts]), th.cat([p[1] for p in parts])
         acc = float((greedy == a).float().mean())
         v_err = float(((value - g) ** 2).mean().sqrt())
