@@ -64,37 +64,36 @@ def clone_into(model, obs: np.ndarray, actions: np.ndarray, returns: np.ndarray,
     import torch as th
 
     policy = model.policy
-    lr = lr or CLONE_LR["rppo" if hasattr(policy, "lstm_actor") else "dqn" if hasattr(policy, "q_net") else "ppo"]
+    kind = policy_kind(policy)
+    lr = lr or CLONE_LR[kind]
     x, a, g = th.as_tensor(obs), th.as_tensor(actions), th.as_tensor(returns)
     scale = max(float(g.var()), 1.0)
-    if hasattr(policy, "lstm_actor"):
+    if kind == "rppo":  # one whole episode per step, episodes in random order
         if lengths is None or sum(lengths) != len(x):
             raise ValueError(f"clone_into: a recurrent policy needs the episode lengths of its {len(x)} samples")
         batches = [slice(e - n, e) for n, e in zip(lengths, np.cumsum(lengths))]
-        order = np.arange(len(batches))
-    else:
+    else:  # minibatches of shuffled samples
         batches = np.array_split(np.arange(len(x)), max(1, len(x) // batch))
-        order = None
     rng = np.random.default_rng(seed)
     opt = th.optim.Adam(policy.parameters(), lr=lr)
     policy.set_training_mode(True)
     for _ in range(epochs):
-        if order is None:
+        if kind == "rppo":
+            groups = [batches[k] for k in rng.permutation(len(batches))]
+        else:
             perm = rng.permutation(len(x))
             groups = [perm[idx] for idx in batches]
-        else:
-            groups = [batches[k] for k in rng.permutation(order)]
         for idx in groups:
-            loss = _loss(policy, x[idx], a[idx], g[idx], scale)
+            loss = _loss(policy, kind, x[idx], a[idx], g[idx], scale)
             opt.zero_grad()
             loss.backward()
             opt.step()
     policy.set_training_mode(False)
-    if hasattr(policy, "q_net_target"):  # DQN: the target network starts as the fitted one
+    if kind == "dqn":  # the target network starts as the fitted one
         policy.q_net_target.load_state_dict(policy.q_net.state_dict())
     with th.no_grad():
-        whole = batches if order is not None else [slice(None)]  # a recurrent policy: episode by episode
-        parts = [_greedy_and_value(policy, x[idx], a[idx]) for idx in whole]
+        whole = batches if kind == "rppo" else [slice(None)]  # a recurrent policy: episode by episode
+        parts = [_greedy_and_value(policy, kind, x[idx], a[idx]) for idx in whole]
         greedy, value = th.cat([p[0] for p in parts]), th.cat([p[1] for p in parts])
         acc = float((greedy == a).float().mean())
         v_err = float(((value - g) ** 2).mean().sqrt())
@@ -114,10 +113,16 @@ def q_loss(q, a, g, scale: float, temperature: float = 0.1):
     return 0.5 * ((qa - g) ** 2).mean() / scale + th.nn.functional.cross_entropy(q / t, a)
 
 
-def _loss(policy, x, a, g, scale):
-    if hasattr(policy, "q_net"):
+def policy_kind(policy) -> str:
+    """Which clone an SB3 policy takes: "dqn" (a Q-network), "rppo" (an LSTM actor-critic) or "ppo" (an
+    actor-critic: ppo, a2c)."""
+    return "dqn" if hasattr(policy, "q_net") else "rppo" if hasattr(policy, "lstm_actor") else "ppo"
+
+
+def _loss(policy, kind, x, a, g, scale):
+    if kind == "dqn":
         return q_loss(policy.q_net(x), a, g, scale)
-    if hasattr(policy, "lstm_actor"):
+    if kind == "rppo":
         values, log_prob, _ = policy.evaluate_actions(x, a, *_fresh_state(policy, len(x)))
     else:
         values, log_prob, _ = policy.evaluate_actions(x, a)
@@ -135,12 +140,12 @@ def _fresh_state(policy, n: int):
     return RNNStates(zeros, zeros), th.zeros(n)
 
 
-def _greedy_and_value(policy, x, a):
+def _greedy_and_value(policy, kind, x, a):
     """The policy's greedy joint action and its value estimate of each observation in ``x``."""
-    if hasattr(policy, "q_net"):
+    if kind == "dqn":
         q = policy.q_net(x)
         return q.argmax(dim=1), q.gather(1, a.view(-1, 1)).squeeze(1)
-    if hasattr(policy, "lstm_actor"):
+    if kind == "rppo":
         states, starts = _fresh_state(policy, len(x))
         dist, _ = policy.get_distribution(x, states.pi, starts)
         return dist.distribution.probs.argmax(dim=1), policy.predict_values(x, states.vf, starts).flatten()
