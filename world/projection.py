@@ -137,10 +137,10 @@ def project_priority(scene: TwinScene, probs: np.ndarray, steps: int = 15,
                      record: bool = False, active: np.ndarray | None = None, lazy: bool = True) -> ProjectionResult:
     """The strict Algorithm 1 (module docstring). ``probs`` (N, 5): action probabilities (paper order).
 
-    ``lazy``: a CAV's options are simulated lazily, its most probable feasible option (and the current
-    joint action) first, the others only when that one is not safe; the choice is the same as with all
-    simulated (``lazy=False``): that option is the first of tier 1 whenever it is in it.  Each joint
-    action is simulated once per call (``_JointMemo``)."""
+    ``lazy`` (the default): the compiled search (``TwinScene.priority_search``), which simulates a CAV's
+    other options only when its most probable feasible one is not safe, and each joint action once;
+    ``lazy=False``: the readable version below, every option of every assessed CAV simulated.  Both choose
+    the same (``tests/world/test_twin.py``): that option is the first of tier 1 whenever it is in it."""
     probs = np.asarray(probs, dtype=float)
     n = probs.shape[0]
     active = np.ones(n, bool) if active is None else np.asarray(active, bool)
@@ -148,10 +148,35 @@ def project_priority(scene: TwinScene, probs: np.ndarray, steps: int = 15,
     opts = np.concatenate([_ranked(probs), np.full((n, 1), BRAKE)], axis=1)  # (N, 6) options in rank order
     feasible = np.array([[not _same_dir(a, changing[i]) and (a != BRAKE or shield.emergency_brake)
                           for a in opts[i]] for i in range(n)])
+    order = [int(k) for k in np.argsort(-safety_priority(scene, rng), kind="stable") if active[k]]
+    res = ProjectionResult(actions=np.zeros(n, dtype=np.int64), order=order)
+    if lazy:
+        joint, first_margin, margin, collided, res.candidates = scene.priority_search(
+            opts, feasible, changing, active, order, steps, shield)
+        first = {i: float(first_margin[i]) for i in order}
+    else:
+        joint, first, (margin, collided), res.candidates = _search_readable(scene, opts, feasible, changing, active,
+                                                                            order, steps, shield)
+    res.actions = joint
+    if record:  # its trajectories
+        _, _, traj, res.rows = scene.predict(joint[None, :], steps, record=True, shield=shield)
+        res.trajectories = traj[0, :, :, :2]
+    for i in order:
+        if joint[i] != opts[i, 0]:
+            res.replaced.append(Replacement(i, int(opts[i, 0]), int(joint[i]), first[i], float(margin[i]),
+                                            bool(collided[i])))
+    res.margins = np.where(collided, -1.0, margin)
+    res.safe = (~collided) & (margin >= 0.0) & active
+    return res
+
+
+def _search_readable(scene: TwinScene, opts: np.ndarray, feasible: np.ndarray, changing: np.ndarray,
+                     active: np.ndarray, order: list[int], steps: int, shield: ShieldConfig):
+    """``project_priority``'s search with every option simulated: (joint action, {CAV: its first-ranked option's
+    margin against the proposals}, (margin, collided) of the joint, joints simulated)."""
+    n = len(opts)
     proposal = np.array([opts[i][feasible[i]][0] for i in range(n)])
     joint = proposal.copy()
-    order = [int(k) for k in np.argsort(-safety_priority(scene, rng), kind="stable") if active[k]]
-    res = ProjectionResult(actions=joint, order=order)
     predict = _JointMemo(scene, steps, shield)
     first: dict[int, float] = {}
 
@@ -159,29 +184,17 @@ def project_priority(scene: TwinScene, probs: np.ndarray, steps: int = 15,
         """CAV i's choice against the others at ``joint``."""
         cands = np.tile(joint, (SHIELD_ACTIONS, 1))
         cands[:, i] = opts[i]
-        base = int(np.flatnonzero(opts[i] == joint[i])[0])
-        top = int(np.argmax(feasible[i]))  # the most probable feasible option
-        rows = (([] if i in first else [0]) + [top, base]) if lazy else list(range(SHIELD_ACTIONS))
-        margin, collided, ok = predict(cands[rows])
+        margin, collided, ok = predict(cands)
         first.setdefault(i, float(np.where(collided[0, i], -1.0, margin[0, i])))  # the proposal's margin
         others = active.copy()
         others[i] = False
-        keep = others & ok[rows.index(base)]  # other CAVs that are safe now stay safe
+        keep = others & ok[int(np.flatnonzero(opts[i] == joint[i])[0])]  # other CAVs that are safe now stay safe
         starting = np.array([_lateral(a) and changing[i] == 0 for a in opts[i]])
         busy = any(changing[j] != 0 or (_lateral(joint[j]) and changing[j] == 0) for j in np.flatnonzero(others))
         abort = np.array([_lateral(a) and changing[i] != 0 for a in opts[i]])
-
-        def safe_rows(idx, ok):
-            safe = feasible[i, idx] & ok[:, i] & ok[:, keep].all(axis=1)
-            if busy and shield.lane_change_discipline:  # a second change at once: only if all others stay safe
-                safe &= ~starting[idx] | ok[:, others].all(axis=1)
-            return safe
-
-        if lazy:
-            if safe_rows([top], ok[[rows.index(top)]])[0] and not abort[top]:
-                return int(opts[i, top])
-            margin, collided, ok = predict(cands)
-        safe = safe_rows(slice(None), ok)
+        safe = feasible[i] & ok[:, i] & ok[:, keep].all(axis=1)
+        if busy and shield.lane_change_discipline:  # a second change at once: only if all others stay safe
+            safe &= ~starting | ok[:, others].all(axis=1)
         free = feasible[i] & ~collided[:, i]
         for tier in (safe & ~abort, safe):
             if tier.any():
@@ -192,21 +205,12 @@ def project_priority(scene: TwinScene, probs: np.ndarray, steps: int = 15,
 
     for i in order:
         joint[i] = assess(i)
-    margin, collided, ok = predict(joint[None, :])
+    _, _, ok = predict(joint[None, :])
     for i in order:  # second pass: every CAV not safe, or not at its proposal, under the final joint action
         if not ok[0, i] or joint[i] != proposal[i]:
             joint[i] = assess(i)
-    margin, collided, ok = predict(joint[None, :])  # the final joint
-    if record:  # its trajectories
-        _, _, traj, res.rows = scene.predict(joint[None, :], steps, record=True, shield=shield)
-        res.trajectories = traj[0, :, :, :2]
-    for i in order:
-        if joint[i] != opts[i, 0]:
-            res.replaced.append(Replacement(i, int(opts[i, 0]), int(joint[i]), first[i], float(margin[0, i]),
-                                            bool(collided[0, i])))
-    res.margins, res.safe = np.where(collided[0], -1.0, margin[0]), ok[0] & active
-    res.candidates = len(predict.known)  # joint actions simulated
-    return res
+    margin, collided, _ = predict(joint[None, :])  # the final joint
+    return joint, first, (margin[0], collided[0]), len(predict.known)
 
 
 def project_exhaustive(scene: TwinScene, probs: np.ndarray, steps: int = 15,

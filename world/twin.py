@@ -24,6 +24,7 @@ from world.twin_kernel import (
     KIND_GHOST,
     KIND_HDV,
     KIND_STATIC,
+    priority_search,
     simulate,
 )
 
@@ -261,6 +262,20 @@ class TwinScene:
                                           self.lane_width, self.speed_limit, self.dt, steps, record)
         return margin, collided, (traj if record else None), rows
 
+    def priority_search(self, opts: np.ndarray, feasible: np.ndarray, changing: np.ndarray, active: np.ndarray,
+                        order: list[int], steps: int = 15, shield: ShieldConfig | None = None):
+        """The priority projection's search, compiled (``world.twin_kernel.priority_search``; its arguments and
+        returns there)."""
+        shield = DEFAULT_SHIELD if shield is None else shield
+        rows, args, cav_rows, (ks, cols, lane_of, speed_of) = self._prepared(steps)
+        return priority_search(*args, self["target_lane"][rows], self["target_speed"][rows], ks, cols, lane_of,
+                               speed_of, cav_rows, shield.kernel_params, self.n_lanes, self.lane_width,
+                               self.speed_limit, self.dt, steps, shield.cav_brake_max,
+                               np.ascontiguousarray(opts, dtype=np.int64), np.ascontiguousarray(feasible),
+                               np.ascontiguousarray(changing, dtype=np.int64), np.ascontiguousarray(active),
+                               np.asarray(order, dtype=np.int64), shield.lane_change_discipline,
+                               shield.emergency_brake)
+
 
 def warm_up() -> None:
     """Load (or compile) the numba kernel now, not at the first decision: one CAV, one HDV ahead."""
@@ -278,3 +293,5 @@ def warm_up() -> None:
     scene = TwinScene(a, n_lanes=3)
     scene.predict(np.array([[4]]), 2)
     scene.predict(np.array([[4]]), 2, record=True)
+    scene.priority_search(np.array([[4, 0, 1, 2, 3, BRAKE]]), np.ones((1, SHIELD_ACTIONS), bool), np.zeros(1),
+                          np.ones(1, bool), [0], 2)

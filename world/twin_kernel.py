@@ -277,6 +277,22 @@ def _cav_margin(i, x, y, v, ch, sh, kind, crashed, length, width, brake_dec, tl,
 
 
 @njit(**J)
+def _scratch(x0, cav_rows, n_lanes):
+    """What ``_run_one`` needs beside the scene: each row's CAV index (-1: none), the rows by x, its work arrays."""
+    m = x0.shape[0]
+    cav_of = np.full(m, -1, np.int64)
+    for k in range(cav_rows.shape[0]):
+        if cav_rows[k] >= 0:
+            cav_of[cav_rows[k]] = k
+    order0 = np.argsort(x0, kind="mergesort")
+    work = (np.empty(m), np.empty(m), np.empty(m), np.empty(m), np.empty(m), np.empty(m), np.empty(m),
+            np.empty(m), np.empty(m), np.empty(m), np.empty(m), np.empty(m, np.int64), np.empty(m, np.int64),
+            np.empty(m, np.bool_), np.empty(m, np.int64), np.empty((n_lanes, m), np.int64),
+            np.empty(n_lanes, np.int64), np.empty(m, np.bool_))
+    return cav_of, order0, work
+
+
+@njit(**J)
 def simulate(x0, y0, h0, v0s, lane0, kind, crashed0, length, width,
              a_i, b_i, t_i, s0_i, d_i, pol, gain, brake_imp, accmax, timer0, lc_en, brake_dec, accel0,
              tl_c, tv_c, ac_c, cav_rows, sp, n_lanes, lane_w, limit, dt, steps, record):
@@ -289,15 +305,7 @@ def simulate(x0, y0, h0, v0s, lane0, kind, crashed0, length, width,
     margin = np.full((nb, nc), BIG)
     collided = np.zeros((nb, nc), dtype=np.bool_)
     traj = np.zeros((nb, steps if record else 0, m, 3))
-    cav_of = np.full(m, -1, np.int64)
-    for k in range(nc):
-        if cav_rows[k] >= 0:
-            cav_of[cav_rows[k]] = k
-    order0 = np.argsort(x0, kind="mergesort")
-    work = (np.empty(m), np.empty(m), np.empty(m), np.empty(m), np.empty(m), np.empty(m), np.empty(m),
-            np.empty(m), np.empty(m), np.empty(m), np.empty(m), np.empty(m, np.int64), np.empty(m, np.int64),
-            np.empty(m, np.bool_), np.empty(m, np.int64), np.empty((n_lanes, m), np.int64),
-            np.empty(n_lanes, np.int64), np.empty(m, np.bool_))
+    cav_of, order0, work = _scratch(x0, cav_rows, n_lanes)
     for b in range(nb):
         _run_one(b, x0, y0, h0, v0s, lane0, kind, crashed0, length, width, a_i, b_i, t_i, s0_i, d_i, pol, gain,
                  brake_imp, accmax, timer0, lc_en, brake_dec, accel0, tl_c, tv_c, ac_c, cav_rows, cav_of, order0, sp,
@@ -431,3 +439,151 @@ def _run_one(b, x0, y0, h0, v0s, lane0, kind, crashed0, length, width, a_i, b_i,
         if record:
             for i in range(m):
                 traj[b, t, i, 0], traj[b, t, i, 1], traj[b, t, i, 2] = x[i], y[i], v[i]
+
+
+# ------------------------------------------------------------------ the priority projection's search
+# world.projection.project_priority (its module docstring has the rules) compiled: the same choices, each joint
+# action simulated once by _run_one (as ``simulate`` does it); tests/world/test_twin.py checks it against the
+# readable version (``lazy=False``).
+LEFT_A, RIGHT_A, BRAKE_A, N_OPTS = 0, 1, 5, 6  # world.actions: LEFT, RIGHT, BRAKE, SHIELD_ACTIONS
+
+
+@njit(**J)
+def priority_search(x0, y0, h0, v0s, lane0, kind, crashed0, length, width,
+                    a_i, b_i, t_i, s0_i, d_i, pol, gain, brake_imp, accmax, timer0, lc_en, brake_dec, accel0,
+                    tl0, tv0, ks, cols, lane_of, speed_of, cav_rows, sp, n_lanes, lane_w, limit, dt, steps, brake,
+                    opts, feasible, changing, active, order, discipline, emergency):
+    """The strict Algorithm 1 over the CAVs in ``order``: opts (N, 6) each CAV's options in rank order (BRAKE
+    last), feasible (N, 6), changing (N,) the lane change under way (+1 / -1 / 0), active (N,).  Returns the
+    joint action (N,), each assessed CAV's first-ranked option's margin against the proposals (-1 after a
+    collision), the final joint's margin and collided (N,), and how many joints were simulated."""
+    m, nc = x0.shape[0], opts.shape[0]
+    cap = 12 * nc + 2  # at most six new joints per assessment, two passes, and the two joints checked
+    memo_j = np.empty((cap, nc), np.int64)
+    memo_m = np.empty((cap, nc))
+    memo_c = np.empty((cap, nc), np.bool_)
+    count = np.zeros(1, np.int64)
+    tl_c, tv_c, ac_c = np.empty((1, m), np.int64), np.empty((1, m)), np.empty((1, m))
+    margin, collided = np.empty((1, nc)), np.zeros((1, nc), np.bool_)
+    traj = np.zeros((1, 0, m, 3))
+    cav_of, order0, work = _scratch(x0, cav_rows, n_lanes)
+    top = np.zeros(nc, np.int64)
+    for i in range(nc):
+        for a in range(N_OPTS):
+            if feasible[i, a]:
+                top[i] = a
+                break
+    proposal = np.empty(nc, np.int64)
+    for i in range(nc):
+        proposal[i] = opts[i, top[i]]
+    first = np.zeros(nc)
+    first_set = np.zeros(nc, np.bool_)
+    joint = proposal.copy()
+
+    def sim(cand):  # the memo row of joint ``cand``, simulated if new
+        for r in range(count[0]):
+            same = True
+            for k in range(nc):
+                if memo_j[r, k] != cand[k]:
+                    same = False
+                    break
+            if same:
+                return r
+        for c in range(m):
+            tl_c[0, c], tv_c[0, c], ac_c[0, c] = tl0[c], tv0[c], 2 * FREE
+        for k in range(ks.shape[0]):
+            act = cand[ks[k]]
+            c = cols[k]
+            tl_c[0, c], tv_c[0, c] = lane_of[k, act], speed_of[k, act]
+            if act == BRAKE_A:
+                ac_c[0, c] = -brake
+        margin[0, :] = BIG
+        collided[0, :] = False
+        _run_one(0, x0, y0, h0, v0s, lane0, kind, crashed0, length, width, a_i, b_i, t_i, s0_i, d_i, pol, gain,
+                 brake_imp, accmax, timer0, lc_en, brake_dec, accel0, tl_c, tv_c, ac_c, cav_rows, cav_of, order0, sp,
+                 n_lanes, lane_w, limit, dt, steps, False, margin, collided, traj, work)
+        r = count[0]
+        memo_j[r, :], memo_m[r, :], memo_c[r, :] = cand, margin[0], collided[0]
+        count[0] = r + 1
+        return r
+
+    def ok(r, j):
+        return (not memo_c[r, j]) and memo_m[r, j] >= 0.0
+
+    def lateral(a):
+        return a == LEFT_A or a == RIGHT_A
+
+    def safe(i, a, r, rb, check_others):  # CAV i's option a (joint row r; rb: the joint now) is safe
+        if not feasible[i, a] or not ok(r, i):
+            return False
+        start = lateral(opts[i, a]) and changing[i] == 0
+        for j in range(nc):
+            if active[j] and j != i:
+                if ok(rb, j) and not ok(r, j):  # another CAV that is safe now stays safe
+                    return False
+                if check_others and start and not ok(r, j):  # a second change at once: all others safe
+                    return False
+        return True
+
+    def assess(i):  # CAV i's choice against the others at ``joint`` (no closure inside a closure: numba
+        # would copy what the inner one captures, and the outer one's writes to arrays would be lost)
+        cand = joint.copy()
+        base = 0
+        for a in range(N_OPTS):
+            if opts[i, a] == joint[i]:
+                base = a
+                break
+        t = top[i]
+        if not first_set[i]:
+            cand[i] = opts[i, 0]
+            r0 = sim(cand)
+            first[i] = -1.0 if memo_c[r0, i] else memo_m[r0, i]
+            first_set[i] = True
+        cand[i] = opts[i, t]
+        rt = sim(cand)
+        cand[i] = opts[i, base]
+        rb = sim(cand)
+        busy = False
+        for j in range(nc):
+            if active[j] and j != i and (changing[j] != 0 or (lateral(joint[j]) and changing[j] == 0)):
+                busy = True
+        check_others = busy and discipline
+        abort_t = lateral(opts[i, t]) and changing[i] != 0
+        if safe(i, t, rt, rb, check_others) and not abort_t:
+            return opts[i, t]
+        rows = np.empty(N_OPTS, np.int64)
+        for a in range(N_OPTS):
+            cand[i] = opts[i, a]
+            rows[a] = sim(cand)
+        for tier in range(2):
+            for a in range(N_OPTS):
+                if safe(i, a, rows[a], rb, check_others) and (tier == 1 or not (lateral(opts[i, a]) and changing[i] != 0)):
+                    return opts[i, a]
+        any_free = False
+        for a in range(N_OPTS):
+            any_free = any_free or (feasible[i, a] and not memo_c[rows[a], i])
+        if (feasible[i, N_OPTS - 1] and not memo_c[rows[N_OPTS - 1], i]) or not any_free:
+            if emergency:
+                return BRAKE_A
+            best = 0
+            for a in range(1, N_OPTS - 1):
+                if memo_m[rows[a], i] > memo_m[rows[best], i]:
+                    best = a
+            return opts[i, best]
+        best, best_m = -1, -np.inf
+        for a in range(N_OPTS):
+            if feasible[i, a] and not memo_c[rows[a], i] and (best < 0 or memo_m[rows[a], i] > best_m):
+                best, best_m = a, memo_m[rows[a], i]
+        return opts[i, best]
+
+    for i in order:
+        joint[i] = assess(i)
+    rf = sim(joint)
+    redo = np.zeros(nc, np.bool_)
+    for i in order:
+        redo[i] = not ok(rf, i) or joint[i] != proposal[i]
+    for i in order:  # second pass: every CAV not safe, or not at its proposal, under the first pass's joint
+        if redo[i]:
+            joint[i] = assess(i)
+    r = sim(joint)
+    return joint, first, memo_m[r].copy(), memo_c[r].copy(), count[0]
