@@ -226,6 +226,13 @@ class TwinScene:
             ac[:, cols] = fixed
         return tl, tv, ac
 
+    def prepare(self, steps: int) -> None:
+        """Compute now what every prediction of ``steps`` steps reuses (the simulated rows, the kernel's
+        arguments, each entity's leader): a coordinator does it while the proposals are on their way."""
+        self._prepared(steps)
+        if self.size:
+            self.ahead_row(0)
+
     def _prepared(self, steps: int):
         """The simulated rows (window + ghosts) and the kernel's per-entity arguments, once per horizon.
         A scene is a snapshot: its arrays are not changed after the first prediction."""

@@ -155,6 +155,7 @@ class Coordinator:
             self.episode_seen = st.episode
             self.decider.reset()
         scene = TwinScene.from_arrays(st.scene, st.lanes, st.speed_limit, st.dt)
+        self.decider.prepare(scene)  # while the proposals are on their way
         props = self.box.gather((st.episode, st.step), self.expected, time.perf_counter() + self.args.deadline)
         t_gathered = time.time()
         proposals = {v: AgentProposal.of(p) for v, p in props.items() if v < self.args.n_cavs}

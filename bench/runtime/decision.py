@@ -77,6 +77,13 @@ class Decider:
         if self.fsm is not None:
             self.fsm.reset()
 
+    def prepare(self, scene: TwinScene) -> None:
+        """What ``decide`` computes from the scene alone, ahead (the choices are the same with or without)."""
+        if self.projection != "identity":
+            scene.prepare(self.horizon)
+            if self.fsm is not None and self.shield.s1_check_steps != self.horizon:
+                scene.prepare(self.shield.s1_check_steps)
+
     def decide(self, scene: TwinScene, proposals: dict[int, AgentProposal], episode: int, step: int) -> Decision:
         t0 = time.perf_counter()
         stand_ins = [i for i in range(self.n) if i not in proposals]
