@@ -25,12 +25,16 @@ from bench.runtime.run_options import add_arguments as add_run_arguments
 from world.shield import DEFAULT_SHIELD, ShieldConfig, load_shield
 from world.twin import TwinScene, warm_up
 
+REALTIME_GATHER = 0.4  # in real time the proposals are awaited this share of the tick at most (then stand-ins):
+# the rest is the decision's and the command's, so that one late agent does not cost the whole platoon its tick
+
 
 def parse(argv):
     p = base_parser("bench-coordinator")
     p.add_argument("--n-cavs", type=int, required=True)
     add_run_arguments(p, COORDINATOR_OPTIONS)  # as bench run defines them (bench.runtime.run_options)
-    p.add_argument("--deadline", type=float, default=1.0, help="wait this long for proposals [s]")
+    p.add_argument("--deadline", type=float, default=1.0, help="wait this long for proposals [s] (in real time at "
+                   f"most {REALTIME_GATHER:g} of the tick)")
     return p.parse_args(argv)
 
 
@@ -156,7 +160,9 @@ class Coordinator:
             self.decider.reset()
         scene = TwinScene.from_arrays(st.scene, st.lanes, st.speed_limit, st.dt)
         self.decider.prepare(scene)  # while the proposals are on their way
-        props = self.box.gather((st.episode, st.step), self.expected, time.perf_counter() + self.args.deadline)
+        wait = self.args.deadline if self.args.mode == "lockstep" else min(self.args.deadline, REALTIME_GATHER * st.dt)
+        until = time.perf_counter() - (time.time() - t_state) + wait  # from the state's arrival
+        props = self.box.gather((st.episode, st.step), self.expected, until)
         t_gathered = time.time()
         proposals = {v: AgentProposal.of(p) for v, p in props.items() if v < self.args.n_cavs}
         d = self.decider.decide(scene, proposals, st.episode, st.step)

@@ -83,7 +83,7 @@ WORLD_OPTIONS = ("scenario", "variant", "density", "n_cavs", "episodes", "seed",
 
 
 # ... and the coordinator (bench.runtime.coordinator_node; its own --deadline is the proposals' deadline)
-COORDINATOR_OPTIONS = ("projection", "fsm", "horizon", "shield", "seed")
+COORDINATOR_OPTIONS = ("projection", "fsm", "horizon", "shield", "seed", "mode")
 
 
 def _flag(f) -> str:

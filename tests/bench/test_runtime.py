@@ -161,6 +161,19 @@ def test_realtime_mode_names_the_ticks_whose_command_came_too_late(endpoint, tmp
     assert s["missed_ticks"] == sorted(s["missed_ticks"])
 
 
+def test_realtime_a_late_agent_costs_a_stand_in_not_the_tick(endpoint, tmp_path):
+    # agent 1's proposals come 150 ms late, past the tick (67 ms): in real time the coordinator waits for
+    # proposals at most 0.4 of the tick, decides with a stand-in for the missing one and the world gets its
+    # command in time (a coordinator waiting its full 1 s deadline would miss nearly every tick)
+    faults = tmp_path / "late.yaml"
+    faults.write_text('seed: 1\nrules:\n  - {key: "agent/1/proposal", delay_ms: 150}\n')
+    s = run(RunOptions(scenario="human_interference", policy="rule", mode="realtime", max_steps=45,
+                       endpoint=endpoint, faults=str(faults)))
+    assert s["steps"] == 45 and s["collision_rate"] == 0.0
+    assert s["stand_ins"] >= 40  # agent 1's, nearly every tick
+    assert s["deadline_misses"] <= 5, s["missed_ticks"]  # a loaded machine may miss a few
+
+
 def test_external_agent_joins_by_hand(endpoint):
     import subprocess
     import sys
