@@ -183,15 +183,15 @@ def _perf(args) -> int:
 
 def _add_perf(sub) -> None:
     """bench perf."""
-    pp = sub.add_parser("perf", help="benchmarks: world | levelk | loop | twin | train | protocol")
-    pp.add_argument("what", choices=["world", "levelk", "loop", "twin", "train", "protocol"])
+    pp = sub.add_parser("perf", help="benchmarks: world | levelk | loop | decide | twin | train | protocol")
+    pp.add_argument("what", choices=["world", "levelk", "loop", "decide", "twin", "train", "protocol"])
     pp.add_argument("--json", action="store_true", help="one JSON object on stdout")
     pp.add_argument("--hdvs", default="20,40,60", help="perf world: HDV counts")
-    pp.add_argument("--steps", type=int, default=300, help="perf world / levelk: steps per measurement")
+    pp.add_argument("--steps", type=int, default=300, help="perf world / levelk / decide: steps per measurement")
     pp.add_argument("--ticks", type=int, default=1000, help="perf loop: ticks")
     pp.add_argument("--projection", choices=["identity", "priority", "exhaustive"], default="identity",
                     help="perf loop: the coordinator's projection")
-    pp.add_argument("--n-cavs", type=int, default=3, help="perf loop: platoon size")
+    pp.add_argument("--n-cavs", type=int, default=None, help="perf loop / decide: platoon size (3 / 10)")
     pp.add_argument("--links", choices=["direct", "routed"], default="direct",
                     help="perf loop: processes connected to each other, or every message through the router")
     pp.add_argument("--vehicles", default="20,40,60", help="perf twin / protocol: scene sizes (vehicles + obstacles)")

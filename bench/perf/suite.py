@@ -189,6 +189,58 @@ def format_twin(rows, scaling) -> str:
     return "\n".join(lines)
 
 
+# -------------------------------------------------------------- perf decide
+def perf_decide(scenario: str = "traffic_accident", n_cavs: int = 10, density: str = "hard", steps: int = 300,
+                seed: int = 0) -> dict:
+    """The coordinator's decision over one in-process episode driven by it (shipped TriCoD proposals, FSM on,
+    as ``bench run``), and on the same scenes the priority projection of the proposals with the compiled
+    search against the readable one (``lazy=False``, every option simulated), same run."""
+    from agents.checkpoints import resolve_checkpoint
+    from bench.runtime.agent_node import AgentLogic
+    from bench.runtime.coordinator_node import make_decider
+    from bench.runtime.decision import AgentProposal
+    from world.env import PlatoonEnv
+
+    env = PlatoonEnv(scenario=scenario, density=density, n_cavs=n_cavs)
+    ckpt = str(resolve_checkpoint(None, scenario))
+    agents = [AgentLogic(v, "tricod", seed, ckpt) for v in range(env.n_cavs)]
+    decider = make_decider(env.n_cavs, "priority", 15, seed, True)
+    obs, _ = env.reset(seed=seed)
+    t = {"decide": [], "compiled": [], "readable": []}
+    for step in range(steps):
+        props = {v: AgentProposal.of(a.propose(0, step, np.asarray(obs[v], dtype=np.float32)))
+                 for v, a in enumerate(agents)}
+        probs = np.array([p.probs for p in props.values()])
+        for name, lazy in (("compiled", True), ("readable", False)):
+            scene = TwinScene.from_env(env)  # a new scene each: both pay for its preparation
+            t0 = time.perf_counter()
+            project_priority(scene, probs, 15, rng=np.random.default_rng(step), lazy=lazy)
+            t[name].append((time.perf_counter() - t0) * 1e3)
+        scene = TwinScene.from_env(env)
+        t0 = time.perf_counter()
+        d = decider.decide(scene, props, 0, step)
+        t["decide"].append((time.perf_counter() - t0) * 1e3)
+        obs, _, term, trunc, _ = env.step_commands(d.commands)
+        if term or trunc:
+            break
+    out = {"scenario": scenario, "n_cavs": env.n_cavs, "density": density, "ticks": len(t["decide"])}
+    for k, v in t.items():
+        out[f"{k}_p50_ms"], out[f"{k}_p99_ms"] = (round(float(np.percentile(v, q)), 3) for q in (50, 99))
+    out["ratio_mean"] = round(float(np.mean(t["readable"]) / np.mean(t["compiled"])), 1)
+    return out
+
+
+def format_decide(r: dict) -> str:
+    return (f"coordinator decision, {r['scenario']} ({r['density']}), {r['n_cavs']} CAVs, TriCoD proposals, "
+            f"{r['ticks']} ticks\n"
+            f"  Decider.decide (FSM, reformation, projection, LQR check): p50 {r['decide_p50_ms']:.2f} ms  "
+            f"p99 {r['decide_p99_ms']:.2f} ms\n"
+            f"  priority projection of the proposals, compiled search: p50 {r['compiled_p50_ms']:.2f} ms  "
+            f"p99 {r['compiled_p99_ms']:.2f} ms\n"
+            f"  ... readable search (every option simulated), same scenes: p50 {r['readable_p50_ms']:.2f} ms  "
+            f"p99 {r['readable_p99_ms']:.2f} ms  ({r['ratio_mean']}x the compiled one's mean)")
+
+
 # --------------------------------------------------------------- perf train
 def perf_train(steps: int = 2048, n_envs: int | None = None) -> dict:
     import torch
@@ -223,12 +275,15 @@ def _ints(text: str, option: str) -> list[int]:
 
 def main(args) -> int:
     if args.what == "loop":
-        r = perf_loop(args.ticks, projection=args.projection, n_cavs=args.n_cavs, links=args.links)
+        r = perf_loop(args.ticks, projection=args.projection, n_cavs=args.n_cavs or 3, links=args.links)
         print(json.dumps(r) if args.json else format_loop(r))
     elif args.what == "twin":
         rows = perf_twin(_ints(args.vehicles, "--vehicles"), _ints(args.horizons, "--horizons"), reps=args.reps)
         scaling = [] if args.no_scaling else perf_twin_scaling()
         print(json.dumps(rows) if args.json else format_twin(rows, scaling))
+    elif args.what == "decide":
+        r = perf_decide(n_cavs=args.n_cavs or 10, steps=args.steps)
+        print(json.dumps(r) if args.json else format_decide(r))
     elif args.what == "train":
         r = perf_train(args.train_steps)
         print(json.dumps(r) if args.json else

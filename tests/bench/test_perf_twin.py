@@ -26,3 +26,13 @@ def test_perf_twin_json_rows():
 def test_perf_twin_rejects_bad_lists():
     out = bench("perf", "twin", "--vehicles", "20,forty")
     assert out.returncode != 0 and "--vehicles" in out.stderr and "forty" in out.stderr
+
+
+def test_perf_decide_json_times_the_decision_and_both_searches_on_the_same_ticks():
+    out = bench("perf", "decide", "--json", "--n-cavs", "4", "--steps", "12")
+    assert out.returncode == 0, out.stderr
+    r = json.loads(out.stdout)
+    assert (r["n_cavs"], r["ticks"], r["scenario"]) == (4, 12, "traffic_accident")
+    for k in ("decide", "compiled", "readable"):
+        assert 0 < r[f"{k}_p50_ms"] <= r[f"{k}_p99_ms"]
+    assert r["ratio_mean"] > 0
