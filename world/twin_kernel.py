@@ -525,8 +525,8 @@ def priority_search(x0, y0, h0, v0s, lane0, kind, crashed0, length, width,
                     return False
         return True
 
-    def assess(i):  # CAV i's choice against the others at ``joint`` (no closure inside a closure: numba
-        # would copy what the inner one captures, and the outer one's writes to arrays would be lost)
+    def assess(i):  # CAV i's choice against the others at ``joint`` (no closure inside it: numba would
+        # silently lose its writes to the arrays it captures)
         cand = joint.copy()
         base = 0
         for a in range(N_OPTS):
