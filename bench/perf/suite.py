@@ -14,11 +14,16 @@ import time
 
 import numpy as np
 
+from agents.checkpoints import resolve_checkpoint
 from agents.train_config import load_train_config
 from bench.orchestration.launcher import RunOptions, run
 from bench.perf.world import scene_env
+from bench.runtime.agent_node import AgentLogic
 from bench.runtime.bus import session_config
+from bench.runtime.coordinator_node import make_decider
+from bench.runtime.decision import AgentProposal
 from world.actions import CRUISE, HIGHWAY_ACTION, SHIELD_ACTIONS, all_joint_actions
+from world.env import PlatoonEnv
 from world.projection import project_exhaustive, project_priority
 from world.stock import stock_env_like
 from world.twin import TwinScene
@@ -195,12 +200,6 @@ def perf_decide(scenario: str = "traffic_accident", n_cavs: int = 10, density: s
     """The coordinator's decision over one in-process episode driven by it (shipped TriCoD proposals, FSM on,
     as ``bench run``), and on the same scenes the priority projection of the proposals with the compiled
     search against the readable one (``lazy=False``, every option simulated), same run."""
-    from agents.checkpoints import resolve_checkpoint
-    from bench.runtime.agent_node import AgentLogic
-    from bench.runtime.coordinator_node import make_decider
-    from bench.runtime.decision import AgentProposal
-    from world.env import PlatoonEnv
-
     env = PlatoonEnv(scenario=scenario, density=density, n_cavs=n_cavs)
     ckpt = str(resolve_checkpoint(None, scenario))
     agents = [AgentLogic(v, "tricod", seed, ckpt) for v in range(env.n_cavs)]
