@@ -12,11 +12,13 @@ from __future__ import annotations
 
 from dataclasses import dataclass, field
 from pathlib import Path
-from typing import Literal, Mapping
+from typing import TYPE_CHECKING, Literal, Mapping
 
-from world.levelk import GameParams
 from world.shield import DEFAULT_SHIELD, SHIELD_FILE
 from world.typed_config import ConfigError, deep_merge, load_dataclass, read_yaml
+
+if TYPE_CHECKING:
+    from world.levelk import GameParams
 
 CONFIG_DIR = Path(__file__).resolve().parent.parent / "configs"
 SCENARIO_DIR = CONFIG_DIR / "scenarios"
@@ -147,6 +149,10 @@ class LevelK:
             raise ConfigError(f"levelk: shares level1 {self.level1} + level2 {self.level2} exceed 1")
 
     def game(self) -> GameParams:
+        # lazy: world.levelk compiles with numba, which an agent process reading a scenario file
+        # (agents.checkpoints) would import for nothing (0.23 s of its start)
+        from world.levelk import GameParams
+
         return GameParams(horizon_s=self.horizon_s, speed_step=self.speed_step,
                           lane_change_gain=self.lane_change_gain, collision_margin=self.collision_margin,
                           reaction_s=self.reaction_s)

@@ -61,7 +61,7 @@ def test_agent_process_runs_the_shipped_policy_without_torch():
             "a = AgentLogic(1, 'tricod')\n"
             "p = a.propose(0, 0, np.zeros((10, 6), np.float32))\n"
             "assert abs(sum(p.probs) - 1) < 1e-6\n"
-            "print(type(a.policy).__name__, 'torch' in sys.modules)\n")
+            "print(type(a.policy).__name__, *(m in sys.modules for m in ('torch', 'control', 'numba')))\n")
     out = subprocess.run([sys.executable, "-c", code], capture_output=True, text=True, timeout=120)
     assert out.returncode == 0, out.stderr
-    assert out.stdout.split() == ["NumpyActor", "False"]
+    assert out.stdout.split() == ["NumpyActor", "False", "False", "False"]  # none of the heavy imports
