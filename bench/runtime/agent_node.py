@@ -84,7 +84,7 @@ def run(args) -> int:
 
     def on_obs(msg: P.LocalObs, _key):
         if msg.vid != args.vehicle:
-            bus.rejected["wrong-vehicle"] += 1
+            bus.reject("wrong-vehicle")
             return
         k = (msg.episode, msg.step)
         if "key" in last and k < last["key"]:  # a past tick's observation that came late: the world is past it

@@ -156,6 +156,12 @@ class Bus:
         self._put(key, payload)
 
     # ------------------------------------------------------------ subscribe
+    def reject(self, reason: str) -> None:
+        """Count a rejected message (each subscriber calls back on its own thread: += on a Counter is not
+        atomic, and a CI run lost one of 5,500 counts)."""
+        with self._lock:
+            self.rejected[reason] += 1
+
     def subscribe(self, key: str, expect: type | tuple | None, callback: Callable) -> None:
         """``callback(msg, key)`` for each valid message of type ``expect`` on ``key``."""
 
@@ -164,11 +170,12 @@ class Bus:
             try:
                 msg = protocol.decode(sample.payload.to_bytes(), expect=expect)
             except protocol.DecodeError as exc:
-                self.rejected[exc.reason] += 1
+                self.reject(exc.reason)
                 self.tracker.corrupt(k)
                 log.warning("%s/%s rejected a message on %s: %s", self.role, self.ident, k, exc)
                 return
-            self.received[type(msg).__name__] += 1
+            with self._lock:
+                self.received[type(msg).__name__] += 1
             if not isinstance(msg, protocol.StreamEnd) and \
                     self.tracker.observe(k, msg.seq, getattr(msg, "episode", -1)) == "duplicate":
                 return

@@ -3,6 +3,7 @@ rejection is counted by its reason."""
 
 import json
 import random
+import sys
 import threading
 from collections import Counter
 
@@ -10,7 +11,7 @@ import zenoh
 
 from bench.orchestration.launcher import RunOptions, run
 from bench.runtime import protocol as P
-from bench.runtime.bus import zenoh_config
+from bench.runtime.bus import Bus, zenoh_config
 
 N_MESSAGES = 10_000
 
@@ -103,3 +104,28 @@ def test_ten_thousand_bad_messages_on_every_key_crash_nothing(endpoint):
     assert got == state["expected"], (got, state["expected"])
     assert set(got) <= set(P.REASONS) and len(got) >= 4
     print("rejections by reason:", dict(sorted(got.items())))
+
+
+def test_rejections_counted_exactly_from_concurrent_subscriber_threads():
+    # each subscriber calls back on its own thread; a reason's first count goes through Counter.__missing__, where
+    # a thread switch lost one of 5,500 counts in a CI run of the test above (unlocked: 10 of 40,000 lost here)
+    bus = object.__new__(Bus)  # the counting alone, no session
+    bus._lock, bus.rejected = threading.Lock(), Counter()
+    barrier = threading.Barrier(8)
+
+    def work():
+        barrier.wait()
+        for i in range(5000):
+            bus.reject(f"reason-{i}")
+
+    old = sys.getswitchinterval()
+    sys.setswitchinterval(1e-6)
+    try:
+        threads = [threading.Thread(target=work) for _ in range(8)]
+        for t in threads:
+            t.start()
+        for t in threads:
+            t.join()
+    finally:
+        sys.setswitchinterval(old)
+    assert sum(bus.rejected.values()) == 8 * 5000 and set(bus.rejected.values()) == {8}
