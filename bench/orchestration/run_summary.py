@@ -61,6 +61,18 @@ def _stages(coord: dict, world: dict) -> dict:
             for k, v in lists.items() if v}
 
 
+def _cpu_per_tick(world: dict, coord: dict, agents: list[dict]) -> dict | None:
+    """CPU time [ms] per tick of each role from its ready to its end, every thread of the process (Zenoh's
+    included): the world's covers its highway-env steps too; ``agent`` is the mean over the agents."""
+    steps = int(world.get("steps", 0))
+    if not steps or "cpu_s" not in world:
+        return None
+    cpu = {"world": world["cpu_s"], "coordinator": coord.get("cpu_s")}
+    a = [x["cpu_s"] for x in agents if "cpu_s" in x]
+    cpu["agent"] = sum(a) / len(a) if a else None
+    return {k: round(v * 1e3 / steps, 3) for k, v in cpu.items() if v is not None}
+
+
 def summarize(work: Path, n: int) -> dict:
     world = _read(work / "summary.json") or _read(work / "world0.json")
     coord = _read(work / "coordinator0.json")
@@ -92,6 +104,7 @@ def summarize(work: Path, n: int) -> dict:
         "latency_ms": lat.tolist(),
         "log_ms_per_tick_p50": float(np.percentile(world["log_ms"], 50)) if world.get("log_ms") else None,
         "stage_ms": _stages(coord, world),
+        "cpu_ms_per_tick": _cpu_per_tick(world, coord, agents),
         "tick_jitter_ms": _percentiles(world.get("tick_late_ms")),
         "faults_injected": injected,
         "faults_detected": detected,

@@ -99,6 +99,7 @@ def perf_loop(ticks: int = 1000, endpoint: str = "tcp/127.0.0.1:17999", projecti
     lat = np.array(s["latency_ms"], dtype=float)
     rtt = raw_rtt(endpoint.rsplit(":", 1)[0] + ":" + str(int(endpoint.rsplit(":", 1)[1]) + 1), links=links)
     return {"ticks": int(lat.size), "projection": projection, "n_cavs": n_cavs, "links": links, "stages": s["stage_ms"],
+            "cpu_ms_per_tick": s["cpu_ms_per_tick"],
             "p50_ms": round(float(np.percentile(lat, 50)), 3),
             "p99_ms": round(float(np.percentile(lat, 99)), 3), "max_ms": round(float(lat.max()), 3),
             "raw_rtt_p50_ms": round(float(np.percentile(rtt, 50)), 3),
@@ -116,7 +117,8 @@ def format_loop(r: dict) -> str:
             f"p99 {r['raw_rtt_p99_ms']:.3f} ms\n"
             f"  overhead above the raw round trip (p50): {r['overhead_p50_ms']:.2f} ms\n"
             f"  stages (agents = state sent -> last proposal sent; coordinator = proposals in -> command out):"
-            + stages)
+            + stages + "\n  CPU per tick (every thread; the world's includes its highway-env step): "
+            + ", ".join(f"{k} {v:.2f} ms" for k, v in (r["cpu_ms_per_tick"] or {}).items()))
 
 
 # ---------------------------------------------------------------- perf twin

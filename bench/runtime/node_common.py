@@ -11,6 +11,7 @@ import signal
 import subprocess
 import sys
 import threading
+import time
 from pathlib import Path
 
 LINKS = ("direct", "routed")  # how a process reaches the others: peer links, or every message through the router
@@ -129,7 +130,11 @@ def ready(bus) -> None:
     gc.collect()
     gc.freeze()
     sys.setswitchinterval(SWITCH_INTERVAL_S)
+    _CPU_AT_READY[0] = time.process_time()
     bus.declare_alive()
+
+
+_CPU_AT_READY = [0.0]  # this process's CPU time [s] when it got ready (its share of the run is counted from there)
 
 
 def finish_node(bus, rr, counters: dict, *paths) -> None:
@@ -138,6 +143,7 @@ def finish_node(bus, rr, counters: dict, *paths) -> None:
     from bench.runtime.faults import fault_stats  # lazy: as make_faults
 
     counters["rejected"] = dict(bus.rejected)
+    counters["cpu_s"] = round(time.process_time() - _CPU_AT_READY[0], 4)  # every thread's, Zenoh's included
     counters.update(fault_stats(bus))
     for path in paths:
         if path:

@@ -34,6 +34,9 @@ def test_episode_recorded_and_equal_to_inprocess(tmp_path, endpoint):
     s = run(opts, on_started=lambda g, rid: pids.extend(g.pids()))
     assert s["episodes"] == 1 and s["steps"] == 70 and s["fallbacks"] == 0
     assert s["stand_ins"] == 0, s["latency_max_ms"]  # every proposal in time: lockstep is deterministic
+    assert set(s["stage_ms"]) >= {"state_transit", "agents", "proposal_transit", "coordinator", "decide"}
+    cpu = s["cpu_ms_per_tick"]  # each role's CPU from its start to its end, per tick
+    assert set(cpu) == {"world", "coordinator", "agent"} and all(0 < v < 1000 for v in cpu.values()), cpu
     r = load_run(rec)
     # a world state for every step (0 = the initial state) and the coordinator's events
     assert list(r.steps) == list(range(71))
