@@ -78,10 +78,11 @@ def lane_changes(scene: TwinScene, shield: ShieldConfig = DEFAULT_SHIELD) -> np.
     out = np.zeros(scene.n_cavs, dtype=np.int64)
     if not shield.lane_change_discipline:
         return out
-    for k, r in enumerate(scene.cav_rows()):
-        if r >= 0 and scene["kind"][r] == KIND_CAV:
-            off = scene["target_lane"][r] * scene.lane_width - scene["y"][r]
-            out[k] = 0 if abs(off) <= shield.lane_change_done else int(np.sign(off))
+    rows = scene.cav_rows()
+    k = np.flatnonzero(rows >= 0)
+    k = k[scene["kind"][rows[k]] == KIND_CAV]
+    off = scene["target_lane"][rows[k]] * scene.lane_width - scene["y"][rows[k]]
+    out[k] = np.where(np.abs(off) <= shield.lane_change_done, 0, np.sign(off)).astype(np.int64)
     return out
 
 
@@ -98,13 +99,30 @@ def safety_priority(scene: TwinScene, rng: np.random.Generator | None = None, si
     rows = scene.cav_rows()
     p = np.full(len(rows), -np.inf)
     noise = rng.uniform(0, sigma, len(rows)) if rng is not None else np.zeros(len(rows))
-    for k, r in enumerate(rows):
-        if r < 0:
-            continue
-        hw = min(max(scene.headway(r), 0.1), HEADWAY_CAP)
-        v = max(float(scene["speed"][r]), 0.1)
-        p[k] = -np.log(hw / v) + noise[k]
+    k = np.flatnonzero(rows >= 0)
+    r = rows[k]
+    j = scene.ahead_rows()[r]
+    x, ln = scene["x"], scene["length"]
+    headway = np.where(j >= 0, x[j] - x[r] - (ln[j] + ln[r]) / 2, np.inf)
+    hw = np.minimum(np.maximum(headway, 0.1), HEADWAY_CAP)
+    v = np.maximum(scene["speed"][r], 0.1)
+    p[k] = -np.log(hw / v) + noise[k]
     return p
+
+
+def priority_order(scene: TwinScene, active: np.ndarray, rng: np.random.Generator | None = None,
+                   seed=None, sigma: float = 1e-3) -> list[int]:
+    """The active CAVs by decreasing ``safety_priority``.  With ``seed`` (the entropy of
+    ``np.random.default_rng``) instead of ``rng``, the noise is drawn only where it can change the order:
+    when two priorities lie within 2 sigma of each other (the order is the same as with it drawn)."""
+    if rng is None and seed is not None:
+        p = safety_priority(scene)
+        finite = np.sort(p[np.isfinite(p)])
+        if len(finite) > 1 and np.diff(finite).min() <= 2 * sigma:
+            p = safety_priority(scene, np.random.default_rng(seed), sigma)
+    else:
+        p = safety_priority(scene, rng, sigma)
+    return [int(k) for k in np.argsort(-p, kind="stable") if active[k]]
 
 
 def _ranked(probs: np.ndarray) -> np.ndarray:
@@ -134,7 +152,8 @@ class _JointMemo:
 
 def project_priority(scene: TwinScene, probs: np.ndarray, steps: int = 15,
                      shield: ShieldConfig = DEFAULT_SHIELD, rng: np.random.Generator | None = None,
-                     record: bool = False, active: np.ndarray | None = None, lazy: bool = True) -> ProjectionResult:
+                     record: bool = False, active: np.ndarray | None = None, lazy: bool = True,
+                     seed=None) -> ProjectionResult:
     """The strict Algorithm 1 (module docstring). ``probs`` (N, 5): action probabilities (paper order).
 
     ``lazy`` (the default): the compiled search (``TwinScene.priority_search``), which simulates a CAV's
@@ -146,9 +165,10 @@ def project_priority(scene: TwinScene, probs: np.ndarray, steps: int = 15,
     active = np.ones(n, bool) if active is None else np.asarray(active, bool)
     changing = lane_changes(scene, shield)
     opts = np.concatenate([_ranked(probs), np.full((n, 1), BRAKE)], axis=1)  # (N, 6) options in rank order
-    feasible = np.array([[not _same_dir(a, changing[i]) and (a != BRAKE or shield.emergency_brake)
-                          for a in opts[i]] for i in range(n)])
-    order = [int(k) for k in np.argsort(-safety_priority(scene, rng), kind="stable") if active[k]]
+    ch = changing[:, None]
+    same_dir = ((opts == RIGHT) & (ch > 0)) | ((opts == LEFT) & (ch < 0))
+    feasible = ~same_dir & ((opts != BRAKE) | shield.emergency_brake)
+    order = priority_order(scene, active, rng, seed)
     res = ProjectionResult(actions=np.zeros(n, dtype=np.int64), order=order)
     if lazy:
         joint, first_margin, margin, collided, res.candidates = scene.priority_search(

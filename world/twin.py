@@ -62,8 +62,8 @@ class TwinScene:
         if rows is None:
             rows = np.full(self.n_cavs, -1, dtype=np.int64)
             ci = self.arrays["cav_index"]
-            for r in np.flatnonzero(ci >= 0):
-                rows[ci[r]] = r
+            at = np.flatnonzero(ci >= 0)
+            rows[ci[at]] = at
             self.__dict__["_cav_rows"] = rows
         return rows.copy()
 
@@ -133,22 +133,27 @@ class TwinScene:
     def ahead_row(self, row: int) -> int:
         """Row of the nearest entity ahead of ``row`` in its lane (-1 if none; of equally near ones the
         first row); all rows' at the first call (a scene is a snapshot)."""
+        return int(self.ahead_rows()[row])
+
+    def ahead_rows(self) -> np.ndarray:
+        """``ahead_row`` of every row (computed once): sorted by lane, then x, then row, the entities of a
+        lane fall into groups of equal x, and each row's leader is the first row of the next group."""
         ahead = self.__dict__.get("_ahead")
         if ahead is None:
             x, lane = self["x"], self["lane"]
-            order = np.lexsort((np.arange(self.size), x, lane))  # by lane, then x, then row
-            ahead = np.full(self.size, -1, dtype=np.int64)
-            lane_of = x_of = None
-            group_first = ahead_first = -1
-            for r in order[::-1]:  # from the front of the last lane backwards
-                if lane[r] != lane_of:
-                    lane_of, x_of, group_first = lane[r], None, -1
-                if x[r] != x_of:  # a new group of level rows: the one ahead of it is the group just left
-                    x_of, ahead_first = x[r], group_first
-                group_first = r  # visited backwards: the group's lowest row so far
-                ahead[r] = ahead_first
+            order = np.lexsort((np.arange(self.size), x, lane))
+            xs, ls = x[order], lane[order]
+            new = np.ones(self.size, bool)  # where a group (lane, x) starts
+            new[1:] = (xs[1:] != xs[:-1]) | (ls[1:] != ls[:-1])
+            starts = np.flatnonzero(new)
+            group = np.cumsum(new) - 1  # each sorted position's group
+            nxt = np.full(len(starts), -1, dtype=np.int64)  # each group's leader: the next group's first row
+            same_lane = ls[starts[1:]] == ls[starts[:-1]]
+            nxt[:-1] = np.where(same_lane, order[starts[1:]], -1)
+            ahead = np.empty(self.size, dtype=np.int64)
+            ahead[order] = nxt[group]
             self.__dict__["_ahead"] = ahead
-        return int(ahead[row])
+        return ahead
 
     def headway(self, row: int) -> float:
         """Bumper gap [m] from ``row`` to the nearest entity ahead in its lane (inf if none)."""
@@ -172,36 +177,39 @@ class TwinScene:
         """For each lane, the nearest entity ahead of the window: the leaders of its frontmost vehicles.
         They are simulated with their current acceleration held (``KIND_GHOST``)."""
         x, lane = self["x"], self["lane"]
-        inside = np.zeros(self.size, bool)
-        inside[rows] = True
-        hi = x[rows].max() if len(rows) else -np.inf
-        out = []
-        for ln in range(self.n_lanes):
-            beyond = np.flatnonzero((lane == ln) & ~inside & (x > hi))
-            if len(beyond):
-                out.append(beyond[np.argmin(x[beyond])])
-        return np.array(sorted(set(out)), dtype=np.int64)
+        beyond = np.ones(self.size, bool)
+        beyond[rows] = False
+        if len(rows):
+            beyond &= x > x[rows].max()
+        beyond &= (lane >= 0) & (lane < self.n_lanes)
+        at = np.flatnonzero(beyond)
+        if not len(at):
+            return np.zeros(0, dtype=np.int64)
+        at = at[np.lexsort((at, x[at], lane[at]))]  # by lane, then x, then row: each lane's nearest first
+        first = np.ones(len(at), bool)
+        first[1:] = lane[at[1:]] != lane[at[:-1]]
+        return np.sort(at[first]).astype(np.int64)
 
     def _cav_targets(self, rows: np.ndarray):
         """The steerable CAVs within ``rows``: (CAV indices (K,), their columns (K,), target lane and
         target speed per action (K, SHIELD_ACTIONS): LEFT / RIGHT re-target the lane, ACCELERATE /
         DECELERATE the speed, the others keep the current targets)."""
-        col = {int(r): c for c, r in enumerate(rows)}
+        col = np.full(self.size, -1, dtype=np.int64)
+        col[rows] = np.arange(len(rows))
+        cav = self.cav_rows()
+        ok = cav >= 0
+        ok[ok] = (self["kind"][cav[ok]] == KIND_CAV) & (col[cav[ok]] >= 0)
+        ks = np.flatnonzero(ok).astype(np.int64)
+        r = cav[ks]
         top = len(CAV_SPEEDS) - 1
-        ks, cols, lanes, speeds = [], [], [], []
-        for k, r in enumerate(self.cav_rows()):
-            if r < 0 or self["kind"][r] != KIND_CAV or int(r) not in col:
-                continue
-            lane, speed = self["target_lane"][r], self["target_speed"][r]
-            idx = int(np.clip(np.round(self["speed"][r] / CAV_SPEEDS[-1] * top), 0, top))
-            ln, sp = [lane] * SHIELD_ACTIONS, [speed] * SHIELD_ACTIONS
-            ln[LEFT], ln[RIGHT] = max(int(lane) - 1, 0), min(int(lane) + 1, self.n_lanes - 1)
-            sp[ACCELERATE], sp[DECELERATE] = CAV_SPEEDS[min(idx + 1, top)], CAV_SPEEDS[max(idx - 1, 0)]
-            ks.append(k), cols.append(col[int(r)]), lanes.append(ln), speeds.append(sp)
-        shape = (len(ks), SHIELD_ACTIONS)
-        return (np.array(ks, dtype=np.int64), np.array(cols, dtype=np.int64),
-                np.array(lanes, dtype=self["target_lane"].dtype).reshape(shape),
-                np.array(speeds, dtype=float).reshape(shape))
+        lane, speed = self["target_lane"][r], self["target_speed"][r]
+        idx = np.clip(np.round(self["speed"][r] / CAV_SPEEDS[-1] * top), 0, top).astype(np.int64)
+        lanes = np.repeat(lane[:, None], SHIELD_ACTIONS, axis=1)
+        speeds = np.repeat(speed[:, None].astype(float), SHIELD_ACTIONS, axis=1)
+        lanes[:, LEFT], lanes[:, RIGHT] = np.maximum(lane - 1, 0), np.minimum(lane + 1, self.n_lanes - 1)
+        speeds[:, ACCELERATE] = CAV_SPEEDS[np.minimum(idx + 1, top)]
+        speeds[:, DECELERATE] = CAV_SPEEDS[np.maximum(idx - 1, 0)]
+        return ks, col[r], lanes, speeds
 
     def candidate_targets(self, actions: np.ndarray, steps: int = 15, accels: np.ndarray | None = None,
                           brake: float | None = None):
@@ -230,8 +238,7 @@ class TwinScene:
         """Compute now what every prediction of ``steps`` steps reuses (the simulated rows, the kernel's
         arguments, each entity's leader): a coordinator does it while the proposals are on their way."""
         self._prepared(steps)
-        if self.size:
-            self.ahead_row(0)
+        self.ahead_rows()
 
     def _prepared(self, steps: int):
         """The simulated rows (window + ghosts) and the kernel's per-entity arguments, once per horizon.

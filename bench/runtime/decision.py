@@ -94,7 +94,8 @@ class Decider:
             mode, switched = self.fsm.update(scene, step)
             if switched:
                 events.append(("mode_switch", -1, {"mode": mode}))
-        active = np.array([scene["kind"][r] == KIND_CAV if r >= 0 else False for r in scene.cav_rows()])
+        rows = scene.cav_rows()
+        active = (rows >= 0) & (scene["kind"][rows] == KIND_CAV)
         if mode == "S1":
             cmds = [CavCommand("fallback") if i in stand_ins else CavCommand("accel", 4, float(p.accel))
                     for i, p in enumerate(props)]  # no proposal: keep the lane and follow safely
@@ -112,14 +113,13 @@ class Decider:
                 events.append(("reform", -1, {"why": self.fsm.last_threat}))
             else:
                 probs = cohere_probs(scene, probs, self.fsm)
-        rng = np.random.default_rng([self.seed, episode, step])
         traj = rows = None
         replaced = []
         if self.projection == "identity":
             actions = np.argsort(-probs, axis=1, kind="stable")[:, 0]
         elif self.projection == "priority":
-            res = project_priority(scene, probs, self.horizon, self.shield, rng=rng, record=self.record,
-                                   active=active)
+            res = project_priority(scene, probs, self.horizon, self.shield, record=self.record, active=active,
+                                   seed=[self.seed, episode, step])  # the noise of the order, drawn if it matters
             actions, replaced, traj, rows = res.actions, res.replaced, res.trajectories, res.rows
         else:
             res = project_exhaustive(scene, probs, self.horizon, self.shield, active=active)

@@ -8,6 +8,7 @@ from world.actions import ACCELERATE, BRAKE, CRUISE, DECELERATE, LEFT, RIGHT
 from world.env import PlatoonEnv, commands_for
 from world.projection import (
     joint_is_safe,
+    priority_order,
     project_exhaustive,
     project_priority,
     safe_joint_exists,
@@ -15,7 +16,7 @@ from world.projection import (
     safety_priority,
 )
 from world.twin import TwinScene
-from world.twin_kernel import KIND_HDV
+from world.twin_kernel import KIND_BROKEN, KIND_CAV, KIND_HDV
 
 
 def empty_scene(speed=25.0):
@@ -211,3 +212,82 @@ def test_ahead_row_is_the_nearest_entity_ahead_in_the_lane_first_row_of_level_on
             ahead = np.flatnonzero((a["lane"] == a["lane"][r]) & (a["x"] > a["x"][r]))
             want = int(ahead[np.argmin(a["x"][ahead])]) if len(ahead) else -1
             assert sc.ahead_row(r) == want
+
+
+def _scrambled_scenes(n: int, seed: int = 0):
+    """Scenes of the hard traffic_accident world with positions and lanes redrawn: many level rows, CAVs
+    inside and outside any window, some gone (cav_index -1) or broken."""
+    rng = np.random.default_rng(seed)
+    env = PlatoonEnv(scenario="traffic_accident", density="hard", n_cavs=6)
+    env.reset(seed=3)
+    base = TwinScene.from_env(env)
+    for t in range(n):
+        a = {k: v.copy() for k, v in base.arrays.items()}
+        m = len(a["x"])
+        a["x"] = rng.integers(0, 8, m) * 10.0 if t % 2 else rng.uniform(-50, 300, m)
+        a["lane"] = rng.integers(0, 3, m)
+        a["target_lane"] = np.clip(a["lane"] + rng.integers(-1, 2, m), 0, 2)
+        a["speed"] = rng.uniform(0, 32, m)
+        a["target_speed"] = rng.uniform(0, 30, m)
+        cav = np.flatnonzero(a["cav_index"] >= 0)
+        if t % 3 == 0:  # a CAV gone, another broken
+            a["cav_index"][cav[1]] = -1
+            a["kind"][cav[2]] = KIND_BROKEN
+        yield TwinScene(a, n_lanes=3)
+
+
+def test_ghosts_are_each_lanes_nearest_entity_beyond_the_window():
+    rng = np.random.default_rng(1)
+    for sc in _scrambled_scenes(40):
+        rows = np.flatnonzero(rng.random(sc.size) < 0.5)
+        x, lane = sc["x"], sc["lane"]
+        hi = x[rows].max() if len(rows) else -np.inf
+        want = []
+        for ln in range(3):  # the definition, lane by lane: of equally near ones the first row
+            beyond = [r for r in range(sc.size) if lane[r] == ln and r not in set(rows) and x[r] > hi]
+            if beyond:
+                want.append(min(beyond, key=lambda r: (x[r], r)))
+        got = sc.ghosts(rows)
+        assert got.dtype == np.int64 and got.tolist() == sorted(want)
+
+
+def test_cav_targets_retarget_lane_or_speed_per_action_for_the_steerable_cavs_in_the_rows():
+    from world.twin import CAV_SPEEDS
+
+    rng = np.random.default_rng(2)
+    for sc in _scrambled_scenes(40, seed=5):
+        rows = np.flatnonzero(rng.random(sc.size) < 0.6)
+        ks, cols, lanes, speeds = sc._cav_targets(rows)
+        want_k = [k for k, r in enumerate(sc.cav_rows()) if r >= 0 and sc["kind"][r] == KIND_CAV and r in set(rows)]
+        assert ks.tolist() == want_k and lanes.shape == speeds.shape == (len(want_k), 6)
+        for i, k in enumerate(want_k):
+            r = sc.cav_rows()[k]
+            assert rows[cols[i]] == r
+            lane, v_idx = sc["target_lane"][r], int(np.clip(np.round(sc["speed"][r] / 30.0 * 6), 0, 6))
+            assert lanes[i, LEFT] == max(lane - 1, 0) and lanes[i, RIGHT] == min(lane + 1, 2)
+            assert lanes[i, CRUISE] == lanes[i, ACCELERATE] == lanes[i, DECELERATE] == lanes[i, BRAKE] == lane
+            assert speeds[i, ACCELERATE] == CAV_SPEEDS[min(v_idx + 1, 6)]
+            assert speeds[i, DECELERATE] == CAV_SPEEDS[max(v_idx - 1, 0)]
+            assert speeds[i, CRUISE] == speeds[i, LEFT] == speeds[i, BRAKE] == sc["target_speed"][r]
+
+
+def test_priority_order_with_a_seed_is_the_order_drawn_with_its_noise_ties_included():
+    """The noise is drawn only where it can change the order; the order is the one it would give."""
+    seen_tie, tie_orders = 0, set()
+    for t, sc in enumerate(_scrambled_scenes(60, seed=9)):
+        if t % 2:  # two CAVs exactly level in headway and speed: only the noise orders them
+            a = {k: v.copy() for k, v in sc.arrays.items()}
+            r0, r1 = TwinScene(a, 3).cav_rows()[[0, 3]]
+            a["x"][r1], a["lane"][r1], a["speed"][r1] = a["x"][r0] + 500.0, 2, a["speed"][r0]
+            a["x"][r0], a["lane"][r0] = a["x"][r0] + 500.0 - 1e-9, 0  # ahead of every other row: headway capped
+            a["x"][r1] = a["x"][r0]
+            sc = TwinScene(a, 3)
+            seen_tie += 1
+        active = np.ones(sc.n_cavs, bool)
+        for s in range(4):
+            drawn = np.argsort(-safety_priority(sc, np.random.default_rng([s, 0, t])), kind="stable")
+            got = priority_order(sc, active, seed=[s, 0, t])
+            assert got == [int(k) for k in drawn]
+            if t % 2:
+                tie_orders.add(got.index(0) < got.index(3))
+    assert seen_tie == 30 and tie_orders == {True, False}  # the level pair is ordered by the noise, both ways
