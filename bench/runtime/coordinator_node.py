@@ -48,27 +48,41 @@ def make_decider(n_cavs: int, projection: str, horizon: int, seed: int, fsm: boo
 
 
 class ProposalBox:
+    """The proposals that came, per tick.  ``gather`` is woken once, when its tick's set is complete (each
+    wake of the deciding thread costs a context switch on a loaded host), or by ``wake`` (the agents
+    alive changed), or polls every 20 ms."""
+
     def __init__(self):
         self.cond = threading.Condition()
         self.props: dict[tuple[int, int], dict[int, P.Proposal]] = {}
         self.duplicates = 0
+        self.waiting: tuple | None = None  # (tick, the agents expected) that gather waits for
 
     def put(self, msg: P.Proposal, _key=None):
         with self.cond:
-            d = self.props.setdefault((msg.episode, msg.step), {})
+            k = (msg.episode, msg.step)
+            d = self.props.setdefault(k, {})
             if msg.vid in d:
                 self.duplicates += 1
                 return
             d[msg.vid] = msg
+            if self.waiting is not None and self.waiting[0] == k and self.waiting[1] <= d.keys():
+                self.cond.notify_all()
+
+    def wake(self) -> None:
+        with self.cond:
             self.cond.notify_all()
 
     def gather(self, k, expected, until: float) -> dict[int, P.Proposal]:
         with self.cond:
             while True:
                 got = self.props.get(k, {})
-                if expected() <= set(got) or time.perf_counter() >= until:
+                want = expected()
+                if want <= got.keys() or time.perf_counter() >= until:
                     break
+                self.waiting = (k, want)
                 self.cond.wait(min(0.02, max(until - time.perf_counter(), 0.0)))
+            self.waiting = None
             out = dict(self.props.pop(k, {}))
             for old in [q for q in self.props if q < k]:  # late leftovers of past ticks
                 del self.props[old]
@@ -111,8 +125,7 @@ class Coordinator:
         elif not up and was:
             self.counters["agents_lost"] += 1
             _event(self.bus, -1, "agent_lost", int(ident), {})
-        with self.box.cond:
-            self.box.cond.notify_all()
+        self.box.wake()
 
     def expected(self) -> set[int]:
         with self.lock:
