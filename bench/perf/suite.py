@@ -22,6 +22,7 @@ from bench.runtime.agent_node import AgentLogic
 from bench.runtime.bus import session_config
 from bench.runtime.coordinator_node import make_decider
 from bench.runtime.decision import AgentProposal
+from bench.runtime.node_common import one_zenoh_thread
 from world.actions import CRUISE, HIGHWAY_ACTION, SHIELD_ACTIONS, all_joint_actions
 from world.env import PlatoonEnv
 from world.projection import project_exhaustive, project_priority
@@ -37,6 +38,7 @@ def _echo_main(argv) -> int:
     import zenoh
 
     endpoint, ping, pong, links = argv
+    one_zenoh_thread()  # as the nodes'
     s = zenoh.open(session_config(endpoint, links))
     pub = s.declare_publisher(pong, congestion_control=zenoh.CongestionControl.BLOCK, express=True)
     s.declare_subscriber(ping, lambda sample: pub.put(sample.payload.to_bytes()))
@@ -51,7 +53,8 @@ def _echo_main(argv) -> int:
 
 def raw_rtt(endpoint: str, n: int = 1000, links: str = "direct") -> np.ndarray:
     """Round trips [ms] of 200 B between this process and an echo process that joined the same router, with
-    the run's links (direct: peer to peer; routed: through the router)."""
+    the run's links (direct: peer to peer; routed: through the router); the echo's Zenoh on one thread, as a
+    node's."""
     import zenoh
 
     router = subprocess.Popen([PY, "-m", "bench.runtime.router", "--listen", endpoint], stderr=subprocess.DEVNULL)

@@ -23,6 +23,7 @@ from bench.runtime.node_common import (
     finish_node,
     init_rerun,
     make_faults,
+    one_zenoh_thread,
     ready,
     setup_logging,
 )
@@ -72,6 +73,7 @@ def main(argv=None) -> int:
 def run(args) -> int:
     """The agent process of ``args`` (``parse``'s, or ``bench agent``'s: the same options)."""
     setup_logging(args.log_level, f"agent{args.vehicle}")
+    one_zenoh_thread()
     stop = StopFlag()
     logic = AgentLogic(args.vehicle, args.policy, args.seed, args.checkpoint)
     rr = init_rerun(args, "agent", str(args.vehicle))

@@ -17,6 +17,7 @@ from bench.runtime.node_common import (
     finish_node,
     init_rerun,
     make_faults,
+    one_zenoh_thread,
     ready,
     setup_logging,
 )
@@ -211,6 +212,7 @@ class Coordinator:
 def main(argv=None) -> int:
     args = parse(argv)
     setup_logging(args.log_level, "coordinator")
+    one_zenoh_thread()
     stop = StopFlag()
     node = Coordinator(args)
     try:

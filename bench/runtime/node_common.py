@@ -27,6 +27,19 @@ def zenoh_file(config: str | None, name: str) -> str | None:
 
 log = logging.getLogger("tricod")
 
+# Zenoh's runtimes (rx, tx, net, acc, app: eight threads) handed over to one worker thread.
+LEAF_RUNTIME = "(rx: (handover: app), tx: (handover: app), net: (handover: app), acc: (handover: app), " \
+               "app: (worker_threads: 1))"
+
+
+def one_zenoh_thread() -> None:
+    """This process's Zenoh runs on one worker thread (``LEAF_RUNTIME``) unless ``ZENOH_RUNTIME`` is set; call it
+    before the process's first session.  A world, agent or coordinator handles a handful of messages a tick,
+    each on the critical path: on one thread a message wakes one Zenoh thread, not two or three on a loaded
+    host (``bench perf loop``, 2 cores, same hour: 10 CAVs p99 7.6-9.4 ms against 10.6-12.4 ms with Zenoh's
+    default runtimes).  The router keeps the default: in routed mode every message goes through it."""
+    os.environ.setdefault("ZENOH_RUNTIME", LEAF_RUNTIME)
+
 
 def base_parser(prog: str) -> argparse.ArgumentParser:
     p = argparse.ArgumentParser(prog=prog)

@@ -177,25 +177,53 @@ def test_realtime_a_late_agent_costs_a_stand_in_not_the_tick(endpoint, tmp_path)
     assert s["deadline_misses"] <= 5, s["missed_ticks"]  # a loaded machine may miss a few
 
 
+def _thread_names(pid: int) -> set[str]:
+    names = set()
+    try:
+        for t in os.listdir(f"/proc/{pid}/task"):
+            with open(f"/proc/{pid}/task/{t}/comm") as f:
+                names.add(f.read().strip())
+    except OSError:  # gone meanwhile
+        pass
+    return names
+
+
 def test_external_agent_joins_by_hand(endpoint):
     import subprocess
     import sys
+    import threading
 
-    procs = []
+    procs, seen, done = [], {}, threading.Event()
+
+    def watch(group):  # every process's thread names while the run goes on
+        while not done.wait(0.05):
+            for name, p in [*group.procs.items(), *(("agent2-by-hand", q) for q in procs)]:
+                seen.setdefault(name, set()).update(_thread_names(p.pid))
 
     def start_external(group, run_id):
         procs.append(subprocess.Popen([sys.executable, "-m", "bench.cli", "agent", "--vehicle", "2", "--connect",
                                        endpoint, "--run-id", run_id, "--policy", "rule"],
                                       stdout=subprocess.DEVNULL, stderr=subprocess.DEVNULL))
+        threading.Thread(target=watch, args=(group,), daemon=True).start()
 
     try:
         s = run(RunOptions(scenario="human_interference", policy="rule", external_agents=[2], max_steps=30,
                            endpoint=endpoint), on_started=start_external)
+        time.sleep(0.2)
     finally:
+        done.set()
         for p in procs:
             p.terminate()
             p.wait(10)
     assert s["steps"] == 30 and s["stand_ins"] == 0 and s["fallbacks"] == 0
+    # the nodes' Zenoh runs on one thread (node_common.one_zenoh_thread), the router's on Zenoh's default runtimes
+    zenoh_threads = {name: {t for t in names if t[:3] in ("app", "rx-", "tx-", "net", "acc")}
+                     for name, names in seen.items()}
+    nodes = [n for n in zenoh_threads if n != "router"]
+    assert {"world", "coordinator", "agent2-by-hand"} <= set(nodes), zenoh_threads
+    assert all("app-0" in zenoh_threads[n] and all(t.startswith("app-") for t in zenoh_threads[n]) for n in nodes), \
+        zenoh_threads  # (app-1... are the runtime's blocking pool)
+    assert {"rx-0", "tx-0"} <= zenoh_threads["router"], zenoh_threads
 
 
 def test_missing_fault_plan_fails_before_start(endpoint):
