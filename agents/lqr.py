@@ -179,16 +179,17 @@ def closing_speed(gap_error: float, cfg: LQRConfig = LQRConfig()) -> float:
 
 def predecessor(obs: np.ndarray, cfg: LQRConfig = LQRConfig()) -> tuple[float, float, bool] | None:
     """(bumper gap [m], relative speed [m/s], whether it is a platoon mate) of the nearest vehicle
-    ahead in the lane, if any within ``sense_range``."""
-    rel = np.asarray(obs[1:], dtype=float)
-    present = rel[:, 0] > 0.5
-    dx = rel[:, 1] * X_RANGE
-    dy = rel[:, 2] * Y_RANGE_DEFAULT
-    ahead = present & (dx > 0) & (np.abs(dy) < cfg.lane_tolerance)
-    if not ahead.any():
+    ahead in the lane, if any within ``sense_range`` (of equally near ones the first row; float64 arithmetic
+    on Python floats: an agent's every tick)."""
+    best, dx_best = None, 0.0
+    for r in np.asarray(obs, dtype=float)[1:].tolist():
+        if r[0] > 0.5:
+            dx = r[1] * X_RANGE
+            if dx > 0 and abs(r[2] * Y_RANGE_DEFAULT) < cfg.lane_tolerance and (best is None or dx < dx_best):
+                best, dx_best = r, dx
+    if best is None:
         return None
-    j = np.flatnonzero(ahead)[np.argmin(dx[ahead])]
-    gap = dx[j] - 5.0
+    gap = dx_best - 5.0
     if gap > cfg.sense_range:
         return None
-    return gap, float(rel[j, 3] * V_RANGE), bool(rel[j, 5] > 0.5)
+    return gap, best[3] * V_RANGE, best[5] > 0.5

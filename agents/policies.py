@@ -12,6 +12,8 @@ one object that acts for the whole platoon of an in-process environment.
 
 from __future__ import annotations
 
+import struct
+
 import numpy as np
 
 from agents.checkpoints import ActorPolicy, resolve_checkpoint
@@ -61,6 +63,15 @@ def time_gap_action(v: float, gap: float | None, closing: float, min_gap: float 
     return ACCELERATE if v < cruise_speed - 2.5 else CRUISE
 
 
+_F32 = struct.Struct("f")
+
+
+def _f32(x: float) -> float:
+    """``x`` rounded to the nearest float32 (ties to even), as a Python float.  An operation on float32 values done
+    in double and rounded so is numpy's float32 result exactly (+ - * /: 53 >= 2 * 24 + 2 bits)."""
+    return _F32.unpack(_F32.pack(x))[0]
+
+
 class RuleBasedPolicy(AgentPolicy):
     """Brake when the time gap to the vehicle ahead in the lane is short, speed up when free."""
 
@@ -70,6 +81,12 @@ class RuleBasedPolicy(AgentPolicy):
     CRUISE_SPEED = 25.0  # [m/s]
 
     def probs(self, obs):
+        if isinstance(obs, np.ndarray) and obs.dtype == np.float32:
+            return self._probs_f32(obs)
+        return self._probs_numpy(obs)
+
+    def _probs_numpy(self, obs):
+        """The definition, in numpy (in the observation's dtype)."""
         ego_v = (obs[0, 3] + 1) / 2 * (2 * V_RANGE) - V_RANGE  # absolute vx [m/s]
         rel = obs[1:]
         present = rel[:, 0] > 0.5
@@ -82,6 +99,31 @@ class RuleBasedPolicy(AgentPolicy):
             j = np.flatnonzero(same)[np.argmin(dx[same])]
             gap, closing = dx[j] - 5.0, -dvx[j]
         return one_hot(time_gap_action(ego_v, gap, closing, self.MIN_GAP, self.TIME_GAP, self.CRUISE_SPEED), 0.02)
+
+    def _probs_f32(self, obs):
+        """``_probs_numpy`` of a float32 observation, its float32 arithmetic done operation by operation on Python
+        floats (an agent's every tick: a few microseconds instead of a dozen numpy calls; the same action for every
+        observation, ``tests/agents/test_lqr_fsm.py``)."""
+        o = obs.tolist()
+        v = _f32(_f32(_f32(_f32(o[0][3] + 1.0) / 2.0) * _f32(2 * V_RANGE)) - _f32(V_RANGE))
+        best, gap = None, None
+        x_range, y_range = _f32(X_RANGE), _f32(Y_RANGE_DEFAULT)
+        for r in o[1:]:
+            if r[0] > 0.5:
+                dx = _f32(r[1] * x_range)
+                if dx > 0 and abs(_f32(r[2] * y_range)) < 2.0 and (best is None or dx < gap):
+                    best, gap = r, dx
+        free = ACCELERATE if v < _f32(self.CRUISE_SPEED - 2.5) else CRUISE
+        if best is None:
+            return one_hot(free, 0.02)
+        gap = _f32(gap - 5.0)
+        closing = -_f32(best[3] * _f32(V_RANGE))
+        # time_gap_action on numpy float32 scalars: a Python float meeting one is rounded to float32 first
+        headroom = 0.0 if 0.0 > v else _f32(_f32(self.TIME_GAP) * v)
+        short = gap < _f32(self.MIN_GAP + headroom)
+        if not short and closing > 0:
+            short = _f32(gap / (_f32(1e-3) if _f32(1e-3) > closing else closing)) < 4.0
+        return one_hot(DECELERATE if short else free, 0.02)
 
 
 class RandomPolicy(AgentPolicy):

@@ -1,0 +1,81 @@
+"""An agent's every-tick computations in plain Python equal their numpy definitions, observation by observation."""
+
+import numpy as np
+
+from agents.lqr import LQRConfig, predecessor
+from agents.policies import RuleBasedPolicy
+from world.actions import ACCELERATE, CRUISE, DECELERATE, commands_for
+from world.env import PlatoonEnv
+from world.observation import V_RANGE, X_RANGE, Y_RANGE_DEFAULT
+
+
+def _predecessor_numpy(obs, cfg=LQRConfig()):
+    """The definition: the nearest present vehicle ahead within the lane tolerance (first row of equally near)."""
+    rel = np.asarray(obs[1:], dtype=float)
+    dx, dy = rel[:, 1] * X_RANGE, rel[:, 2] * Y_RANGE_DEFAULT
+    ahead = (rel[:, 0] > 0.5) & (dx > 0) & (np.abs(dy) < cfg.lane_tolerance)
+    if not ahead.any():
+        return None
+    j = np.flatnonzero(ahead)[np.argmin(dx[ahead])]
+    gap = dx[j] - 5.0
+    return None if gap > cfg.sense_range else (gap, float(rel[j, 3] * V_RANGE), bool(rel[j, 5] > 0.5))
+
+
+def _driven_observations(n_steps=150):
+    out = []
+    for scenario, n in (("human_interference", 3), ("traffic_accident", 6), ("flow_oscillation", 3)):
+        env = PlatoonEnv(scenario=scenario, n_cavs=n, density="hard")
+        obs, _ = env.reset(seed=500)
+        rng = np.random.default_rng(0)
+        for _ in range(n_steps):
+            out += [np.asarray(o, dtype=np.float32) for o in obs]
+            obs, _, term, trunc, _ = env.step_commands(commands_for(rng.integers(0, 5, env.n_cavs)))
+            if term or trunc:
+                break
+    return out
+
+
+def _edge_observations(rng, n):
+    """Random rows, with the vehicle ahead's gap, closing speed and the ego speed swept across the rule's
+    thresholds one float32 step at a time (where float32 rounding decides)."""
+    out = []
+    for i in range(n):
+        o = rng.uniform(-1, 1, (6, 6)).astype(np.float32)
+        o[:, 0] = rng.random(6) < 0.7
+        o[:, 2] = rng.choice([0.0, 0.1, -0.1, 2.0 / 12, -2.0 / 12, 0.5], 6).astype(np.float32)
+        v = np.float32(rng.choice([-0.51, -0.5, -0.49, 0.0, 0.05, 0.3, 0.78125, 0.8]))
+        o[0, 3] = v
+        ego = (v + 1) / 2 * np.float32(160) - np.float32(80)
+        thr = np.float32(6.0) + np.float32(1.2) * max(ego, np.float32(0))
+        target = (thr + np.float32(5.0)) / np.float32(200.0)  # the gap at the short-gap threshold
+        o[1, :4] = (1.0, np.float32(target), 0.0, np.float32(rng.choice([-0.5, 0.0, 1e-3 / 80, 1e-5, 0.01])))
+        for _ in range(int(rng.integers(-3, 4))):
+            o[1, 1] = np.nextafter(o[1, 1], np.float32(1 if i % 2 else -1), dtype=np.float32)
+        out.append(o)
+    return out
+
+
+def test_rule_policy_in_python_floats_is_the_numpy_float32_definition():
+    pol = RuleBasedPolicy()
+    rng = np.random.default_rng(1)
+    cases = _driven_observations() + _edge_observations(rng, 20000)
+    actions = set()
+    for o in cases:
+        want = pol._probs_numpy(o)
+        got = pol.probs(o)
+        assert np.array_equal(got, want), o
+        actions.add(int(np.argmax(want)))
+    assert {DECELERATE, CRUISE, ACCELERATE} <= actions
+
+
+def test_lqr_predecessor_in_python_floats_is_the_numpy_definition():
+    rng = np.random.default_rng(2)
+    cases = _driven_observations() + _edge_observations(rng, 5000)
+    found = 0
+    for o in cases:
+        want, got = _predecessor_numpy(o), predecessor(o)
+        assert (got is None) == (want is None)
+        if want is not None:
+            found += 1
+            assert got[0] == want[0] and got[1] == want[1] and got[2] == want[2], o
+    assert found > 1000
