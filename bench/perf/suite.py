@@ -38,7 +38,7 @@ def _echo_main(argv) -> int:
     import zenoh
 
     endpoint, ping, pong, links = argv
-    one_zenoh_thread()  # as the nodes'
+    one_zenoh_thread()  # as an agent
     s = zenoh.open(session_config(endpoint, links))
     pub = s.declare_publisher(pong, congestion_control=zenoh.CongestionControl.BLOCK, express=True)
     s.declare_subscriber(ping, lambda sample: pub.put(sample.payload.to_bytes()))
@@ -53,8 +53,8 @@ def _echo_main(argv) -> int:
 
 def raw_rtt(endpoint: str, n: int = 1000, links: str = "direct") -> np.ndarray:
     """Round trips [ms] of 200 B between this process and an echo process that joined the same router, with
-    the run's links (direct: peer to peer; routed: through the router); the echo's Zenoh on one thread, as a
-    node's."""
+    the run's links (direct: peer to peer; routed: through the router); the echo's Zenoh on one thread, as an
+    agent's."""
     import zenoh
 
     router = subprocess.Popen([PY, "-m", "bench.runtime.router", "--listen", endpoint], stderr=subprocess.DEVNULL)

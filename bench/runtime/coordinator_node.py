@@ -17,7 +17,6 @@ from bench.runtime.node_common import (
     finish_node,
     init_rerun,
     make_faults,
-    one_zenoh_thread,
     ready,
     setup_logging,
 )
@@ -212,7 +211,6 @@ class Coordinator:
 def main(argv=None) -> int:
     args = parse(argv)
     setup_logging(args.log_level, "coordinator")
-    one_zenoh_thread()
     stop = StopFlag()
     node = Coordinator(args)
     try:

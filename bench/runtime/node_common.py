@@ -34,10 +34,12 @@ LEAF_RUNTIME = "(rx: (handover: app), tx: (handover: app), net: (handover: app),
 
 def one_zenoh_thread() -> None:
     """This process's Zenoh runs on one worker thread (``LEAF_RUNTIME``) unless ``ZENOH_RUNTIME`` is set; call it
-    before the process's first session.  A world, agent or coordinator handles a handful of messages a tick,
-    each on the critical path: on one thread a message wakes one Zenoh thread, not two or three on a loaded
-    host (``bench perf loop``, 2 cores, same hour: 10 CAVs p99 7.6-9.4 ms against 10.6-12.4 ms with Zenoh's
-    default runtimes).  The router keeps the default: in routed mode every message goes through it."""
+    before the process's first session.  An agent handles one message in and one out a tick: on one thread each
+    wakes one Zenoh thread, not two or three, on a host whose cores a dozen processes share (``bench perf loop``,
+    2 cores, every node so, alternately in the same hour: 10 CAVs p99 7.6-9.4 ms against 10.6-12.4 ms).  The
+    world (eleven messages out a tick with 10 CAVs), the coordinator (eleven in) and the router keep Zenoh's
+    default runtime: with the world and the coordinator on one thread too, a 10-minute real-time run with 10 CAVs
+    missed 1 and 27 deadlines where the default missed none (docs/runtime.md)."""
     os.environ.setdefault("ZENOH_RUNTIME", LEAF_RUNTIME)
 
 

@@ -23,7 +23,6 @@ from bench.runtime.node_common import (
     finish_node,
     init_rerun,
     make_faults,
-    one_zenoh_thread,
     ready,
     setup_logging,
     source_commit,
@@ -260,7 +259,6 @@ class WorldServer:
 def main(argv=None) -> int:
     args = parse(argv)
     setup_logging(args.log_level, "world")
-    one_zenoh_thread()
     stop = StopFlag()
     world = WorldServer(args)
     try:

@@ -216,14 +216,15 @@ def test_external_agent_joins_by_hand(endpoint):
             p.terminate()
             p.wait(10)
     assert s["steps"] == 30 and s["stand_ins"] == 0 and s["fallbacks"] == 0
-    # the nodes' Zenoh runs on one thread (node_common.one_zenoh_thread), the router's on Zenoh's default runtimes
+    # the agents' Zenoh runs on one thread (node_common.one_zenoh_thread); world, coordinator, router on Zenoh's default
     zenoh_threads = {name: {t for t in names if t[:3] in ("app", "rx-", "tx-", "net", "acc")}
                      for name, names in seen.items()}
-    nodes = [n for n in zenoh_threads if n != "router"]
-    assert {"world", "coordinator", "agent2-by-hand"} <= set(nodes), zenoh_threads
-    assert all("app-0" in zenoh_threads[n] and all(t.startswith("app-") for t in zenoh_threads[n]) for n in nodes), \
+    agents = [n for n in zenoh_threads if n.startswith("agent")]
+    assert {"agent0", "agent1", "agent2-by-hand"} <= set(agents), zenoh_threads
+    assert all("app-0" in zenoh_threads[n] and all(t.startswith("app-") for t in zenoh_threads[n]) for n in agents), \
         zenoh_threads  # (app-1... are the runtime's blocking pool)
-    assert {"rx-0", "tx-0"} <= zenoh_threads["router"], zenoh_threads
+    for name in ("router", "world", "coordinator"):
+        assert {"rx-0", "tx-0"} <= zenoh_threads[name], zenoh_threads
 
 
 def test_missing_fault_plan_fails_before_start(endpoint):
