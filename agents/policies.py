@@ -72,6 +72,9 @@ def _f32(x: float) -> float:
     return _F32.unpack(_F32.pack(x))[0]
 
 
+_X32, _Y32, _V32, _2V32, _EPS32 = (_f32(c) for c in (X_RANGE, Y_RANGE_DEFAULT, V_RANGE, 2 * V_RANGE, 1e-3))
+
+
 class RuleBasedPolicy(AgentPolicy):
     """Brake when the time gap to the vehicle ahead in the lane is short, speed up when free."""
 
@@ -105,24 +108,23 @@ class RuleBasedPolicy(AgentPolicy):
         floats (an agent's every tick: a few microseconds instead of a dozen numpy calls; the same action for every
         observation, ``tests/agents/test_lqr_fsm.py``)."""
         o = obs.tolist()
-        v = _f32(_f32(_f32(_f32(o[0][3] + 1.0) / 2.0) * _f32(2 * V_RANGE)) - _f32(V_RANGE))
+        v = _f32(_f32(_f32(_f32(o[0][3] + 1.0) / 2.0) * _2V32) - _V32)
         best, gap = None, None
-        x_range, y_range = _f32(X_RANGE), _f32(Y_RANGE_DEFAULT)
         for r in o[1:]:
             if r[0] > 0.5:
-                dx = _f32(r[1] * x_range)
-                if dx > 0 and abs(_f32(r[2] * y_range)) < 2.0 and (best is None or dx < gap):
+                dx = _f32(r[1] * _X32)
+                if dx > 0 and abs(_f32(r[2] * _Y32)) < 2.0 and (best is None or dx < gap):
                     best, gap = r, dx
         free = ACCELERATE if v < _f32(self.CRUISE_SPEED - 2.5) else CRUISE
         if best is None:
             return one_hot(free, 0.02)
         gap = _f32(gap - 5.0)
-        closing = -_f32(best[3] * _f32(V_RANGE))
+        closing = -_f32(best[3] * _V32)
         # time_gap_action on numpy float32 scalars: a Python float meeting one is rounded to float32 first
         headroom = 0.0 if 0.0 > v else _f32(_f32(self.TIME_GAP) * v)
         short = gap < _f32(self.MIN_GAP + headroom)
         if not short and closing > 0:
-            short = _f32(gap / (_f32(1e-3) if _f32(1e-3) > closing else closing)) < 4.0
+            short = _f32(gap / (_EPS32 if _EPS32 > closing else closing)) < 4.0
         return one_hot(DECELERATE if short else free, 0.02)
 
 

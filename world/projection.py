@@ -100,12 +100,8 @@ def safety_priority(scene: TwinScene, rng: np.random.Generator | None = None, si
     p = np.full(len(rows), -np.inf)
     noise = rng.uniform(0, sigma, len(rows)) if rng is not None else np.zeros(len(rows))
     k = np.flatnonzero(rows >= 0)
-    r = rows[k]
-    j = scene.ahead_rows()[r]
-    x, ln = scene["x"], scene["length"]
-    headway = np.where(j >= 0, x[j] - x[r] - (ln[j] + ln[r]) / 2, np.inf)
-    hw = np.minimum(np.maximum(headway, 0.1), HEADWAY_CAP)
-    v = np.maximum(scene["speed"][r], 0.1)
+    hw = np.minimum(np.maximum(scene.headways(rows[k]), 0.1), HEADWAY_CAP)
+    v = np.maximum(scene["speed"][rows[k]], 0.1)
     p[k] = -np.log(hw / v) + noise[k]
     return p
 
@@ -118,8 +114,8 @@ def priority_order(scene: TwinScene, active: np.ndarray, rng: np.random.Generato
     if rng is None and seed is not None:
         p = safety_priority(scene)
         finite = np.sort(p[np.isfinite(p)])
-        if len(finite) > 1 and np.diff(finite).min() <= 2 * sigma:
-            p = safety_priority(scene, np.random.default_rng(seed), sigma)
+        if len(finite) > 1 and np.diff(finite).min() <= 2 * sigma:  # safety_priority's noise, the same draw
+            p = p + np.random.default_rng(seed).uniform(0, sigma, len(p))
     else:
         p = safety_priority(scene, rng, sigma)
     return [int(k) for k in np.argsort(-p, kind="stable") if active[k]]

@@ -157,11 +157,13 @@ class TwinScene:
 
     def headway(self, row: int) -> float:
         """Bumper gap [m] from ``row`` to the nearest entity ahead in its lane (inf if none)."""
-        j = self.ahead_row(row)
-        if j < 0:
-            return float("inf")
+        return float(self.headways(np.array([row]))[0])
+
+    def headways(self, rows: np.ndarray) -> np.ndarray:
+        """``headway`` of each of ``rows``."""
+        j = self.ahead_rows()[rows]
         x, ln = self["x"], self["length"]
-        return float(x[j] - x[row] - (ln[j] + ln[row]) / 2)
+        return np.where(j >= 0, x[j] - x[rows] - (ln[j] + ln[rows]) / 2, np.inf)
 
     def window(self, horizon_s: float) -> np.ndarray:
         """Rows that can interact with the platoon within ``horizon_s`` seconds."""
