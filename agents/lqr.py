@@ -27,6 +27,7 @@ from __future__ import annotations
 
 import functools
 import hashlib
+import math
 import os
 from dataclasses import dataclass, field
 from importlib import metadata
@@ -142,38 +143,44 @@ class FormationController:
     def __post_init__(self):
         self.k = design(self.cfg)
         self.k_traffic = design(self.cfg, self.cfg.h_traffic)
+        self._gains = {True: tuple(self.k[0].tolist()), False: tuple(self.k_traffic[0].tolist())}
         self.reset()
 
     def reset(self) -> None:
         self.prev_v: float | None = None
         self.a = 0.0
 
-    def accel(self, obs: np.ndarray) -> float:
-        """Acceleration command [m/s^2] from one local observation (K x 6, world.observation)."""
-        v = (float(obs[0, 3]) + 1) / 2 * (2 * V_RANGE) - V_RANGE
+    def accel(self, obs) -> float:
+        """Acceleration command [m/s^2] from one local observation (K x 6, world.observation: an array, or its
+        rows of Python floats), on Python floats: an agent's every tick (``u = -K x`` summed in numpy's order,
+        ``tests/agents/test_agent_kernels.py``)."""
+        rows = obs.tolist() if isinstance(obs, np.ndarray) else obs
+        cfg = self.cfg
+        v = (rows[0][3] + 1) / 2 * (2 * V_RANGE) - V_RANGE
         if self.prev_v is not None:
-            self.a = (v - self.prev_v) / self.cfg.dt
+            self.a = (v - self.prev_v) / cfg.dt
         self.prev_v = v
-        lo, hi = self.cfg.accel_limit
-        pred = predecessor(obs, self.cfg)
-        cruise = self.cfg.leader_gain * (self.cfg.v_ref - v)
+        lo, hi = cfg.accel_limit
+        pred = predecessor(rows, cfg)
+        cruise = cfg.leader_gain * (cfg.v_ref - v)
         if pred is None:
             u = cruise
         else:
             gap, dv, mate = pred
-            x = np.array([gap - reference_gap(v, self.cfg, mate), dv, self.a])
-            u = float(-((self.k if mate else self.k_traffic) @ x)[0])
+            e = gap - reference_gap(v, cfg, mate)
+            k0, k1, k2 = self._gains[mate]
+            u = -(k0 * e + k1 * dv + k2 * self.a)
             if not mate:
                 u = min(u, cruise)
             else:  # closing a wide gap: at most closing_speed faster than the mate, never above v_max
-                u = min(u, self.cfg.leader_gain * (min(v + dv + closing_speed(x[0], self.cfg), self.cfg.v_max) - v))
+                u = min(u, cfg.leader_gain * (min(v + dv + closing_speed(e, cfg), cfg.v_max) - v))
         return float(min(max(u, lo), hi))
 
 
 def closing_speed(gap_error: float, cfg: LQRConfig = LQRConfig()) -> float:
     """How much faster than its mate a follower may drive to close a gap ``gap_error`` [m] too wide: close_max,
     or, farther, the speed it can shed at close_decel within the gap error (at most close_max_far)."""
-    far = np.sqrt(2.0 * cfg.close_decel * max(gap_error, 0.0))
+    far = math.sqrt(2.0 * cfg.close_decel * max(gap_error, 0.0))
     return float(max(cfg.close_max, min(far, cfg.close_max_far)))
 
 
@@ -182,7 +189,8 @@ def predecessor(obs: np.ndarray, cfg: LQRConfig = LQRConfig()) -> tuple[float, f
     ahead in the lane, if any within ``sense_range`` (of equally near ones the first row; float64 arithmetic
     on Python floats: an agent's every tick)."""
     best, dx_best = None, 0.0
-    for r in np.asarray(obs, dtype=float)[1:].tolist():
+    rows = obs.tolist() if isinstance(obs, np.ndarray) else obs
+    for r in rows[1:]:
         if r[0] > 0.5:
             dx = r[1] * X_RANGE
             if dx > 0 and abs(r[2] * Y_RANGE_DEFAULT) < cfg.lane_tolerance and (best is None or dx < dx_best):

@@ -39,9 +39,15 @@ class AgentPolicy:
     def probs(self, obs: np.ndarray) -> np.ndarray:  # (K, 6) -> (5,)
         raise NotImplementedError
 
+    probs_rows = None  # or: ``probs`` of a float32 observation given as rows of Python floats, as a list
+
 
 def one_hot(a: int, eps: float = 0.0) -> np.ndarray:
-    p = np.full(N_ACTIONS, eps)
+    return np.array(one_hot_list(a, eps))
+
+
+def one_hot_list(a: int, eps: float = 0.0) -> list[float]:
+    p = [eps] * N_ACTIONS
     p[a] = 1.0 - eps * (N_ACTIONS - 1)
     return p
 
@@ -51,6 +57,9 @@ class CruisePolicy(AgentPolicy):
 
     def probs(self, obs):
         return np.array(CRUISE_PROBS)
+
+    def probs_rows(self, rows):
+        return list(CRUISE_PROBS)
 
 
 def time_gap_action(v: float, gap: float | None, closing: float, min_gap: float = 6.0, time_gap: float = 1.2,
@@ -85,8 +94,11 @@ class RuleBasedPolicy(AgentPolicy):
 
     def probs(self, obs):
         if isinstance(obs, np.ndarray) and obs.dtype == np.float32:
-            return self._probs_f32(obs)
+            return one_hot(self._action_f32(obs.tolist()), 0.02)
         return self._probs_numpy(obs)
+
+    def probs_rows(self, rows):
+        return one_hot_list(self._action_f32(rows), 0.02)
 
     def _probs_numpy(self, obs):
         """The definition, in numpy (in the observation's dtype)."""
@@ -103,11 +115,10 @@ class RuleBasedPolicy(AgentPolicy):
             gap, closing = dx[j] - 5.0, -dvx[j]
         return one_hot(time_gap_action(ego_v, gap, closing, self.MIN_GAP, self.TIME_GAP, self.CRUISE_SPEED), 0.02)
 
-    def _probs_f32(self, obs):
-        """``_probs_numpy`` of a float32 observation, its float32 arithmetic done operation by operation on Python
-        floats (an agent's every tick: a few microseconds instead of a dozen numpy calls; the same action for every
-        observation, ``tests/agents/test_lqr_fsm.py``)."""
-        o = obs.tolist()
+    def _action_f32(self, o):
+        """``_probs_numpy``'s action of a float32 observation (rows of Python floats), its float32 arithmetic done
+        operation by operation on Python floats (an agent's every tick: a few microseconds instead of a dozen numpy
+        calls; the same action for every observation, ``tests/agents/test_agent_kernels.py``)."""
         v = _f32(_f32(_f32(_f32(o[0][3] + 1.0) / 2.0) * _2V32) - _V32)
         best, gap = None, None
         for r in o[1:]:
@@ -117,7 +128,7 @@ class RuleBasedPolicy(AgentPolicy):
                     best, gap = r, dx
         free = ACCELERATE if v < _f32(self.CRUISE_SPEED - 2.5) else CRUISE
         if best is None:
-            return one_hot(free, 0.02)
+            return free
         gap = _f32(gap - 5.0)
         closing = -_f32(best[3] * _V32)
         # time_gap_action on numpy float32 scalars: a Python float meeting one is rounded to float32 first
@@ -125,7 +136,7 @@ class RuleBasedPolicy(AgentPolicy):
         short = gap < _f32(self.MIN_GAP + headroom)
         if not short and closing > 0:
             short = _f32(gap / (_EPS32 if _EPS32 > closing else closing)) < 4.0
-        return one_hot(DECELERATE if short else free, 0.02)
+        return DECELERATE if short else free
 
 
 class RandomPolicy(AgentPolicy):

@@ -9,6 +9,7 @@ from __future__ import annotations
 
 import sys
 import time
+from array import array
 
 import numpy as np
 
@@ -50,20 +51,38 @@ class AgentLogic:
         self.lqr = FormationController(vid)
         self.episode = None
 
-    def propose(self, episode: int, step: int, obs: np.ndarray) -> P.Proposal:
+    def propose(self, episode: int, step: int, obs) -> P.Proposal:
+        """The proposal for a float32 observation (K x 6): an array, or rows of numbers (a ``LocalObs``'s, each
+        rounded to float32 here).  The rule and cruise policies and the LQR run on Python floats: no numpy on an
+        agent's every tick."""
         if episode != self.episode:
             self.episode = episode
             self.policy.reset(agent_seed(self.seed, self.vid, episode))
             self.lqr.reset()
         t0 = time.perf_counter()
-        accel = self.lqr.accel(obs)  # the lower layer, used by the coordinator in S1
+        rows = obs.tolist() if isinstance(obs, np.ndarray) else [array("f", r).tolist() for r in obs]
+        accel = self.lqr.accel(rows)  # the lower layer, used by the coordinator in S1
         if self.name == "lqr":
             return P.Proposal(episode=episode, step=step, vid=self.vid, kind="accel", accel=accel,
                               policy=self.name, compute_ms=(time.perf_counter() - t0) * 1e3)
-        probs = np.asarray(self.policy.probs(obs), dtype=float)
-        probs = probs / probs.sum()
-        return P.Proposal(episode=episode, step=step, vid=self.vid, kind="probs", probs=probs.tolist(),
+        probs_rows = getattr(self.policy, "probs_rows", None)  # AgentPolicy's; the TriCoD actor takes an array
+        if probs_rows is not None:
+            probs = normalized(probs_rows(rows))
+        else:
+            p = np.asarray(self.policy.probs(np.asarray(obs if isinstance(obs, np.ndarray) else rows,
+                                                        dtype=np.float32)), dtype=float)
+            probs = (p / p.sum()).tolist()
+        return P.Proposal(episode=episode, step=step, vid=self.vid, kind="probs", probs=probs,
                           accel=accel, policy=self.name, compute_ms=(time.perf_counter() - t0) * 1e3)
+
+
+def normalized(p: list[float]) -> list[float]:
+    """``p / p.sum()`` of numpy for a handful of Python floats: the sum in numpy's order for fewer than 8 values
+    (one after the other from 0.0), then each divided by it."""
+    s = 0.0
+    for x in p:
+        s += x
+    return [x / s for x in p]
 
 
 def main(argv=None) -> int:
@@ -95,7 +114,7 @@ def run(args) -> int:
         if last.get("key") == k:  # a retransmitted tick: repeat the same proposal
             prop = last["prop"]
         else:
-            prop = logic.propose(msg.episode, msg.step, np.asarray(msg.obs, dtype=np.float32))
+            prop = logic.propose(msg.episode, msg.step, msg.obs)
             last.update(key=k, prop=prop)
         bus.publish(out_key, prop)
         counters["proposals"] += 1

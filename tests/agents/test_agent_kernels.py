@@ -2,8 +2,9 @@
 
 import numpy as np
 
-from agents.lqr import LQRConfig, predecessor
-from agents.policies import RuleBasedPolicy
+from agents.lqr import FormationController, LQRConfig, predecessor, reference_gap
+from agents.policies import CruisePolicy, RandomPolicy, RuleBasedPolicy
+from bench.runtime.agent_node import AgentLogic, normalized
 from world.actions import ACCELERATE, CRUISE, DECELERATE, commands_for
 from world.env import PlatoonEnv
 from world.observation import V_RANGE, X_RANGE, Y_RANGE_DEFAULT
@@ -64,6 +65,7 @@ def test_rule_policy_in_python_floats_is_the_numpy_float32_definition():
         want = pol._probs_numpy(o)
         got = pol.probs(o)
         assert np.array_equal(got, want), o
+        assert pol.probs_rows(o.tolist()) == want.tolist(), o
         actions.add(int(np.argmax(want)))
     assert {DECELERATE, CRUISE, ACCELERATE} <= actions
 
@@ -79,3 +81,70 @@ def test_lqr_predecessor_in_python_floats_is_the_numpy_definition():
             found += 1
             assert got[0] == want[0] and got[1] == want[1] and got[2] == want[2], o
     assert found > 1000
+
+
+class _NumpyLQR:
+    """The definition of ``FormationController.accel``: u = -K x in numpy, the closing speed's root in numpy."""
+
+    def __init__(self, ctrl: FormationController):
+        self.c, self.prev_v, self.a = ctrl, None, 0.0
+
+    def accel(self, obs):
+        c, cfg = self.c, self.c.cfg
+        v = (float(obs[0, 3]) + 1) / 2 * (2 * V_RANGE) - V_RANGE
+        if self.prev_v is not None:
+            self.a = (v - self.prev_v) / cfg.dt
+        self.prev_v = v
+        pred = _predecessor_numpy(obs, cfg)
+        cruise = cfg.leader_gain * (cfg.v_ref - v)
+        if pred is None:
+            u = cruise
+        else:
+            gap, dv, mate = pred
+            x = np.array([gap - reference_gap(v, cfg, mate), dv, self.a])
+            u = float(-((c.k if mate else c.k_traffic) @ x)[0])
+            far = np.sqrt(2.0 * cfg.close_decel * max(x[0], 0.0))
+            close = float(max(cfg.close_max, min(far, cfg.close_max_far)))
+            u = min(u, cruise) if not mate else min(u, cfg.leader_gain * (min(v + dv + close, cfg.v_max) - v))
+        return float(min(max(u, cfg.accel_limit[0]), cfg.accel_limit[1]))
+
+
+def test_lqr_accel_in_python_floats_is_the_numpy_definition():
+    """Observation after observation (the controller keeps its own acceleration), mates and other vehicles ahead at
+    every gap: the same command to the last bit, from the array and from its rows."""
+    rng = np.random.default_rng(3)
+    cases = _driven_observations() + _edge_observations(rng, 5000)
+    for o in cases[::7]:  # mates ahead, the gap near the reference and wide
+        o = o.copy()
+        o[1, :] = (1.0, rng.uniform(0.02, 0.4), 0.0, rng.uniform(-0.1, 0.1), 0.0, float(rng.random() < 0.6))
+        cases.append(o)
+    ctrl, rows_ctrl = FormationController(1), FormationController(1)
+    ref = _NumpyLQR(FormationController(1))
+    kinds = set()
+    for o in cases:
+        want = ref.accel(o)
+        assert ctrl.accel(o) == want, o
+        assert rows_ctrl.accel(o.tolist()) == want, o
+        pred = predecessor(o)
+        kinds.add(None if pred is None else pred[2])
+    assert kinds == {None, True, False}
+
+
+def test_agent_proposal_from_rows_is_the_proposal_from_the_float32_array():
+    """What an agent node proposes from a LocalObs's rows (rounded to float32 there) is what the in-process runner
+    proposes from the float32 array, for every policy; the probabilities normalized as numpy does."""
+    obs = _driven_observations(60)
+    for policy in ("rule", "cruise", "random", "lqr", "tricod"):
+        a, b = AgentLogic(1, policy, 7), AgentLogic(1, policy, 7)
+        for step, o in enumerate(obs):
+            rows = o.astype(float)
+            if step % 3 == 0:  # a sender's float64 values, within half a float32 step: the agent sees them as float32
+                rows *= 1 + 1e-8 * (-1) ** step
+                assert (rows != o).any()
+            rows = rows.tolist()
+            pa, pb = a.propose(0, step, o), b.propose(0, step, rows)
+            assert (pa.kind, pa.probs, pa.accel) == (pb.kind, pb.probs, pb.accel), (policy, step)
+    for p in [RuleBasedPolicy().probs_rows([[0.0] * 6]), CruisePolicy().probs_rows(None)] + \
+            [RandomPolicy(s).probs(None).tolist() for s in range(2000)]:
+        arr = np.array(p)
+        assert normalized(p) == (arr / arr.sum()).tolist()
