@@ -73,8 +73,17 @@ class ProjectionResult:
     candidates: int = 0  # joint candidates simulated
 
 
+PRIORITY_SIGMA = 1e-3  # the priorities' noise: uniform in [0, sigma) (ties broken at random)
+
+
 def lane_changes(scene: TwinScene, shield: ShieldConfig = DEFAULT_SHIELD) -> np.ndarray:
-    """(N,) direction of each CAV's lane change under way: +1 toward RIGHT, -1 toward LEFT, 0 none."""
+    """(N,) direction of each CAV's lane change under way: +1 toward RIGHT, -1 toward LEFT, 0 none (once per scene
+    and setting: ``TwinScene.memo``)."""
+    return scene.memo(("lane_changes", shield.lane_change_discipline, shield.lane_change_done),
+                      lambda: _lane_changes(scene, shield))
+
+
+def _lane_changes(scene: TwinScene, shield: ShieldConfig) -> np.ndarray:
     out = np.zeros(scene.n_cavs, dtype=np.int64)
     if not shield.lane_change_discipline:
         return out
@@ -94,7 +103,7 @@ def _same_dir(a: int, d: int) -> bool:
     return (a == RIGHT and d > 0) or (a == LEFT and d < 0)
 
 
-def safety_priority(scene: TwinScene, rng: np.random.Generator | None = None, sigma: float = 1e-3) -> np.ndarray:
+def safety_priority(scene: TwinScene, rng: np.random.Generator | None = None, sigma: float = PRIORITY_SIGMA) -> np.ndarray:
     """p_i = -ln(headway_i / v_i) + sigma_i for each CAV (higher = assessed first)."""
     rows = scene.cav_rows()
     p = np.full(len(rows), -np.inf)
@@ -107,18 +116,35 @@ def safety_priority(scene: TwinScene, rng: np.random.Generator | None = None, si
 
 
 def priority_order(scene: TwinScene, active: np.ndarray, rng: np.random.Generator | None = None,
-                   seed=None, sigma: float = 1e-3) -> list[int]:
+                   seed=None, sigma: float = PRIORITY_SIGMA) -> list[int]:
     """The active CAVs by decreasing ``safety_priority``.  With ``seed`` (the entropy of
     ``np.random.default_rng``) instead of ``rng``, the noise is drawn only where it can change the order:
     when two priorities lie within 2 sigma of each other (the order is the same as with it drawn)."""
     if rng is None and seed is not None:
-        p = safety_priority(scene)
-        finite = np.sort(p[np.isfinite(p)])
-        if len(finite) > 1 and np.diff(finite).min() <= 2 * sigma:  # safety_priority's noise, the same draw
-            p = p + np.random.default_rng(seed).uniform(0, sigma, len(p))
+        p = scene.memo(("priorities", sigma, tuple(np.atleast_1d(seed).tolist())),
+                       lambda: _seeded_priorities(scene, seed, sigma))
     else:
         p = safety_priority(scene, rng, sigma)
     return [int(k) for k in np.argsort(-p, kind="stable") if active[k]]
+
+
+def _seeded_priorities(scene: TwinScene, seed, sigma: float) -> np.ndarray:
+    """``safety_priority`` with the noise of ``np.random.default_rng(seed)``, drawn only when two finite
+    priorities lie within 2 sigma of each other (else it cannot change the order)."""
+    p = safety_priority(scene)
+    finite = np.sort(p[np.isfinite(p)])
+    if len(finite) > 1 and np.diff(finite).min() <= 2 * sigma:
+        p = p + np.random.default_rng(seed).uniform(0, sigma, len(p))
+    return p
+
+
+def prepare_priority(scene: TwinScene, steps: int = 15, shield: ShieldConfig = DEFAULT_SHIELD, seed=None) -> None:
+    """What ``project_priority`` computes from the scene (and ``seed``) alone, ahead of the proposals: the
+    simulated rows and the kernel's arguments, the lane changes under way, the safety priorities."""
+    scene.prepare(steps)
+    lane_changes(scene, shield)
+    if seed is not None:
+        priority_order(scene, np.zeros(scene.n_cavs, bool), seed=seed)
 
 
 def _ranked(probs: np.ndarray) -> np.ndarray:

@@ -219,7 +219,7 @@ class TwinScene:
         ``actions`` (B, N; ``BRAKE`` = -``brake`` [m/s^2] to standstill).  ``accels`` (B, N), where not
         NaN, gives a CAV a commanded acceleration instead (the LQR's) with its target lane held."""
         actions = np.asarray(actions, dtype=np.int64)
-        rows, _args, _cav_rows, (ks, cols, lane_of, speed_of) = self._prepared(steps)
+        rows, _args, _cav_rows, (ks, cols, lane_of, speed_of), _ = self._prepared(steps)
         tl = np.tile(self["target_lane"][rows], (actions.shape[0], 1))
         tv = np.tile(self["target_speed"][rows], (actions.shape[0], 1))
         ac = np.full(tl.shape, 2 * FREE)
@@ -235,6 +235,15 @@ class TwinScene:
                 fixed = np.where(np.isfinite(given), given, fixed)
             ac[:, cols] = fixed
         return tl, tv, ac
+
+    def memo(self, key, compute):
+        """``compute()`` once per scene and ``key``: a scene is a snapshot, and what depends on it alone is computed
+        by ``prepare`` (the coordinator's, while the proposals are on their way) or by its first user.  The result
+        is shared: its users do not change it."""
+        cache = self.__dict__.setdefault("_memo", {})
+        if key not in cache:
+            cache[key] = compute()
+        return cache[key]
 
     def prepare(self, steps: int) -> None:
         """Compute now what every prediction of ``steps`` steps reuses (the simulated rows, the kernel's
@@ -261,7 +270,7 @@ class TwinScene:
                                           "length", "width", "a", "b", "t_wanted", "s0", "delta", "politeness",
                                           "lc_gain", "lc_max_brake", "acc_max", "timer",
                                           "lc_enabled", "brake_decel", "accel0"))
-            cache[steps] = rows, args, cav_rows, self._cav_targets(rows)
+            cache[steps] = rows, args, cav_rows, self._cav_targets(rows), (sub["target_lane"], sub["target_speed"])
         return cache[steps]
 
     def predict(self, actions: np.ndarray, steps: int = 15, record: bool = False,
@@ -272,7 +281,7 @@ class TwinScene:
         collided (B, N); x/y/speed (B, steps, M', 3) or None; rows (M',)).
         """
         shield = DEFAULT_SHIELD if shield is None else shield
-        rows, args, cav_rows, _ = self._prepared(steps)
+        rows, args, cav_rows, _, _ = self._prepared(steps)
         tl, tv, ac = self.candidate_targets(actions, steps, accels, shield.cav_brake_max)
         margin, collided, traj = simulate(*args, tl, tv, ac, cav_rows, shield.kernel_params, self.n_lanes,
                                           self.lane_width, self.speed_limit, self.dt, steps, record)
@@ -283,8 +292,8 @@ class TwinScene:
         """The priority projection's search, compiled (``world.twin_kernel.priority_search``; its arguments and
         returns there)."""
         shield = DEFAULT_SHIELD if shield is None else shield
-        rows, args, cav_rows, (ks, cols, lane_of, speed_of) = self._prepared(steps)
-        return priority_search(*args, self["target_lane"][rows], self["target_speed"][rows], ks, cols, lane_of,
+        rows, args, cav_rows, (ks, cols, lane_of, speed_of), targets = self._prepared(steps)
+        return priority_search(*args, *targets, ks, cols, lane_of,
                                speed_of, cav_rows, shield.kernel_params, self.n_lanes, self.lane_width,
                                self.speed_limit, self.dt, steps, shield.cav_brake_max,
                                np.ascontiguousarray(opts, dtype=np.int64), np.ascontiguousarray(feasible),

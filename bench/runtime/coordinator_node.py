@@ -172,7 +172,7 @@ class Coordinator:
             self.episode_seen = st.episode
             self.decider.reset()
         scene = TwinScene.from_arrays(st.scene, st.lanes, st.speed_limit, st.dt)
-        self.decider.prepare(scene)  # while the proposals are on their way
+        self.decider.prepare(scene, st.episode, st.step)  # while the proposals are on their way
         wait = self.args.deadline if self.args.mode == "lockstep" else min(self.args.deadline, REALTIME_GATHER * st.dt)
         until = time.perf_counter() - (time.time() - t_state) + wait  # from the state's arrival
         props = self.box.gather((st.episode, st.step), self.expected, until)

@@ -28,7 +28,12 @@ from world.actions import (
     CavCommand,
     commands_for,
 )
-from world.projection import lane_changes, project_exhaustive, project_priority
+from world.projection import (
+    lane_changes,
+    prepare_priority,
+    project_exhaustive,
+    project_priority,
+)
 from world.shield import DEFAULT_SHIELD, ShieldConfig
 from world.twin import TwinScene
 from world.twin_kernel import KIND_CAV
@@ -77,12 +82,16 @@ class Decider:
         if self.fsm is not None:
             self.fsm.reset()
 
-    def prepare(self, scene: TwinScene) -> None:
-        """What ``decide`` computes from the scene alone, ahead (the choices are the same with or without)."""
-        if self.projection != "identity":
-            scene.prepare(self.horizon)
-            if self.fsm is not None and self.shield.s1_check_steps != self.horizon:
-                scene.prepare(self.shield.s1_check_steps)
+    def prepare(self, scene: TwinScene, episode: int | None = None, step: int | None = None) -> None:
+        """What ``decide`` computes from the scene (of ``episode``, ``step``) alone, ahead (the choices are the same
+        with or without)."""
+        if self.projection == "identity":
+            return
+        if self.projection == "priority":
+            prepare_priority(scene, self.horizon, self.shield, None if step is None else self._order_seed(episode, step))
+        scene.prepare(self.horizon)
+        if self.fsm is not None and self.shield.s1_check_steps != self.horizon:
+            scene.prepare(self.shield.s1_check_steps)
 
     def decide(self, scene: TwinScene, proposals: dict[int, AgentProposal], episode: int, step: int) -> Decision:
         t0 = time.perf_counter()
@@ -119,7 +128,7 @@ class Decider:
             actions = np.argsort(-probs, axis=1, kind="stable")[:, 0]
         elif self.projection == "priority":
             res = project_priority(scene, probs, self.horizon, self.shield, record=self.record, active=active,
-                                   seed=[self.seed, episode, step])  # the noise of the order, drawn if it matters
+                                   seed=self._order_seed(episode, step))
             actions, replaced, traj, rows = res.actions, res.replaced, res.trajectories, res.rows
         else:
             res = project_exhaustive(scene, probs, self.horizon, self.shield, active=active)
@@ -133,6 +142,10 @@ class Decider:
             if followers:
                 events.append(("lqr_follow", -1, {"cavs": followers}))
         return Decision(cmds, "S2", rep, stand_ins, events, traj, rows, (time.perf_counter() - t0) * 1e3)
+
+    def _order_seed(self, episode: int, step: int) -> list[int]:
+        """The entropy of the projection order's noise (drawn only where it matters: ``priority_order``)."""
+        return [self.seed, episode, step]
 
     def _follow_mates(self, scene: TwinScene, cmds: list[CavCommand], props: list[AgentProposal],
                       stand_ins: list[int], active: np.ndarray) -> list[int]:

@@ -4,10 +4,12 @@ from pathlib import Path
 import numpy as np
 import pytest
 
+from world import projection
 from world.actions import ACCELERATE, BRAKE, CRUISE, DECELERATE, LEFT, RIGHT
 from world.env import PlatoonEnv, commands_for
 from world.projection import (
     joint_is_safe,
+    prepare_priority,
     priority_order,
     project_exhaustive,
     project_priority,
@@ -291,3 +293,27 @@ def test_priority_order_with_a_seed_is_the_order_drawn_with_its_noise_ties_inclu
             if t % 2:
                 tie_orders.add(got.index(0) < got.index(3))
     assert seen_tie == 30 and tie_orders == {True, False}  # the level pair is ordered by the noise, both ways
+
+
+def test_prepare_priority_leaves_the_projection_nothing_of_the_scene_to_compute(monkeypatch):
+    """After ``prepare_priority`` (the coordinator's, before the proposals come) the projection neither selects
+    rows, nor finds lane changes, nor computes or draws priorities: it chooses what it chooses without it."""
+    rng = np.random.default_rng(5)
+    scenes = list(_scrambled_scenes(24, seed=11))
+    probs = [rng.dirichlet(np.ones(5), sc.n_cavs) for sc in scenes]
+    want = [project_priority(TwinScene({k: v.copy() for k, v in sc.arrays.items()}, n_lanes=3), p, seed=[2, 0, t])
+            for t, (sc, p) in enumerate(zip(scenes, probs))]
+    for t, sc in enumerate(scenes):
+        prepare_priority(sc, 15, seed=[2, 0, t])
+
+    def computed_again(*_a, **_k):
+        raise AssertionError("computed after prepare_priority")
+
+    for name in ("_lane_changes", "_seeded_priorities", "safety_priority"):
+        monkeypatch.setattr(projection, name, computed_again)
+    monkeypatch.setattr(TwinScene, "window", computed_again)
+    monkeypatch.setattr(np.random, "default_rng", computed_again)
+    for t, (sc, p, w) in enumerate(zip(scenes, probs, want)):
+        got = project_priority(sc, p, seed=[2, 0, t])
+        assert got.actions.tolist() == w.actions.tolist() and got.order == w.order
+        assert [(r.cav, r.new, r.new_margin) for r in got.replaced] == [(r.cav, r.new, r.new_margin) for r in w.replaced]
