@@ -19,7 +19,7 @@ from agents.train_config import load_train_config
 from bench.orchestration.launcher import RunOptions, run
 from bench.perf.world import scene_env
 from bench.runtime.agent_node import AgentLogic
-from bench.runtime.bus import session_config
+from bench.runtime.bus import open_session, session_config
 from bench.runtime.coordinator_node import make_decider
 from bench.runtime.decision import AgentProposal
 from bench.runtime.node_common import one_zenoh_thread
@@ -39,7 +39,7 @@ def _echo_main(argv) -> int:
 
     endpoint, ping, pong, links = argv
     one_zenoh_thread()  # as an agent
-    s = zenoh.open(session_config(endpoint, links))
+    s = open_session(session_config(endpoint, links))
     pub = s.declare_publisher(pong, congestion_control=zenoh.CongestionControl.BLOCK, express=True)
     s.declare_subscriber(ping, lambda sample: pub.put(sample.payload.to_bytes()))
     tok = s.liveliness().declare_token(pong + "/alive")
@@ -62,7 +62,7 @@ def raw_rtt(endpoint: str, n: int = 1000, links: str = "direct") -> np.ndarray:
     try:
         time.sleep(1.0)
         echo = subprocess.Popen([PY, "-m", "bench.perf.suite", "echo", endpoint, "perf/ping", "perf/pong", links])
-        s = zenoh.open(session_config(endpoint, links))
+        s = open_session(session_config(endpoint, links))
         got = threading.Event()
         s.declare_subscriber("perf/pong", lambda sample: got.set())
         pub = s.declare_publisher("perf/ping", congestion_control=zenoh.CongestionControl.BLOCK, express=True)

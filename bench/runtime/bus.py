@@ -14,6 +14,7 @@ from __future__ import annotations
 
 import json
 import logging
+import os
 import threading
 from collections import Counter
 from typing import Callable
@@ -24,6 +25,7 @@ from bench.runtime import protocol
 from bench.runtime.faults import DelayLine, SequenceTracker
 from bench.runtime.node_common import DEFAULT_ENDPOINT, LINKS  # noqa: F401 - DEFAULT_ENDPOINT re-exported
 from bench.runtime.node_common import zenoh_file as _profile
+from world.typed_config import ConfigError
 
 log = logging.getLogger("tricod.bus")
 
@@ -34,6 +36,19 @@ def load_zenoh_file(path: str) -> zenoh.Config:
         return zenoh.Config.from_file(str(path))
     except Exception as exc:  # noqa: BLE001 - zenoh raises its own error types; name the file
         raise ValueError(f"--zenoh-config {path}: not a valid Zenoh config ({exc})") from None
+
+
+def open_session(conf: zenoh.Config) -> zenoh.Session:
+    """``zenoh.open``, with an error naming ``ZENOH_RUNTIME`` where Zenoh cannot start the runtime it describes
+    (Zenoh panics there, with a message that names neither the variable nor its value)."""
+    try:
+        return zenoh.open(conf)
+    except BaseException as exc:
+        runtime = os.environ.get("ZENOH_RUNTIME")
+        if runtime is None or type(exc).__name__ != "PanicException":
+            raise
+        raise ConfigError(f"environment variable ZENOH_RUNTIME={runtime!r}: Zenoh cannot start this runtime ({exc}); "
+                          "give a RON runtime configuration such as \"()\" (Zenoh's default), or unset it") from None
 
 
 def zenoh_config(mode: str, connect: list[str] | None = None, listen: list[str] | None = None,
@@ -83,7 +98,7 @@ class Bus:
         self.run_id, self.role, self.ident = run_id, role, ident
         zenoh_file = _profile(zenoh_file, f"{role}{ident}" if role == "agent" else role)
         self.links = "routed" if zenoh_file else links  # a profile's access control needs every message routed
-        self.session = zenoh.open(session_config(endpoint, self.links, lease_ms=2000, file=zenoh_file))
+        self.session = open_session(session_config(endpoint, self.links, lease_ms=2000, file=zenoh_file))
         self.rejected: Counter = Counter()
         self.received: Counter = Counter()
         self.faults = faults  # bench.runtime.faults.FaultInjector or None

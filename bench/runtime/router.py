@@ -5,10 +5,9 @@ from __future__ import annotations
 import argparse
 import sys
 
-import zenoh
-
-from bench.runtime.bus import DEFAULT_ENDPOINT, zenoh_config
+from bench.runtime.bus import DEFAULT_ENDPOINT, open_session, zenoh_config
 from bench.runtime.node_common import StopFlag, zenoh_file
+from world.typed_config import ConfigError
 
 
 def main(argv=None) -> int:
@@ -19,7 +18,10 @@ def main(argv=None) -> int:
     stop = StopFlag()
     listen = [e.strip() for e in args.listen.split(",") if e.strip()]
     try:
-        session = zenoh.open(zenoh_config("router", listen=listen, file=zenoh_file(args.zenoh_config, "router")))
+        session = open_session(zenoh_config("router", listen=listen, file=zenoh_file(args.zenoh_config, "router")))
+    except ConfigError as exc:
+        print(f"router: {exc}", file=sys.stderr, flush=True)
+        return 2
     except Exception as exc:  # noqa: BLE001 - report and exit cleanly
         print(f"router: cannot listen on {listen}: {exc}", file=sys.stderr, flush=True)
         return 2

@@ -106,3 +106,18 @@ def test_two_benches_on_one_router_never_cross_talk(endpoint):
         assert out[seed]["per_episode"][0]["reward"] == ip["per_episode"][0]["reward"]
         assert out[seed]["replaced_actions"] == ip["replaced"] and out[seed]["rejected_messages"] == 0
     assert out[3]["per_episode"][0]["reward"] != out[4]["per_episode"][0]["reward"]
+
+
+@pytest.mark.parametrize("runtime", ["", "(app: (worker_threads: 0))"])
+def test_a_zenoh_runtime_zenoh_cannot_start_is_named_not_a_panic(runtime):
+    """ZENOH_RUNTIME that Zenoh cannot parse or start: the router and an agent exit with an error naming the
+    variable and its value (Zenoh itself panics with a message naming neither)."""
+    import os
+
+    env = {**os.environ, "ZENOH_RUNTIME": runtime, "RUST_BACKTRACE": "0"}
+    for cmd in ([sys.executable, "-m", "bench.runtime.router", "--listen", "tcp/127.0.0.1:17931"],
+                [sys.executable, "-m", "bench.cli", "agent", "--vehicle", "1", "--connect", "tcp/127.0.0.1:17931",
+                 "--run-id", "r", "--policy", "rule"]):
+        p = subprocess.run(cmd, env=env, capture_output=True, text=True, timeout=60)
+        assert p.returncode == 2, p.stderr
+        assert f"ZENOH_RUNTIME={runtime!r}: Zenoh cannot start this runtime" in p.stderr, p.stderr
