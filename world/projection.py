@@ -121,16 +121,20 @@ def priority_order(scene: TwinScene, active: np.ndarray, rng: np.random.Generato
     ``np.random.default_rng``) instead of ``rng``, the noise is drawn only where it can change the order:
     when two priorities lie within 2 sigma of each other (the order is the same as with it drawn)."""
     if rng is None and seed is not None:
-        p = scene.memo(("priorities", sigma, tuple(np.atleast_1d(seed).tolist())),
-                       lambda: _seeded_priorities(scene, seed, sigma))
+        p = seeded_priorities(scene, seed, sigma)
     else:
         p = safety_priority(scene, rng, sigma)
     return [int(k) for k in np.argsort(-p, kind="stable") if active[k]]
 
 
-def _seeded_priorities(scene: TwinScene, seed, sigma: float) -> np.ndarray:
+def seeded_priorities(scene: TwinScene, seed, sigma: float = PRIORITY_SIGMA) -> np.ndarray:
     """``safety_priority`` with the noise of ``np.random.default_rng(seed)``, drawn only when two finite
-    priorities lie within 2 sigma of each other (else it cannot change the order)."""
+    priorities lie within 2 sigma of each other (else it cannot change the order); once per scene and seed."""
+    return scene.memo(("priorities", sigma, tuple(np.atleast_1d(seed).tolist())),
+                      lambda: _seeded_priorities(scene, seed, sigma))
+
+
+def _seeded_priorities(scene: TwinScene, seed, sigma: float) -> np.ndarray:
     p = safety_priority(scene)
     finite = np.sort(p[np.isfinite(p)])
     if len(finite) > 1 and np.diff(finite).min() <= 2 * sigma:
@@ -144,7 +148,7 @@ def prepare_priority(scene: TwinScene, steps: int = 15, shield: ShieldConfig = D
     scene.prepare(steps)
     lane_changes(scene, shield)
     if seed is not None:
-        priority_order(scene, np.zeros(scene.n_cavs, bool), seed=seed)
+        seeded_priorities(scene, seed)
 
 
 def _ranked(probs: np.ndarray) -> np.ndarray:

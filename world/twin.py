@@ -219,9 +219,9 @@ class TwinScene:
         ``actions`` (B, N; ``BRAKE`` = -``brake`` [m/s^2] to standstill).  ``accels`` (B, N), where not
         NaN, gives a CAV a commanded acceleration instead (the LQR's) with its target lane held."""
         actions = np.asarray(actions, dtype=np.int64)
-        rows, _args, _cav_rows, (ks, cols, lane_of, speed_of), _ = self._prepared(steps)
-        tl = np.tile(self["target_lane"][rows], (actions.shape[0], 1))
-        tv = np.tile(self["target_speed"][rows], (actions.shape[0], 1))
+        _rows, _args, _cav_rows, (ks, cols, lane_of, speed_of), (lanes, speeds) = self._prepared(steps)
+        tl = np.tile(lanes, (actions.shape[0], 1))
+        tv = np.tile(speeds, (actions.shape[0], 1))
         ac = np.full(tl.shape, 2 * FREE)
         if len(ks):
             brake = DEFAULT_SHIELD.cav_brake_max if brake is None else brake

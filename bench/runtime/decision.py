@@ -89,7 +89,8 @@ class Decider:
             return
         if self.projection == "priority":
             prepare_priority(scene, self.horizon, self.shield, None if step is None else self._order_seed(episode, step))
-        scene.prepare(self.horizon)
+        else:
+            scene.prepare(self.horizon)
         if self.fsm is not None and self.shield.s1_check_steps != self.horizon:
             scene.prepare(self.shield.s1_check_steps)
 
