@@ -463,6 +463,7 @@ def priority_search(x0, y0, h0, v0s, lane0, kind, crashed0, length, width,
     memo_m = np.empty((cap, nc))
     memo_c = np.empty((cap, nc), np.bool_)
     count = np.zeros(1, np.int64)
+    row0, no_record = np.int64(0), np.bool_(False)  # typed, not literals: ``_run_one`` compiles once for both kernels
     tl_c, tv_c, ac_c = np.empty((1, m), np.int64), np.empty((1, m)), np.empty((1, m))
     margin, collided = np.empty((1, nc)), np.zeros((1, nc), np.bool_)
     traj = np.zeros((1, 0, m, 3))
@@ -499,9 +500,9 @@ def priority_search(x0, y0, h0, v0s, lane0, kind, crashed0, length, width,
                 ac_c[0, c] = -brake
         margin[0, :] = BIG
         collided[0, :] = False
-        _run_one(0, x0, y0, h0, v0s, lane0, kind, crashed0, length, width, a_i, b_i, t_i, s0_i, d_i, pol, gain,
+        _run_one(row0, x0, y0, h0, v0s, lane0, kind, crashed0, length, width, a_i, b_i, t_i, s0_i, d_i, pol, gain,
                  brake_imp, accmax, timer0, lc_en, brake_dec, accel0, tl_c, tv_c, ac_c, cav_rows, cav_of, order0, sp,
-                 n_lanes, lane_w, limit, dt, steps, False, margin, collided, traj, work)
+                 n_lanes, lane_w, limit, dt, steps, no_record, margin, collided, traj, work)
         r = count[0]
         memo_j[r, :], memo_m[r, :], memo_c[r, :] = cand, margin[0], collided[0]
         count[0] = r + 1
