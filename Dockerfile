@@ -11,6 +11,6 @@ COPY agents agents
 COPY bench bench
 COPY dashboards dashboards
 COPY configs configs
-RUN pip install --no-cache-dir -e .
+RUN pip install --no-cache-dir -e . && bench warmup
 ENV PYTHONUNBUFFERED=1 PYGAME_HIDE_SUPPORT_PROMPT=1
 CMD ["bench", "--help"]

@@ -272,3 +272,10 @@ def _level1_plans(sub: Traffic, p: GameParams) -> dict[int, tuple[int, float]]:
         plans[c] = cands[acts.index(_choose(scores[k:k + len(cands)], acts, p))]
         k += len(cands)
     return plans
+
+
+def warm_up() -> None:
+    """Load (or compile) the look-ahead kernel now, not at a driver's first decision: two cars in one lane."""
+    two = Traffic(np.array([0.0, 30.0]), np.array([25.0, 20.0]), np.array([1, 1]), np.array([1, 1]),
+                  np.full(2, 5.0), np.zeros(2, bool), 3)
+    decide(two, 0, 2, Driver(a=3.0, b=5.0, s0=10.0, T=1.5, delta=4.0, desired_speed=30.0, target_speed=25.0))

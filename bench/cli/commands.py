@@ -299,11 +299,29 @@ def _add_reports(sub) -> None:
 
 
 def _add_run(sub) -> None:
-    """bench run."""
+    """bench run, bench warmup."""
     r = sub.add_parser("run", help="run the distributed bench (router, world, agents, coordinator)")
     add_run_arguments(r)  # one per RunOptions field (bench.runtime.run_options)
     r.add_argument("--json", action="store_true", help="print the summary as one JSON object")
     r.set_defaults(func=_run)
+    w = sub.add_parser("warmup", help="compile the numba kernels into their disk cache (once after an install: "
+                       "the first bench run then starts in seconds, not after a minute of compiling)")
+    w.set_defaults(func=_warmup)
+
+
+def _warmup(args) -> int:
+    import time
+
+    from world import levelk, twin, twin_kernel
+
+    for name, warm, kernels in (("twin world", twin.warm_up, (twin_kernel.simulate, twin_kernel.priority_search)),
+                                ("Level-K look-ahead", levelk.warm_up, (levelk._rollout_kernel,))):
+        t0 = time.perf_counter()
+        warm()
+        how = "compiled" if any(k.stats.cache_misses for k in kernels) else "loaded from the cache"
+        print(f"bench warmup: {name} kernels {how} in {time.perf_counter() - t0:.1f} s "
+              f"({kernels[0].stats.cache_path})")
+    return 0
 
 
 def _add_nodes(sub) -> None:

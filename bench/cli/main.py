@@ -12,8 +12,6 @@ from world.typed_config import ConfigError
 def build_parser() -> argparse.ArgumentParser:
     p = argparse.ArgumentParser(prog="bench", description="TriCoD platooning testbench")
     sub = p.add_subparsers(dest="cmd", required=True)
-
-
     add_commands(sub)
     return p
 

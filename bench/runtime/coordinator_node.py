@@ -99,8 +99,11 @@ class Coordinator:
                                     record=self.rr is not None,
                                     shield=load_shield(args.shield) if args.shield else DEFAULT_SHIELD)
         if args.projection != "identity":
-
+            t0 = time.perf_counter()
             warm_up()  # the first decision must not pay for loading the kernel
+            if time.perf_counter() - t0 > 5.0:  # compiled: the first run after an install
+                print(f"coordinator: compiled the twin-world kernels in {time.perf_counter() - t0:.0f} s "
+                      "(`bench warmup` does it once after an install)", file=sys.stderr, flush=True)
         self.bus = Bus(args.connect, args.run_id, "coordinator", "0", faults=make_faults(args, "coordinator", "0"),
                        zenoh_file=args.zenoh_config, links=args.links)
         self.alive_agents: set[int] = set()

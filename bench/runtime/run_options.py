@@ -61,7 +61,8 @@ class RunOptions:
     retransmit: float = opt(0.25, "lockstep: re-send a tick whose command has not come after this [s] (receivers "
                             "de-duplicate)")
     join_timeout: float = opt(180.0, "wait this long for the agents and the coordinator [s] (a fresh install's "
-                                     "first run compiles the twin-world kernels first: startup_s 70 s, 2 cores)")
+                                     "first run compiles the twin-world kernels first, ~50 s on 2 cores, unless "
+                                     "`bench warmup` ran)")
     frame_every: int = opt(0, "log a rendered frame every N steps")
     log_level: str = opt("WARNING", cli=False)
     exec_prefix: dict = opt(cli=False, factory=dict)  # role -> command prefix (e.g. ip netns exec NS)
