@@ -14,7 +14,8 @@ from dataclasses import dataclass, field
 
 import numpy as np
 
-from world.actions import ACCELERATE, BRAKE, DECELERATE, LEFT, RIGHT, SHIELD_ACTIONS
+from world import scene_kernel
+from world.actions import BRAKE, SHIELD_ACTIONS
 from world.scene_columns import FIELDS_B, FIELDS_F, FIELDS_I  # noqa: F401 - re-exported: the scene's columns
 from world.shield import DEFAULT_SHIELD, ShieldConfig
 from world.twin_kernel import (
@@ -136,23 +137,10 @@ class TwinScene:
         return int(self.ahead_rows()[row])
 
     def ahead_rows(self) -> np.ndarray:
-        """``ahead_row`` of every row (computed once): sorted by lane, then x, then row, the entities of a
-        lane fall into groups of equal x, and each row's leader is the first row of the next group."""
+        """``ahead_row`` of every row (computed once, ``world.scene_kernel``)."""
         ahead = self.__dict__.get("_ahead")
         if ahead is None:
-            x, lane = self["x"], self["lane"]
-            order = np.lexsort((np.arange(self.size), x, lane))
-            xs, ls = x[order], lane[order]
-            new = np.ones(self.size, bool)  # where a group (lane, x) starts
-            new[1:] = (xs[1:] != xs[:-1]) | (ls[1:] != ls[:-1])
-            starts = np.flatnonzero(new)
-            group = np.cumsum(new) - 1  # each sorted position's group
-            nxt = np.full(len(starts), -1, dtype=np.int64)  # each group's leader: the next group's first row
-            same_lane = ls[starts[1:]] == ls[starts[:-1]]
-            nxt[:-1] = np.where(same_lane, order[starts[1:]], -1)
-            ahead = np.empty(self.size, dtype=np.int64)
-            ahead[order] = nxt[group]
-            self.__dict__["_ahead"] = ahead
+            ahead = self.__dict__["_ahead"] = scene_kernel.ahead_rows(self["x"], self["lane"])
         return ahead
 
     def headway(self, row: int) -> float:
@@ -166,52 +154,23 @@ class TwinScene:
         return np.where(j >= 0, x[j] - x[rows] - (ln[j] + ln[rows]) / 2, np.inf)
 
     def window(self, horizon_s: float) -> np.ndarray:
-        """Rows that can interact with the platoon within ``horizon_s`` seconds."""
-        rows = self.cav_rows()
-        rows = rows[rows >= 0]
-        x = self["x"]
-        lo = x[rows].min() - (WINDOW_BEHIND + WINDOW_SPEED * horizon_s)
-        hi = x[rows].max() + (WINDOW_AHEAD + WINDOW_SPEED * horizon_s)
-        inside = (x >= lo) & (x <= hi)
-        return np.flatnonzero(inside)
+        """Rows that can interact with the platoon within ``horizon_s`` seconds: from ``WINDOW_BEHIND`` behind its
+        tail to ``WINDOW_AHEAD`` ahead of its leader, each plus ``WINDOW_SPEED`` times the horizon."""
+        return scene_kernel.window_rows(self["x"], self["cav_index"], WINDOW_BEHIND + WINDOW_SPEED * horizon_s,
+                                        WINDOW_AHEAD + WINDOW_SPEED * horizon_s)
 
     def ghosts(self, rows: np.ndarray) -> np.ndarray:
         """For each lane, the nearest entity ahead of the window: the leaders of its frontmost vehicles.
         They are simulated with their current acceleration held (``KIND_GHOST``)."""
-        x, lane = self["x"], self["lane"]
-        beyond = np.ones(self.size, bool)
-        beyond[rows] = False
-        if len(rows):
-            beyond &= x > x[rows].max()
-        beyond &= (lane >= 0) & (lane < self.n_lanes)
-        at = np.flatnonzero(beyond)
-        if not len(at):
-            return np.zeros(0, dtype=np.int64)
-        at = at[np.lexsort((at, x[at], lane[at]))]  # by lane, then x, then row: each lane's nearest first
-        first = np.ones(len(at), bool)
-        first[1:] = lane[at[1:]] != lane[at[:-1]]
-        return np.sort(at[first]).astype(np.int64)
+        return scene_kernel.ghost_rows(self["x"], self["lane"], np.asarray(rows, dtype=np.int64), self.n_lanes)
 
     def _cav_targets(self, rows: np.ndarray):
         """The steerable CAVs within ``rows``: (CAV indices (K,), their columns (K,), target lane and
         target speed per action (K, SHIELD_ACTIONS): LEFT / RIGHT re-target the lane, ACCELERATE /
         DECELERATE the speed, the others keep the current targets)."""
-        col = np.full(self.size, -1, dtype=np.int64)
-        col[rows] = np.arange(len(rows))
-        cav = self.cav_rows()
-        ok = cav >= 0
-        ok[ok] = (self["kind"][cav[ok]] == KIND_CAV) & (col[cav[ok]] >= 0)
-        ks = np.flatnonzero(ok).astype(np.int64)
-        r = cav[ks]
-        top = len(CAV_SPEEDS) - 1
-        lane, speed = self["target_lane"][r], self["target_speed"][r]
-        idx = np.clip(np.round(self["speed"][r] / CAV_SPEEDS[-1] * top), 0, top).astype(np.int64)
-        lanes = np.repeat(lane[:, None], SHIELD_ACTIONS, axis=1)
-        speeds = np.repeat(speed[:, None].astype(float), SHIELD_ACTIONS, axis=1)
-        lanes[:, LEFT], lanes[:, RIGHT] = np.maximum(lane - 1, 0), np.minimum(lane + 1, self.n_lanes - 1)
-        speeds[:, ACCELERATE] = CAV_SPEEDS[np.minimum(idx + 1, top)]
-        speeds[:, DECELERATE] = CAV_SPEEDS[np.maximum(idx - 1, 0)]
-        return ks, col[r], lanes, speeds
+        return scene_kernel.cav_targets(np.asarray(rows, dtype=np.int64), self.cav_rows(), self["kind"],
+                                        self["target_lane"], self["target_speed"], self["speed"], self.n_lanes,
+                                        CAV_SPEEDS)
 
     def candidate_targets(self, actions: np.ndarray, steps: int = 15, accels: np.ndarray | None = None,
                           brake: float | None = None):
@@ -263,9 +222,8 @@ class TwinScene:
             movable = (np.arange(len(rows)) >= len(core)) & (sub["kind"] == KIND_HDV)
             sub["kind"] = np.where(movable, KIND_GHOST, sub["kind"])
             cav_rows = np.full(self.n_cavs, -1, dtype=np.int64)
-            for r_new, ci in enumerate(sub["cav_index"]):
-                if ci >= 0:
-                    cav_rows[ci] = r_new
+            at = np.flatnonzero(sub["cav_index"] >= 0)
+            cav_rows[sub["cav_index"][at]] = at
             args = tuple(sub[k] for k in ("x", "y", "heading", "speed", "lane", "kind", "crashed",
                                           "length", "width", "a", "b", "t_wanted", "s0", "delta", "politeness",
                                           "lc_gain", "lc_max_brake", "acc_max", "timer",
@@ -303,7 +261,7 @@ class TwinScene:
 
 
 def warm_up() -> None:
-    """Load (or compile) the numba kernel now, not at the first decision: one CAV, one HDV ahead."""
+    """Load (or compile) the numba kernels now, not at the first decision: one CAV, one HDV ahead."""
     a = {k: np.zeros(2) for k in FIELDS_F}
     a.update({k: np.zeros(2, dtype=np.int64) for k in FIELDS_I})
     a.update({k: np.zeros(2, dtype=bool) for k in FIELDS_B})
@@ -316,6 +274,7 @@ def warm_up() -> None:
     a["kind"][:] = (KIND_CAV, KIND_HDV)
     a["cav_index"][:] = (0, -1)
     scene = TwinScene(a, n_lanes=3)
+    scene.ahead_rows()
     scene.predict(np.array([[4]]), 2)
     scene.predict(np.array([[4]]), 2, record=True)
     scene.priority_search(np.array([[4, 0, 1, 2, 3, BRAKE]]), np.ones((1, SHIELD_ACTIONS), bool), np.zeros(1),

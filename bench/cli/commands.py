@@ -312,9 +312,11 @@ def _add_run(sub) -> None:
 def _warmup(args) -> int:
     import time
 
-    from world import levelk, twin, twin_kernel
+    from world import levelk, scene_kernel, twin, twin_kernel
 
-    for name, warm, kernels in (("twin world", twin.warm_up, (twin_kernel.simulate, twin_kernel.priority_search)),
+    twins = (twin_kernel.simulate, twin_kernel.priority_search, scene_kernel.window_rows, scene_kernel.ghost_rows,
+             scene_kernel.cav_targets, scene_kernel.ahead_rows)
+    for name, warm, kernels in (("twin world", twin.warm_up, twins),
                                 ("Level-K look-ahead", levelk.warm_up, (levelk._rollout_kernel,))):
         t0 = time.perf_counter()
         warm()

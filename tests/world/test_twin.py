@@ -238,6 +238,25 @@ def _scrambled_scenes(n: int, seed: int = 0):
         yield TwinScene(a, n_lanes=3)
 
 
+def test_window_is_every_row_from_behind_the_tail_to_ahead_of_the_leader():
+    from world.twin import WINDOW_AHEAD, WINDOW_BEHIND, WINDOW_SPEED
+
+    for t, sc in enumerate(_scrambled_scenes(40, seed=3)):
+        h = (0.5, 1.0, 2.0)[t % 3]
+        x = sc["x"]
+        cav = [r for r in range(sc.size) if sc["cav_index"][r] >= 0]
+        lo, hi = min(x[cav]) - (WINDOW_BEHIND + WINDOW_SPEED * h), max(x[cav]) + (WINDOW_AHEAD + WINDOW_SPEED * h)
+        got = sc.window(h)
+        assert got.dtype == np.int64 and got.tolist() == [r for r in range(sc.size) if lo <= x[r] <= hi]
+        edge = {k: v.copy() for k, v in sc.arrays.items()}  # rows exactly on either bound are inside
+        edge["x"][[r for r in range(sc.size) if r not in cav][:2]] = lo, hi
+        assert set(TwinScene(edge, n_lanes=3).window(h).tolist()) >= set(np.flatnonzero(np.isin(edge["x"], (lo, hi))))
+    gone = {k: v.copy() for k, v in sc.arrays.items()}
+    gone["cav_index"][:] = -1
+    with pytest.raises(ValueError, match="CAV"):
+        TwinScene(gone, n_lanes=3).window(1.0)
+
+
 def test_ghosts_are_each_lanes_nearest_entity_beyond_the_window():
     rng = np.random.default_rng(1)
     for sc in _scrambled_scenes(40):
