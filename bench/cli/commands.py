@@ -194,6 +194,7 @@ def _add_perf(sub) -> None:
     pp.add_argument("--n-cavs", type=int, default=None, help="perf loop / decide: platoon size (3 / 10)")
     pp.add_argument("--links", choices=["direct", "routed"], default="direct",
                     help="perf loop: processes connected to each other, or every message through the router")
+    pp.add_argument("--seed", type=int, default=0, help="perf loop: the first episode's seed (three episodes)")
     pp.add_argument("--vehicles", default="20,40,60", help="perf twin / protocol: scene sizes (vehicles + obstacles)")
     pp.add_argument("--horizons", default="15,30", help="perf twin: look-ahead steps T_n")
     pp.add_argument("--reps", type=int, default=20, help="perf twin: projections timed per row")

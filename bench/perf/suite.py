@@ -90,18 +90,19 @@ def raw_rtt(endpoint: str, n: int = 1000, links: str = "direct") -> np.ndarray:
 
 
 def perf_loop(ticks: int = 1000, endpoint: str = "tcp/127.0.0.1:17999", projection: str = "identity",
-              n_cavs: int = 3, links: str = "direct") -> dict:
+              n_cavs: int = 3, links: str = "direct", seed: int = 0) -> dict:
     """State published -> command received over ``ticks`` lockstep ticks (rule policy, the DRL path every
     tick: no FSM), where the time goes per stage, and the raw Zenoh round trip measured in the same run."""
 
     episodes = 3
     opts = RunOptions(scenario="human_interference", variant="aggressive_crowd", policy="rule",
                       projection=projection, fsm=False, episodes=episodes, max_steps=math.ceil(ticks / episodes),
-                      endpoint=endpoint, n_cavs=n_cavs, links=links)
+                      endpoint=endpoint, n_cavs=n_cavs, links=links, seed=seed)
     s = run(opts)
     lat = np.array(s["latency_ms"], dtype=float)
     rtt = raw_rtt(endpoint.rsplit(":", 1)[0] + ":" + str(int(endpoint.rsplit(":", 1)[1]) + 1), links=links)
-    return {"ticks": int(lat.size), "projection": projection, "n_cavs": n_cavs, "links": links, "stages": s["stage_ms"],
+    return {"ticks": int(lat.size), "projection": projection, "n_cavs": n_cavs, "links": links, "seed": seed,
+            "stages": s["stage_ms"],
             "cpu_ms_per_tick": s["cpu_ms_per_tick"],
             "p50_ms": round(float(np.percentile(lat, 50)), 3),
             "p99_ms": round(float(np.percentile(lat, 99)), 3), "max_ms": round(float(lat.max()), 3),
@@ -113,7 +114,7 @@ def perf_loop(ticks: int = 1000, endpoint: str = "tcp/127.0.0.1:17999", projecti
 def format_loop(r: dict) -> str:
     stages = "".join(f"\n    {k:<17} p50 {v['p50']:7.3f} ms  p99 {v['p99']:7.3f} ms" for k, v in r["stages"].items())
     return (f"decision loop, lockstep, {r['n_cavs']} CAVs, {r['projection']} projection, {r['links']} links, "
-            f"{r['ticks']} ticks\n"
+            f"{r['ticks']} ticks from seed {r['seed']}\n"
             f"  state published -> command received: p50 {r['p50_ms']:.2f} ms  p99 {r['p99_ms']:.2f} ms  "
             f"max {r['max_ms']:.2f} ms\n"
             f"  raw Zenoh round trip (200 B, same links):  p50 {r['raw_rtt_p50_ms']:.3f} ms  "
@@ -279,7 +280,8 @@ def _ints(text: str, option: str) -> list[int]:
 
 def main(args) -> int:
     if args.what == "loop":
-        r = perf_loop(args.ticks, projection=args.projection, n_cavs=args.n_cavs or 3, links=args.links)
+        r = perf_loop(args.ticks, projection=args.projection, n_cavs=args.n_cavs or 3, links=args.links,
+                      seed=args.seed)
         print(json.dumps(r) if args.json else format_loop(r))
     elif args.what == "twin":
         rows = perf_twin(_ints(args.vehicles, "--vehicles"), _ints(args.horizons, "--horizons"), reps=args.reps)
