@@ -195,6 +195,8 @@ def _add_perf(sub) -> None:
     pp.add_argument("--links", choices=["direct", "routed"], default="direct",
                     help="perf loop: processes connected to each other, or every message through the router")
     pp.add_argument("--seed", type=int, default=0, help="perf loop: the first episode's seed (three episodes)")
+    pp.add_argument("--rt-priority", type=int, default=0,
+                    help="perf loop: every process under the SCHED_RR real-time scheduler at this priority")
     pp.add_argument("--vehicles", default="20,40,60", help="perf twin / protocol: scene sizes (vehicles + obstacles)")
     pp.add_argument("--horizons", default="15,30", help="perf twin: look-ahead steps T_n")
     pp.add_argument("--reps", type=int, default=20, help="perf twin: projections timed per row")

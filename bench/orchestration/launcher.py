@@ -171,6 +171,12 @@ def validate(opts: RunOptions) -> None:
         raise ConfigError(f"--mode {opts.mode!r}: choose lockstep or realtime")
     if opts.episodes < 1:
         raise ConfigError(f"--episodes {opts.episodes}: must be at least 1")
+    if opts.rt_priority:
+        from bench.runtime.node_common import realtime_problem
+
+        problem = realtime_problem(opts.rt_priority)
+        if problem:
+            raise ConfigError(problem)
     from agents.policies import (
         AGENT_POLICIES,  # lazy: checks of the options, only on a run
     )

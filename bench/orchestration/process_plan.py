@@ -42,6 +42,8 @@ def common_args(opts, run_id: str, role: str, ident, work: Path, viewer_url: str
         c += ["--faults", opts.faults]
     if opts.zenoh_config:
         c += ["--zenoh-config", zenoh_file(opts.zenoh_config, f"{role}{ident}" if role == "agent" else role)]
+    if opts.rt_priority:
+        c += ["--rt-priority", str(opts.rt_priority)]
     return c
 
 
@@ -52,7 +54,8 @@ def process_commands(opts, run_id: str, n: int, work: Path, python: str = PY,
     out: dict[str, list[str]] = {}
     if opts.router == "internal":
         out["router"] = [python, "-m", "bench.runtime.router", "--listen", opts.endpoint] + \
-            (["--zenoh-config", zenoh_file(opts.zenoh_config, "router")] if opts.zenoh_config else [])
+            (["--zenoh-config", zenoh_file(opts.zenoh_config, "router")] if opts.zenoh_config else []) + \
+            (["--rt-priority", str(opts.rt_priority)] if opts.rt_priority else [])
     coord = [python, "-m", "bench.runtime.coordinator_node", "--n-cavs", str(n), *node_args(opts, COORDINATOR_OPTIONS)]
     out["coordinator"] = coord + common_args(opts, run_id, "coordinator", 0, work, viewer_url)
     for v in range(n):

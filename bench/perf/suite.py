@@ -90,18 +90,19 @@ def raw_rtt(endpoint: str, n: int = 1000, links: str = "direct") -> np.ndarray:
 
 
 def perf_loop(ticks: int = 1000, endpoint: str = "tcp/127.0.0.1:17999", projection: str = "identity",
-              n_cavs: int = 3, links: str = "direct", seed: int = 0) -> dict:
+              n_cavs: int = 3, links: str = "direct", seed: int = 0, rt_priority: int = 0) -> dict:
     """State published -> command received over ``ticks`` lockstep ticks (rule policy, the DRL path every
     tick: no FSM), where the time goes per stage, and the raw Zenoh round trip measured in the same run."""
 
     episodes = 3
     opts = RunOptions(scenario="human_interference", variant="aggressive_crowd", policy="rule",
                       projection=projection, fsm=False, episodes=episodes, max_steps=math.ceil(ticks / episodes),
-                      endpoint=endpoint, n_cavs=n_cavs, links=links, seed=seed)
+                      endpoint=endpoint, n_cavs=n_cavs, links=links, seed=seed, rt_priority=rt_priority)
     s = run(opts)
     lat = np.array(s["latency_ms"], dtype=float)
     rtt = raw_rtt(endpoint.rsplit(":", 1)[0] + ":" + str(int(endpoint.rsplit(":", 1)[1]) + 1), links=links)
     return {"ticks": int(lat.size), "projection": projection, "n_cavs": n_cavs, "links": links, "seed": seed,
+            "rt_priority": rt_priority,
             "stages": s["stage_ms"],
             "cpu_ms_per_tick": s["cpu_ms_per_tick"],
             "p50_ms": round(float(np.percentile(lat, 50)), 3),
@@ -114,7 +115,8 @@ def perf_loop(ticks: int = 1000, endpoint: str = "tcp/127.0.0.1:17999", projecti
 def format_loop(r: dict) -> str:
     stages = "".join(f"\n    {k:<17} p50 {v['p50']:7.3f} ms  p99 {v['p99']:7.3f} ms" for k, v in r["stages"].items())
     return (f"decision loop, lockstep, {r['n_cavs']} CAVs, {r['projection']} projection, {r['links']} links, "
-            f"{r['ticks']} ticks from seed {r['seed']}\n"
+            f"{r['ticks']} ticks from seed {r['seed']}"
+            + (f", SCHED_RR priority {r['rt_priority']}" if r["rt_priority"] else "") + "\n"
             f"  state published -> command received: p50 {r['p50_ms']:.2f} ms  p99 {r['p99_ms']:.2f} ms  "
             f"max {r['max_ms']:.2f} ms\n"
             f"  raw Zenoh round trip (200 B, same links):  p50 {r['raw_rtt_p50_ms']:.3f} ms  "
@@ -281,7 +283,7 @@ def _ints(text: str, option: str) -> list[int]:
 def main(args) -> int:
     if args.what == "loop":
         r = perf_loop(args.ticks, projection=args.projection, n_cavs=args.n_cavs or 3, links=args.links,
-                      seed=args.seed)
+                      seed=args.seed, rt_priority=args.rt_priority)
         print(json.dumps(r) if args.json else format_loop(r))
     elif args.what == "twin":
         rows = perf_twin(_ints(args.vehicles, "--vehicles"), _ints(args.horizons, "--horizons"), reps=args.reps)

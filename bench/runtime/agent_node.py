@@ -26,6 +26,7 @@ from bench.runtime.node_common import (
     make_faults,
     one_zenoh_thread,
     ready,
+    realtime_scheduling,
     setup_logging,
 )
 
@@ -92,6 +93,7 @@ def main(argv=None) -> int:
 def run(args) -> int:
     """The agent process of ``args`` (``parse``'s, or ``bench agent``'s: the same options)."""
     setup_logging(args.log_level, f"agent{args.vehicle}")
+    realtime_scheduling(args.rt_priority, f"agent{args.vehicle}")
     one_zenoh_thread()
     stop = StopFlag()
     logic = AgentLogic(args.vehicle, args.policy, args.seed, args.checkpoint)

@@ -18,6 +18,7 @@ from bench.runtime.node_common import (
     init_rerun,
     make_faults,
     ready,
+    realtime_scheduling,
     setup_logging,
 )
 from bench.runtime.run_options import COORDINATOR_OPTIONS
@@ -214,6 +215,7 @@ class Coordinator:
 def main(argv=None) -> int:
     args = parse(argv)
     setup_logging(args.log_level, "coordinator")
+    realtime_scheduling(args.rt_priority, "coordinator")
     stop = StopFlag()
     node = Coordinator(args)
     try:

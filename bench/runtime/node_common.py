@@ -43,6 +43,52 @@ def one_zenoh_thread() -> None:
     os.environ.setdefault("ZENOH_RUNTIME", LEAF_RUNTIME)
 
 
+def realtime_problem(priority: int) -> str | None:
+    """Why this host cannot run a node under ``SCHED_RR`` at ``priority`` (None: it can), tried on a
+    throwaway thread."""
+    top = os.sched_get_priority_max(os.SCHED_RR)
+    if not 1 <= priority <= top:
+        return f"--rt-priority {priority}: not in [1, {top}] (0: the default scheduler)"
+    why = []
+
+    def attempt():
+        try:
+            os.sched_setscheduler(0, os.SCHED_RR, os.sched_param(priority))
+        except OSError as exc:
+            why.append(f"--rt-priority {priority}: this host does not let the bench run under SCHED_RR "
+                       f"({exc.strerror}; it needs root or CAP_SYS_NICE)")
+
+    t = threading.Thread(target=attempt)
+    t.start()
+    t.join()
+    return why[0] if why else None
+
+
+def realtime_scheduling(priority: int, role: str) -> None:
+    """Every thread of this process (those its imports started included), and every thread it starts
+    afterwards (Zenoh's among them), under the round-robin real-time scheduler at ``priority`` (0: the default
+    scheduler, nothing done).  Another job on the host then waits for a tick's work instead of delaying it
+    (``bench perf loop``, README).  Exits with code 2 and the reason where the host does not allow it."""
+    if not priority:
+        return
+    problem = realtime_problem(priority)
+    if problem:
+        print(f"{role}: {problem}", file=sys.stderr, flush=True)
+        sys.exit(2)
+    tasks = Path("/proc/self/task")
+    for tid in [int(t.name) for t in tasks.iterdir()] if tasks.is_dir() else [0]:
+        try:
+            os.sched_setscheduler(tid, os.SCHED_RR, os.sched_param(priority))
+        except ProcessLookupError:  # a thread that has ended since
+            pass
+
+
+def add_rt_priority(p: argparse.ArgumentParser) -> None:
+    p.add_argument("--rt-priority", type=int, default=0,
+                   help="run under the SCHED_RR real-time scheduler at this priority (1-99; 0: the default "
+                        "scheduler; needs root or CAP_SYS_NICE)")
+
+
 def base_parser(prog: str) -> argparse.ArgumentParser:
     p = argparse.ArgumentParser(prog=prog)
     add_node_arguments(p)
@@ -71,6 +117,7 @@ def add_node_arguments(p: argparse.ArgumentParser) -> None:
     p.add_argument("--stats", default=None, help="write counters as JSON here at exit")
     p.add_argument("--faults", default=None, help="fault-injection YAML")
     p.add_argument("--log-level", default="WARNING")
+    add_rt_priority(p)
 
 
 def setup_logging(level: str, role: str) -> None:

@@ -6,7 +6,12 @@ import argparse
 import sys
 
 from bench.runtime.bus import DEFAULT_ENDPOINT, open_session, zenoh_config
-from bench.runtime.node_common import StopFlag, zenoh_file
+from bench.runtime.node_common import (
+    StopFlag,
+    add_rt_priority,
+    realtime_scheduling,
+    zenoh_file,
+)
 from world.typed_config import ConfigError
 
 
@@ -14,7 +19,9 @@ def main(argv=None) -> int:
     p = argparse.ArgumentParser(prog="bench-router")
     p.add_argument("--listen", default=DEFAULT_ENDPOINT, help="endpoint(s), comma separated")
     p.add_argument("--zenoh-config", default=None, help="Zenoh config file (json5) the session starts from")
+    add_rt_priority(p)
     args = p.parse_args(argv)
+    realtime_scheduling(args.rt_priority, "router")
     stop = StopFlag()
     listen = [e.strip() for e in args.listen.split(",") if e.strip()]
     try:

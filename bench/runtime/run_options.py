@@ -63,6 +63,9 @@ class RunOptions:
     join_timeout: float = opt(180.0, "wait this long for the agents and the coordinator [s] (a fresh install's "
                                      "first run compiles the twin-world kernels first, ~50 s on 2 cores, unless "
                                      "`bench warmup` ran)")
+    rt_priority: int = opt(0, "run the router, the world, the agents and the coordinator under the SCHED_RR "
+                           "real-time scheduler at this priority (1-99; 0: the default scheduler): other load on the "
+                           "host then waits for a tick (needs root or CAP_SYS_NICE)")
     frame_every: int = opt(0, "log a rendered frame every N steps")
     log_level: str = opt("WARNING", cli=False)
     exec_prefix: dict = opt(cli=False, factory=dict)  # role -> command prefix (e.g. ip netns exec NS)

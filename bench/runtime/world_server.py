@@ -24,6 +24,7 @@ from bench.runtime.node_common import (
     init_rerun,
     make_faults,
     ready,
+    realtime_scheduling,
     setup_logging,
     source_commit,
 )
@@ -259,6 +260,7 @@ class WorldServer:
 def main(argv=None) -> int:
     args = parse(argv)
     setup_logging(args.log_level, "world")
+    realtime_scheduling(args.rt_priority, "world")
     stop = StopFlag()
     world = WorldServer(args)
     try:
