@@ -46,6 +46,8 @@ def one_zenoh_thread() -> None:
 def realtime_problem(priority: int) -> str | None:
     """Why this host cannot run a node under ``SCHED_RR`` at ``priority`` (None: it can), tried on a
     throwaway thread."""
+    if not hasattr(os, "SCHED_RR"):
+        return f"--rt-priority {priority}: this platform has no SCHED_RR scheduler (Linux has)"
     top = os.sched_get_priority_max(os.SCHED_RR)
     if not 1 <= priority <= top:
         return f"--rt-priority {priority}: not in [1, {top}] (0: the default scheduler)"
