@@ -30,6 +30,7 @@ from bench.orchestration.process_plan import (  # noqa: F401 - agent_command re-
     zenoh_file,
 )
 from bench.orchestration.run_summary import format_summary, summarize  # noqa: F401 - format_summary re-exported
+from bench.runtime.node_common import realtime_problem
 from bench.runtime.run_options import RunOptions  # noqa: F401 - re-exported: run() takes it
 from world.scenario_config import load_scenario_file
 from world.typed_config import ConfigError
@@ -172,8 +173,6 @@ def validate(opts: RunOptions) -> None:
     if opts.episodes < 1:
         raise ConfigError(f"--episodes {opts.episodes}: must be at least 1")
     if opts.rt_priority:
-        from bench.runtime.node_common import realtime_problem
-
         problem = realtime_problem(opts.rt_priority)
         if problem:
             raise ConfigError(problem)
