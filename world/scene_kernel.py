@@ -85,13 +85,22 @@ def cav_targets(rows, cav_rows, kind, target_lane, target_speed, speed, n_lanes,
 
 @njit(**JX)
 def ahead_rows(x, lane):
-    """Each row's nearest entity ahead in its lane (-1 if none; of equally near ones the first row)."""
-    m = x.shape[0]
-    out = np.full(m, -1, np.int64)
-    for i in range(m):
-        b = -1
-        for j in range(m):
-            if lane[j] == lane[i] and x[j] > x[i] and (b < 0 or x[j] < x[b]):
-                b = j
-        out[i] = b
+    """Each row's nearest entity ahead in its lane (-1 if none; of equally near ones the first row).  Sorted by
+    lane, then x, then row (two stable sorts), a lane's entities fall into groups of equal x, and each row's leader
+    is the first row of the next group of its lane: one pass from the front of every lane."""
+    by_x = np.argsort(x, kind="mergesort")
+    order = by_x[np.argsort(lane[by_x], kind="mergesort")]
+    out = np.full(x.shape[0], -1, np.int64)
+    lead = -1  # the first row of the group ahead of the one being walked
+    g = x.shape[0] - 1
+    while g >= 0:  # groups of equal (lane, x), from the last
+        start = g
+        while start > 0 and lane[order[start - 1]] == lane[order[g]] and x[order[start - 1]] == x[order[g]]:
+            start -= 1
+        if g == x.shape[0] - 1 or lane[order[g + 1]] != lane[order[g]]:
+            lead = -1  # the front group of its lane
+        for k in range(start, g + 1):
+            out[order[k]] = lead
+        lead = order[start]
+        g = start - 1
     return out

@@ -336,3 +336,15 @@ def test_prepare_priority_leaves_the_projection_nothing_of_the_scene_to_compute(
         got = project_priority(sc, p, seed=[2, 0, t])
         assert got.actions.tolist() == w.actions.tolist() and got.order == w.order
         assert [(r.cav, r.new, r.new_margin) for r in got.replaced] == [(r.cav, r.new, r.new_margin) for r in w.replaced]
+
+
+def test_the_compiled_modules_copies_of_the_action_and_kind_numbers_are_the_originals():
+    """numba's cache is keyed on a kernel's own file, so its modules keep their own copies of these numbers."""
+    from world import actions, scene_kernel, twin_kernel
+
+    assert (scene_kernel.LEFT, scene_kernel.RIGHT, scene_kernel.ACCELERATE, scene_kernel.DECELERATE,
+            scene_kernel.SHIELD_ACTIONS) == (actions.LEFT, actions.RIGHT, actions.ACCELERATE, actions.DECELERATE,
+                                             actions.SHIELD_ACTIONS)
+    assert (twin_kernel.LEFT_A, twin_kernel.RIGHT_A, twin_kernel.BRAKE_A, twin_kernel.N_OPTS) == \
+        (actions.LEFT, actions.RIGHT, actions.BRAKE, actions.SHIELD_ACTIONS)
+    assert scene_kernel.KIND_CAV == twin_kernel.KIND_CAV
