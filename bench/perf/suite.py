@@ -102,9 +102,7 @@ def perf_loop(ticks: int = 1000, endpoint: str = "tcp/127.0.0.1:17999", projecti
     lat = np.array(s["latency_ms"], dtype=float)
     rtt = raw_rtt(endpoint.rsplit(":", 1)[0] + ":" + str(int(endpoint.rsplit(":", 1)[1]) + 1), links=links)
     return {"ticks": int(lat.size), "projection": projection, "n_cavs": n_cavs, "links": links, "seed": seed,
-            "rt_priority": rt_priority,
-            "stages": s["stage_ms"],
-            "cpu_ms_per_tick": s["cpu_ms_per_tick"],
+            "rt_priority": rt_priority, "stages": s["stage_ms"], "cpu_ms_per_tick": s["cpu_ms_per_tick"],
             "p50_ms": round(float(np.percentile(lat, 50)), 3),
             "p99_ms": round(float(np.percentile(lat, 99)), 3), "max_ms": round(float(lat.max()), 3),
             "raw_rtt_p50_ms": round(float(np.percentile(rtt, 50)), 3),
