@@ -5,6 +5,9 @@ from __future__ import annotations
 
 from world.scenario_config import PAPER_SCENARIOS
 
+RT_HELP = ("realtime: run every episode's processes under SCHED_RR at this priority (1-99; root), so that other load "
+           "on the host waits for a tick; 0: the default scheduler (the host must then be idle)")
+
 
 def executor_args(p) -> None:
     p.add_argument("--executor", choices=["process", "ray"], default="process",
@@ -36,6 +39,7 @@ def add_faults(sub) -> None:
                          "bench.experiments.realtime_faults.CASES)")
     ca.add_argument("--max-steps", type=int, default=None, help="realtime: cut episodes after this many steps")
     ca.add_argument("--tables-only", action="store_true", help="realtime: write the tables from the rows there, run none")
+    ca.add_argument("--rt-priority", type=int, default=0, help=RT_HELP)
     executor_args(ca)
     ca.set_defaults(func=_campaign)
     sw = fsub.add_parser("sweep", help="real time: loss x state->command delay, each cell paired with the fault-free "
@@ -51,6 +55,7 @@ def add_faults(sub) -> None:
     sw.add_argument("--out", default="docs/faults/realtime")
     sw.add_argument("--max-steps", type=int, default=None, help="cut episodes after this many steps (smoke tests)")
     sw.add_argument("--tables-only", action="store_true", help="write the tables from the rows there, run none")
+    sw.add_argument("--rt-priority", type=int, default=0, help=RT_HELP)
     sw.set_defaults(func=_sweep)
 
 

@@ -61,11 +61,12 @@ def chunks(seeds: list[int]) -> list[list[int]]:
 
 
 def run_row(scenario: str, policy: str, seeds: list[int], fault: dict, port: int, max_steps: int | None = None,
-            seed_plan: int = 1) -> dict:
-    """One real-time run of ``seeds`` under ``fault``: the row's per-episode metrics and run counters."""
+            seed_plan: int = 1, rt_priority: int = 0) -> dict:
+    """One real-time run of ``seeds`` under ``fault``: the row's per-episode metrics and run counters
+    (``rt_priority``: the run's processes under SCHED_RR, so that other load on the host waits for a tick)."""
     endpoint = f"tcp/127.0.0.1:{port}"
     opts = RunOptions(scenario=scenario, seed=seeds[0], episodes=len(seeds), policy=policy, endpoint=endpoint,
-                      mode="realtime", max_steps=max_steps)
+                      mode="realtime", max_steps=max_steps, rt_priority=rt_priority)
     hook, path = None, None
     if fault.get("rules"):
         with tempfile.NamedTemporaryFile("w", suffix=".yaml", delete=False) as f:
@@ -87,7 +88,7 @@ def run_row(scenario: str, policy: str, seeds: list[int], fault: dict, port: int
             "stand_ins", "late_plans", "state_age_ms", "latency_p50_ms", "latency_p99_ms", "command_lag_max")
     return {"episodes": [{k: e.get(k) for k in ("seed", "avg_speed", "collision", "collision_at_fault", "min_ttc",
                                                  "passed", "cleared", "outcome", "steps")} for e in s["per_episode"]],
-            **{k: s.get(k) for k in keep}, "seconds": round(time.time() - t0, 1)}
+            **{k: s.get(k) for k in keep}, "rt_priority": rt_priority, "seconds": round(time.time() - t0, 1)}
 
 
 # ------------------------------------------------------------------ resuming rows
@@ -100,7 +101,7 @@ def _key(row: dict) -> tuple:
     return (row["policy"], row["scenario"], row["case"], tuple(row["seeds"]))
 
 
-def run_rows(todo: list[dict], out: Path, port: int, max_steps: int | None = None) -> list[dict]:
+def run_rows(todo: list[dict], out: Path, port: int, max_steps: int | None = None, rt_priority: int = 0) -> list[dict]:
     """Run every row of ``todo`` not yet in ``out/rows.jsonl`` (appended as each finishes); all rows."""
     from tqdm import tqdm
 
@@ -109,7 +110,7 @@ def run_rows(todo: list[dict], out: Path, port: int, max_steps: int | None = Non
     left = [t for t in todo if _key(t) not in done]
     with tqdm(total=len(todo), initial=len(todo) - len(left), desc="real-time faults", unit="row") as bar:
         for t in left:
-            res = run_row(t["scenario"], t["policy"], t["seeds"], t["fault"], port, max_steps)
+            res = run_row(t["scenario"], t["policy"], t["seeds"], t["fault"], port, max_steps, rt_priority=rt_priority)
             with (out / "rows.jsonl").open("a") as f:
                 f.write(json.dumps({k: v for k, v in t.items() if k != "fault"} | res, default=float) + "\n")
             bar.update(1)

@@ -136,10 +136,12 @@ def main_campaign(args) -> int:
         raise SystemExit(f"bench faults campaign --mode realtime: unknown case(s) {unknown}; known: {list(CASES)}")
     scen = [s for s in args.scenarios.split(",") if s]
     todo = campaign_rows(scen, parse_seeds(args.seeds), args.policy, cases)
-    rows = [r for r in (load_rows(out) if args.tables_only else run_rows(todo, out, args.base_port, args.max_steps))
+    rows = [r for r in (load_rows(out) if args.tables_only else run_rows(todo, out, args.base_port, args.max_steps,
+                                                                             args.rt_priority))
             if r["experiment"] == "campaign"]
     cmd = (f"bench faults campaign --mode realtime --scenarios {args.scenarios} --seeds {args.seeds} --policy "
-           f"{args.policy}" + (f" --cases '{args.cases}'" if args.cases else "") + f" --out {args.out}")
+           f"{args.policy}" + (f" --cases '{args.cases}'" if args.cases else "") + f" --out {args.out}"
+           + (f" --rt-priority {args.rt_priority}" if args.rt_priority else ""))
     table = write_campaign(out, rows, cmd, len(todo))
     return 0 if all(t["caused"] == 0 for t in table if t["case"] not in ("baseline", "null")) else 1
 
@@ -151,10 +153,11 @@ def main_sweep(args) -> int:
     losses = tuple(float(x) for x in args.losses.split(","))
     delays = tuple(int(x) for x in args.delays.split(","))
     todo = sweep_rows(scen, parse_seeds(args.seeds), policies, losses, delays)
-    rows = [r for r in (load_rows(out) if args.tables_only else run_rows(todo, out, args.base_port, args.max_steps))
+    rows = [r for r in (load_rows(out) if args.tables_only else run_rows(todo, out, args.base_port, args.max_steps,
+                                                                             args.rt_priority))
             if r["experiment"] == "sweep"]
     cmd = (f"bench faults sweep --mode realtime --scenarios {args.scenarios} --seeds {args.seeds} --policy "
            f"{args.policy} --axes-policies {args.axes_policies} --losses {args.losses} --delays {args.delays} "
-           f"--out {args.out}")
+           f"--out {args.out}" + (f" --rt-priority {args.rt_priority}" if args.rt_priority else ""))
     write_sweep(out, rows, cmd, len(todo), losses, delays)
     return 0

@@ -2,6 +2,7 @@
 resume; the tables carry what the issue asks of them."""
 
 import json
+import os
 import subprocess
 import sys
 
@@ -39,9 +40,12 @@ def test_realtime_campaign_pairs_each_case_with_the_fault_free_run_and_resumes(t
 
 def test_realtime_sweep_writes_the_sensitivity_tables_and_curves(tmp_path):
     out = tmp_path / "sw"
+    rt = 5 if os.geteuid() == 0 else 0  # as root, under SCHED_RR: the runs' processes ahead of other load
     r = bench("faults", "sweep", "--scenarios", "human_interference", "--seeds", "4", "--losses", "0,0.3",
-              "--delays", "0,80", "--max-steps", "15", "--out", str(out), "--base-port", "18920", cwd=tmp_path)
+              "--delays", "0,80", "--max-steps", "15", "--out", str(out), "--base-port", "18920", "--rt-priority",
+              str(rt), cwd=tmp_path)
     assert r.returncode == 0, r.stderr[-2000:]
+    assert {json.loads(x)["rt_priority"] for x in (out / "rows.jsonl").read_text().splitlines()} == {rt}
     table = json.loads((out / "sensitivity.json").read_text())
     cells = {(t["policy"], t["loss"], t["delay_ms"]) for t in table}
     assert cells == {("tricod", 0.0, 0), ("tricod", 0.3, 0), ("tricod", 0.0, 80), ("tricod", 0.3, 80),
