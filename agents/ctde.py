@@ -22,6 +22,7 @@ from torch import nn
 
 from world.actions import N_ACTIONS
 from world.env import PlatoonEnv
+from world.shield import DEFAULT_SHIELD
 from agents.tricod.projection import safety_mask
 from agents.tricod.twin import TwinScene
 
@@ -112,7 +113,7 @@ def agent_vectors(local: np.ndarray, mask: np.ndarray) -> np.ndarray:
 def env_mask(env: PlatoonEnv, use_mask: bool, horizon: int) -> np.ndarray:
     if not use_mask:
         return np.ones((env.n_cavs, N_ACTIONS), dtype=bool)
-    return safety_mask(TwinScene.from_env(env), steps=horizon)
+    return safety_mask(TwinScene.from_env(env), steps=horizon, shield=DEFAULT_SHIELD)  # training: the shipped shield
 
 
 class PlatoonAgentsVecEnv(VecEnv):

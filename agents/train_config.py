@@ -2,45 +2,46 @@
 
 from __future__ import annotations
 
-from dataclasses import asdict, dataclass, field
 from pathlib import Path
+from typing import Literal
+
+import msgspec
 
 from world.observation import BASELINE_OBS
 from world.config_files import CONFIG_DIR
 from world.scenario_config import RewardWeights
-from world.typed_config import load_dataclass, read_yaml
+from world.typed_config import Config, Range, load, read_yaml
 
 TRAIN_DIR = CONFIG_DIR / "train"
 REWARD_DIR = CONFIG_DIR / "reward"
 ALGOS = ("tricod", "dqn", "a2c", "ppo", "rppo")
 
 
-@dataclass(frozen=True)
-class TrainConfig:
-    learning_rate: float = field(default=5e-4, metadata={"range": (1e-7, 1.0)})  # eta
-    n_steps: int = field(default=256, metadata={"range": (8, 100000)})  # steps per environment per update
-    total_steps: int = field(default=100_000, metadata={"range": (1, 10**9)})  # N_t
-    beta1: float = field(default=1.0, metadata={"range": (0.0, 100.0)})  # value-loss weight
-    beta2: float = field(default=0.01, metadata={"range": (0.0, 10.0)})  # entropy weight
-    batch_size: int = field(default=128, metadata={"range": (1, 100000)})  # minibatch lambda
-    gamma: float = field(default=0.8, metadata={"range": (0.0, 1.0)})
-    gae_lambda: float = field(default=0.95, metadata={"range": (0.0, 1.0)})
-    target_kl: float = field(default=0.01, metadata={"range": (1e-5, 1.0)})  # TRPO trust region delta
+class TrainConfig(Config):
+    learning_rate: Range(float, 1e-7, 1.0) = 5e-4  # eta
+    n_steps: Range(int, 8, 100000) = 256  # steps per environment per update
+    total_steps: Range(int, 1, 10**9) = 100_000  # N_t
+    beta1: Range(float, 0.0, 100.0) = 1.0  # value-loss weight
+    beta2: Range(float, 0.0, 10.0) = 0.01  # entropy weight
+    batch_size: Range(int, 1, 100000) = 128  # minibatch lambda
+    gamma: Range(float, 0.0, 1.0) = 0.8
+    gae_lambda: Range(float, 0.0, 1.0) = 0.95
+    target_kl: Range(float, 1e-5, 1.0) = 0.01  # TRPO trust region delta
     net_arch: tuple[int, ...] = (128, 128)
-    n_envs: int = field(default=1, metadata={"range": (1, 64)})  # platoon environments
-    eval_every: int = field(default=10_000, metadata={"range": (100, 10**9)})  # [env steps]
-    eval_episodes: int = field(default=3, metadata={"range": (1, 1000)})
-    checkpoint_every: int = field(default=10_000, metadata={"range": (100, 10**9)})
+    n_envs: Range(int, 1, 64) = 1  # platoon environments
+    eval_every: Range(int, 100, 10**9) = 10_000  # [env steps]
+    eval_episodes: Range(int, 1, 1000) = 3
+    checkpoint_every: Range(int, 100, 10**9) = 10_000
     mask: bool = True  # tricod: twin-world safety mask on the action probabilities
-    mask_horizon: int = field(default=15, metadata={"range": (1, 200)})  # T_n [steps]
-    duration: float = field(default=20.0, metadata={"range": (1.0, 3600.0)})  # training episode length [s]
+    mask_horizon: Range(int, 1, 200) = 15  # T_n [steps]
+    duration: Range(float, 1.0, 3600.0) = 20.0  # training episode length [s]
     reward: str = "crash_never_pays"  # configs/reward/<name>.yaml or a path: the training reward
     # the baselines' policy at the start (ppo, a2c, rppo): uniform over the joint actions, the conservative
     # proposal of every CAV (world.actions.CRUISE_PROBS), the braking one (BRAKING_PROBS), as the action
     # head's bias (agents.training.start_from), or the rule planner cloned (agents.imitation: ppo, a2c)
-    init_policy: str = field(default="uniform", metadata={"choices": ("uniform", "conservative", "braking", "rule")})
-    clone_episodes: int = field(default=30, metadata={"range": (1, 10_000)})  # init_policy rule: demonstrations
-    clone_epochs: int = field(default=30, metadata={"range": (0, 10_000)})  # init_policy rule: passes over them
+    init_policy: Literal["uniform", "conservative", "braking", "rule"] = "uniform"
+    clone_episodes: Range(int, 1, 10_000) = 30  # init_policy rule: demonstrations
+    clone_epochs: Range(int, 0, 10_000) = 30  # init_policy rule: passes over them
     # the baselines (dqn, a2c, ppo, rppo): rewards divided by the running std of the discounted return
     # (stable-baselines3's VecNormalize, observations untouched), so that a crash's penalty does not make
     # the value loss swamp the policy's gradient under the shared gradient-norm clip (docs/learning.md)
@@ -51,17 +52,17 @@ class TrainConfig:
     norm_obs: bool = False
     # the baselines' global observation: the CAVs' local observations flattened (the paper's), or ``lanes``: for
     # each CAV the nearest body ahead and behind in its lane and the two beside (world.observation.lane_features)
-    baseline_obs: str = field(default="kinematics", metadata={"choices": BASELINE_OBS})
+    baseline_obs: Literal[BASELINE_OBS] = "kinematics"
     # the baselines: each decision held for this many world steps (1: the paper's 15 Hz decisions).  Stored in
     # the checkpoint (the model's ``action_repeat``), so that every evaluation plays the policy the same way
-    action_repeat: int = field(default=1, metadata={"range": (1, 15)})
+    action_repeat: Range(int, 1, 15) = 1
 
 
 def load_train_config(path: str | Path | None = None, **overrides) -> TrainConfig:
     p = Path(path) if path else TRAIN_DIR / "default.yaml"
     data = read_yaml(p)
     data.update({k: v for k, v in overrides.items() if v is not None})
-    return load_dataclass(TrainConfig, data, source=p)
+    return load(TrainConfig, data, source=p)
 
 
 def reward_path(name_or_path: str) -> Path:
@@ -71,7 +72,7 @@ def reward_path(name_or_path: str) -> Path:
 
 def env_overrides(cfg: TrainConfig) -> dict:
     """Scenario overrides of a training environment: episode length and the training reward."""
-    return {"duration": cfg.duration, "reward": asdict(load_reward(cfg.reward))}
+    return {"duration": cfg.duration, "reward": msgspec.to_builtins(load_reward(cfg.reward))}
 
 
 def make_env(scenario: str, density, cfg: TrainConfig, n_cavs: int | None = None):
@@ -92,4 +93,4 @@ def model_class(algo: str):
 def load_reward(name_or_path: str) -> RewardWeights:
     """Reward weights from ``configs/reward/<name>.yaml`` (paper | crash_never_pays) or a YAML path."""
     p = reward_path(name_or_path)
-    return load_dataclass(RewardWeights, read_yaml(p), source=p)
+    return load(RewardWeights, read_yaml(p), source=p)

@@ -1,7 +1,8 @@
 """One definition per fact: the lane width, a car's size, a CAV's command limits and the decision rate are defined
 once (``world.dimensions``; the shield's assumptions in ``configs/shield.yaml``); a default, constant or field
 named for one of them that holds a number again elsewhere is a second definition that can go stale (a scenario
-at 10 Hz with gains designed for 15, a kernel with its own brake limit)."""
+at 10 Hz with gains designed for 15, a kernel with its own brake limit).  And the shield is passed, never a
+default argument (a run's ``--shield`` must reach every function that judges safety)."""
 
 import ast
 from pathlib import Path
@@ -76,3 +77,27 @@ def test_the_check_finds_a_second_definition(tmp_path):
         (tmp_path / pkg).mkdir()
     assert numbers_for_facts(tmp_path) == ["world/m.py:1: lane_width = 4.0", "world/m.py:1: dt = 1 / 15",
                                            "world/m.py:2: frequency = 15", "world/m.py:3: LENGTH = 5.0"]
+
+
+def shield_defaults(root: Path = ROOT) -> list[str]:
+    """Functions whose shield is a default argument: a run's ``--shield`` would not reach them."""
+    out = []
+    for pkg in PACKAGES:
+        for f in sorted((root / pkg).rglob("*.py")):
+            for node in ast.walk(ast.parse(f.read_text())):
+                if isinstance(node, (ast.FunctionDef, ast.AsyncFunctionDef)):
+                    for d in node.args.defaults + [d for d in node.args.kw_defaults if d is not None]:
+                        if "SHIELD" in ast.unparse(d):
+                            out.append(f"{f.relative_to(root).as_posix()}:{d.lineno}: {node.name}(... = "
+                                       f"{ast.unparse(d)})")
+    return out
+
+
+def test_the_shield_is_passed_never_defaulted(tmp_path):
+    assert not shield_defaults(), "pass the shield explicitly: " + "; ".join(shield_defaults())
+    for pkg in PACKAGES:
+        (tmp_path / pkg).mkdir()
+    (tmp_path / "agents" / "m.py").write_text("def f(scene, shield=DEFAULT_SHIELD):\n    pass\n"
+                                              "def g(scene, *, shield=S.DEFAULT_SHIELD):\n    pass\n")
+    assert shield_defaults(tmp_path) == ["agents/m.py:1: f(... = DEFAULT_SHIELD)",
+                                         "agents/m.py:3: g(... = S.DEFAULT_SHIELD)"]

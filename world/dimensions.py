@@ -13,3 +13,6 @@ VEHICLE_WIDTH = 2.0  # [m] highway-env's Vehicle.WIDTH
 DEFAULT_FREQUENCY = 15  # [Hz] a scenario's decision (= simulation) rate unless its file sets another
 CAV_ACC_MAX = 5.0  # [m/s^2] a CAV's largest commanded acceleration (world.vehicles.CavMixin)
 CAV_BRAKE_MAX = 8.0  # [m/s^2] a CAV's emergency brake; the shield may assume no more (world.shield)
+HDV_ACC_MAX = 6.0  # [m/s^2] highway-env's IDMVehicle.ACC_MAX: the clip of every HDV's acceleration, braking too
+IDM_DEFAULTS = {"a": 3.0, "b": 5.0, "s0": 10.0, "T": 1.5, "delta": 4.0}  # highway-env's IDMVehicle: COMFORT_ACC_MAX,
+# -COMFORT_ACC_MIN, DISTANCE_WANTED (including a car's length), TIME_WANTED, DELTA

@@ -40,9 +40,10 @@ import numpy as np
 from numba import njit
 
 from world.actions import ACCELERATE, CRUISE, DECELERATE, LEFT, RIGHT
+from world.dimensions import IDM_DEFAULTS
 
 ACC_MAX = 6.0  # [m/s^2] highway-env IDMVehicle.ACC_MAX: the clip of every HDV's acceleration
-IDM = {"a": 3.0, "b": 5.0, "s0": 10.0, "T": 1.5, "delta": 4.0}  # highway-env IDMVehicle defaults (s0 incl. length)
+IDM = IDM_DEFAULTS  # the nominal parameters of the others (highway-env IDMVehicle defaults)
 PREFERENCE = (CRUISE, ACCELERATE, DECELERATE, LEFT, RIGHT)  # ties go to the first
 
 
@@ -278,4 +279,4 @@ def warm_up() -> None:
     """Load (or compile) the look-ahead kernel now, not at a driver's first decision: two cars in one lane."""
     two = Traffic(np.array([0.0, 30.0]), np.array([25.0, 20.0]), np.array([1, 1]), np.array([1, 1]),
                   np.full(2, 5.0), np.zeros(2, bool), 3)
-    decide(two, 0, 2, Driver(a=3.0, b=5.0, s0=10.0, T=1.5, delta=4.0, desired_speed=30.0, target_speed=25.0))
+    decide(two, 0, 2, Driver(**IDM_DEFAULTS, desired_speed=30.0, target_speed=25.0))

@@ -185,7 +185,7 @@ def first_contact(trace: Trace) -> int:
     return int(np.argmax(hit)) if hit.any() else trace.steps
 
 
-def attribute_collisions(trace: Trace, frequency: float = DEFAULT_FREQUENCY, shield: ShieldConfig = DEFAULT_SHIELD) -> list[dict]:
+def attribute_collisions(trace: Trace, frequency: float, shield: ShieldConfig) -> list[dict]:
     """One record per crashed member: its partner (the nearest entity crashing at the same step, else the
     nearest entity), the step, ``at_fault`` and the reason (see the module docstring)."""
     out = []
@@ -283,7 +283,8 @@ def outcome(trace: Trace, hazard_x: float | None = None, hazard_end_x: float | N
     dt = 1.0 / frequency
     end = f"{trace.steps * dt:.1f} s"
     if collided(trace):
-        at = "at fault" if any(r["at_fault"] for r in attribute_collisions(trace, frequency)) else "not at fault"
+        blamed = any(r["at_fault"] for r in attribute_collisions(trace, frequency, DEFAULT_SHIELD))
+        at = "at fault" if blamed else "not at fault"
         return f"collision at {first_contact(trace) * dt:.1f} s ({at})"
     beyond = _beyond(trace, hazard_x, hazard_end_x, broken_col)
     if hazard_x is None and broken_col is None:
@@ -312,7 +313,7 @@ def episode_metrics(trace: Trace, hazard_x: float | None = None, hazard_end_x: f
         "min_ttc": float(ttc_series(trace).min()) if trace.steps else TTC_CAP,
         "max_drac": float(drac_series(trace)[:max(first_contact(trace), 1)].max()) if trace.steps else 0.0,
         "collision": collided(trace),
-        "collision_at_fault": any(r["at_fault"] for r in attribute_collisions(trace, frequency)),
+        "collision_at_fault": any(r["at_fault"] for r in attribute_collisions(trace, frequency, DEFAULT_SHIELD)),
         "passed": passed(trace, hazard_x, hazard_end_x, broken_col),
         "cleared": cleared(trace, hazard_x, hazard_end_x, broken_col),
         "outcome": outcome(trace, hazard_x, hazard_end_x, broken_col, frequency),

@@ -10,14 +10,13 @@ density [veh/km/lane].  Lanes are numbered 0 (left, y = 0 m) to lanes-1 (right).
 
 from __future__ import annotations
 
-from dataclasses import dataclass, field
 from pathlib import Path
 from typing import TYPE_CHECKING, Literal, Mapping
 
 from world.config_files import CONFIG_DIR
 from world.dimensions import DEFAULT_FREQUENCY
 from world.shield import DEFAULT_SHIELD, SHIELD_FILE
-from world.typed_config import ConfigError, deep_merge, load_dataclass, read_yaml
+from world.typed_config import Config, ConfigError, Range, deep_merge, load, read_yaml
 
 if TYPE_CHECKING:
     from world.levelk import GameParams
@@ -31,66 +30,59 @@ DENSITY_LEVELS: dict[str, float] = {"simple": 10.0, "medium": 20.0, "hard": 30.0
 MAX_DENSITY = 60.0  # [veh/km/lane] above this vehicles no longer fit at highway speeds
 
 
-@dataclass(frozen=True)
-class CutIn:
+class CutIn(Config):
     """An aggressive HDV in an adjacent lane cuts in front of the platoon leader."""
 
-    at_s: float = field(default=2.0, metadata={"range": (0.0, 600.0)})  # trigger time [s]
-    ahead_m: float = field(default=14.0, metadata={"range": (0.0, 200.0)})  # start ahead of leader [m]
+    at_s: Range(float, 0.0, 600.0) = 2.0  # trigger time [s]
+    ahead_m: Range(float, 0.0, 200.0) = 14.0  # start ahead of leader [m]
     side: Literal["left", "right", "any"] = "any"
-    speed_delta: float = field(default=1.0, metadata={"range": (-10.0, 10.0)})  # faster than platoon [m/s]
+    speed_delta: Range(float, -10.0, 10.0) = 1.0  # faster than platoon [m/s]
 
 
-@dataclass(frozen=True)
-class EmergencyBrake:
+class EmergencyBrake(Config):
     """An HDV ahead of the platoon, in its lane, brakes hard for a while."""
 
-    at_s: float = field(default=4.0, metadata={"range": (0.0, 600.0)})
-    ahead_m: float = field(default=30.0, metadata={"range": (5.0, 300.0)})
-    decel: float = field(default=6.0, metadata={"range": (0.5, 10.0)})  # [m/s^2]
-    duration_s: float = field(default=2.5, metadata={"range": (0.1, 60.0)})
+    at_s: Range(float, 0.0, 600.0) = 4.0
+    ahead_m: Range(float, 5.0, 300.0) = 30.0
+    decel: Range(float, 0.5, 10.0) = 6.0  # [m/s^2]
+    duration_s: Range(float, 0.1, 60.0) = 2.5
 
 
-@dataclass(frozen=True)
-class Stalled:
+class Stalled(Config):
     """Stalled vehicles at random positions ahead, in random (or the given) lanes."""
 
-    count: int = field(default=2, metadata={"range": (1, 20)})
-    ahead_m: tuple[float, float] = field(default=(150.0, 350.0), metadata={"range": (20.0, 2000.0)})
+    count: Range(int, 1, 20) = 2
+    ahead_m: tuple[Range(float, 20.0, 2000.0), Range(float, 20.0, 2000.0)] = (150.0, 350.0)
     lanes: tuple[int, ...] = ()  # empty: random lanes
 
 
-@dataclass(frozen=True)
-class Accident:
+class Accident(Config):
     """A multi-vehicle collision: stopped vehicles that block the given lanes."""
 
-    ahead_m: float = field(default=200.0, metadata={"range": (20.0, 2000.0)})
-    jitter_m: float = field(default=0.0, metadata={"range": (0.0, 500.0)})  # uniform +- on ahead_m
+    ahead_m: Range(float, 20.0, 2000.0) = 200.0
+    jitter_m: Range(float, 0.0, 500.0) = 0.0  # uniform +- on ahead_m
     lanes: tuple[int, ...] = (0, 1)
-    vehicles: int = field(default=5, metadata={"range": (1, 20)})
-    spread_m: float = field(default=30.0, metadata={"range": (0.0, 200.0)})
+    vehicles: Range(int, 1, 20) = 5
+    spread_m: Range(float, 0.0, 200.0) = 30.0
 
 
-@dataclass(frozen=True)
-class LeaderBreakdown:
+class LeaderBreakdown(Config):
     """The platoon leader breaks down and decelerates to a stop."""
 
-    at_s: float = field(default=3.0, metadata={"range": (0.0, 600.0)})
-    decel: float = field(default=5.0, metadata={"range": (0.5, 10.0)})  # [m/s^2]
+    at_s: Range(float, 0.0, 600.0) = 3.0
+    decel: Range(float, 0.5, 10.0) = 5.0  # [m/s^2]
 
 
-@dataclass(frozen=True)
-class StopAndGo:
+class StopAndGo(Config):
     """HDVs ahead whose desired speed alternates between low and high: stop-and-go waves."""
 
-    wave_makers: int = field(default=3, metadata={"range": (1, 20)})
-    period_s: float = field(default=12.0, metadata={"range": (1.0, 600.0)})
-    low_speed: float = field(default=8.0, metadata={"range": (0.0, 40.0)})
-    high_speed: float = field(default=26.0, metadata={"range": (0.0, 40.0)})
+    wave_makers: Range(int, 1, 20) = 3
+    period_s: Range(float, 1.0, 600.0) = 12.0
+    low_speed: Range(float, 0.0, 40.0) = 8.0
+    high_speed: Range(float, 0.0, 40.0) = 26.0
 
 
-@dataclass(frozen=True)
-class Disturbances:
+class Disturbances(Config):
     cut_in: CutIn | None = None
     emergency_brake: EmergencyBrake | None = None
     stalled: Stalled | None = None
@@ -99,52 +91,49 @@ class Disturbances:
     stop_and_go: StopAndGo | None = None
 
 
-@dataclass(frozen=True)
-class SpeedDistribution:
+class SpeedDistribution(Config):
     """Initial HDV speeds: uniform [low, high] or a two-mode normal mixture."""
 
     kind: Literal["uniform", "bimodal"] = "uniform"
-    low: float = field(default=21.0, metadata={"range": (0.0, 40.0)})
-    high: float = field(default=26.0, metadata={"range": (0.0, 40.0)})
-    modes: tuple[float, float] = field(default=(14.0, 28.0), metadata={"range": (0.0, 40.0)})
-    std: float = field(default=1.5, metadata={"range": (0.0, 10.0)})
-    weight: float = field(default=0.5, metadata={"range": (0.0, 1.0)})  # share of the first mode
+    low: Range(float, 0.0, 40.0) = 21.0
+    high: Range(float, 0.0, 40.0) = 26.0
+    modes: tuple[Range(float, 0.0, 40.0), Range(float, 0.0, 40.0)] = (14.0, 28.0)
+    std: Range(float, 0.0, 10.0) = 1.5
+    weight: Range(float, 0.0, 1.0) = 0.5  # share of the first mode
 
     def validate(self) -> None:
         if self.low > self.high:
             raise ConfigError(f"hdv_speed: low {self.low} > high {self.high}")
 
 
-@dataclass(frozen=True)
-class DriverMix:
+class DriverMix(Config):
     """Shares of HDV driver styles (normalised at use)."""
 
-    aggressive: float = field(default=0.2, metadata={"range": (0.0, 1.0)})
-    neutral: float = field(default=0.6, metadata={"range": (0.0, 1.0)})
-    conservative: float = field(default=0.2, metadata={"range": (0.0, 1.0)})
+    aggressive: Range(float, 0.0, 1.0) = 0.2
+    neutral: Range(float, 0.0, 1.0) = 0.6
+    conservative: Range(float, 0.0, 1.0) = 0.2
 
     def validate(self) -> None:
         if self.aggressive + self.neutral + self.conservative <= 0:
             raise ConfigError("drivers: shares sum to zero")
 
 
-@dataclass(frozen=True)
-class LevelK:
+class LevelK(Config):
     """Level-K drivers (``world.levelk``) among the background HDVs spawned near the platoon.
 
     Each background HDV spawned within ``near_m`` of the platoon (ahead of the leader or
     behind the tail) becomes level 1 with probability ``level1``, level 2 with ``level2``,
     and stays level 0 (IDM/MOBIL) otherwise; the draw is the scene's, so seeded."""
 
-    level1: float = field(default=0.5, metadata={"range": (0.0, 1.0)})
-    level2: float = field(default=0.0, metadata={"range": (0.0, 1.0)})
-    near_m: float = field(default=150.0, metadata={"range": (0.0, 3000.0)})
-    decision_period_s: float = field(default=0.5, metadata={"range": (0.01, 10.0)})
-    horizon_s: float = field(default=3.0, metadata={"range": (0.25, 20.0)})
-    speed_step: float = field(default=2.5, metadata={"range": (0.1, 10.0)})  # [m/s]
-    lane_change_gain: float = field(default=0.5, metadata={"range": (0.0, 10.0)})  # [m/s]
-    collision_margin: float = field(default=1.0, metadata={"range": (0.0, 10.0)})  # [m]
-    reaction_s: float = field(default=0.5, metadata={"range": (0.0, 5.0)})  # [s]
+    level1: Range(float, 0.0, 1.0) = 0.5
+    level2: Range(float, 0.0, 1.0) = 0.0
+    near_m: Range(float, 0.0, 3000.0) = 150.0
+    decision_period_s: Range(float, 0.01, 10.0) = 0.5
+    horizon_s: Range(float, 0.25, 20.0) = 3.0
+    speed_step: Range(float, 0.1, 10.0) = 2.5  # [m/s]
+    lane_change_gain: Range(float, 0.0, 10.0) = 0.5  # [m/s]
+    collision_margin: Range(float, 0.0, 10.0) = 1.0  # [m]
+    reaction_s: Range(float, 0.0, 5.0) = 0.5  # [s]
 
     def validate(self) -> None:
         if self.level1 + self.level2 > 1.0 + 1e-9:
@@ -160,8 +149,7 @@ class LevelK:
                           reaction_s=self.reaction_s)
 
 
-@dataclass(frozen=True)
-class RewardWeights:
+class RewardWeights(Config):
     """Weights and constants of the paper's reward (Section "Reward for Platooning").
 
     ``lane`` multiplies the paper's r_L = -cos(pi (y - y_c) / 4), which as printed is
@@ -175,21 +163,21 @@ class RewardWeights:
     lanes_used: float = 0.2  # w_M
     headway: float = 0.02  # w_H
     speed_sync: float = 0.05  # w_S
-    v_min: float = field(default=20.0, metadata={"range": (0.0, 40.0)})  # [m/s]
-    v_max: float = field(default=30.0, metadata={"range": (0.0, 40.0)})  # [m/s]
-    a_max: float = field(default=5.0, metadata={"range": (0.1, 20.0)})  # [m/s^2]
-    target_gap: float = field(default=8.0, metadata={"range": (0.5, 100.0)})  # d* [m], bumper to bumper
+    v_min: Range(float, 0.0, 40.0) = 20.0  # [m/s]
+    v_max: Range(float, 0.0, 40.0) = 30.0  # [m/s]
+    a_max: Range(float, 0.1, 20.0) = 5.0  # [m/s^2]
+    target_gap: Range(float, 0.5, 100.0) = 8.0  # d* [m], bumper to bumper
     # Caps on the errors of r_H and r_S (None: uncapped, as in the paper).  Capped, every step's
     # reward is bounded below, which is what lets a collision penalty outweigh any crash-free
     # future (``crash_margin``); uncapped, a split platoon earns ever less per step and ending
     # the episode by a crash can pay.
-    gap_error_cap: float | None = field(default=None, metadata={"range": (0.0, 1000.0)})  # [m]
-    speed_error_cap: float | None = field(default=None, metadata={"range": (0.0, 100.0)})  # [m/s]
+    gap_error_cap: Range(float, 0.0, 1000.0) | None = None  # [m]
+    speed_error_cap: Range(float, 0.0, 100.0) | None = None  # [m/s]
     # Not in the paper: w_T of a time-to-collision term r_T = -max(0, 1 - TTC / ttc_horizon) per member,
     # TTC to the vehicle ahead in its lane (0 at or beyond the horizon, -1 at contact); 0 leaves it out.
     # A dense warning before a crash, for the DRL baselines (docs/learning.md).
-    ttc: float = field(default=0.0, metadata={"range": (0.0, 100.0)})  # w_T
-    ttc_horizon: float = field(default=3.0, metadata={"range": (0.1, 60.0)})  # [s]
+    ttc: Range(float, 0.0, 100.0) = 0.0  # w_T
+    ttc_horizon: Range(float, 0.1, 60.0) = 3.0  # [s]
 
     def validate(self) -> None:
         if self.v_max <= self.v_min:
@@ -223,24 +211,23 @@ class RewardWeights:
         return future - (hi - self.collision / n_cavs)
 
 
-@dataclass(frozen=True)
-class ScenarioConfig:
+class ScenarioConfig(Config):
     name: str = "scenario"
     variant: str = "default"
-    lanes: int = field(default=3, metadata={"range": (2, 5)})
-    n_cavs: int = field(default=3, metadata={"range": (1, 10)})
-    platoon_lane: int = field(default=1, metadata={"range": (0, 4)})
-    platoon_gap: float = field(default=8.0, metadata={"range": (2.0, 60.0)})  # bumper to bumper [m]
-    platoon_speed: float = field(default=25.0, metadata={"range": (0.0, 40.0)})
-    leader_x: float = field(default=300.0, metadata={"range": (0.0, 5000.0)})
+    lanes: Range(int, 2, 5) = 3
+    n_cavs: Range(int, 1, 10) = 3
+    platoon_lane: Range(int, 0, 4) = 1
+    platoon_gap: Range(float, 2.0, 60.0) = 8.0  # bumper to bumper [m]
+    platoon_speed: Range(float, 0.0, 40.0) = 25.0
+    leader_x: Range(float, 0.0, 5000.0) = 300.0
     density: float | str = "medium"  # simple | medium | hard | veh/km/lane
-    spawn_behind: float = field(default=200.0, metadata={"range": (0.0, 2000.0)})
-    spawn_ahead: float = field(default=400.0, metadata={"range": (50.0, 3000.0)})
-    duration: float = field(default=30.0, metadata={"range": (0.5, 3600.0)})  # [s]
-    frequency: int = field(default=DEFAULT_FREQUENCY, metadata={"range": (1, 100)})  # simulation = decision rate [Hz]
-    speed_limit: float = field(default=33.3, metadata={"range": (5.0, 40.0)})
-    d_vision: float = field(default=200.0, metadata={"range": (10.0, 1000.0)})
-    obs_vehicles: int = field(default=10, metadata={"range": (2, 50)})  # rows of the local observation
+    spawn_behind: Range(float, 0.0, 2000.0) = 200.0
+    spawn_ahead: Range(float, 50.0, 3000.0) = 400.0
+    duration: Range(float, 0.5, 3600.0) = 30.0  # [s]
+    frequency: Range(int, 1, 100) = DEFAULT_FREQUENCY  # simulation = decision rate [Hz]
+    speed_limit: Range(float, 5.0, 40.0) = 33.3
+    d_vision: Range(float, 10.0, 1000.0) = 200.0
+    obs_vehicles: Range(int, 2, 50) = 10  # rows of the local observation
     hdv_speed: SpeedDistribution = SpeedDistribution()
     shuffle_speeds: bool = False  # random vehicle ordering (speeds independent of position)
     drivers: DriverMix = DriverMix()
@@ -301,8 +288,7 @@ def resolve_density(value: object, source: object = None, key: str = "density") 
     return value
 
 
-@dataclass(frozen=True)
-class ScenarioFile:
+class ScenarioFile(Config):
     name: str
     description: str
     path: Path
@@ -333,7 +319,7 @@ def _build(raw: Mapping, source: Path, prefix: str, overrides: Mapping) -> Scena
         merged["density"] = resolve_density(merged["density"], source, key)
     else:
         merged["density"] = DENSITY_LEVELS["medium"]
-    return load_dataclass(ScenarioConfig, merged, source=source, prefix=prefix)
+    return load(ScenarioConfig, merged, source=source, prefix=prefix)
 
 
 def load_scenario_file(name_or_path: str | Path, overrides: Mapping | None = None) -> ScenarioFile:

@@ -228,7 +228,7 @@ def build_scene(cfg: ScenarioConfig, rng: np.random.Generator) -> Scene:
     road.vehicles = list(scene.cavs) + scene.hdvs
     road.objects = list(scene.stalled)
     _cap_initial_speeds(road)
-    for v in _unsurvivable_fronts(road, scene.cavs):
+    for v in _unsurvivable_fronts(road, scene.cavs, DEFAULT_SHIELD):  # the scenarios' contract
         road.vehicles.remove(v)
         scene.hdvs.remove(v)
     for k, v in enumerate(road.vehicles + road.objects):
@@ -269,7 +269,7 @@ def _cap_initial_speeds(road: FastRoad) -> None:
                 back.speed = vmax
 
 
-def _unsurvivable_fronts(road: FastRoad, cavs: list[PlatoonVehicle], shield: ShieldConfig = DEFAULT_SHIELD) -> list:
+def _unsurvivable_fronts(road: FastRoad, cavs: list[PlatoonVehicle], shield: ShieldConfig) -> list:
     """Background HDVs spawned so close ahead of a CAV that it could not stop if they braked at the most the
     shield assumes (``world.shield.required_gap``): removed, so that no scene starts unsurvivable."""
     out = []

@@ -13,38 +13,36 @@ Pure computation: no transport, no simulator.
 
 from __future__ import annotations
 
-import dataclasses
 import functools
-from dataclasses import dataclass, field
 from functools import cached_property
 from pathlib import Path
 from typing import Literal
 
+import msgspec
 import numpy as np
 
 from world.config_files import config_file
-from world.dimensions import CAV_ACC_MAX, CAV_BRAKE_MAX, DEFAULT_FREQUENCY
-from world.typed_config import ConfigError, load_dataclass, read_yaml
+from world.dimensions import CAV_ACC_MAX, CAV_BRAKE_MAX, DEFAULT_FREQUENCY, HDV_ACC_MAX
+from world.typed_config import Config, ConfigError, Range, load, read_yaml
 
 SHIELD_FILE = config_file("shield.yaml")
 
 
-@dataclass(frozen=True)
-class ShieldConfig:
+class ShieldConfig(Config, dict=True):  # dict: room for kernel_params, cached
     """Assumptions (what others can do) and requirements (what a CAV keeps) of the shield.
 
     Units: [m], [s], [m/s^2].
     """
 
-    d_min: float = field(default=2.0, metadata={"range": (0.0, 20.0)})  # gap left when all have stopped
-    response_hdv: float = field(default=0.2, metadata={"range": (0.0, 3.0)})  # CAV's response to an HDV
-    response_mate: float = field(default=1 / DEFAULT_FREQUENCY, metadata={"range": (0.0, 3.0)})  # to a mate: next tick
-    hdv_brake_max: float = field(default=6.0, metadata={"range": (0.5, 15.0)})  # IDMVehicle.ACC_MAX
-    cav_brake_max: float = field(default=CAV_BRAKE_MAX, metadata={"range": (0.5, 15.0)})  # no more than a CAV can
-    rear_brake: float = field(default=6.0, metadata={"range": (0.5, 15.0)})  # rear HDV brakes at least this
-    rear_response: float = field(default=0.2, metadata={"range": (0.0, 3.0)})  # ... after this
-    lane_change_done: float = field(default=0.5, metadata={"range": (0.01, 2.0)})  # |y - target| below: done
-    s1_check_steps: int = field(default=1, metadata={"range": (1, 200)})  # margin look-ahead for S1 (LQR) commands
+    d_min: Range(float, 0.0, 20.0) = 2.0  # gap left when all have stopped
+    response_hdv: Range(float, 0.0, 3.0) = 0.2  # CAV's response to an HDV
+    response_mate: Range(float, 0.0, 3.0) = 1 / DEFAULT_FREQUENCY  # to a mate: next tick
+    hdv_brake_max: Range(float, 0.5, 15.0) = HDV_ACC_MAX  # IDMVehicle.ACC_MAX
+    cav_brake_max: Range(float, 0.5, 15.0) = CAV_BRAKE_MAX  # no more than a CAV can
+    rear_brake: Range(float, 0.5, 15.0) = 6.0  # rear HDV brakes at least this
+    rear_response: Range(float, 0.0, 3.0) = 0.2  # ... after this
+    lane_change_done: Range(float, 0.01, 2.0) = 0.5  # |y - target| below: done
+    s1_check_steps: Range(int, 1, 200) = 1  # margin look-ahead for S1 (LQR) commands
     # the elements, each of which can be switched off for an ablation (docs/twin.md)
     stopping_distance: bool = True  # off: the margin is the bare bumper gap less d_min
     emergency_brake: bool = True  # off: BRAKE is not among the options
@@ -78,7 +76,7 @@ class ShieldConfig:
 
 @functools.lru_cache(maxsize=64)
 def _at_rate(shield: ShieldConfig, mate: float, hdv: float) -> ShieldConfig:
-    return dataclasses.replace(shield, response_mate=mate, response_hdv=hdv)  # one object per rate: its kernel
+    return msgspec.structs.replace(shield, response_mate=mate, response_hdv=hdv)  # one object per rate: its kernel
     # parameters built once
 
 
@@ -86,11 +84,15 @@ def load_shield(path: str | Path | None = None) -> ShieldConfig:
     """``configs/shield.yaml``, overridden key by key by the file ``path`` if given."""
     data = read_yaml(SHIELD_FILE)
     if path is None:
-        return load_dataclass(ShieldConfig, data, source=SHIELD_FILE)
-    return load_dataclass(ShieldConfig, data | read_yaml(path), source=Path(path))
+        return load(ShieldConfig, data, source=SHIELD_FILE)
+    return load(ShieldConfig, data | read_yaml(path), source=Path(path))
 
 
 DEFAULT_SHIELD = load_shield()
+"""``configs/shield.yaml``: the shipped shield, and the contract of the world's scenarios (scripted brakes, cut-ins and
+spawned scenes stay inside its assumptions) and of the referee (``world.metrics`` judges fault against it).  A run's
+``--shield`` changes what the controller assumes (the coordinator, the world's held-tick check), never the scenes or
+the verdict; every function of the method takes its shield as an argument."""
 
 
 def closing_distance(v_f: float, v_l: float, rho: float, b_f: float, b_l: float) -> float:

@@ -1,21 +1,21 @@
-"""Typed, frozen configuration objects loaded from YAML.
+"""Typed, frozen configuration records, decoded with msgspec (the wire's library: one mechanism for both).
 
-Every config in the project is a frozen dataclass.  ``load_dataclass`` builds one
-from a mapping and rejects unknown keys, wrong types and out-of-range values with a
-:class:`ConfigError` that names the file, the dotted key and the offending value.
-
-Ranges are declared on the field: ``field(default=3, metadata={"range": (1, 10)})``;
-choices with ``metadata={"choices": ("a", "b")}``.
+A record subclasses :class:`Config`: a frozen, keyword-only ``msgspec.Struct`` that rejects unknown keys.
+Ranges are annotations, ``Range(float, 0.0, 1.0)``; choices ``Literal[...]``; checks across fields a
+``validate()`` method, which runs on every construction (decoded or built in code).  :func:`load` decodes a
+mapping into a record and turns msgspec's error into a :class:`ConfigError` that names the file, the dotted key
+and the offending value (and, for an unknown key, the known ones).
 """
 
 from __future__ import annotations
 
-import dataclasses
+import re
 import types
 import typing
 from pathlib import Path
-from typing import Any, Mapping, TypeVar
+from typing import Annotated, Any, Mapping, TypeVar
 
+import msgspec
 import yaml
 
 T = TypeVar("T")
@@ -23,6 +23,21 @@ T = TypeVar("T")
 
 class ConfigError(ValueError):
     """A configuration file or mapping is invalid; the message names file, key and value."""
+
+
+class Config(msgspec.Struct, frozen=True, kw_only=True, forbid_unknown_fields=True):
+    """The base of every configuration record."""
+
+    def __post_init__(self) -> None:
+        self.validate()
+
+    def validate(self) -> None:
+        """Checks across fields: raise :class:`ConfigError` (none by default)."""
+
+
+def Range(tp: type, lo: float, hi: float) -> Any:  # noqa: N802 - reads as a type in annotations
+    """``tp`` within ``[lo, hi]``."""
+    return Annotated[tp, msgspec.Meta(ge=lo, le=hi)]
 
 
 def _where(source: str | Path | None, key: str) -> str:
@@ -46,140 +61,107 @@ def read_yaml(path: str | Path) -> dict:
     return data
 
 
-def _type_name(tp: Any) -> str:
-    return getattr(tp, "__name__", str(tp))
-
-
-def _convert(value: Any, tp: Any, source: Any, key: str) -> Any:
-    """Convert/validate ``value`` against the annotation ``tp``."""
-    origin = typing.get_origin(tp)
-    args = typing.get_args(tp)
-    if origin in (typing.Union, types.UnionType):
-        if value is None and type(None) in args:
-            return None
-        errors = []
-        for arg in args:
-            if arg is type(None):
-                continue
-            try:
-                return _convert(value, arg, source, key)
-            except ConfigError as exc:
-                errors.append(str(exc))
-        raise ConfigError(errors[-1] if errors else f"{_where(source, key)}: invalid value {value!r}")
-    if origin is typing.Literal:
-        if value not in args:
-            raise ConfigError(f"{_where(source, key)}: value {value!r} is not one of {list(args)}")
-        return value
-    if dataclasses.is_dataclass(tp):
-        if isinstance(value, tp):
-            return value
-        if not isinstance(value, Mapping):
-            raise ConfigError(f"{_where(source, key)}: expected a mapping, got {value!r}")
-        return load_dataclass(tp, value, source=source, prefix=key)
-    if origin in (tuple, list):
-        if not isinstance(value, (list, tuple)):
-            raise ConfigError(f"{_where(source, key)}: expected a list, got {value!r}")
-        if origin is tuple and len(args) == 2 and args[1] is Ellipsis:
-            items = [_convert(v, args[0], source, f"{key}[{i}]") for i, v in enumerate(value)]
-        elif origin is tuple and args:
-            if len(value) != len(args):
-                raise ConfigError(
-                    f"{_where(source, key)}: expected {len(args)} items, got {len(value)} ({value!r})"
-                )
-            items = [_convert(v, a, source, f"{key}[{i}]") for i, (v, a) in enumerate(zip(value, args))]
-        else:
-            inner = args[0] if args else Any
-            items = [_convert(v, inner, source, f"{key}[{i}]") for i, v in enumerate(value)]
-        return tuple(items) if origin is tuple else items
-    if origin is dict:
-        if not isinstance(value, Mapping):
-            raise ConfigError(f"{_where(source, key)}: expected a mapping, got {value!r}")
-        kt, vt = args if args else (Any, Any)
-        return {
-            _convert(k, kt, source, f"{key}.{k}"): _convert(v, vt, source, f"{key}.{k}")
-            for k, v in value.items()
-        }
-    if tp is Any:
-        return value
-    if tp is bool:
-        if not isinstance(value, bool):
-            raise ConfigError(f"{_where(source, key)}: expected true/false, got {value!r}")
-        return value
-    if tp is int:
-        if isinstance(value, bool) or not isinstance(value, int):
-            raise ConfigError(f"{_where(source, key)}: expected an integer, got {value!r}")
-        return value
-    if tp is float:
-        if isinstance(value, bool) or not isinstance(value, (int, float)):
-            raise ConfigError(f"{_where(source, key)}: expected a number, got {value!r}")
-        return float(value)
-    if tp is str:
-        if not isinstance(value, str):
-            raise ConfigError(f"{_where(source, key)}: expected a string, got {value!r}")
-        return value
-    if isinstance(tp, type) and isinstance(value, tp):
-        return value
-    raise ConfigError(f"{_where(source, key)}: expected {_type_name(tp)}, got {value!r}")
-
-
-def _check_meta(value: Any, meta: Mapping, source: Any, key: str) -> None:
-    rng = meta.get("range")
-    if rng is not None and value is not None:
-        lo, hi = rng
-        vals = value if isinstance(value, (list, tuple)) else [value]
-        for v in vals:
-            if isinstance(v, (int, float)) and not (lo <= v <= hi):
-                raise ConfigError(f"{_where(source, key)}: value {value!r} out of range [{lo}, {hi}]")
-    choices = meta.get("choices")
-    if choices is not None and value not in choices:
-        raise ConfigError(f"{_where(source, key)}: value {value!r} is not one of {list(choices)}")
-
-
-def load_dataclass(cls: type[T], data: Mapping, source: str | Path | None = None, prefix: str = "") -> T:
-    """Build the frozen dataclass ``cls`` from ``data``, validating every key."""
+def load(cls: type[T], data: Mapping, source: str | Path | None = None, prefix: str = "") -> T:
+    """Decode ``data`` into the record ``cls``, validating every key (``prefix``: where ``data`` sits)."""
     if not isinstance(data, Mapping):
         raise ConfigError(f"{_where(source, prefix)}: expected a mapping, got {data!r}")
-    hints = typing.get_type_hints(cls)
-    fields = {f.name: f for f in dataclasses.fields(cls)}
-    unknown = [k for k in data if k not in fields]
-    if unknown:
-        k = unknown[0]
-        full = f"{prefix}.{k}" if prefix else str(k)
-        raise ConfigError(
-            f"{_where(source, full)}: unknown key (value {data[k]!r}); known keys: {sorted(fields)}"
-        )
-    kwargs = {}
-    for name, f in fields.items():
-        full = f"{prefix}.{name}" if prefix else name
-        if name in data:
-            value = _convert(data[name], hints[name], source, full)
-        elif f.default is not dataclasses.MISSING:
-            value = f.default
-        elif f.default_factory is not dataclasses.MISSING:  # type: ignore[misc]
-            value = f.default_factory()  # type: ignore[misc]
+    try:
+        return msgspec.convert(data, cls)
+    except msgspec.ValidationError as exc:
+        raise ConfigError(explain(str(exc), cls, data, source, prefix)) from None
+
+
+# ------------------------------------------------------------------ msgspec's error, in the file's terms
+_AT = re.compile(r"(?s)(.*?) - at `(key` in `)?\$(.*)`")
+_TOKEN = re.compile(r"\.([^.\[]+)|\[(\d+)\]")
+_MISSING = object()
+
+
+def explain(msg: str, cls: type, data: Any, source: str | Path | None = None, prefix: str = "") -> str:
+    """``Expected `int` <= 10 - at `$.n_cavs``` -> ``FILE: key 'n_cavs': value 11 out of range (<= 10)``."""
+    m = _AT.fullmatch(msg)
+    text, in_key, path = (m.group(1), bool(m.group(2)), m.group(3)) if m else (msg, False, "")
+    tokens = [name if name else int(index) for name, index in _TOKEN.findall(path)]
+    key = _dotted([prefix] if prefix else [], tokens)
+    value, tp = _walk(data, tokens), _type_at(cls, tokens)
+    if (u := re.match(r"Object contains unknown field `(.+)`", text)) or \
+            (in_key and (u := re.match(r"Invalid enum value '(.+)'", text))):
+        name = u.group(1)
+        sub = value.get(name, _MISSING) if isinstance(value, Mapping) else _MISSING
+        known = _known_keys(tp)
+        got = f" (value {sub!r})" if sub is not _MISSING else ""
+        return f"{_where(source, _dotted([key] if key else [], [name]))}: unknown key{got}; known keys: {known}"
+    if r := re.match(r"Object missing required field `(.+)`", text):
+        return f"{_where(source, _dotted([key] if key else [], [r.group(1)]))}: required key is missing"
+    if text.startswith("Invalid enum value"):
+        return f"{_where(source, key)}: value {value!r} is not one of {list(typing.get_args(_bare(tp)))}"
+    if c := re.fullmatch(r"Expected `(\w+)` ([<>]=? .+)", text):
+        return f"{_where(source, key)}: value {value!r} out of range ({c.group(1)} {c.group(2)})"
+    if e := re.fullmatch(r"Expected `(.+?)`, got `(.+?)`", text):
+        return f"{_where(source, key)}: value {value!r}: expected {_plain(e.group(1))}, got {e.group(2)}"
+    if text.startswith("Expected"):
+        return f"{_where(source, key)}: value {value!r}: {text[0].lower()}{text[1:]}"
+    return f"{_where(source, key)}: {text}"  # a validate() message: it names its own keys
+
+
+def _plain(name: str) -> str:
+    return {"object": "a mapping", "array": "a list", "bool": "true/false"}.get(name, name)
+
+
+def _dotted(head: list, tokens: list) -> str:
+    out = ".".join(str(h) for h in head if h != "")
+    for t in tokens:
+        out = f"{out}[{t}]" if isinstance(t, int) else (f"{out}.{t}" if out else str(t))
+    return out
+
+
+def _walk(data: Any, tokens: list) -> Any:
+    for t in tokens:
+        if isinstance(t, int) and isinstance(data, (list, tuple)) and t < len(data):
+            data = data[t]
+        elif isinstance(data, Mapping) and t in data:
+            data = data[t]
         else:
-            raise ConfigError(f"{_where(source, full)}: required key is missing")
-        _check_meta(value, f.metadata, source, full)
-        kwargs[name] = value
-    obj = cls(**kwargs)
-    post = getattr(obj, "validate", None)
-    if callable(post):
-        try:
-            post()
-        except ConfigError as exc:
-            raise ConfigError(f"{_where(source, prefix)}: {exc}") from None
-    return obj
+            return None
+    return data
 
 
-def to_plain(obj: Any) -> Any:
-    """A dataclass tree as plain dicts/lists (for JSON, YAML and messages)."""
-    if dataclasses.is_dataclass(obj) and not isinstance(obj, type):
-        return {f.name: to_plain(getattr(obj, f.name)) for f in dataclasses.fields(obj)}
-    if isinstance(obj, (list, tuple)):
-        return [to_plain(v) for v in obj]
-    if isinstance(obj, dict):
-        return {k: to_plain(v) for k, v in obj.items()}
-    return obj
+def _bare(tp: Any) -> Any:
+    """``Annotated[X, ...]`` -> X; ``X | None`` -> X (the first record type of a union, else its first member)."""
+    while True:
+        origin = typing.get_origin(tp)
+        if origin is Annotated:
+            tp = typing.get_args(tp)[0]
+        elif origin in (typing.Union, types.UnionType):
+            args = [a for a in typing.get_args(tp) if a is not type(None)]
+            tp = next((a for a in args if isinstance(a, type) and issubclass(a, msgspec.Struct)), args[0])
+        else:
+            return tp
+
+
+def _type_at(cls: Any, tokens: list) -> Any:
+    tp = cls
+    for t in tokens:
+        tp = _bare(tp)
+        if isinstance(tp, type) and issubclass(tp, msgspec.Struct):
+            tp = next((f.type for f in msgspec.structs.fields(tp) if f.name == t), Any)
+        else:
+            args = typing.get_args(tp)
+            if typing.get_origin(tp) is dict:
+                tp = args[1] if args else Any
+            elif typing.get_origin(tp) is tuple and args and args[-1] is not Ellipsis and isinstance(t, int):
+                tp = args[t] if t < len(args) else Any
+            else:
+                tp = args[0] if args else Any
+    return _bare(tp)
+
+
+def _known_keys(tp: Any) -> list[str]:
+    if isinstance(tp, type) and issubclass(tp, msgspec.Struct):
+        return sorted(f.name for f in msgspec.structs.fields(tp))
+    if typing.get_origin(tp) is dict and typing.get_args(tp):
+        return sorted(map(str, typing.get_args(_bare(typing.get_args(tp)[0]))))
+    return []
 
 
 def deep_merge(base: Mapping, override: Mapping) -> dict:

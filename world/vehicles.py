@@ -94,7 +94,7 @@ class HDVMixin:
             self.target_speed = low if ((t + phase) % period) < period / 2 else high
         if self.cut_in is not None and not self.cut_in_done and t >= self.cut_in[0]:
             lane = (self.lane_index[0], self.lane_index[1], self.cut_in[1])
-            if self.cut_in_gap_ok(lane):
+            if self.cut_in_gap_ok(lane, DEFAULT_SHIELD):  # the scenarios' contract
                 self.target_lane_index = lane
                 self.enable_lane_change = False
                 self.cut_in_done = True
@@ -106,7 +106,7 @@ class HDVMixin:
         freq = getattr(self.road, "frequency", DEFAULT_FREQUENCY)
         self.action["acceleration"] = max(self.action["acceleration"], -max(self.speed, 0.0) * freq)
 
-    def cut_in_gap_ok(self, lane, shield: ShieldConfig = DEFAULT_SHIELD) -> bool:
+    def cut_in_gap_ok(self, lane, shield: ShieldConfig) -> bool:
         """A cut-in starts only where it fits the shield's assumptions: the vehicle behind in ``lane`` could
         still stop if this one braked at the most the shield assumes of an HDV, and this one could stop
         behind the vehicle ahead there braking as hard (no cut-in beside or onto a car)."""

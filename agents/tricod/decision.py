@@ -34,7 +34,7 @@ from agents.tricod.projection import (
     project_exhaustive,
     project_priority,
 )
-from world.shield import DEFAULT_SHIELD, ShieldConfig
+from world.shield import ShieldConfig
 from agents.tricod.twin import TwinScene
 from agents.tricod.twin_kernel import KIND_CAV
 
@@ -69,8 +69,8 @@ class Decision:
 
 
 class Decider:
-    def __init__(self, n_cavs: int, projection: str = "priority", horizon: int = 15,
-                 shield: ShieldConfig = DEFAULT_SHIELD, seed: int = 0, fsm=None, record_trajectories: bool = False):
+    def __init__(self, n_cavs: int, projection: str = "priority", horizon: int = 15, *, shield: ShieldConfig,
+                 seed: int = 0, fsm=None, record_trajectories: bool = False):
         if projection not in PROJECTIONS:
             raise ValueError(f"unknown projection {projection!r}; choose one of {PROJECTIONS}")
         self.n, self.projection, self.horizon, self.shield = n_cavs, projection, horizon, shield
@@ -90,7 +90,8 @@ class Decider:
         if self.projection == "identity":
             return
         if self.projection == "priority":
-            prepare_priority(scene, self.horizon, self.now, None if step is None else self._order_seed(episode, step))
+            seed = None if step is None else self._order_seed(episode, step)
+            prepare_priority(scene, self.horizon, shield=self.now, seed=seed)
         else:
             scene.prepare(self.horizon)
         if self.fsm is not None and self.now.s1_check_steps != self.horizon:
@@ -131,11 +132,11 @@ class Decider:
         if self.projection == "identity":
             actions = np.argsort(-probs, axis=1, kind="stable")[:, 0]
         elif self.projection == "priority":
-            res = project_priority(scene, probs, self.horizon, self.now, record=self.record, active=active,
+            res = project_priority(scene, probs, self.horizon, shield=self.now, record=self.record, active=active,
                                    seed=self._order_seed(episode, step))
             actions, replaced, traj, rows = res.actions, res.replaced, res.trajectories, res.rows
         else:
-            res = project_exhaustive(scene, probs, self.horizon, self.now, active=active)
+            res = project_exhaustive(scene, probs, self.horizon, shield=self.now, active=active)
             actions, replaced = res.actions, res.replaced
         rep = [{"cav": r.cav, "old": r.old, "new": r.new, "old_margin": _num(r.old_margin),
                 "new_margin": _num(r.new_margin)} for r in replaced]

@@ -43,7 +43,7 @@ from world.actions import (
     SHIELD_ACTIONS,
     all_joint_actions,
 )
-from world.shield import DEFAULT_SHIELD, ShieldConfig
+from world.shield import ShieldConfig
 from agents.tricod.twin import TwinScene
 from agents.tricod.twin_kernel import KIND_CAV
 
@@ -76,7 +76,7 @@ class ProjectionResult:
 PRIORITY_SIGMA = 1e-3  # the priorities' noise: uniform in [0, sigma) (ties broken at random)
 
 
-def lane_changes(scene: TwinScene, shield: ShieldConfig = DEFAULT_SHIELD) -> np.ndarray:
+def lane_changes(scene: TwinScene, shield: ShieldConfig) -> np.ndarray:
     """(N,) direction of each CAV's lane change under way: +1 toward RIGHT, -1 toward LEFT, 0 none (once per scene
     and setting: ``TwinScene.memo``)."""
     return scene.memo(("lane_changes", shield.lane_change_discipline, shield.lane_change_done),
@@ -142,7 +142,7 @@ def _seeded_priorities(scene: TwinScene, seed, sigma: float) -> np.ndarray:
     return p
 
 
-def prepare_priority(scene: TwinScene, steps: int = 15, shield: ShieldConfig = DEFAULT_SHIELD, seed=None) -> None:
+def prepare_priority(scene: TwinScene, steps: int = 15, *, shield: ShieldConfig, seed=None) -> None:
     """What ``project_priority`` computes from the scene (and ``seed``) alone, ahead of the proposals: the
     simulated rows and the kernel's arguments, the lane changes under way, the safety priorities."""
     scene.prepare(steps)
@@ -176,8 +176,8 @@ class _JointMemo:
         return margin, collided, (~collided) & (margin >= 0.0)
 
 
-def project_priority(scene: TwinScene, probs: np.ndarray, steps: int = 15,
-                     shield: ShieldConfig = DEFAULT_SHIELD, rng: np.random.Generator | None = None,
+def project_priority(scene: TwinScene, probs: np.ndarray, steps: int = 15, *, shield: ShieldConfig,
+                     rng: np.random.Generator | None = None,
                      record: bool = False, active: np.ndarray | None = None, lazy: bool = True,
                      seed=None) -> ProjectionResult:
     """The strict Algorithm 1 (module docstring). ``probs`` (N, 5): action probabilities (paper order).
@@ -198,7 +198,7 @@ def project_priority(scene: TwinScene, probs: np.ndarray, steps: int = 15,
     res = ProjectionResult(actions=np.zeros(n, dtype=np.int64), order=order)
     if lazy:
         joint, first_margin, margin, collided, res.candidates = scene.priority_search(
-            opts, feasible, changing, active, order, steps, shield)
+            opts, feasible, changing, active, order, steps, shield=shield)
         first = {i: float(first_margin[i]) for i in order}
     else:
         joint, first, (margin, collided), res.candidates = _search_readable(scene, opts, feasible, changing, active,
@@ -259,8 +259,8 @@ def _search_readable(scene: TwinScene, opts: np.ndarray, feasible: np.ndarray, c
     return joint, first, (margin[0], collided[0]), len(predict.known)
 
 
-def project_exhaustive(scene: TwinScene, probs: np.ndarray, steps: int = 15,
-                       shield: ShieldConfig = DEFAULT_SHIELD, active: np.ndarray | None = None) -> ProjectionResult:
+def project_exhaustive(scene: TwinScene, probs: np.ndarray, steps: int = 15, *, shield: ShieldConfig,
+                       active: np.ndarray | None = None) -> ProjectionResult:
     """All 6^N joint actions; the order of choice is in the module docstring."""
     probs = np.asarray(probs, dtype=float)
     n = probs.shape[0]
@@ -296,7 +296,7 @@ def project_exhaustive(scene: TwinScene, probs: np.ndarray, steps: int = 15,
     return res
 
 
-def safe_joint_exists(scene: TwinScene, steps: int = 15, shield: ShieldConfig = DEFAULT_SHIELD,
+def safe_joint_exists(scene: TwinScene, steps: int = 15, *, shield: ShieldConfig,
                       active: np.ndarray | None = None) -> bool:
     """Some joint of the five meta-actions is safe for every (active) CAV."""
     table = all_joint_actions(scene.n_cavs, SHIELD_ACTIONS)
@@ -307,7 +307,7 @@ def safe_joint_exists(scene: TwinScene, steps: int = 15, shield: ShieldConfig = 
     return bool(ok.all(axis=1).any())
 
 
-def joint_is_safe(scene: TwinScene, joint: np.ndarray, steps: int = 15, shield: ShieldConfig = DEFAULT_SHIELD,
+def joint_is_safe(scene: TwinScene, joint: np.ndarray, steps: int = 15, *, shield: ShieldConfig,
                   active: np.ndarray | None = None) -> bool:
     margin, collided, _, _ = scene.predict(np.asarray(joint)[None, :], steps, shield=shield)
     active = np.ones(scene.n_cavs, bool) if active is None else np.asarray(active, bool)
@@ -315,7 +315,7 @@ def joint_is_safe(scene: TwinScene, joint: np.ndarray, steps: int = 15, shield: 
 
 
 def safety_mask(scene: TwinScene, others: np.ndarray | None = None, steps: int = 15,
-                shield: ShieldConfig = DEFAULT_SHIELD) -> np.ndarray:
+                *, shield: ShieldConfig) -> np.ndarray:
     """(N, 5) bool: which meta-actions the shield finds safe for each CAV (others at ``others``,
     default cruise; a lane change under way is never re-targeted).  A CAV with no safe action
     keeps its best-margin action(s) allowed."""

@@ -15,10 +15,10 @@ from dataclasses import dataclass, field
 import numpy as np
 
 from agents.tricod import scene_kernel
-from world.dimensions import DEFAULT_FREQUENCY, LANE_WIDTH, VEHICLE_LENGTH, VEHICLE_WIDTH
+from world.dimensions import DEFAULT_FREQUENCY, HDV_ACC_MAX, IDM_DEFAULTS, LANE_WIDTH, VEHICLE_LENGTH, VEHICLE_WIDTH
 from world.actions import BRAKE, SHIELD_ACTIONS
 from agents.tricod.scene_columns import FIELDS_B, FIELDS_F, FIELDS_I  # noqa: F401 - re-exported: the scene's columns
-from world.shield import DEFAULT_SHIELD, ShieldConfig
+from world.shield import ShieldConfig
 from agents.tricod.twin_kernel import (
     FREE,
     KIND_BROKEN,
@@ -184,7 +184,6 @@ class TwinScene:
         tv = np.tile(speeds, (actions.shape[0], 1))
         ac = np.full(tl.shape, 2 * FREE)
         if len(ks):
-            brake = DEFAULT_SHIELD.cav_brake_max if brake is None else brake
             act = actions[:, ks]
             k = np.arange(len(ks))
             tl[:, cols], tv[:, cols] = lane_of[k, act], speed_of[k, act]
@@ -232,14 +231,13 @@ class TwinScene:
             cache[steps] = rows, args, cav_rows, self._cav_targets(rows), (sub["target_lane"], sub["target_speed"])
         return cache[steps]
 
-    def predict(self, actions: np.ndarray, steps: int = 15, record: bool = False,
-                shield: ShieldConfig | None = None, accels: np.ndarray | None = None):
+    def predict(self, actions: np.ndarray, steps: int = 15, record: bool = False, *, shield: ShieldConfig,
+                accels: np.ndarray | None = None):
         """Simulate candidates ``actions`` (B, N) for ``steps`` steps (see ``candidate_targets``).
 
         Returns (margin (B, N) [m]: the shield's margin, min over the steps, -1 after a collision;
         collided (B, N); x/y/speed (B, steps, M', 3) or None; rows (M',)).
         """
-        shield = DEFAULT_SHIELD if shield is None else shield
         rows, args, cav_rows, _, _ = self._prepared(steps)
         tl, tv, ac = self.candidate_targets(actions, steps, accels, shield.cav_brake_max)
         margin, collided, traj = simulate(*args, tl, tv, ac, cav_rows, shield.kernel_params, self.n_lanes,
@@ -247,10 +245,9 @@ class TwinScene:
         return margin, collided, (traj if record else None), rows
 
     def priority_search(self, opts: np.ndarray, feasible: np.ndarray, changing: np.ndarray, active: np.ndarray,
-                        order: list[int], steps: int = 15, shield: ShieldConfig | None = None):
+                        order: list[int], steps: int = 15, *, shield: ShieldConfig):
         """The priority projection's search, compiled (``agents.tricod.twin_kernel.priority_search``; its arguments and
         returns there)."""
-        shield = DEFAULT_SHIELD if shield is None else shield
         rows, args, cav_rows, (ks, cols, lane_of, speed_of), targets = self._prepared(steps)
         return priority_search(*args, *targets, ks, cols, lane_of,
                                speed_of, cav_rows, shield.kernel_params, self.n_lanes, self.lane_width,
@@ -261,7 +258,7 @@ class TwinScene:
                                shield.emergency_brake)
 
 
-def warm_up() -> None:
+def warm_up(shield: ShieldConfig) -> None:
     """Load (or compile) the numba kernels now, not at the first decision: one CAV, one HDV ahead."""
     a = {k: np.zeros(2) for k in FIELDS_F}
     a.update({k: np.zeros(2, dtype=np.int64) for k in FIELDS_I})
@@ -270,13 +267,15 @@ def warm_up() -> None:
     a["speed"][:] = 25.0
     a["target_speed"][:] = 25.0
     a["length"][:], a["width"][:] = VEHICLE_LENGTH, VEHICLE_WIDTH
-    a["a"][:], a["b"][:], a["t_wanted"][:], a["s0"][:], a["delta"][:] = 3.0, -5.0, 1.5, 10.0, 4.0
-    a["acc_max"][:] = 6.0
+    idm = IDM_DEFAULTS
+    a["a"][:], a["b"][:], a["t_wanted"][:], a["s0"][:], a["delta"][:] = idm["a"], -idm["b"], idm["T"], idm["s0"], \
+        idm["delta"]
+    a["acc_max"][:] = HDV_ACC_MAX
     a["kind"][:] = (KIND_CAV, KIND_HDV)
     a["cav_index"][:] = (0, -1)
     scene = TwinScene(a, n_lanes=3)
     scene.ahead_rows()
-    scene.predict(np.array([[4]]), 2)
-    scene.predict(np.array([[4]]), 2, record=True)
+    scene.predict(np.array([[4]]), 2, shield=shield)
+    scene.predict(np.array([[4]]), 2, record=True, shield=shield)
     scene.priority_search(np.array([[4, 0, 1, 2, 3, BRAKE]]), np.ones((1, SHIELD_ACTIONS), bool), np.zeros(1),
-                          np.ones(1, bool), [0], 2)
+                          np.ones(1, bool), [0], 2, shield=shield)

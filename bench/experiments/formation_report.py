@@ -21,6 +21,7 @@ from bench.runtime.coordinator_node import make_decider
 from bench.runtime.inprocess import decide_tick, run_inprocess
 from world.env import PlatoonEnv
 from world.metrics import FORMATION_GAP
+from world.shield import DEFAULT_SHIELD
 
 PAPER = {"hil_leader_breakdown": {"repositioned_step": 70, "reformed_step": 455},
          "hil_static_obstruction": {"leader_moves_step": 30, "cleared_step": 220}}
@@ -43,7 +44,7 @@ def reformation_case(scenario: str, variant: str, policy: str = "tricod", seed: 
     obs, _ = env.reset(seed=seed)
     n = env.n_cavs
     agents = [AgentLogic(v, policy, seed, checkpoint) for v in range(n)]
-    decider = make_decider(n, "priority", 15, seed, True)
+    decider = make_decider(n, "priority", 15, seed, True, shield=DEFAULT_SHIELD)
     ev = {"breakdown_step": None, "repositioned_step": None, "leader_moves_step": None, "cleared_step": None,
           "reformed_step": None}
     collision, s1 = False, 0

@@ -21,8 +21,8 @@ import sys
 import threading
 import time
 import uuid
-from dataclasses import dataclass, field
 from pathlib import Path
+from typing import Literal
 
 from bench.orchestration.launcher import (
     LaunchError,
@@ -33,42 +33,38 @@ from bench.orchestration.launcher import (
     run,
 )
 from bench.runtime.faults import HostLink, fault_file, load_faults
-from world.typed_config import ConfigError, load_dataclass, read_yaml
+from world.typed_config import Config, ConfigError, Range, load, read_yaml
 
 
-@dataclass(frozen=True)
-class Host:
+class Host(Config):
     name: str
     address: str
     roles: tuple[str, ...]
     link_profile: str | None = None  # a configs/links/ name or a fault plan file: this host's radio
 
 
-@dataclass(frozen=True)
-class Partition:
+class Partition(Config):
     host: str
-    at_s: float = field(default=5.0, metadata={"range": (0.0, 3600.0)})  # after the first tick [s]
-    duration_s: float = field(default=2.0, metadata={"range": (0.0, 3600.0)})
+    at_s: Range(float, 0.0, 3600.0) = 5.0  # after the first tick [s]
+    duration_s: Range(float, 0.0, 3600.0) = 2.0
 
 
-@dataclass(frozen=True)
-class RunSpec:
+class RunSpec(Config):
     scenario: str = "traffic_accident"
     variant: str | None = None
     policy: str = "rule"
-    episodes: int = field(default=1, metadata={"range": (1, 10000)})
+    episodes: Range(int, 1, 10000) = 1
     max_steps: int | None = None
     seed: int = 0
-    mode: str = field(default="lockstep", metadata={"choices": ("lockstep", "realtime")})
+    mode: Literal["lockstep", "realtime"] = "lockstep"
     faults: str | None = None
-    retransmit: float = field(default=0.25, metadata={"range": (0.001, 10.0)})
+    retransmit: Range(float, 0.001, 10.0) = 0.25
 
 
-@dataclass(frozen=True)
-class Topology:
+class Topology(Config):
     name: str
     subnet: str = "10.77.0.0/24"
-    port: int = field(default=7447, metadata={"range": (1, 65535)})
+    port: Range(int, 1, 65535) = 7447
     hosts: tuple[Host, ...] = ()
     run: RunSpec = RunSpec()
     partitions: tuple[Partition, ...] = ()
@@ -117,7 +113,7 @@ class Topology:
 
 def load_topology(path: str | Path) -> Topology:
     p = Path(path)
-    topo = load_dataclass(Topology, read_yaml(p), source=p)
+    topo = load(Topology, read_yaml(p), source=p)
 
     n = n_cavs_of(RunOptions(scenario=topo.run.scenario))
     agents = sorted(r for h in topo.hosts for r in h.roles if r.startswith("agent"))

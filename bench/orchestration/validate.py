@@ -2,8 +2,9 @@
 
 from __future__ import annotations
 
-from dataclasses import fields
 from pathlib import Path
+
+from msgspec.structs import fields
 
 from agents.train_config import TrainConfig, load_reward, load_train_config
 from bench.orchestration.deploy import load_topology

@@ -29,6 +29,7 @@ from world.env import PlatoonEnv
 from agents.tricod.projection import project_exhaustive, project_priority
 from world.stock import stock_env_like
 from agents.tricod.twin import TwinScene
+from world.shield import DEFAULT_SHIELD
 
 PY = sys.executable
 
@@ -141,11 +142,11 @@ def perf_twin(vehicles=(20, 40, 60), horizons=(15, 30), reps: int = 20, baseline
         stock = stock_env_like(env)
         table = all_joint_actions(3)
         for hz in horizons:
-            project_priority(scene, probs, hz)  # warm (numba)
-            project_exhaustive(scene, probs, hz)
+            project_priority(scene, probs, hz, shield=DEFAULT_SHIELD)  # warm (numba)
+            project_exhaustive(scene, probs, hz, shield=DEFAULT_SHIELD)
             for mode in ("priority", "exhaustive"):
-                fn = (lambda: project_priority(scene, probs, hz)) if mode == "priority" else \
-                    (lambda: project_exhaustive(scene, probs, hz))
+                fn = (lambda: project_priority(scene, probs, hz, shield=DEFAULT_SHIELD)) if mode == "priority" else \
+                    (lambda: project_exhaustive(scene, probs, hz, shield=DEFAULT_SHIELD))
                 t = time.perf_counter()
                 for _ in range(reps):
                     res = fn()
@@ -178,10 +179,10 @@ def perf_twin_scaling(ns=(3, 4, 6, 8, 10), reps: int = 10) -> list[dict]:
             env.step([CRUISE] * n)
         scene = TwinScene.from_env(env)
         probs = np.tile([0.1, 0.1, 0.1, 0.1, 0.6], (n, 1))
-        project_priority(scene, probs, 15)
+        project_priority(scene, probs, 15, shield=DEFAULT_SHIELD)
         t = time.perf_counter()
         for _ in range(reps):
-            res = project_priority(scene, probs, 15)
+            res = project_priority(scene, probs, 15, shield=DEFAULT_SHIELD)
         out.append({"n_cavs": n, "ms": round((time.perf_counter() - t) / reps * 1e3, 3),
                     "candidates": res.candidates, "joint_space": SHIELD_ACTIONS ** n})
     return out
@@ -210,7 +211,7 @@ def perf_decide(scenario: str = "traffic_accident", n_cavs: int = 10, density: s
     env = PlatoonEnv(scenario=scenario, density=density, n_cavs=n_cavs)
     ckpt = str(resolve_checkpoint(None, scenario))
     agents = [AgentLogic(v, "tricod", seed, ckpt) for v in range(env.n_cavs)]
-    decider = make_decider(env.n_cavs, "priority", 15, seed, True)
+    decider = make_decider(env.n_cavs, "priority", 15, seed, True, shield=DEFAULT_SHIELD)
     obs, _ = env.reset(seed=seed)
     t = {"decide": [], "compiled": [], "readable": []}
     for step in range(steps):
@@ -220,7 +221,7 @@ def perf_decide(scenario: str = "traffic_accident", n_cavs: int = 10, density: s
         for name, lazy in (("compiled", True), ("readable", False)):
             scene = TwinScene.from_env(env)  # a new scene each: both pay for its preparation
             t0 = time.perf_counter()
-            project_priority(scene, probs, 15, rng=np.random.default_rng(step), lazy=lazy)
+            project_priority(scene, probs, 15, rng=np.random.default_rng(step), lazy=lazy, shield=DEFAULT_SHIELD)
             t[name].append((time.perf_counter() - t0) * 1e3)
         scene = TwinScene.from_env(env)
         t0 = time.perf_counter()

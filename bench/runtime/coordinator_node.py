@@ -2,11 +2,12 @@
 
 from __future__ import annotations
 
-import dataclasses
 import queue
 import sys
 import threading
 import time
+
+import msgspec
 
 from agents.tricod.fsm import PlatoonFSM
 from bench.runtime import protocol as P
@@ -24,7 +25,7 @@ from bench.runtime.node_common import (
 )
 from bench.runtime.run_options import COORDINATOR_OPTIONS
 from bench.runtime.run_options import add_arguments as add_run_arguments
-from world.shield import DEFAULT_SHIELD, ShieldConfig, load_shield
+from world.shield import ShieldConfig, load_shield
 from agents.tricod.twin import TwinScene, warm_up
 
 REALTIME_GATHER = 0.4  # in real time the proposals are awaited this share of the tick at most (then stand-ins):
@@ -42,13 +43,10 @@ def parse(argv):
     return p.parse_args(argv)
 
 
-def make_decider(n_cavs: int, projection: str, horizon: int, seed: int, fsm: bool, record: bool = False,
-                 shield: ShieldConfig = DEFAULT_SHIELD) -> Decider:
-    machine = None
-    if fsm:
-
-        machine = PlatoonFSM()
-    return Decider(n_cavs, projection, horizon, shield, seed=seed, fsm=machine, record_trajectories=record)
+def make_decider(n_cavs: int, projection: str, horizon: int, seed: int, fsm: bool, *, shield: ShieldConfig,
+                 record: bool = False) -> Decider:
+    machine = PlatoonFSM() if fsm else None
+    return Decider(n_cavs, projection, horizon, shield=shield, seed=seed, fsm=machine, record_trajectories=record)
 
 
 class ProposalBox:
@@ -112,10 +110,10 @@ class Coordinator:
         self.rr = init_rerun(args, "coordinator", "0")
         self.decider = make_decider(args.n_cavs, args.projection, args.horizon, args.seed, args.fsm,
                                     record=self.rr is not None,
-                                    shield=load_shield(args.shield) if args.shield else DEFAULT_SHIELD)
+                                    shield=load_shield(args.shield))
         if args.projection != "identity":
             t0 = time.perf_counter()
-            warm_up()  # the first decision must not pay for loading the kernel
+            warm_up(self.decider.shield)  # the first decision must not pay for loading the kernel
             if time.perf_counter() - t0 > 5.0:  # compiled: the first run after an install
                 print(f"coordinator: compiled the twin-world kernels in {time.perf_counter() - t0:.0f} s "
                       "(`bench warmup` does it once after an install)", file=sys.stderr, flush=True)
@@ -195,7 +193,7 @@ class Coordinator:
         key = (lag, dt)
         if key not in self._shields:
             s = self.shield
-            self._shields[key] = s if lag == 0 else dataclasses.replace(
+            self._shields[key] = s if lag == 0 else msgspec.structs.replace(
                 s, response_hdv=s.response_hdv + lag * dt, response_mate=s.response_mate + lag * dt)
         return self._shields[key]
 

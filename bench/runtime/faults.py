@@ -27,34 +27,32 @@ import fnmatch
 import threading
 import zlib
 from collections import Counter
-from dataclasses import dataclass, field
 from pathlib import Path
 
 import numpy as np
 
 from bench.runtime.link_model import DelayLine, LinkState  # noqa: F401 - DelayLine re-exported
 from world.config_files import CONFIG_DIR
-from world.typed_config import ConfigError, load_dataclass, read_yaml
+from world.typed_config import Config, ConfigError, Range, load, read_yaml
 
 KINDS = ("drop", "duplicate", "reorder", "delay", "corrupt")
 
 
-@dataclass(frozen=True)
-class FaultRule:
+class FaultRule(Config):
     key: str
-    drop: float = field(default=0.0, metadata={"range": (0.0, 1.0)})
-    duplicate: float = field(default=0.0, metadata={"range": (0.0, 1.0)})
-    reorder: float = field(default=0.0, metadata={"range": (0.0, 1.0)})
-    corrupt: float = field(default=0.0, metadata={"range": (0.0, 1.0)})
-    delay_ms: float = field(default=0.0, metadata={"range": (0.0, 60000.0)})
+    drop: Range(float, 0.0, 1.0) = 0.0
+    duplicate: Range(float, 0.0, 1.0) = 0.0
+    reorder: Range(float, 0.0, 1.0) = 0.0
+    corrupt: Range(float, 0.0, 1.0) = 0.0
+    delay_ms: Range(float, 0.0, 60000.0) = 0.0
     # the radio link's model (bench.runtime.link_model): jitter, heavy tail, Gilbert-Elliott bursts, rate
-    jitter_ms: float = field(default=0.0, metadata={"range": (0.0, 10000.0)})  # sd of a normal jitter
-    tail_p: float = field(default=0.0, metadata={"range": (0.0, 1.0)})  # share of messages delayed by the tail
-    tail_ms: float = field(default=0.0, metadata={"range": (0.0, 10000.0)})  # the tail's scale (Pareto)
-    burst_enter: float = field(default=0.0, metadata={"range": (0.0, 1.0)})  # P(good -> bad) per message
-    burst_leave: float = field(default=1.0, metadata={"range": (0.0, 1.0)})  # P(bad -> good) per message
-    burst_drop: float = field(default=0.0, metadata={"range": (0.0, 1.0)})  # loss in the bad state
-    rate_kbps: float = field(default=0.0, metadata={"range": (0.0, 1e7)})  # link rate (0: unlimited)
+    jitter_ms: Range(float, 0.0, 10000.0) = 0.0  # sd of a normal jitter
+    tail_p: Range(float, 0.0, 1.0) = 0.0  # share of messages delayed by the tail
+    tail_ms: Range(float, 0.0, 10000.0) = 0.0  # the tail's scale (Pareto)
+    burst_enter: Range(float, 0.0, 1.0) = 0.0  # P(good -> bad) per message
+    burst_leave: Range(float, 0.0, 1.0) = 1.0  # P(bad -> good) per message
+    burst_drop: Range(float, 0.0, 1.0) = 0.0  # loss in the bad state
+    rate_kbps: Range(float, 0.0, 1e7) = 0.0  # link rate (0: unlimited)
 
     def validate(self) -> None:
         if self.drop + self.duplicate + self.reorder + self.corrupt > 1.0:
@@ -71,17 +69,15 @@ class FaultRule:
         return self.delay_ms > 0.0 or self.jitter_ms > 0.0 or self.tail_p > 0.0 or self.rate_kbps > 0.0
 
 
-@dataclass(frozen=True)
-class HostLink:
+class HostLink(Config):
     """A link profile's packet-level part, applied to a host's interface by ``bench deploy`` (root): a token bucket
     (tc tbf) and random packet loss (nftables); the bus leaves it alone."""
 
-    rate_kbit: float = field(default=0.0, metadata={"range": (0.0, 1e8)})  # 0: no rate limit
-    loss: float = field(default=0.0, metadata={"range": (0.0, 1.0)})  # share of packets dropped on the way out
+    rate_kbit: Range(float, 0.0, 1e8) = 0.0  # 0: no rate limit
+    loss: Range(float, 0.0, 1.0) = 0.0  # share of packets dropped on the way out
 
 
-@dataclass(frozen=True)
-class FaultPlan:
+class FaultPlan(Config):
     seed: int = 0
     rules: tuple[FaultRule, ...] = ()
     host: HostLink = HostLink()
@@ -104,7 +100,7 @@ def fault_file(name_or_path: str | Path) -> Path:
 
 def load_faults(path: str | Path) -> FaultPlan:
     p = fault_file(path)
-    return load_dataclass(FaultPlan, read_yaml(p), source=p)
+    return load(FaultPlan, read_yaml(p), source=p)
 
 
 def _rel(key: str) -> str:

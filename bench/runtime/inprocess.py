@@ -15,7 +15,7 @@ from bench.runtime.coordinator_node import make_decider
 from agents.tricod.decision import AgentProposal
 from world.env import PlatoonEnv
 from world.metrics import aggregate
-from world.shield import DEFAULT_SHIELD
+from world.shield import load_shield
 from agents.tricod.twin import TwinScene
 
 
@@ -38,7 +38,7 @@ def run_inprocess(scenario: str, seed: int = 0, episodes: int = 1, policy: str =
 
         checkpoint = str(resolve_checkpoint(None, scenario))
     agents = [AgentLogic(v, policy, seed, checkpoint) for v in range(n)]
-    decider = make_decider(n, projection, horizon, seed, fsm, shield=shield or DEFAULT_SHIELD)
+    decider = make_decider(n, projection, horizon, seed, fsm, shield=shield or load_shield())
     eps, traces, counters = [], [], {"replaced": 0, "mode_switches": 0, "s1_steps": 0, "steps": 0}
     for ep in range(episodes):
         obs, _ = env.reset(seed=seed + ep)

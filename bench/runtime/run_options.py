@@ -1,79 +1,84 @@
 """The options of a run, defined once: ``RunOptions`` (what ``launcher.run`` takes) and, from its fields,
 the ``bench run`` command line (``add_arguments``, ``from_args``).
 
-Each field's metadata holds its help text and, where the flag is not ``--<name>``, the flag
-(``--no-fsm`` negates ``fsm``); ``cli=False`` marks what only code sets (deployment prefixes).
+``RunOptions`` is a msgspec record, as every configuration is (``world.typed_config``): each field's annotation
+carries its help text and, where the flag is not ``--<name>``, the flag (``--no-fsm`` negates ``fsm``); ``CODE``
+marks what only code sets (deployment prefixes); ``Literal`` types are the flag's choices.
 """
 
 from __future__ import annotations
 
 import argparse
-from dataclasses import MISSING, dataclass, field, fields
+import types
+import typing
+from typing import Annotated, Literal
+
+import msgspec
 
 from bench.runtime.node_common import DEFAULT_ENDPOINT, LINKS
+from world.typed_config import ConfigError, explain
 
 
-def opt(default=MISSING, help: str | None = None, flag: str | None = None, choices=None, cli: bool = True,
-        factory=MISSING):
-    md = {"help": help, "flag": flag, "choices": choices, "cli": cli}
-    if factory is not MISSING:
-        return field(default_factory=factory, metadata=md)
-    return field(default=default, metadata=md)
+def doc(help: str | None, flag: str | None = None, cli: bool = True) -> msgspec.Meta:
+    """A run option's help text and flag (``cli=False``: set by code only)."""
+    return msgspec.Meta(description=help, extra={"flag": flag, "cli": cli})
 
 
-@dataclass
-class RunOptions:
-    scenario: str = opt("traffic_accident", "scenario name or YAML file (configs/scenarios/)")
-    variant: str | None = opt(None, "the scenario's variant (default: one at random per episode)")
-    density: str | None = opt(None, "simple | medium | hard | veh/km/lane")
-    n_cavs: int | None = opt(None, "platoon size (default: the scenario's)")
-    episodes: int = opt(1, "consecutive episodes (seeds seed, seed + 1, ...)")
-    seed: int = opt(0, "the first episode's seed")
-    mode: str = opt("lockstep", "lockstep: the world waits for each command; realtime: it ticks at the scenario "
-                    "rate", choices=("lockstep", "realtime"))
-    record: str | None = opt(None, "write the run's Rerun recording (.rrd)")
-    viewer: bool = opt(False, "open (or serve) a Rerun viewer")
-    viewer_memory: str = opt("25%", "the viewer's memory limit (e.g. 4GB or 25%%); beyond it the oldest data is "
-                             "dropped", flag="--viewer-memory-limit")
-    workdir: str | None = opt(None, "keep the run's logs, stats and Rerun parts here (default: a temporary "
-                              "directory, removed)")
-    policy: str = opt("tricod", "agents' policy: tricod | rule | cruise | random | lqr")
-    checkpoint: str | None = opt(None, "the agents' policy file (default: the shipped one of the scenario)")
-    projection: str = opt("priority", "the coordinator's projection", choices=("identity", "priority", "exhaustive"))
-    fsm: bool = opt(True, "always S2 (DRL + projection), never LQR", flag="--no-fsm")
-    horizon: int = opt(15, "twin-world horizon T_n [steps]")
-    shield: str | None = opt(None, "shield YAML (default configs/shield.yaml)")
-    external_agents: list[int] = opt(help="vehicles whose agents are started by hand, e.g. 1,2", factory=list)
-    endpoint: str = opt(DEFAULT_ENDPOINT, "router endpoint")
-    router: str = opt("internal", "internal: start a router at --endpoint; external: join the one already there",
-                      choices=("internal", "external"))
-    zenoh_config: str | None = opt(None, "Zenoh config file (json5) every process's session starts from, or a "
-                                   "directory of per-process profiles <process>.json5 (bench certs: mutual TLS, "
-                                   "access control)")
-    links: str = opt("direct", "direct: the processes connect to each other (Zenoh peers, found through the "
-                     "router; one hop a message); routed: every message through the router (clients; always so "
-                     "with --zenoh-config, whose access control the router enforces)", choices=LINKS)
-    run_id: str | None = opt(None, "the run's id (default: a new one)")
-    faults: str | None = opt(None, "fault-injection YAML")
-    max_steps: int | None = opt(None, "cut episodes after this many steps")
-    deadline: float = opt(10.0, "lockstep command deadline [s]; without a live coordinator the world falls back "
-                          "at once")
-    retransmit: float = opt(0.25, "lockstep: re-send a tick whose command has not come after this [s] (receivers "
-                            "de-duplicate)")
-    join_timeout: float = opt(180.0, "wait this long for the agents and the coordinator [s] (a fresh install's "
-                                     "first run compiles the twin-world kernels first, ~50 s on 2 cores, unless "
-                                     "`bench warmup` ran)")
-    rt_priority: int = opt(0, "run the router, the world, the agents and the coordinator under the SCHED_RR "
-                           "real-time scheduler at this priority (1-99; 0: the default scheduler): other load on the "
-                           "host then waits for a tick (needs root or CAP_SYS_NICE)")
-    frame_every: int = opt(0, "log a rendered frame every N steps")
-    log_level: str = opt("WARNING", cli=False)
-    exec_prefix: dict = opt(cli=False, factory=dict)  # role -> command prefix (e.g. ip netns exec NS)
-    role_faults: dict = opt(cli=False, factory=dict)  # role (agent1, world, ...) -> its own fault plan (a host's link)
-    probe_prefix: list = opt(cli=False, factory=list)  # where to probe the router's port from
+CODE = doc(None, cli=False)
 
 
-_TYPES = {"int": int, "float": float, "str": str}
+class RunOptions(msgspec.Struct, kw_only=True):
+    scenario: Annotated[str, doc("scenario name or YAML file (configs/scenarios/)")] = "traffic_accident"
+    variant: Annotated[str | None, doc("the scenario's variant (default: one at random per episode)")] = None
+    density: Annotated[str | None, doc("simple | medium | hard | veh/km/lane")] = None
+    n_cavs: Annotated[int | None, doc("platoon size (default: the scenario's)")] = None
+    episodes: Annotated[int, doc("consecutive episodes (seeds seed, seed + 1, ...)")] = 1
+    seed: Annotated[int, doc("the first episode's seed")] = 0
+    mode: Annotated[Literal["lockstep", "realtime"], doc(
+        "lockstep: the world waits for each command; realtime: it ticks at the scenario rate")] = "lockstep"
+    record: Annotated[str | None, doc("write the run's Rerun recording (.rrd)")] = None
+    viewer: Annotated[bool, doc("open (or serve) a Rerun viewer")] = False
+    viewer_memory: Annotated[str, doc("the viewer's memory limit (e.g. 4GB or 25%%); beyond it the oldest data is "
+                                      "dropped", flag="--viewer-memory-limit")] = "25%"
+    workdir: Annotated[str | None, doc("keep the run's logs, stats and Rerun parts here (default: a temporary "
+                                       "directory, removed)")] = None
+    policy: Annotated[str, doc("agents' policy: tricod | rule | cruise | random | lqr")] = "tricod"
+    checkpoint: Annotated[str | None, doc("the agents' policy file (default: the shipped one of the scenario)")] = None
+    projection: Annotated[Literal["identity", "priority", "exhaustive"],
+                          doc("the coordinator's projection")] = "priority"
+    fsm: Annotated[bool, doc("always S2 (DRL + projection), never LQR", flag="--no-fsm")] = True
+    horizon: Annotated[int, doc("twin-world horizon T_n [steps]")] = 15
+    shield: Annotated[str | None, doc("shield YAML (default configs/shield.yaml)")] = None
+    external_agents: Annotated[list[int], doc("vehicles whose agents are started by hand, e.g. 1,2")] = []
+    endpoint: Annotated[str, doc("router endpoint")] = DEFAULT_ENDPOINT
+    router: Annotated[Literal["internal", "external"], doc(
+        "internal: start a router at --endpoint; external: join the one already there")] = "internal"
+    zenoh_config: Annotated[str | None, doc(
+        "Zenoh config file (json5) every process's session starts from, or a directory of per-process profiles "
+        "<process>.json5 (bench certs: mutual TLS, access control)")] = None
+    links: Annotated[Literal[LINKS], doc(
+        "direct: the processes connect to each other (Zenoh peers, found through the router; one hop a message); "
+        "routed: every message through the router (clients; always so with --zenoh-config, whose access control "
+        "the router enforces)")] = "direct"
+    run_id: Annotated[str | None, doc("the run's id (default: a new one)")] = None
+    faults: Annotated[str | None, doc("fault-injection YAML")] = None
+    max_steps: Annotated[int | None, doc("cut episodes after this many steps")] = None
+    deadline: Annotated[float, doc("lockstep command deadline [s]; without a live coordinator the world falls back "
+                                   "at once")] = 10.0
+    retransmit: Annotated[float, doc("lockstep: re-send a tick whose command has not come after this [s] (receivers "
+                                     "de-duplicate)")] = 0.25
+    join_timeout: Annotated[float, doc(
+        "wait this long for the agents and the coordinator [s] (a fresh install's first run compiles the "
+        "twin-world kernels first, ~50 s on 2 cores, unless `bench warmup` ran)")] = 180.0
+    rt_priority: Annotated[int, doc(
+        "run the router, the world, the agents and the coordinator under the SCHED_RR real-time scheduler at this "
+        "priority (1-99; 0: the default scheduler): other load on the host then waits for a tick (needs root or "
+        "CAP_SYS_NICE)")] = 0
+    frame_every: Annotated[int, doc("log a rendered frame every N steps")] = 0
+    log_level: Annotated[str, CODE] = "WARNING"
+    exec_prefix: Annotated[dict, CODE] = {}  # role -> command prefix (e.g. ip netns exec NS)
+    role_faults: Annotated[dict, CODE] = {}  # role (agent1, ...) -> its own fault plan (a host's link)
+    probe_prefix: Annotated[list, CODE] = []  # where to probe the router's port from
 
 
 def _int_list(text: str) -> list[int]:
@@ -92,41 +97,68 @@ WORLD_OPTIONS = ("scenario", "variant", "density", "n_cavs", "episodes", "seed",
 COORDINATOR_OPTIONS = ("projection", "fsm", "horizon", "shield", "seed", "mode")
 
 
-def _flag(f) -> str:
-    return f.metadata["flag"] or "--" + f.name.replace("_", "-")
+class Option(typing.NamedTuple):
+    name: str
+    type: object  # the annotation, without its Annotated metadata and its None
+    default: object
+    help: str | None
+    flag: str
+    cli: bool
+
+
+def options() -> list[Option]:
+    """``RunOptions``' fields, as the command line sees them."""
+    hints = typing.get_type_hints(RunOptions, include_extras=True)
+    out = []
+    for f in msgspec.structs.fields(RunOptions):
+        tp, meta = hints[f.name], msgspec.Meta()
+        if typing.get_origin(tp) is Annotated:
+            tp, meta = typing.get_args(tp)[0], typing.get_args(tp)[1]
+        extra = meta.extra or {}
+        args = [a for a in typing.get_args(tp) if a is not type(None)]
+        if typing.get_origin(tp) in (typing.Union, types.UnionType) and len(args) == 1:
+            tp = args[0]
+        default = f.default if f.default is not msgspec.NODEFAULT else f.default_factory()
+        out.append(Option(f.name, tp, default, meta.description, extra.get("flag") or
+                          "--" + f.name.replace("_", "-"), extra.get("cli", True)))
+    return out
 
 
 def add_arguments(parser: argparse.ArgumentParser, names: tuple[str, ...] | None = None) -> None:
     """One ``--flag`` per ``RunOptions`` field that the command line sets (only ``names``, if given)."""
-    for f in fields(RunOptions):
-        md = f.metadata
-        if not md.get("cli", True) or (names is not None and f.name not in names):
+    for o in options():
+        if not o.cli or (names is not None and o.name not in names):
             continue
-        flag = _flag(f)
-        kw = {"dest": f.name, "help": md["help"]}
-        if f.default is True:
-            parser.add_argument(flag, action="store_false", **kw)
-        elif f.default is False:
-            parser.add_argument(flag, action="store_true", **kw)
-        elif f.name == "external_agents":
-            parser.add_argument(flag, type=_int_list, default=[], **kw)
+        kw = {"dest": o.name, "help": o.help}
+        if o.default is True:
+            parser.add_argument(o.flag, action="store_false", **kw)
+        elif o.default is False:
+            parser.add_argument(o.flag, action="store_true", **kw)
+        elif typing.get_origin(o.type) is list:
+            parser.add_argument(o.flag, type=_int_list, default=[], **kw)
+        elif typing.get_origin(o.type) is Literal:
+            parser.add_argument(o.flag, default=o.default, choices=typing.get_args(o.type), **kw)
         else:
-            typ = _TYPES[str(f.type).split(" ")[0].split("|")[0]]
-            parser.add_argument(flag, type=typ, default=f.default, choices=md["choices"], **kw)
+            parser.add_argument(o.flag, type=o.type, default=o.default, **kw)
 
 
 def node_args(opts: RunOptions, names: tuple[str, ...]) -> list[str]:
     """The command-line arguments that pass ``names`` of ``opts`` to a node parsing them with ``add_arguments``."""
     out = []
-    for f in fields(RunOptions):
-        if f.name in names:
-            v = getattr(opts, f.name)
+    for o in options():
+        if o.name in names:
+            v = getattr(opts, o.name)
             if isinstance(v, bool):
-                out += [_flag(f)] if v != f.default else []
+                out += [o.flag] if v != o.default else []
             elif v is not None:
-                out += [_flag(f), str(v)]
+                out += [o.flag, str(v)]
     return out
 
 
 def from_args(args: argparse.Namespace) -> RunOptions:
-    return RunOptions(**{f.name: getattr(args, f.name) for f in fields(RunOptions) if f.metadata.get("cli", True)})
+    """The options of a parsed command line, checked as any configuration is (msgspec)."""
+    data = {o.name: getattr(args, o.name) for o in options() if o.cli}
+    try:
+        return msgspec.convert(data, RunOptions)
+    except msgspec.ValidationError as exc:
+        raise ConfigError(explain(str(exc), RunOptions, data, "bench run")) from None

@@ -34,7 +34,7 @@ from agents.lqr import FormationController, LQRConfig
 from agents.tricod.execution import FALLBACK, FRESH, HELD, Plan, PlanBook, execute
 from agents.tricod.twin import TwinScene, warm_up
 from world.env import FALLBACK_COMMAND, CavCommand, PlatoonEnv
-from world.shield import DEFAULT_SHIELD, load_shield
+from world.shield import load_shield
 
 
 def parse(argv):
@@ -113,7 +113,7 @@ class WorldServer:
                       "episodes": [], "steps": 0, "retransmits": 0, "log_ms": [], "command_transit_ms": [],
                       "tick_late_ms": []}
         self.tick = 0  # global tick across episodes (the Rerun "step" timeline)
-        self.shield = load_shield(args.shield) if args.shield else DEFAULT_SHIELD  # the coordinator's, as passed
+        self.shield = load_shield(args.shield)  # the coordinator's, as passed
         self.scene: TwinScene | None = None  # the tick's true scene (the state published)
         self.book = PlanBook()  # real time: the verified plan executed (agents.tricod.execution)
         self.formation = [FormationController(i, LQRConfig().at_rate(self.env.cfg.dt)) for i in range(self.n)]  # real
@@ -121,7 +121,7 @@ class WorldServer:
         self.lag = 0  # [ticks] the executed plan's lateness (WorldState.command_lag)
         self.executed = (FRESH, 0)  # how the last tick was executed (fresh | held | fallback) and the plan's offset
         if args.mode == "realtime":
-            warm_up()  # the held ticks' check runs the twin kernel
+            warm_up(self.shield)  # the held ticks' check runs the twin kernel
             self.stats.update(held_ticks=0, check_brakes=0, plans_ended=0, late_plans=0)
 
     # ------------------------------------------------------------------ set-up

@@ -8,6 +8,7 @@ from agents.lqr import FormationController, LQRConfig, design, reference_gap
 from world.env import CavCommand, PlatoonEnv
 from agents.tricod.twin import TwinScene
 from agents.tricod.twin_kernel import KIND_CAV, KIND_HDV
+from world.shield import DEFAULT_SHIELD
 
 
 def test_lqr_gain_is_stabilizing():
@@ -214,7 +215,7 @@ def test_reformation_proposes_the_way_back_and_only_when_the_lane_ahead_is_clear
     p = rejoin_probs(split, fsm)
     assert p.argmax(axis=1).tolist() == [CRUISE, CRUISE, RIGHT]  # lane 0 -> the leader's lane 1
     # through the decider: the shield lets the change happen, and the tick says it reformed
-    d = Decider(3, fsm=PlatoonFSM()).decide(split, {i: AgentProposal() for i in range(3)}, 0, 0)
+    d = Decider(3, fsm=PlatoonFSM(), shield=DEFAULT_SHIELD).decide(split, {i: AgentProposal() for i in range(3)}, 0, 0)
     assert any(e[0] == "reform" for e in d.events) and d.commands[2].action == RIGHT
     # spread in one lane: the member beyond the join gap closes up
     spread = _scene()

@@ -12,6 +12,7 @@ from world.observation import V_RANGE, X_RANGE
 from agents.tricod.scene_columns import FIELDS_B, FIELDS_F, FIELDS_I
 from agents.tricod.twin import TwinScene
 from agents.tricod.twin_kernel import KIND_CAV, KIND_HDV, KIND_STATIC
+from world.shield import DEFAULT_SHIELD
 
 DRL_CHANGE_LEFT = np.array([0.6, 0.1, 0.1, 0.1, 0.1])  # the actor's favourite: a lane change to the left
 
@@ -94,7 +95,7 @@ def test_s2_followers_behind_a_mate_keep_formation_with_the_lqr():
                 (200.0, 1, 20.0, -1)])
     fsm = PlatoonFSM()
     props = {i: AgentProposal(probs=(0.02, 0.02, 0.02, 0.04, 0.9), accel=0.7 + i) for i in range(3)}
-    d = Decider(3, fsm=fsm).decide(sc, props, 0, 0)
+    d = Decider(3, fsm=fsm, shield=DEFAULT_SHIELD).decide(sc, props, 0, 0)
     assert d.mode == "S2" and fsm.last_threat == "intruder"
     # member 1 is directly behind the leader (a mate): its LQR acceleration; member 2 follows an HDV:
     # the projected meta-action; the leader: the projected meta-action
@@ -132,7 +133,7 @@ def test_a_crashed_car_askew_across_lanes_is_in_the_platoons_lane():
     # to stop from 24 m/s), while the same car standing straight in its own lane leaves lane 0 free
     for y, h, blocked in ((3.3, 0.8, True), (4.0, 0.0, False)):
         sc = scene([(300.0, 0, 24.0, 0)], askew=(345.0, y, h))
-        margin, collided, _, _ = sc.predict(np.array([[CRUISE]]), 1)
+        margin, collided, _, _ = sc.predict(np.array([[CRUISE]]), 1, shield=DEFAULT_SHIELD)
         assert (margin[0, 0] < 0.0) == blocked and not collided.any()
 
 
@@ -148,7 +149,7 @@ def test_a_crashed_car_still_sliding_counts_in_the_lanes_it_slides_into():
         assert PlatoonFSM().threat(sc) == ("ahead" if blocked else "")
         lone = scene([(300.0, 0, 20.0, 0)], askew=(330.0, 4.48, -0.638))
         lone.arrays["speed"][-1] = v
-        margin, collided, _, _ = lone.predict(np.array([[CRUISE]]), 1)
+        margin, collided, _, _ = lone.predict(np.array([[CRUISE]]), 1, shield=DEFAULT_SHIELD)
         assert (margin[0, 0] < 0.0) == blocked and not collided.any()
 
 
@@ -159,7 +160,8 @@ def test_a_mate_turned_across_the_lanes_at_walking_pace_is_ahead_of_the_one_behi
     for heading, y, blocked in ((0.785, 7.35, True), (0.0, 8.0, False)):
         sc = scene([(475.0, 1, 0.5, 0), (454.5, 2, 0.12, 1), (450.5, 1, 0.07, 2)])
         sc.arrays["y"][1], sc.arrays["heading"][1] = y, heading
-        margin, collided, _, _ = sc.predict(np.array([[CRUISE] * 3]), 1, accels=np.array([[np.nan, np.nan, 3.0]]))
+        margin, collided, _, _ = sc.predict(np.array([[CRUISE] * 3]), 1, accels=np.array([[np.nan, np.nan, 3.0]]),
+                                            shield=DEFAULT_SHIELD)
         assert (margin[0, 2] < 0.0) == blocked and not collided.any()
 
 

@@ -1,11 +1,9 @@
 """bench run's command line is generated from RunOptions: one definition, defaults that agree."""
 
-from dataclasses import fields
-
 import pytest
 
 from bench.cli.main import build_parser
-from bench.runtime.run_options import RunOptions, from_args
+from bench.runtime.run_options import RunOptions, from_args, options
 
 
 def _parse(*argv):
@@ -23,7 +21,7 @@ def test_every_option_reaches_run_options():
     assert (o.scenario, o.fsm, o.external_agents, o.viewer_memory, o.deadline, o.max_steps, o.mode, o.viewer) == \
         ("flow_oscillation", False, [1, 2], "2GB", 0.5, 30, "realtime", True)
     flags = {a.dest for a in build_parser()._subparsers._group_actions[0].choices["run"]._actions}
-    assert {f.name for f in fields(RunOptions) if f.metadata["cli"]} <= flags
+    assert {o.name for o in options() if o.cli} <= flags
 
 
 def test_bad_values_are_refused_naming_the_option(capsys):

@@ -39,9 +39,8 @@ def test_no_hdv_reverses_into_a_standing_cav():
 def test_s1_commands_are_checked_over_the_configured_look_ahead():
     # the leader's LQR brakes at 2.5 m/s^2 back to its set speed, the followers hold: held for 15 steps the
     # mates' stopping margins go negative (vetoed); judged over one tick the command stands
-    from dataclasses import replace
-
     import numpy as np
+    from msgspec.structs import replace
 
     from agents.tricod.decision import AgentProposal, Decider
     from world.env import PlatoonEnv

@@ -15,6 +15,7 @@ from world.metrics import (
 )
 from world.reward import platoon_reward
 from world.scenario_config import RewardWeights
+from world.shield import DEFAULT_SHIELD
 
 
 def make_trace(x, vx, lane, role, crashed=None, length=5.0):
@@ -180,28 +181,29 @@ def test_collisions_are_attributed():
     cav, hdv = straight(0.0, 25.0), straight(25.0, 15.0)  # centres 5 m apart at step 30
     tr = crash_trace(np.c_[cav, hdv], np.zeros((31, 2)), np.c_[np.full(31, 25.0), np.full(31, 15.0)],
                      [ROLE_CAV, ROLE_HDV], 30)
-    (rec,) = attribute_collisions(tr)
+    (rec,) = attribute_collisions(tr, 15, DEFAULT_SHIELD)
     assert rec["at_fault"] and rec["partner"] == 1 and rec["reason"] == "ran into a vehicle ahead"
     assert episode_metrics(tr)["collision_at_fault"] is True
     # an HDV from behind runs into the CAV: rear-ended, not at fault
     tr = crash_trace(np.c_[straight(25.0, 15.0), straight(0.0, 25.0)], np.zeros((31, 2)),
                      np.c_[np.full(31, 15.0), np.full(31, 25.0)], [ROLE_CAV, ROLE_HDV], 30)
-    assert attribute_collisions(tr)[0]["reason"] == "rear-ended" and not episode_metrics(tr)["collision_at_fault"]
+    assert attribute_collisions(tr, 15, DEFAULT_SHIELD)[0]["reason"] == "rear-ended"
+    assert not episode_metrics(tr)["collision_at_fault"]
     # an HDV moves from the next lane into the CAV beside it: no gap, not at fault
     y_hdv = 4.0 - 2.5 * t / 30
     tr = crash_trace(np.c_[straight(0.0, 25.0), straight(1.0, 25.0)], np.c_[np.zeros(31), y_hdv],
                      np.full((31, 2), 25.0), [ROLE_CAV, ROLE_HDV], 30)
-    assert attribute_collisions(tr)[0]["at_fault"] is False
+    assert attribute_collisions(tr, 15, DEFAULT_SHIELD)[0]["at_fault"] is False
     # the HDV ahead brakes at 9 m/s^2, beyond the 6 assumed: not at fault
     v_hdv = np.maximum(25.0 - 9.0 * t / 15, 0.0)
     x_hdv = 14.0 + np.concatenate([[0.0], np.cumsum(v_hdv[:-1] / 15)])
     tr = crash_trace(np.c_[straight(0.0, 25.0), x_hdv], np.zeros((31, 2)), np.c_[np.full(31, 25.0), v_hdv],
                      [ROLE_CAV, ROLE_HDV], 21)  # the gap closes after 1.4 s
-    assert attribute_collisions(tr)[0]["reason"] == "HDV braked beyond the assumed maximum"
+    assert attribute_collisions(tr, 15, DEFAULT_SHIELD)[0]["reason"] == "HDV braked beyond the assumed maximum"
     # two mates: at fault
     tr = crash_trace(np.c_[straight(10.0, 20.0), straight(0.0, 25.0)], np.zeros((31, 2)),
                      np.c_[np.full(31, 20.0), np.full(31, 25.0)], [ROLE_CAV, ROLE_CAV], 30)
-    assert all(r["at_fault"] for r in attribute_collisions(tr))
+    assert all(r["at_fault"] for r in attribute_collisions(tr, 15, DEFAULT_SHIELD))
 
 
 def test_max_drac_stops_at_the_first_contact():

@@ -74,13 +74,13 @@ def test_stopping_distance_margin_rejects_what_the_bumper_gap_allows():
     # 25 m/s, a stopped car 40 m ahead: after 1 s of cruising 15 m of bumper gap remain (the old margin
     # passed it), but stopping from 25 m/s at 8 m/s^2 after 0.2 s needs 44 m + d_min
     sc = scene_of([(CAV, 0.0, 1, 25.0, 0), (KIND_STATIC, 45.0, 1, 0.0, -1)])
-    m, c, _, _ = sc.predict(np.array([[CRUISE]]), 15)
+    m, c, _, _ = sc.predict(np.array([[CRUISE]]), 15, shield=S)
     assert not c[0, 0] and m[0, 0] < 0
     gap_after_1s = 45.0 - 5.0 - 25.0
     assert gap_after_1s > 2.0  # what the 2 m bumper-gap rule accepted
     need = 25.0 * S.response_hdv + 25.0**2 / (2 * S.cav_brake_max) + S.d_min
     assert m[0, 0] == pytest.approx(gap_after_1s - need, abs=0.1)  # smallest at the end of the horizon
-    res = project_priority(sc, probs(CRUISE))
+    res = project_priority(sc, probs(CRUISE), shield=S)
     assert res.actions[0] == BRAKE
 
 
@@ -90,7 +90,7 @@ def test_mates_keep_formation_gaps():
     need_mate = required_gap(25, 25, S.response_mate, S.cav_brake_max, S.cav_brake_max, S.d_min)
     assert need_mate == pytest.approx(25 * S.response_mate + S.d_min, abs=1e-3) and need_mate < 8.0
     mate = scene_of([(CAV, 13.0, 1, 25.0, 0), (CAV, 0.0, 1, 25.0, 1)])
-    m, c, _, _ = mate.predict(np.array([[CRUISE, CRUISE]]), 15)
+    m, c, _, _ = mate.predict(np.array([[CRUISE, CRUISE]]), 15, shield=S)
     assert not c.any() and m[0, 1] == pytest.approx(8.0 - need_mate, abs=0.05)
 
 
@@ -98,10 +98,10 @@ def test_emergency_brake_is_chosen_when_nothing_else_is_safe_and_the_world_execu
     # a stopped car 30 m ahead, cars beside in both neighbouring lanes: no meta-action is safe
     sc = scene_of([(CAV, 0.0, 1, 25.0, 0), (KIND_STATIC, 35.0, 1, 0.0, -1),
                    (HDV, 0.0, 0, 25.0, -1), (HDV, 0.0, 2, 25.0, -1)])
-    margin, collided, _, _ = sc.predict(np.arange(6)[:, None], 15)
+    margin, collided, _, _ = sc.predict(np.arange(6)[:, None], 15, shield=S)
     assert (collided[:5, 0] | (margin[:5, 0] < 0)).all()  # every meta-action unsafe
     assert not collided[BRAKE, 0]  # the brake stops in time
-    res = project_priority(sc, probs(CRUISE))
+    res = project_priority(sc, probs(CRUISE), shield=S)
     assert res.actions[0] == BRAKE and res.replaced[0].new == BRAKE
     # the world brakes at the CAV's limit to standstill, never backwards
     env = PlatoonEnv(scenario="human_interference", variant="aggressive_crowd", density=1.0)
@@ -189,14 +189,14 @@ def test_a_started_lane_change_stays_committed():
     # CAV 0 half-way from lane 0 to lane 1: another RIGHT would re-target lane 2, LEFT would abort
     sc = scene_of([(CAV, 0.0, 0, 25.0, 0)])
     sc.arrays["y"][0], sc.arrays["target_lane"][0] = 2.0, 1
-    assert list(lane_changes(sc)) == [1]
-    assert project_priority(sc, probs(RIGHT)).actions[0] not in (LEFT, RIGHT)  # no second change
-    assert project_priority(sc, probs(LEFT)).actions[0] not in (LEFT, RIGHT)  # no abort while it is safe
-    assert not safety_mask(sc)[0, RIGHT]
+    assert list(lane_changes(sc, shield=S)) == [1]
+    assert project_priority(sc, probs(RIGHT), shield=S).actions[0] not in (LEFT, RIGHT)  # no second change
+    assert project_priority(sc, probs(LEFT), shield=S).actions[0] not in (LEFT, RIGHT)  # no abort while it is safe
+    assert not safety_mask(sc, shield=S)[0, RIGHT]
     # a car ahead in the target lane that makes going on unsafe: the abort is taken
     blocked = scene_of([(CAV, 0.0, 0, 25.0, 0), (KIND_STATIC, 25.0, 1, 0.0, -1)])
     blocked.arrays["y"][0], blocked.arrays["target_lane"][0] = 1.2, 1
-    assert project_priority(blocked, probs(LEFT)).actions[0] == LEFT
+    assert project_priority(blocked, probs(LEFT), shield=S).actions[0] == LEFT
 
 
 def test_one_lane_change_at_a_time_unless_proven_safe():
@@ -207,10 +207,10 @@ def test_one_lane_change_at_a_time_unless_proven_safe():
             (KIND_STATIC, -45.0, 1, 0.0, -1)]
     sc = scene_of(rows)
     sc.arrays["y"][1], sc.arrays["target_lane"][1] = 5.0, 2
-    res = project_priority(sc, probs(LEFT, CRUISE))
+    res = project_priority(sc, probs(LEFT, CRUISE), shield=S)
     assert res.actions[0] != LEFT and not res.safe[1]
     # with CAV 1 cruising safely in its lane, nothing is under way: CAV 0 changes
-    calm = project_priority(scene_of(rows[:3]), probs(LEFT, CRUISE))
+    calm = project_priority(scene_of(rows[:3]), probs(LEFT, CRUISE), shield=S)
     assert calm.safe.all() and calm.actions[0] == LEFT
 
 

@@ -19,6 +19,7 @@ from agents.tricod.projection import (
 )
 from agents.tricod.twin import TwinScene
 from agents.tricod.twin_kernel import KIND_BROKEN, KIND_CAV, KIND_HDV
+from world.shield import DEFAULT_SHIELD
 
 
 def empty_scene(speed=25.0):
@@ -50,7 +51,7 @@ def probs_for(actions):
 
 def test_safe_action_passes_untouched():
     _, sc = empty_scene()
-    res = project_priority(sc, probs_for([CRUISE] * 3))
+    res = project_priority(sc, probs_for([CRUISE] * 3), shield=DEFAULT_SHIELD)
     assert res.replaced == [] and list(res.actions) == [CRUISE] * 3
 
 
@@ -58,7 +59,7 @@ def test_lane_change_into_occupied_gap_is_replaced():
     _, sc = empty_scene()
     lead_x = sc["x"][sc.cav_rows()[0]]
     sc = add_hdv(sc, lead_x, 0, 25.0)  # a car right beside the leader in the left lane
-    res = project_priority(sc, probs_for([LEFT, CRUISE, CRUISE]))
+    res = project_priority(sc, probs_for([LEFT, CRUISE, CRUISE]), shield=DEFAULT_SHIELD)
     assert [r.cav for r in res.replaced] == [0]
     assert res.actions[0] != LEFT
     assert res.replaced[0].old == LEFT and res.replaced[0].new_margin > res.replaced[0].old_margin
@@ -68,7 +69,7 @@ def test_hard_braking_leader_ahead_triggers_replacement():
     _, sc = empty_scene()
     lead_x = sc["x"][sc.cav_rows()[0]]
     sc = add_hdv(sc, lead_x + 16.0, 1, 0.0)  # stopped car 11 m ahead of the leader's bumper
-    res = project_priority(sc, probs_for([CRUISE] * 3))
+    res = project_priority(sc, probs_for([CRUISE] * 3), shield=DEFAULT_SHIELD)
     assert 0 in [r.cav for r in res.replaced]
     assert res.actions[0] in (DECELERATE, LEFT, RIGHT)
 
@@ -80,7 +81,7 @@ def test_priority_order_is_minus_log_headway_over_speed():
     hw = [min(max(sc.headway(r), 0.1), 500.0) for r in sc.cav_rows()]
     v = [sc["speed"][r] for r in sc.cav_rows()]
     assert p == pytest.approx(-np.log(np.array(hw) / np.array(v)))
-    res = project_priority(sc, probs_for([CRUISE] * 3), rng=np.random.default_rng(0))
+    res = project_priority(sc, probs_for([CRUISE] * 3), rng=np.random.default_rng(0), shield=DEFAULT_SHIELD)
     assert res.order == list(np.argsort(-p, kind="stable"))
 
 
@@ -91,13 +92,14 @@ def test_exhaustive_finds_a_safe_joint_and_priority_misses_are_counted():
         env.reset(seed=seed)
         for t in range(150):
             sc = TwinScene.from_env(env)
-            if t % 10 == 0 and safe_joint_exists(sc):
+            if t % 10 == 0 and safe_joint_exists(sc, shield=DEFAULT_SHIELD):
                 scenes += 1
-                ex = project_exhaustive(sc, probs_for([CRUISE] * 3))
-                found += joint_is_safe(sc, ex.actions)
-                pr = project_priority(sc, probs_for([CRUISE] * 3))
-                misses += not joint_is_safe(sc, pr.actions)
-            env.step_commands(commands_for(project_priority(sc, probs_for([CRUISE] * 3)).actions))
+                ex = project_exhaustive(sc, probs_for([CRUISE] * 3), shield=DEFAULT_SHIELD)
+                found += joint_is_safe(sc, ex.actions, shield=DEFAULT_SHIELD)
+                pr = project_priority(sc, probs_for([CRUISE] * 3), shield=DEFAULT_SHIELD)
+                misses += not joint_is_safe(sc, pr.actions, shield=DEFAULT_SHIELD)
+            res = project_priority(sc, probs_for([CRUISE] * 3), shield=DEFAULT_SHIELD)
+            env.step_commands(commands_for(res.actions))
     assert scenes > 5 and found == scenes  # exhaustive always finds one where one exists
     print(f"priority mode missed a safe joint action in {misses} of {scenes} scenes")
     assert misses <= scenes // 10  # measured 1 of 30 with the shield's margin (docs/twin.md)
@@ -106,7 +108,7 @@ def test_exhaustive_finds_a_safe_joint_and_priority_misses_are_counted():
 def test_safety_mask_blocks_unsafe_actions_only():
     _, sc = empty_scene()
     sc = add_hdv(sc, sc["x"][sc.cav_rows()[0]], 0, 25.0)
-    mask = safety_mask(sc)
+    mask = safety_mask(sc, shield=DEFAULT_SHIELD)
     assert not mask[0, LEFT] and mask[0, CRUISE]
     assert mask[1].sum() >= 3 and mask.any(axis=1).all()
 
@@ -122,7 +124,7 @@ def test_fidelity_against_highway_env(action):
         for _ in range(20):
             env.step([CRUISE] * 3)
         twin = TwinScene.from_env(env)
-        _, _, traj, rows = twin.predict(np.array([[action] * 3]), 15, record=True)
+        _, _, traj, rows = twin.predict(np.array([[action] * 3]), 15, record=True, shield=DEFAULT_SHIELD)
         ref = copy.deepcopy(env)
         for k in range(15):
             ref.step([action if k == 0 else CRUISE] * 3)
@@ -144,7 +146,7 @@ def test_steering_saturation_matches_highway_env():
     sc.arrays["speed"][0] = 11.0  # sin(slip) = 0.74 at the first step: beyond pi/3 of steering, below the old 0.85 cut
     veh = env.cavs[0]
     veh.speed = 11.0
-    _, _, traj, _ = sc.predict(np.array([[LEFT]]), 10, record=True)
+    _, _, traj, _ = sc.predict(np.array([[LEFT]]), 10, record=True, shield=DEFAULT_SHIELD)
     veh.act("LANE_LEFT")
     ys, steer = [], []
     for _ in range(10):
@@ -165,10 +167,10 @@ def test_second_pass_finds_the_safe_action_an_early_cav_missed():
     d = np.load(Path(__file__).parent / "data" / "priority_second_pass.npz")
     scene = TwinScene.from_arrays({k: d[k] for k in d.files}, int(d["n_lanes"]), float(d["speed_limit"]),
                                   float(d["dt"]))
-    res = project_priority(scene, d["probs"], 15)
+    res = project_priority(scene, d["probs"], 15, shield=DEFAULT_SHIELD)
     assert res.order[0] == 1 and d["probs"][1].argmax() == ACCELERATE
     assert res.actions[1] in (DECELERATE, BRAKE)
-    _, collided, _, _ = scene.predict(res.actions[None, :], 15)
+    _, collided, _, _ = scene.predict(res.actions[None, :], 15, shield=DEFAULT_SHIELD)
     assert not collided.any()
     assert {r.cav for r in res.replaced} >= {1, 2}
 
@@ -187,13 +189,15 @@ def test_lazy_priority_projection_chooses_as_if_every_option_were_simulated():
             probs = rng.dirichlet(alpha, size=n_cavs)
             out = {}
             for lazy in (True, False):
-                out[lazy] = project_priority(scene, probs, rng=np.random.default_rng(step), lazy=lazy)
+                out[lazy] = project_priority(scene, probs, rng=np.random.default_rng(step), lazy=lazy,
+                                             shield=DEFAULT_SHIELD)
                 counts[lazy] += out[lazy].candidates
             a, b = out[True], out[False]
             assert a.actions.tolist() == b.actions.tolist() and a.order == b.order
             assert np.array_equal(a.margins, b.margins) and np.array_equal(a.safe, b.safe)
             assert [vars(r) for r in a.replaced] == [vars(r) for r in b.replaced]
-            margin, collided, _, _ = scene.predict(a.actions[None, :])  # each joint simulated once, but right
+            # each joint simulated once, but right
+            margin, collided, _, _ = scene.predict(a.actions[None, :], shield=DEFAULT_SHIELD)
             assert np.array_equal(a.margins, np.where(collided[0], -1.0, margin[0]))
             env.step_commands(commands_for(a.actions))  # the shield's choices: lane changes get under way
     assert counts[True] < counts[False]
@@ -320,10 +324,11 @@ def test_prepare_priority_leaves_the_projection_nothing_of_the_scene_to_compute(
     rng = np.random.default_rng(5)
     scenes = list(_scrambled_scenes(24, seed=11))
     probs = [rng.dirichlet(np.ones(5), sc.n_cavs) for sc in scenes]
-    want = [project_priority(TwinScene({k: v.copy() for k, v in sc.arrays.items()}, n_lanes=3), p, seed=[2, 0, t])
+    want = [project_priority(TwinScene({k: v.copy() for k, v in sc.arrays.items()}, n_lanes=3), p, seed=[2, 0, t],
+                             shield=DEFAULT_SHIELD)
             for t, (sc, p) in enumerate(zip(scenes, probs))]
     for t, sc in enumerate(scenes):
-        prepare_priority(sc, 15, seed=[2, 0, t])
+        prepare_priority(sc, 15, seed=[2, 0, t], shield=DEFAULT_SHIELD)
 
     def computed_again(*_a, **_k):
         raise AssertionError("computed after prepare_priority")
@@ -333,7 +338,7 @@ def test_prepare_priority_leaves_the_projection_nothing_of_the_scene_to_compute(
     monkeypatch.setattr(TwinScene, "window", computed_again)
     monkeypatch.setattr(np.random, "default_rng", computed_again)
     for t, (sc, p, w) in enumerate(zip(scenes, probs, want)):
-        got = project_priority(sc, p, seed=[2, 0, t])
+        got = project_priority(sc, p, seed=[2, 0, t], shield=DEFAULT_SHIELD)
         assert got.actions.tolist() == w.actions.tolist() and got.order == w.order
         assert [(r.cav, r.new, r.new_margin) for r in got.replaced] == [(r.cav, r.new, r.new_margin) for r in w.replaced]
 

@@ -16,6 +16,7 @@ from bench.runtime.coordinator_node import make_decider
 from agents.tricod.decision import AgentProposal
 from world.env import PlatoonEnv
 from agents.tricod.twin import FIELDS_B, FIELDS_F, FIELDS_I, TwinScene
+from world.shield import DEFAULT_SHIELD
 
 
 def record(scenario: str, seed: int, max_steps: int) -> dict:
@@ -25,7 +26,7 @@ def record(scenario: str, seed: int, max_steps: int) -> dict:
     n = env.n_cavs
     ck = str(resolve_checkpoint(None, scenario))
     agents = [AgentLogic(v, "tricod", 0, ck) for v in range(n)]
-    dec = make_decider(n, "priority", 15, 0, True)
+    dec = make_decider(n, "priority", 15, 0, True, shield=DEFAULT_SHIELD)
     obs, _ = env.reset(seed=seed)
     dec.reset()
     out, sizes = {k: [] for k in FIELDS_F + FIELDS_I + FIELDS_B}, []
