@@ -13,6 +13,7 @@ from pathlib import Path
 
 import numpy as np
 
+from agents.interface import Policy
 from world.actions import N_ACTIONS
 from world.observation import LANE_FEATURES
 from world.scenario_config import load_scenario_file
@@ -117,7 +118,7 @@ def _check_compatible(p: Path, algo: str, model, env) -> None:
             raise ConfigError(f"checkpoint {p}: {model.action_space} actions, expected 5^{env.n_cavs}")
 
 
-class ActorPolicy:
+class ActorPolicy(Policy):
     """The shared TriCoD actor, run on one CAV's local observation."""
 
     name = "tricod"

@@ -15,6 +15,7 @@ from pathlib import Path
 
 import numpy as np
 
+from agents.interface import Policy
 from world.actions import N_ACTIONS
 from world.typed_config import ConfigError
 
@@ -51,7 +52,7 @@ def export(checkpoint: str | Path, policy) -> Path:
     return out
 
 
-class NumpyActor:
+class NumpyActor(Policy):
     """The actor of a checkpoint, run on one CAV's local observation (K x 6), mask optional."""
 
     name = "tricod"

@@ -1,5 +1,6 @@
-"""Policies.  The per-CAV interface is what an agent process runs: its local observation in,
-five action probabilities (paper order) out; the coordinator ranks them.
+"""Policies.  The per-CAV interface (``agents.interface.Policy``, the one user plug-ins implement) is what an
+agent process runs: its local observation in, five action probabilities (paper order) out; the coordinator
+ranks them.
 
 * ``cruise``  - always cruise (a reference, and the conservative stand-in);
 * ``rule``    - keep a safe gap to the vehicle ahead, otherwise cruise near 25 m/s;
@@ -17,6 +18,7 @@ import struct
 import numpy as np
 
 from agents.checkpoints import ActorPolicy, resolve_checkpoint
+from agents.interface import Policy
 from agents.numpy_actor import NumpyActor
 from world.actions import (
     ACCELERATE,
@@ -30,18 +32,6 @@ from world.observation import V_RANGE, X_RANGE, Y_RANGE_DEFAULT, global_features
 from world.typed_config import ConfigError
 
 
-class AgentPolicy:
-    name = "base"
-
-    def reset(self, seed: int | None = None) -> None:
-        pass
-
-    def probs(self, obs: np.ndarray) -> np.ndarray:  # (K, 6) -> (5,)
-        raise NotImplementedError
-
-    probs_rows = None  # or: ``probs`` of a float32 observation given as rows of Python floats, as a list
-
-
 def one_hot(a: int, eps: float = 0.0) -> np.ndarray:
     return np.array(one_hot_list(a, eps))
 
@@ -52,7 +42,7 @@ def one_hot_list(a: int, eps: float = 0.0) -> list[float]:
     return p
 
 
-class CruisePolicy(AgentPolicy):
+class CruisePolicy(Policy):  # the plug-ins' interface (agents.interface), as every built-in
     name = "cruise"
 
     def probs(self, obs):
@@ -84,7 +74,7 @@ def _f32(x: float) -> float:
 _X32, _Y32, _V32, _2V32, _EPS32 = (_f32(c) for c in (X_RANGE, Y_RANGE_DEFAULT, V_RANGE, 2 * V_RANGE, 1e-3))
 
 
-class RuleBasedPolicy(AgentPolicy):
+class RuleBasedPolicy(Policy):
     """Brake when the time gap to the vehicle ahead in the lane is short, speed up when free."""
 
     name = "rule"
@@ -139,7 +129,7 @@ class RuleBasedPolicy(AgentPolicy):
         return DECELERATE if short else free
 
 
-class RandomPolicy(AgentPolicy):
+class RandomPolicy(Policy):
     name = "random"
 
     def __init__(self, seed: int = 0):
@@ -229,7 +219,7 @@ def play_episodes(env, policy: ModelPolicy, seeds) -> list[dict]:
 AGENT_POLICIES = {"cruise": CruisePolicy, "rule": RuleBasedPolicy, "random": RandomPolicy}
 
 
-def make_agent_policy(name: str, seed: int = 0, checkpoint: str | None = None) -> AgentPolicy:
+def make_agent_policy(name: str, seed: int = 0, checkpoint: str | None = None) -> Policy:
     if name == "random":
         return RandomPolicy(seed)
     if name in AGENT_POLICIES:

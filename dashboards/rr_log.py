@@ -165,6 +165,10 @@ class RunLogger:
         # but of another type makes Rerun drop one of them
         self.rec.send_property("run", rr.AnyValues(**{f"run_{k}": [str(v)] for k, v in props.items()}))
 
+    def log_label(self, name: str, text: str) -> None:
+        """One more recording property (``/__properties/<name>``), e.g. the coordinator's projection."""
+        self._put(lambda: self.rec.send_property(name, rr.AnyValues(**{name: [text]})))
+
     def log_config(self, scenario: str, variant: str | None, density, n_cavs: int | None) -> None:
         """What ``bench replay`` needs to rebuild the world (static)."""
         self._put(self._config, scenario, variant, density, n_cavs)
@@ -312,6 +316,8 @@ class RunLogger:
         else:
             self._scalar(f"agent/{prop.vid}/accel", tick, float(prop.accel))
         self._scalar(f"agent/{prop.vid}/compute_ms", tick, float(prop.compute_ms))
+        if prop.error:
+            self.rec.log(f"agent/{prop.vid}/policy_error", rr.TextLog(prop.error, level="ERROR"))
 
     def close(self) -> None:
         """Log what is queued (waiting for it), the drop count, then flush and disconnect."""

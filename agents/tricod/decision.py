@@ -15,9 +15,11 @@ from __future__ import annotations
 
 import time
 from dataclasses import dataclass, field
+from types import MappingProxyType
 
 import numpy as np
 
+from agents.interface import Scene
 from agents.lqr import LQRConfig
 from agents.tricod.reform import cohere_probs, rejoin_probs
 from world.actions import (
@@ -29,6 +31,7 @@ from world.actions import (
     commands_for,
 )
 from agents.tricod.projection import (
+    joint_is_safe,
     lane_changes,
     prepare_priority,
     project_exhaustive,
@@ -70,18 +73,23 @@ class Decision:
 
 class Decider:
     def __init__(self, n_cavs: int, projection: str = "priority", horizon: int = 15, *, shield: ShieldConfig,
-                 seed: int = 0, fsm=None, record_trajectories: bool = False):
-        if projection not in PROJECTIONS:
+                 seed: int = 0, fsm=None, record_trajectories: bool = False, user=None):
+        """``user``: a user's projection (``agents.plugins.GuardedProjection``), run in place of the built-in one
+        (``projection`` is then its name): its joint actions are judged by the shield, counted, never changed."""
+        if projection not in PROJECTIONS and user is None:
             raise ValueError(f"unknown projection {projection!r}; choose one of {PROJECTIONS}")
+        self.user = user
         self.n, self.projection, self.horizon, self.shield = n_cavs, projection, horizon, shield
         self.seed = seed
         self.fsm = fsm  # agents.tricod.fsm.PlatoonFSM or None (always S2)
         self.record = record_trajectories
         self.now = shield  # the shield at the scene's rate (ShieldConfig.at_rate), set by prepare and decide
 
-    def reset(self) -> None:
+    def reset(self, seed: int | None = None) -> None:
         if self.fsm is not None:
             self.fsm.reset()
+        if self.user is not None and seed is not None:
+            self.user.reset(seed)
 
     def prepare(self, scene: TwinScene, episode: int | None = None, step: int | None = None) -> None:
         """What ``decide`` computes from the scene (of ``episode``, ``step``) alone, ahead (the choices are the same
@@ -89,7 +97,7 @@ class Decider:
         self.now = self.shield.at_rate(scene.dt)
         if self.projection == "identity":
             return
-        if self.projection == "priority":
+        if self.projection == "priority" or self.user is not None:  # (the user's fallback and verdict)
             seed = None if step is None else self._order_seed(episode, step)
             prepare_priority(scene, self.horizon, shield=self.now, seed=seed)
         else:
@@ -131,6 +139,8 @@ class Decider:
         replaced = []
         if self.projection == "identity":
             actions = np.argsort(-probs, axis=1, kind="stable")[:, 0]
+        elif self.user is not None:
+            actions, replaced, traj, rows = self._user(scene, probs, active, episode, step, events)
         elif self.projection == "priority":
             res = project_priority(scene, probs, self.horizon, shield=self.now, record=self.record, active=active,
                                    seed=self._order_seed(episode, step))
@@ -147,6 +157,23 @@ class Decider:
             if followers:
                 events.append(("lqr_follow", -1, {"cavs": followers}))
         return Decision(cmds, "S2", rep, stand_ins, events, traj, rows, (time.perf_counter() - t0) * 1e3)
+
+    def _user(self, scene: TwinScene, probs: np.ndarray, active: np.ndarray, episode: int, step: int, events: list):
+        """The user's projection on a read-only view of the scene; its joint action judged by the shield (counted,
+        driven as it is); a failed call: the built-in priority projection for this tick."""
+        view = Scene(columns=MappingProxyType({k: _frozen(v) for k, v in scene.arrays.items()}),
+                     cav_rows=_frozen(scene.cav_rows()), active=_frozen(active), lanes=scene.n_lanes, dt=scene.dt,
+                     speed_limit=scene.speed_limit)
+        actions, error = self.user.project(view, probs)
+        if actions is None:
+            events.append(("projection_error", -1, {"error": error}))
+            res = project_priority(scene, probs, self.horizon, shield=self.now, active=active,
+                                   seed=self._order_seed(episode, step))
+            return res.actions, res.replaced, None, None
+        if not joint_is_safe(scene, actions, self.horizon, shield=self.now, active=active):
+            self.user.unsafe += 1
+            events.append(("projection_unsafe", -1, {"actions": actions.tolist()}))
+        return actions, [], None, None
 
     def _order_seed(self, episode: int, step: int) -> list[int]:
         """The entropy of the projection order's noise (drawn only where it matters: ``priority_order``)."""
@@ -203,6 +230,13 @@ def _mate_within(scene: TwinScene, row: int, gap: float) -> bool:
         return False
     x, ln = scene["x"], scene["length"]
     return bool(x[j] - x[row] - (ln[j] + ln[row]) / 2 <= gap)
+
+
+def _frozen(a: np.ndarray) -> np.ndarray:
+    """A read-only view of ``a`` (what a user's projection gets: it cannot change the scene)."""
+    v = a.view()
+    v.flags.writeable = False
+    return v
 
 
 def _num(x: float) -> float:

@@ -7,3 +7,4 @@ FIELDS_F = ("x", "y", "heading", "speed", "length", "width", "a", "b", "t_wanted
             "lc_gain", "lc_max_brake", "acc_max", "target_speed", "timer", "brake_decel", "accel0")
 FIELDS_I = ("vid", "kind", "lane", "target_lane", "cav_index")
 FIELDS_B = ("crashed", "lc_enabled")
+KINDS = ("hdv", "cav", "static", "broken")  # the values of ``kind`` (agents.tricod.twin_kernel.KIND_*)

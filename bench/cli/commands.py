@@ -5,6 +5,7 @@ from __future__ import annotations
 
 import json
 import sys
+from pathlib import Path
 
 from bench.cli.fault_commands import add_faults
 from bench.cli.fault_commands import executor_args as _executor_args
@@ -299,8 +300,23 @@ def _warmup(args) -> int:
     return 0
 
 
+def _schema(args) -> int:
+    from bench.runtime.protocol import SCHEMA_VERSION, TOPICS, json_schemas
+
+    out = Path(args.out)
+    out.mkdir(parents=True, exist_ok=True)
+    for name, schema in json_schemas().items():
+        (out / f"{name}.schema.json").write_text(json.dumps(schema, indent=1) + "\n")
+    topics = {"version": SCHEMA_VERSION, "prefix": "tricod/<run_id>/",
+              "topics": {k: {"message": m, "flow": flow} for k, (m, flow) in TOPICS.items()},
+              "liveliness": "tricod/<run_id>/alive/<role>/<id>"}
+    (out / "topics.json").write_text(json.dumps(topics, indent=1) + "\n")
+    print(f"bench schema: {len(TOPICS)} messages -> {out}")
+    return 0
+
+
 def _add_nodes(sub) -> None:
-    """bench certs, bench agent, bench export-actor."""
+    """bench certs, bench agent, bench schema, bench export-actor."""
     ce = sub.add_parser("certs", help="mutual-TLS certificates + per-process Zenoh profiles with access control")
     ce.add_argument("--out", required=True, help="directory for ca.pem, <process>.pem/.key/.json5")
     ce.add_argument("--n-cavs", type=int, default=3)
@@ -311,6 +327,11 @@ def _add_nodes(sub) -> None:
     add_node_arguments(a)  # every option of the agent node, as it defines them
     add_agent_arguments(a)
     a.set_defaults(func=_agent)
+
+    sc = sub.add_parser("schema", help="write the JSON Schema of every wire message (docs/protocol.md), for clients "
+                        "in any language")
+    sc.add_argument("--out", required=True, help="directory for <Message>.schema.json and topics.json")
+    sc.set_defaults(func=_schema)
 
     ex = sub.add_parser("export-actor", help="write a TriCoD checkpoint's actor as numpy weights (<name>.actor.npz), "
                         "which agent processes run without torch")

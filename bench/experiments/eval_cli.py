@@ -5,6 +5,7 @@ from __future__ import annotations
 import json
 from pathlib import Path
 
+from agents.plugins import load_policy, names_plugin
 from bench.experiments import cross_density as cd
 from bench.experiments.eval_distributed import compare_subset
 from bench.experiments.eval_distributed import to_markdown as dist_md
@@ -27,10 +28,13 @@ def main(args) -> int:
     scenarios = SCENARIOS if names == "all" else tuple(names.split(","))
     default = "tricod,ppo" if args.cross_density else "tricod,ppo,suplc,siplc"
     policies = tuple((args.policies or default).split(","))
-    unknown = [p for p in policies if p not in ("tricod", "rule", "suplc", "siplc") + DRL]
+    unknown = [p for p in policies if p not in ("tricod", "rule", "suplc", "siplc") + DRL and not names_plugin(p)]
     if unknown:
         raise SystemExit(f"bench eval: --policies: unknown {unknown}; choose among tricod, rule, suplc, siplc, "
-                         f"{', '.join(DRL)}")
+                         f"{', '.join(DRL)}, or a plug-in (PKG.MODULE:NAME, agents.interface)")
+    for p in policies:
+        if names_plugin(p):
+            load_policy(p)  # a clear error naming a plug-in that cannot load, before any worker starts
     for sc in scenarios:
         load_scenario_file(sc)  # a clear error naming an unknown scenario, before any worker starts
     if args.cross_density and len(scenarios) != 1:

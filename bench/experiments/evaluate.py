@@ -15,6 +15,7 @@ from pathlib import Path
 
 import numpy as np
 
+from agents.plugins import names_plugin
 from world.scenario_config import PAPER_SCENARIOS
 
 SCENARIOS = PAPER_SCENARIOS
@@ -46,7 +47,7 @@ def _episodes(policy: str, scenario: str, seeds: list[int], density, checkpoint,
     import torch
 
     torch.set_num_threads(1)
-    if policy in ("tricod", "rule"):
+    if policy in ("tricod", "rule") or names_plugin(policy):  # the framework, the agents' policy inside
         from bench.runtime.inprocess import (
             run_inprocess,  # lazy: each policy kind imports what it runs
         )

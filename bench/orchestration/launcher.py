@@ -176,12 +176,12 @@ def validate(opts: RunOptions) -> None:
         problem = realtime_problem(opts.rt_priority)
         if problem:
             raise ConfigError(problem)
-    from agents.policies import (
-        AGENT_POLICIES,  # lazy: checks of the options, only on a run
-    )
+    from agents.plugins import is_plugin, load_plugin, load_policy  # lazy: checks of the options, only on a run
 
-    if opts.policy not in list(AGENT_POLICIES) + ["tricod", "lqr"]:
-        raise ConfigError(f"--policy {opts.policy!r}: choose one of {sorted(AGENT_POLICIES) + ['lqr', 'tricod']}")
+    if is_plugin(opts.policy):
+        load_policy(opts.policy)  # here, so that a plug-in that cannot load fails before anything starts
+    if is_plugin(opts.projection, "projection"):
+        load_plugin(opts.projection, "projection")
     if opts.policy == "tricod":
         from agents.checkpoints import (  # lazy: only for tricod
             check_checkpoint_file,

@@ -95,6 +95,15 @@ def summarize(work: Path, n: int) -> dict:
         "first_state_time": world.get("first_state_time"),
         "replaced_actions": int(coord.get("replaced", 0)),
         "stand_ins": int(coord.get("stand_ins", 0)),
+        # a plug-in policy's failed calls (each the tick's stand-in), the first message, calls over one tick
+        "policy_errors": int(sum(a.get("policy_errors", 0) for a in agents)),
+        "policy_error": next((a["policy_error"] for a in agents if a.get("policy_error")), None),
+        "policy_over_budget": int(sum(a.get("policy_over_budget", 0) for a in agents)),
+        # a user's projection (agents.interface): its label, failed calls (the built-in's tick), the ticks whose
+        # joint action the built-in shield finds unsafe (driven as they are)
+        "projection": coord.get("projection"),
+        "projection_errors": coord.get("projection_errors"),
+        "projection_unsafe": coord.get("projection_unsafe"),
         # real time (agents.tricod.execution): ticks on an earlier state's plan, CAVs braked by the world's check,
         # plans of an earlier state taken after their tick, reused proposals, the state's age at the decision
         "held_ticks": int(world.get("held_ticks", 0)),
@@ -134,7 +143,7 @@ def format_summary(s: dict) -> str:
     keys = ["episodes", "collision_rate", "pass_rate", "cleared_rate", "avg_speed", "avg_headway", "leader_gap", "cohesion", "s1_share",
             "min_ttc", "max_drac", "reward",
             "steps", "fallbacks", "fallback_steps", "deadline_misses", "held_ticks", "check_brakes", "rejected_messages",
-            "replaced_actions", "stand_ins", "stale_proposals",
+            "replaced_actions", "stand_ins", "stale_proposals", "policy_errors",
             "mode_switches", "agents_lost", "agents_joined", "latency_p50_ms", "latency_p99_ms", "latency_max_ms",
             "startup_s"]
     lines = [f"{'metric':<20}{'value':>14}"]
@@ -149,6 +158,12 @@ def format_summary(s: dict) -> str:
         ep = s.get("interrupted_episode")
         lines.append(f"interrupted by {s['interrupted']}: {s.get('episodes_completed', 0)} episodes completed"
                      + (f", episode {ep} cut short" if ep is not None else ""))
+    if s.get("projection"):
+        lines.append(f"{s['projection']}: {s['projection_unsafe']} ticks the built-in shield finds unsafe, "
+                     f"{s['projection_errors']} failed calls (each the built-in projection's tick)")
+    if s.get("policy_error"):
+        lines.append(f"{s['policy_errors']} failed policy calls (each the tick's stand-in), the first: "
+                     f"{s['policy_error']}")
     for e in s.get("per_episode", [])[:20]:
         if e.get("outcome"):
             lines.append(f"episode seed {e.get('seed')} ({e.get('variant', '')}): {e['outcome']}")

@@ -14,6 +14,7 @@ from array import array
 import numpy as np
 
 from agents.lqr import FormationController, LQRConfig
+from agents.plugins import Guarded, is_plugin, load_policy
 from agents.policies import make_agent_policy
 from bench.runtime import protocol as P
 from bench.runtime.bus import Bus
@@ -47,9 +48,11 @@ class AgentLogic:
 
     def __init__(self, vid: int, policy_name: str, seed: int = 0, checkpoint: str | None = None):
         self.vid, self.seed = vid, seed
-        base = "cruise" if policy_name == "lqr" else policy_name
+        self.guard = Guarded(load_policy(policy_name), policy_name, vid) if is_plugin(policy_name) else None
+        base = "cruise" if policy_name in ("lqr",) or self.guard else policy_name
         self.policy = make_agent_policy(base, seed=agent_seed(seed, vid, 0), checkpoint=checkpoint)
         self.name = policy_name
+        self.over_budget = 0  # a plug-in's calls longer than the tick (counted, never cut, in lockstep)
         self.lqr = FormationController(vid)
         self.episode = None
 
@@ -63,13 +66,17 @@ class AgentLogic:
             self.episode = episode
             self.policy.reset(agent_seed(self.seed, self.vid, episode))
             self.lqr.reset()
+            if self.guard is not None:
+                self.reset_error = self.guard.reset(agent_seed(self.seed, self.vid, episode))
         t0 = time.perf_counter()
         rows = obs.tolist() if isinstance(obs, np.ndarray) else [array("f", r).tolist() for r in obs]
         accel = self.lqr.accel(rows)  # the lower layer, used by the coordinator in S1
+        if self.guard is not None:
+            return self._plugin(episode, step, obs, rows, accel, dt, t0)
         if self.name == "lqr":
             return P.Proposal(episode=episode, step=step, vid=self.vid, kind="accel", accel=accel,
                               policy=self.name, compute_ms=(time.perf_counter() - t0) * 1e3)
-        probs_rows = getattr(self.policy, "probs_rows", None)  # AgentPolicy's; the TriCoD actor takes an array
+        probs_rows = getattr(self.policy, "probs_rows", None)  # the built-ins'; the TriCoD actor takes an array
         if probs_rows is not None:
             probs = normalized(probs_rows(rows))
         else:
@@ -78,6 +85,28 @@ class AgentLogic:
             probs = (p / p.sum()).tolist()
         return P.Proposal(episode=episode, step=step, vid=self.vid, kind="probs", probs=probs,
                           accel=accel, policy=self.name, compute_ms=(time.perf_counter() - t0) * 1e3)
+
+
+    reset_error = ""
+
+    def _plugin(self, episode: int, step: int, obs, rows, accel: float, dt: float, t0: float) -> P.Proposal:
+        """A plug-in's proposal (``agents.interface``), every call guarded: a failure is this tick's stand-in."""
+        arr = np.array(obs if isinstance(obs, np.ndarray) else rows, dtype=np.float32)  # its own copy
+        probs, error = self.guard.probs(arr)
+        own, accel_error = self.guard.accel(arr)
+        error = self.reset_error or error or accel_error
+        self.reset_error = ""
+        ms = (time.perf_counter() - t0) * 1e3
+        self.over_budget += ms > dt * 1e3
+        return P.Proposal(episode=episode, step=step, vid=self.vid, kind="probs", probs=probs,
+                          accel=accel if own is None else own, policy=self.name, compute_ms=ms, error=error)
+
+    def stats(self) -> dict:
+        """A plug-in's failures and overruns (the run's summary sums them over the agents)."""
+        if self.guard is None:
+            return {}
+        return {"policy_errors": self.guard.errors, "policy_error": self.guard.first_error,
+                "policy_over_budget": self.over_budget}
 
 
 def normalized(p: list[float]) -> list[float]:
@@ -137,6 +166,7 @@ def run(args) -> int:
             pass
         return 0
     finally:
+        counters.update(logic.stats())
         finish_node(bus, rr, counters, args.stats)
 
 

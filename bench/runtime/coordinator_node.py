@@ -9,6 +9,7 @@ import time
 
 import msgspec
 
+from agents.plugins import GuardedProjection, is_plugin, load_plugin
 from agents.tricod.fsm import PlatoonFSM
 from bench.runtime import protocol as P
 from bench.runtime.bus import Bus
@@ -46,7 +47,10 @@ def parse(argv):
 def make_decider(n_cavs: int, projection: str, horizon: int, seed: int, fsm: bool, *, shield: ShieldConfig,
                  record: bool = False) -> Decider:
     machine = PlatoonFSM() if fsm else None
-    return Decider(n_cavs, projection, horizon, shield=shield, seed=seed, fsm=machine, record_trajectories=record)
+    user = GuardedProjection(load_plugin(projection, "projection"), projection) \
+        if is_plugin(projection, "projection") else None
+    return Decider(n_cavs, projection, horizon, shield=shield, seed=seed, fsm=machine, record_trajectories=record,
+                   user=user)
 
 
 class ProposalBox:
@@ -111,6 +115,8 @@ class Coordinator:
         self.decider = make_decider(args.n_cavs, args.projection, args.horizon, args.seed, args.fsm,
                                     record=self.rr is not None,
                                     shield=load_shield(args.shield))
+        if self.rr is not None and self.decider.user is not None:
+            self.rr.log_label("projection", self.decider.user.label)  # "user projection (unshielded): ..."
         if args.projection != "identity":
             t0 = time.perf_counter()
             warm_up(self.decider.shield)  # the first decision must not pay for loading the kernel
@@ -200,7 +206,7 @@ class Coordinator:
     def decide(self, st: P.WorldState, t_state: float) -> None:
         if st.episode != self.episode_seen:
             self.episode_seen = st.episode
-            self.decider.reset()
+            self.decider.reset(seed=self.args.seed + st.episode)
             self.lags.clear()
         realtime = self.args.mode == "realtime"
         if realtime:
@@ -218,7 +224,8 @@ class Coordinator:
         stale = self.box.stale(k, set(range(self.args.n_cavs)) - props.keys(), STALE_TICKS) if realtime else {}
         proposals = {v: AgentProposal.of(p) for v, p in (props | stale).items() if v < self.args.n_cavs}
         d = self.decider.decide(scene, proposals, st.episode, st.step)
-        horizon = 0 if self.args.projection == "identity" else self.args.horizon - 1  # what the plan was checked over
+        verified = self.args.projection not in ("identity",) and self.decider.user is None  # a user's: unshielded
+        horizon = self.args.horizon - 1 if verified else 0  # what the plan was checked over
         cmd = P.Command(episode=st.episode, step=st.step, mode=d.mode, replaced=d.replaced, valid_until=st.step + horizon,
                         stand_ins=d.stand_ins, stale=sorted(stale), decision_ms=d.decision_ms,
                         actions=[{"kind": c.kind, "action": int(c.action), "accel": float(c.accel)}
@@ -235,6 +242,9 @@ class Coordinator:
     def count(self, st: P.WorldState, d) -> None:
         c = self.counters
         c["ticks"] += 1
+        if self.decider.user is not None:  # a user's projection: its failures and the shield's verdict
+            c.update(projection=self.decider.user.label, projection_errors=self.decider.user.errors,
+                     projection_unsafe=self.decider.user.unsafe)
         c["stand_ins"] += len(d.stand_ins)
         c["replaced"] += len(d.replaced)
         c["decision_ms"].append(d.decision_ms)

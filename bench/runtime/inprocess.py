@@ -42,7 +42,7 @@ def run_inprocess(scenario: str, seed: int = 0, episodes: int = 1, policy: str =
     eps, traces, counters = [], [], {"replaced": 0, "mode_switches": 0, "s1_steps": 0, "steps": 0}
     for ep in range(episodes):
         obs, _ = env.reset(seed=seed + ep)
-        decider.reset()
+        decider.reset(seed=seed + ep)
         step, total, s1_steps = 0, 0.0, 0
         while True:
             d = decide_tick(env, obs, agents, decider, ep, step)

@@ -100,7 +100,8 @@ def base_parser(prog: str) -> argparse.ArgumentParser:
 def add_agent_arguments(p: argparse.ArgumentParser) -> None:
     """The agent node's own options (``bench.runtime.agent_node``; ``bench agent`` takes the same)."""
     p.add_argument("--vehicle", type=int, required=True, help="CAV index (0 = platoon leader)")
-    p.add_argument("--policy", default="tricod", help="tricod | rule | cruise | random | lqr")
+    p.add_argument("--policy", default="tricod", help="tricod | rule | cruise | random | lqr | PKG.MODULE:NAME "
+                   "(a plug-in: agents.interface) | the name of an installed one")
     p.add_argument("--checkpoint", default=None, help="TriCoD checkpoint (default: the shipped policy)")
     p.add_argument("--seed", type=int, default=0)
 

@@ -136,6 +136,8 @@ class Proposal(_Message, frozen=True):
     accel: Accel = 0.0  # [m/s^2]
     policy: str = ""
     compute_ms: NonNeg = 0.0
+    error: str = ""  # the policy's failure this tick (a plug-in that raised or returned no probabilities): the
+    # probabilities are the stand-in's (agents.plugins.Guarded)
 
     def __post_init__(self):
         if self.kind == "probs":
@@ -193,8 +195,25 @@ class StreamEnd(_Message, frozen=True):
 
 MESSAGE_TYPES = {c.__name__: c for c in (WorldState, LocalObs, Proposal, Command, Event, EpisodeSummary,
                                           StreamEnd)}
+TOPICS = {  # key expression under tricod/<run_id> -> (message, who publishes -> who subscribes)
+    "world/state": ("WorldState", "world -> coordinator"),
+    "world/obs/<vid>": ("LocalObs", "world -> agent <vid>"),
+    "agent/<vid>/proposal": ("Proposal", "agent <vid> -> coordinator"),
+    "coord/command": ("Command", "coordinator -> world"),
+    "events": ("Event", "any -> launcher, recorder"),
+    "world/summary": ("EpisodeSummary", "world -> launcher"),
+    "streams/<role>/<id>": ("StreamEnd", "any -> any"),
+}
 _ENCODER = msgspec.json.Encoder()
 _DECODER = msgspec.json.Decoder(Union[tuple(MESSAGE_TYPES.values())])
+
+
+def json_schemas() -> dict[str, dict]:
+    """The JSON Schema (draft 2020-12) of every message, generated from these definitions (no second description):
+    message name -> a self-contained schema.  What it cannot express is in ``__post_init__`` (docs/protocol.md)."""
+    refs, defs = msgspec.json.schema_components(MESSAGE_TYPES.values(), ref_template="#/$defs/{name}")
+    return {name: {"$schema": "https://json-schema.org/draft/2020-12/schema", "$id": f"tricod-bench/{name}.json",
+                   "title": name, **ref, "$defs": defs} for name, ref in zip(MESSAGE_TYPES, refs)}
 
 
 # ------------------------------------------------------------------ encoding

@@ -42,10 +42,12 @@ class RunOptions(msgspec.Struct, kw_only=True):
                                       "dropped", flag="--viewer-memory-limit")] = "25%"
     workdir: Annotated[str | None, doc("keep the run's logs, stats and Rerun parts here (default: a temporary "
                                        "directory, removed)")] = None
-    policy: Annotated[str, doc("agents' policy: tricod | rule | cruise | random | lqr")] = "tricod"
+    policy: Annotated[str, doc("agents' policy: tricod | rule | cruise | random | lqr | PKG.MODULE:NAME (a "
+                               "plug-in: agents.interface) | the name of an installed one")] = "tricod"
     checkpoint: Annotated[str | None, doc("the agents' policy file (default: the shipped one of the scenario)")] = None
-    projection: Annotated[Literal["identity", "priority", "exhaustive"],
-                          doc("the coordinator's projection")] = "priority"
+    projection: Annotated[str, doc("the coordinator's projection: identity | priority | exhaustive | PKG.MODULE:NAME "
+                                   "(a plug-in, unshielded: agents.interface) | the name of an installed one")] = \
+        "priority"
     fsm: Annotated[bool, doc("always S2 (DRL + projection), never LQR", flag="--no-fsm")] = True
     horizon: Annotated[int, doc("twin-world horizon T_n [steps]")] = 15
     shield: Annotated[str | None, doc("shield YAML (default configs/shield.yaml)")] = None
