@@ -108,6 +108,14 @@ def _replay(args) -> int:
     return replay.main(args)
 
 
+def _export(args) -> int:
+    from dashboards.mcap_export import export_mcap
+
+    counts = export_mcap(args.recording, args.mcap)
+    print(f"bench export: {args.mcap}: " + ", ".join(f"{ch} {n}" for ch, n in counts.items()))
+    return 0
+
+
 def _deploy(args) -> int:
     if args.emit == "compose":
         from bench.orchestration.compose import compose_file
@@ -236,7 +244,7 @@ def _add_deploy(sub) -> None:
 
 
 def _add_recordings(sub) -> None:
-    """bench analyze, bench replay."""
+    """bench analyze, bench replay, bench export."""
     an = sub.add_parser("analyze", help="recompute metrics from recordings, compare runs, export CSV/PNG")
     an.add_argument("recordings", nargs="+")
     an.add_argument("--csv", default=None)
@@ -245,6 +253,10 @@ def _add_recordings(sub) -> None:
     rp = sub.add_parser("replay", help="re-drive the world from a recording's commands and check the states")
     rp.add_argument("recording")
     rp.set_defaults(func=_replay)
+    ex = sub.add_parser("export", help="a recording as MCAP (Foxglove, ROS 2 tools): JSON messages with JSON Schema")
+    ex.add_argument("recording")
+    ex.add_argument("--mcap", required=True, help="the MCAP file to write")
+    ex.set_defaults(func=_export)
 
 
 def _add_reports(sub) -> None:

@@ -251,3 +251,11 @@ def test_a_reset_that_raises_is_the_first_proposals_error(usermod):
     logic.guard = Guarded(BadReset(), "usermod:BadReset", 0)
     first, second = logic.propose(0, 0, obs()), logic.propose(0, 1, obs())
     assert "reset raised KeyError" in first.error and second.error == "" and first.probs == [0.2] * 5
+
+
+def test_the_scenes_kinds_are_the_twin_worlds():
+    from agents.interface import KINDS
+    from agents.tricod import twin_kernel as K
+
+    assert [KINDS.index(k) for k in ("hdv", "cav", "static", "broken")] == [K.KIND_HDV, K.KIND_CAV, K.KIND_STATIC,
+                                                                           K.KIND_BROKEN]
