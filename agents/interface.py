@@ -36,7 +36,9 @@ platoon) your ``probs`` go through the projection.  ``bench run --no-fsm``: alwa
 for that tick (``CRUISE_PROBS``; the LQR for a bad ``accel``), the error is printed once with the policy's name,
 counted (``policy_errors`` in the run's summary) and recorded (``agent/<vid>/policy_error``); the platoon goes
 on.  A call's time is the tick's budget: in real time a proposal later than the tick's deadline is stood in for;
-in lockstep calls over one tick are counted (``policy_over_budget``), never cut.
+in lockstep calls over one tick are counted (``policy_over_budget``), never cut.  A call that has not returned
+after ``--plugin-timeout`` seconds (30) is a hang: its agent ends with an error naming the policy, and so does
+the run.
 
 A **projection** is what the coordinator runs on the tick's probabilities in place of the built-in twin-world
 projection: ``bench run --projection PKG.MODULE:NAME`` (or a name registered under ``tricod_bench.projections``).

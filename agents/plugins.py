@@ -8,7 +8,10 @@ from __future__ import annotations
 
 import importlib
 import math
+import os
 import sys
+import threading
+import time
 from importlib import metadata
 
 import numpy as np
@@ -110,11 +113,33 @@ class Guarded:
     """A plug-in policy whose every call is checked: ``probs`` -> (5 probabilities, error or ""), ``accel`` ->
     (an acceleration or None, error or "").  The first error of each kind is printed with the plug-in's name."""
 
-    def __init__(self, policy, name: str, vid: int):
+    def __init__(self, policy, name: str, vid: int, hang_s: float | None = None):
         self.policy, self.name, self.vid = policy, name, vid
         self.errors = 0
         self.first_error = ""
         self._seen: set[str] = set()
+        self._call: tuple[str, float] | None = None  # the call under way and its start (the watchdog's)
+        if hang_s:
+            threading.Thread(target=self._watch, args=(hang_s,), daemon=True, name="plugin-watchdog").start()
+
+    def _watch(self, hang_s: float) -> None:
+        """End the process when a call has not returned after ``hang_s``: a hung plug-in cannot be interrupted
+        (a Python thread is not killed), and its agent answering no tick would stall a lockstep run."""
+        while True:
+            time.sleep(min(0.25, hang_s / 4))
+            call = self._call
+            if call is not None and time.monotonic() - call[1] > hang_s:
+                msg = (f"policy {self.name} (CAV {self.vid}): {call[0]} has not returned after {hang_s:g} s (a hung "
+                       "plug-in, --plugin-timeout): the agent ends")
+                print(f"agent {self.vid}: {msg}", file=sys.stderr, flush=True)
+                os._exit(3)
+
+    def _timed(self, what: str, fn, *args):
+        self._call = (what, time.monotonic())
+        try:
+            return fn(*args)
+        finally:
+            self._call = None
 
     def _fail(self, what: str) -> str:
         msg = f"policy {self.name} (CAV {self.vid}): {what}"
@@ -133,7 +158,7 @@ class Guarded:
 
     def probs(self, obs: np.ndarray) -> tuple[list[float], str]:
         try:
-            p = np.asarray(self.policy.probs(obs), dtype=float)
+            p = np.asarray(self._timed("probs", self.policy.probs, obs), dtype=float)
         except Exception as exc:  # noqa: BLE001
             return list(CRUISE_PROBS), self._fail(f"probs raised {type(exc).__name__}: {exc}")
         if p.shape != (N_ACTIONS,):
@@ -148,7 +173,7 @@ class Guarded:
         if fn is None:
             return None, ""
         try:
-            a = fn(obs)
+            a = self._timed("accel", fn, obs)
         except Exception as exc:  # noqa: BLE001
             return None, self._fail(f"accel raised {type(exc).__name__}: {exc}")
         if a is None:

@@ -11,6 +11,7 @@ import sys
 from pathlib import Path
 
 from bench.runtime.node_common import DEFAULT_ENDPOINT, zenoh_file  # noqa: F401 - re-exported to the launcher
+from bench.runtime.node_common import DEFAULT_PLUGIN_TIMEOUT
 from bench.runtime.run_options import COORDINATOR_OPTIONS, WORLD_OPTIONS, node_args
 
 PY = sys.executable
@@ -28,6 +29,8 @@ def module(python: str, name: str) -> list[str]:
 def agent_command(v: int, opts, run_id: str, python: str = PY) -> list[str]:
     """The agent of vehicle ``v`` without the options every node takes (see ``common_args``)."""
     cmd = [*module(python, "bench.runtime.agent_node"), "--vehicle", str(v), "--policy", opts.policy, "--seed", str(opts.seed)]
+    if opts.plugin_timeout != DEFAULT_PLUGIN_TIMEOUT:
+        cmd += ["--plugin-timeout", str(opts.plugin_timeout)]
     if opts.checkpoint:
         cmd += ["--checkpoint", opts.checkpoint]
     elif opts.policy == "tricod":

@@ -20,6 +20,7 @@ from bench.runtime import protocol as P
 from bench.runtime.bus import Bus
 from world.dimensions import DEFAULT_FREQUENCY
 from bench.runtime.node_common import (
+    DEFAULT_PLUGIN_TIMEOUT,
     StopFlag,
     add_agent_arguments,
     base_parser,
@@ -46,9 +47,11 @@ def agent_seed(seed: int, vid: int, episode: int) -> int:
 class AgentLogic:
     """Pure part of the agent: observation -> Proposal (shared with the in-process runner)."""
 
-    def __init__(self, vid: int, policy_name: str, seed: int = 0, checkpoint: str | None = None):
+    def __init__(self, vid: int, policy_name: str, seed: int = 0, checkpoint: str | None = None,
+                 plugin_timeout: float | None = DEFAULT_PLUGIN_TIMEOUT):
         self.vid, self.seed = vid, seed
-        self.guard = Guarded(load_policy(policy_name), policy_name, vid) if is_plugin(policy_name) else None
+        self.guard = Guarded(load_policy(policy_name), policy_name, vid, plugin_timeout) \
+            if is_plugin(policy_name) else None
         base = "cruise" if policy_name in ("lqr",) or self.guard else policy_name
         self.policy = make_agent_policy(base, seed=agent_seed(seed, vid, 0), checkpoint=checkpoint)
         self.name = policy_name
@@ -128,7 +131,7 @@ def run(args) -> int:
     realtime_scheduling(args.rt_priority, f"agent{args.vehicle}")
     one_zenoh_thread()
     stop = StopFlag()
-    logic = AgentLogic(args.vehicle, args.policy, args.seed, args.checkpoint)
+    logic = AgentLogic(args.vehicle, args.policy, args.seed, args.checkpoint, args.plugin_timeout)
     rr = init_rerun(args, "agent", str(args.vehicle))
     bus = Bus(args.connect, args.run_id, "agent", str(args.vehicle),
               faults=make_faults(args, "agent", str(args.vehicle)), zenoh_file=args.zenoh_config, links=args.links)

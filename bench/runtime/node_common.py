@@ -97,6 +97,11 @@ def base_parser(prog: str) -> argparse.ArgumentParser:
     return p
 
 
+DEFAULT_PLUGIN_TIMEOUT = 30.0  # [s]
+PLUGIN_TIMEOUT_HELP = ("a plug-in policy's call that has not returned after this many seconds (a hang) ends its agent "
+                       "with an error naming it (bench run then stops with that error)")
+
+
 def add_agent_arguments(p: argparse.ArgumentParser) -> None:
     """The agent node's own options (``bench.runtime.agent_node``; ``bench agent`` takes the same)."""
     p.add_argument("--vehicle", type=int, required=True, help="CAV index (0 = platoon leader)")
@@ -104,6 +109,7 @@ def add_agent_arguments(p: argparse.ArgumentParser) -> None:
                    "(a plug-in: agents.interface) | the name of an installed one")
     p.add_argument("--checkpoint", default=None, help="TriCoD checkpoint (default: the shipped policy)")
     p.add_argument("--seed", type=int, default=0)
+    p.add_argument("--plugin-timeout", type=float, default=DEFAULT_PLUGIN_TIMEOUT, help=PLUGIN_TIMEOUT_HELP)
 
 
 def add_node_arguments(p: argparse.ArgumentParser) -> None:

@@ -15,7 +15,7 @@ from typing import Annotated, Literal
 
 import msgspec
 
-from bench.runtime.node_common import DEFAULT_ENDPOINT, LINKS
+from bench.runtime.node_common import DEFAULT_ENDPOINT, DEFAULT_PLUGIN_TIMEOUT, LINKS, PLUGIN_TIMEOUT_HELP
 from world.typed_config import ConfigError, explain
 
 
@@ -77,6 +77,7 @@ class RunOptions(msgspec.Struct, kw_only=True):
         "priority (1-99; 0: the default scheduler): other load on the host then waits for a tick (needs root or "
         "CAP_SYS_NICE)")] = 0
     frame_every: Annotated[int, doc("log a rendered frame every N steps")] = 0
+    plugin_timeout: Annotated[float, doc(PLUGIN_TIMEOUT_HELP)] = DEFAULT_PLUGIN_TIMEOUT
     log_level: Annotated[str, CODE] = "WARNING"
     exec_prefix: Annotated[dict, CODE] = {}  # role -> command prefix (e.g. ip netns exec NS)
     role_faults: Annotated[dict, CODE] = {}  # role (agent1, ...) -> its own fault plan (a host's link)

@@ -3,8 +3,10 @@ a plug-in that raises at every call leaves the run complete, named and counted."
 
 import json
 import os
+import re
 import subprocess
 import sys
+import time
 from pathlib import Path
 
 import pytest
@@ -129,3 +131,16 @@ def test_the_example_package_is_found_by_its_entry_points(tmp_path):
     s = json.loads(r.stdout)
     assert s["policy_errors"] == 0 and s["projection"] == "user projection (unshielded): cautious"
     assert s["projection_errors"] == 0 and s["steps"] == 30
+
+
+def test_a_plugin_that_hangs_ends_the_run_with_an_error_naming_it(tmp_path):
+    d = tmp_path / "hang"
+    d.mkdir()
+    (d / "hangs.py").write_text("import time\nfrom agents.interface import Policy\n\n\nclass Hangs(Policy):\n"
+                                "    n = 0\n\n    def probs(self, obs):\n        self.n += 1\n"
+                                "        if self.n > 5:\n            time.sleep(3600)\n        return [1, 1, 1, 1, 1]\n")
+    t0 = time.time()
+    r = bench("run", "--scenario", "traffic_accident", "--policy", "hangs:Hangs", "--max-steps", "40",
+              "--plugin-timeout", "2", "--endpoint", "tcp/127.0.0.1:18937", "--json", cwd=tmp_path, pythonpath=d)
+    assert r.returncode == 1 and time.time() - t0 < 60  # ended, not stuck behind the hung call
+    assert re.search(r"policy hangs:Hangs \(CAV \d\): probs has not returned after 2 s", r.stderr), r.stderr[-2000:]
