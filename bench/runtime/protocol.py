@@ -66,6 +66,17 @@ Scene = TypedDict("Scene", {**{n: list[float] for n in FIELDS_F}, **{n: list[int
                             **{n: list[bool] for n in FIELDS_B}})  # column -> one entry per entity
 
 
+class Replacement(TypedDict):
+    """An action the projection replaced: CAV ``cav``'s proposed ``old`` by ``new`` (their shield margins [m], -1: a
+    collision in the horizon)."""
+
+    cav: Vid
+    old: Annotated[int, Meta(ge=0, le=SHIELD_ACTIONS - 1)]
+    new: Annotated[int, Meta(ge=0, le=SHIELD_ACTIONS - 1)]
+    old_margin: float
+    new_margin: float
+
+
 class CommandEntry(TypedDict):
     kind: Literal[COMMAND_KINDS]
     action: Annotated[int, Meta(ge=0, le=SHIELD_ACTIONS - 1)]  # BRAKE with kind brake
@@ -157,7 +168,7 @@ class Command(_Message, frozen=True):
     actions: Annotated[list[CommandEntry], Meta(min_length=1, max_length=MAX_CAVS)]
     valid_until: Count = 0  # [step] the last step of the horizon the plan was checked over (0: ``step``)
     mode: Literal[MODES] = "S2"
-    replaced: list[dict] = []  # [{cav, old, new, old_margin, new_margin}]
+    replaced: list[Replacement] = []
     stand_ins: list[int] = []  # CAVs whose proposal was missing
     stale: list[int] = []  # CAVs whose last proposal (of an earlier tick) was reused (real time)
     decision_ms: NonNeg = 0.0
