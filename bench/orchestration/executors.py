@@ -8,7 +8,8 @@ self-contained, so a sweep gives the same results on either executor
 * ``process``: ``ProcessPoolExecutor`` with ``workers`` spawned interpreters;
 * ``ray`` (``pip install -e '.[ray]'``): each task a Ray task of one CPU, on the cluster at
   ``address`` (``ray://HOST:10001`` or ``auto``), else a local Ray of ``workers`` CPUs.  The
-  cluster's nodes need the bench installed (the image of the ``Dockerfile``).
+  cluster's nodes need the bench installed (the image of the ``Dockerfile``), and a plug-in importable: the
+  driver's ``PYTHONPATH`` goes to every worker (``runtime_env``), so a path that exists on the nodes works.
 """
 
 from __future__ import annotations
@@ -42,6 +43,8 @@ def _ray_tasks(fn, tasks, workers, address):
     started = not ray.is_initialized()
     if started:
         kw = {"address": address} if address else {"num_cpus": workers}
+        if os.environ.get("PYTHONPATH"):  # plug-ins (agents.interface) on the path: the workers import them too
+            kw["runtime_env"] = {"env_vars": {"PYTHONPATH": os.environ["PYTHONPATH"]}}
         ray.init(include_dashboard=False, log_to_driver=False, **kw)
     try:
         remote = ray.remote(num_cpus=1)(fn)

@@ -41,6 +41,21 @@ def test_bench_eval_writes_the_same_eval_json_with_ray(tmp_path):
         assert (tmp_path / "pool" / name).read_bytes() == (tmp_path / "ray" / name).read_bytes(), name
 
 
+def test_a_plugin_policy_is_evaluated_on_ray_workers_as_in_the_pool(tmp_path):
+    import os
+
+    (tmp_path / "raymod.py").write_text("from agents.interface import Policy\n\n\nclass Slow(Policy):\n"
+                                        "    def probs(self, obs):\n        return [1, 1, 1, 5, 2]\n")
+    env = dict(os.environ, PYTHONPATH=os.pathsep.join([str(tmp_path), os.environ.get("PYTHONPATH", "")]))
+    argv = [sys.executable, "-m", "bench.cli", "eval", "--scenarios", "traffic_accident", "--policies",
+            "raymod:Slow", "--seeds", "3", "--workers", "1"]
+    for ex in ("process", "ray"):
+        r = subprocess.run(argv + ["--executor", ex, "--out", str(tmp_path / ex)], cwd=tmp_path, env=env,
+                           capture_output=True, text=True, timeout=900)
+        assert r.returncode == 0, r.stderr[-2000:]
+    assert (tmp_path / "process" / "eval.json").read_bytes() == (tmp_path / "ray" / "eval.json").read_bytes()
+
+
 def test_training_sweep_is_the_same_on_ray(tmp_path):
     from pathlib import Path
 
