@@ -14,6 +14,7 @@ from pathlib import Path
 import numpy as np
 
 from agents.interface import Policy
+from world.provenance import note as note_read
 from world.actions import N_ACTIONS
 from world.observation import LANE_FEATURES
 from world.scenario_config import load_scenario_file
@@ -36,11 +37,7 @@ def trained_on(scenario: str) -> str | None:
         return None
 
 
-def resolve_checkpoint(path: str | Path | None, scenario: str | None = None, algo: str = "tricod",
-                       seed: int = 0) -> Path:
-    """The checkpoint to load: ``path`` if given, else the shipped one of training seed ``seed`` for
-    ``scenario``, else for the scenario it is ``trained_on`` (a stress test trains nothing of its own), else
-    the default."""
+def _find_checkpoint(path, scenario, algo, seed) -> Path | None:
     if path is not None:
         p = Path(path)
         if not p.is_file():
@@ -51,6 +48,18 @@ def resolve_checkpoint(path: str | Path | None, scenario: str | None = None, alg
     for sc in ((trained_on(scenario) if scenario else None), DEFAULT_SCENARIO):  # the file read only if needed
         if sc is not None and shipped(algo, sc, seed).is_file():
             return shipped(algo, sc, seed)
+    return None
+
+
+def resolve_checkpoint(path: str | Path | None, scenario: str | None = None, algo: str = "tricod",
+                       seed: int = 0) -> Path:
+    """The checkpoint to load: ``path`` if given, else the shipped one of training seed ``seed`` for
+    ``scenario``, else for the scenario it is ``trained_on`` (a stress test trains nothing of its own), else
+    the default."""
+    found = _find_checkpoint(path, scenario, algo, seed)
+    if found is not None:
+        note_read(found)
+        return found
     what = f"{algo} policy" + (f" of training seed {seed}" if seed else "")
     raise ConfigError(f"no shipped {what} in {TRAINED_DIR} for scenario {scenario!r}; train one: bench train "
                       f"--algo {algo} --scenario {scenario or DEFAULT_SCENARIO} --seed {seed}, and copy its final.zip "

@@ -16,6 +16,7 @@ from pathlib import Path
 import numpy as np
 
 from agents.interface import Policy
+from world.provenance import note as note_read
 from world.actions import N_ACTIONS
 from world.typed_config import ConfigError
 
@@ -60,6 +61,7 @@ class NumpyActor(Policy):
     def __init__(self, path: str | Path, checkpoint: str | Path | None = None):
         self.path = Path(path)
         try:
+            note_read(self.path)
             with np.load(self.path) as z:
                 n = int(z["n_layers"])
                 self.weights = [(z[f"w{i}"], z[f"b{i}"]) for i in range(n)]

@@ -11,6 +11,8 @@ os.environ.setdefault("PYGAME_HIDE_SUPPORT_PROMPT", "1")
 
 import gymnasium as _gym  # noqa: E402
 
+import world.provenance  # noqa: E402,F401 - under bench report: a command's inputs recorded
+
 ENV_ID = "tricod/Platoon-v0"
 
 if ENV_ID not in _gym.registry:

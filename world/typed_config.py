@@ -18,6 +18,8 @@ from typing import Annotated, Any, Mapping, TypeVar
 import msgspec
 import yaml
 
+from world.provenance import note as note_read
+
 T = TypeVar("T")
 
 
@@ -50,6 +52,7 @@ def read_yaml(path: str | Path) -> dict:
     p = Path(path)
     if not p.is_file():
         raise ConfigError(f"{p}: no such file")
+    note_read(p)
     try:
         data = yaml.safe_load(p.read_text())
     except yaml.YAMLError as exc:
