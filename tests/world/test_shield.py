@@ -222,3 +222,56 @@ def test_no_cav_command_rolls_backwards():
         for _ in range(75):
             env.step_commands([CavCommand("brake", BRAKE)] * (env.n_cavs - 1) + [cmd])
         assert min(c.speed for c in env.cavs) >= 0.0, cmd
+
+
+def scene_with(rows):
+    """A TwinScene of rows (dicts: kind, x, lane, v, ci; optional y, target_lane, heading, crashed, brake_decel)."""
+    sc = scene_of([(r["kind"], r["x"], r["lane"], r["v"], r["ci"]) for r in rows])
+    for k, r in enumerate(rows):
+        for name in ("y", "target_lane", "heading", "crashed", "brake_decel"):
+            if name in r:
+                sc.arrays[name][k] = r[name]
+    return sc
+
+
+def margin_of(rows, action=CRUISE):
+    m, c, _, _ = scene_with(rows).predict(np.array([[action]]), 1, shield=S)
+    return float(m[0, 0]), bool(c[0, 0])
+
+
+def test_rear_term_a_lane_change_needs_room_behind_in_the_target_lane():
+    # a CAV on its way from lane 1 to lane 2 (y 5.5 m), a faster HDV 12 m behind in lane 2: if the CAV braked, the
+    # HDV (0.2 s response, 6 m/s^2) could not stop in time; nothing else on the road, so that is the margin
+    cav = {"kind": CAV, "x": 100.0, "lane": 1, "v": 25.0, "ci": 0, "y": 5.5, "target_lane": 2}
+    close = margin_of([cav, {"kind": HDV, "x": 88.0, "lane": 2, "v": 30.0, "ci": -1, "y": 8.0}])
+    assert close[0] < 0 and not close[1]
+    far = margin_of([cav, {"kind": HDV, "x": 76.0, "lane": 2, "v": 25.0, "ci": -1, "y": 8.0}])  # as fast, 19 m
+    assert 0 <= far[0] < 1e3  # finite: the rear vehicle is judged, and it has room
+    kept = margin_of([{**cav, "y": 4.0, "target_lane": 1},  # no lane change: the lane behind is not the CAV's
+                      {"kind": HDV, "x": 88.0, "lane": 2, "v": 30.0, "ci": -1, "y": 8.0}])
+    assert kept[0] > 1e3
+
+
+def test_lead_term_every_lane_the_body_overlaps_not_only_the_target():
+    # a CAV straddling lanes 1 and 2 (y 5.5 m) heading back to lane 1; a slow HDV close ahead in lane 2 only
+    cav = {"kind": CAV, "x": 100.0, "lane": 1, "v": 25.0, "ci": 0, "y": 5.5, "target_lane": 1}
+    slow = {"kind": HDV, "x": 120.0, "lane": 2, "v": 10.0, "ci": -1, "y": 8.0}
+    assert margin_of([cav, slow])[0] < 0
+    assert margin_of([{**cav, "y": 4.0}, slow])[0] > 1e3  # in lane 1 alone: lane 2 is not its path
+
+
+def test_lead_term_the_target_lane_ahead_during_a_lane_change():
+    cav = {"kind": CAV, "x": 100.0, "lane": 1, "v": 25.0, "ci": 0, "y": 4.0, "target_lane": 0}
+    slow = {"kind": HDV, "x": 120.0, "lane": 0, "v": 10.0, "ci": -1, "y": 0.0}
+    assert margin_of([cav, slow])[0] < 0  # the lane it heads for has a slow car close ahead
+    assert margin_of([{**cav, "target_lane": 1}, slow])[0] > 1e3
+
+
+def test_lead_term_a_broken_vehicle_brakes_at_its_known_deceleration():
+    # a broken-down member ahead decelerating at 2 m/s^2 needs less room than one that may brake at 8 (a mate's)
+    from agents.tricod.twin_kernel import KIND_BROKEN
+
+    cav = {"kind": CAV, "x": 100.0, "lane": 1, "v": 25.0, "ci": 0}
+    gentle = margin_of([cav, {"kind": KIND_BROKEN, "x": 118.0, "lane": 1, "v": 20.0, "ci": -1, "brake_decel": 2.0}])
+    hard = margin_of([cav, {"kind": KIND_BROKEN, "x": 118.0, "lane": 1, "v": 20.0, "ci": -1, "brake_decel": 0.0}])
+    assert gentle[0] > hard[0] + 5.0  # its known 2 m/s^2 instead of a mate's 8: 13 m less needed here
