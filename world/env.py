@@ -10,6 +10,8 @@
 
 from __future__ import annotations
 
+from pathlib import Path
+
 import gymnasium as gym
 import numpy as np
 from gymnasium import spaces
@@ -43,7 +45,8 @@ class PlatoonEnv(AbstractEnv):
         if n_cavs is not None:
             ov["n_cavs"] = n_cavs
         if config is not None:
-            self.scenario_file = ScenarioFile(config.name, "", None, {config.variant: config})  # type: ignore[arg-type]
+            self.scenario_file = ScenarioFile(name=config.name, description="", path=Path(config.name),
+                                              variants={config.variant: config})
         else:
             self.scenario_file = load_scenario_file(scenario, ov)
         if variant is not None:

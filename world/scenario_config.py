@@ -333,7 +333,8 @@ def load_scenario_file(name_or_path: str | Path, overrides: Mapping | None = Non
             f"unknown scenario {str(name_or_path)!r}: no file {path}; available: {available_scenarios()}"
         )
     data = read_yaml(path)
-    allowed = {"name", "description", "base", "variants", "trained_on"}
+    allowed = {"name", "description", "base", "variants", "trained_on", "search", "falsified"}  # the last two: bench
+    # falsify's (world.search_space)
     for k in data:
         if k not in allowed:
             raise ConfigError(f"{path}: key '{k}': unknown key; known keys: {sorted(allowed)}")

@@ -8,6 +8,7 @@ import sys
 from pathlib import Path
 
 from bench.cli.fault_commands import add_faults
+from bench.cli.falsify_command import add_falsify
 from bench.cli.report_command import add_report
 from bench.cli.fault_commands import executor_args as _executor_args
 from bench.runtime.node_common import add_agent_arguments, add_node_arguments
@@ -151,7 +152,7 @@ def _eval(args) -> int:
 
 
 def add_commands(sub) -> None:
-    for add in (_add_perf, _add_eval, add_faults, add_report, _add_deploy, _add_recordings, _add_reports, _add_run,
+    for add in (_add_perf, _add_eval, add_faults, add_report, add_falsify, _add_deploy, _add_recordings, _add_reports, _add_run,
                 _add_nodes, _add_train):
         add(sub)
 

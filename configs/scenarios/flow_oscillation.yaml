@@ -16,3 +16,11 @@ variants:
     disturbances: {stop_and_go: {wave_makers: 3, period_s: 16, low_speed: 6, high_speed: 27}}
   slow_majority:
     hdv_speed: {kind: bimodal, modes: [12, 26], std: 2.0, weight: 0.7}
+search:  # bench falsify: the scene it searches around and the ranges (inside the shield's contract)
+  variant: waves_short
+  parameters:
+    disturbances.stop_and_go.period_s: [4.0, 20.0]
+    disturbances.stop_and_go.low_speed: [0.0, 15.0]
+    disturbances.stop_and_go.high_speed: [20.0, 30.0]
+    hdv_speed.std: [0.5, 4.0]
+    density: [10.0, 40.0]

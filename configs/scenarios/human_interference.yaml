@@ -21,3 +21,15 @@ variants:
       emergency_brake: {at_s: 8.0, ahead_m: 45, decel: 5.0, duration_s: 3.0}
   aggressive_crowd:
     drivers: {aggressive: 0.7, neutral: 0.2, conservative: 0.1}
+search:  # bench falsify: the scene it searches around and the ranges (inside the shield's contract)
+  variant: cut_in_then_brake
+  parameters:
+    disturbances.cut_in.at_s: [1.0, 10.0]
+    disturbances.cut_in.ahead_m: [4.0, 30.0]
+    disturbances.cut_in.speed_delta: [-4.0, 5.0]
+    disturbances.emergency_brake.at_s: [3.0, 20.0]
+    disturbances.emergency_brake.ahead_m: [10.0, 80.0]
+    disturbances.emergency_brake.decel: [2.0, 6.0]
+    disturbances.emergency_brake.duration_s: [0.5, 6.0]
+    drivers.aggressive: [0.0, 1.0]
+    density: [10.0, 40.0]

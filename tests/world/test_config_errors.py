@@ -63,3 +63,10 @@ def test_shield_file_overrides_the_defaults_and_names_bad_keys(tmp_path):
         with pytest.raises(ConfigError) as exc:
             load_shield(p)
         assert all(w in str(exc.value) for w in words), str(exc.value)
+
+
+def test_an_env_from_a_config_record():
+    cfg = load_scenario_file("traffic_accident").variant("block_left_two")
+    env = PlatoonEnv(config=cfg)
+    env.reset(seed=1)
+    assert env.cfg == cfg and env.scenario_file.variants == {"block_left_two": cfg}

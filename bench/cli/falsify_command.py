@@ -1,0 +1,29 @@
+"""``bench falsify``: its parser and command (``bench.experiments.falsify``)."""
+
+from __future__ import annotations
+
+from bench.cli.fault_commands import executor_args
+
+
+def add_falsify(sub) -> None:
+    f = sub.add_parser("falsify", help="search a scenario's parameters for collisions and property violations; "
+                       "every collision kept as a scenario file that replays it")
+    f.add_argument("--scenario", required=True, help="a scenario with a search block (configs/scenarios/)")
+    f.add_argument("--policy", default="tricod", help="the agents' policy: tricod | rule | PKG.MODULE:NAME")
+    f.add_argument("--projection", default="priority", help="identity (the unshielded actor) | priority | "
+                   "exhaustive | PKG.MODULE:NAME")
+    f.add_argument("--budget", type=int, default=100, help="search evaluations (the study's, over its runs)")
+    f.add_argument("--seed", type=int, default=0, help="the optimiser's seed and the episodes' seeds")
+    f.add_argument("--sampler", choices=("tpe", "cmaes"), default="tpe", help="optuna's (cmaes: pip install cmaes)")
+    f.add_argument("--workers", type=int, default=None)
+    f.add_argument("--out", required=True, help="the study (study.db), falsify.json, robustness.png, "
+                   "counterexamples/")
+    f.add_argument("--json", action="store_true")
+    executor_args(f)
+    f.set_defaults(func=_falsify)
+
+
+def _falsify(args) -> int:
+    from bench.experiments import falsify  # lazy: as every command, its module only when run
+
+    return falsify.main(args)

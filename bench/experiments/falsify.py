@@ -1,0 +1,165 @@
+"""``bench falsify``: search a scenario's parameters for the platoon's failures, keep every counterexample.
+
+The search space is the scenario file's ``search`` block (``world.search_space``); the objective is the robustness of
+"always: no contact and TTC >= 1 s" (``world.robustness``), minimised by optuna (TPE or CMA-ES, seeded).  Trials go in
+fixed-size batches, evaluated in parallel (``--executor process|ray``) and told in trial order, so both executors
+give the same study.  The study lives in SQLite (``OUT/study.db``): a run resumes it, trials a crash left running are
+queued again, evaluations of several runs add up.  Each collision is written as a scenario file
+(``OUT/counterexamples/*.yaml``) that pins the scene, the seed, the policy, the projection and the checkpoint with
+their hashes, and that ``bench run --scenario FILE --seed S --policy P --projection X`` replays; each one is
+replayed once in-process to check it (extra to the budget, reported).
+
+Every episode of a trial runs in-process (``bench.runtime.inprocess``, equal to a lockstep ``bench run``):
+policies are the agents' (``tricod``, ``rule``, a plug-in).  Network faults are not in the space: real time does
+not replay.
+"""
+
+from __future__ import annotations
+
+import hashlib
+import json
+import sys
+from pathlib import Path
+
+import msgspec
+import numpy as np
+import yaml
+
+from bench.orchestration.executors import run_tasks
+from world.scenario_config import load_scenario_file
+from world.search_space import load_search, nested
+from world.shield import SHIELD_FILE
+
+BATCH = 4  # trials per batch (asked, evaluated in parallel, told in order)
+CAP = 10.0  # robustness reported to the optimiser at most this (a scene with nothing near scores +inf)
+
+
+def evaluate(task: dict) -> dict:
+    """One trial's episode, in-process: its robustness, collision and attribution."""
+    from bench.runtime.inprocess import run_inprocess  # lazy: each worker imports the world once
+    from world.robustness import robustness
+
+    s = run_inprocess(task["scenario"], seed=task["seed"], policy=task["policy"], projection=task["projection"],
+                      variant=task["variant"], checkpoint=task["checkpoint"], keep_trace=True,
+                      overrides=nested(task["params"]))
+    ep = s["per_episode"][0]
+    return {"number": task["number"], "robustness": robustness(s["traces"][0]), "collision": bool(ep["collision"]),
+            "at_fault": bool(ep["collision_at_fault"]), "min_ttc": float(ep["min_ttc"]), "steps": int(ep["steps"]),
+            "outcome": ep.get("outcome", "")}
+
+
+def _sha(path) -> str | None:
+    return hashlib.sha256(Path(path).read_bytes()).hexdigest() if path and Path(path).is_file() else None
+
+
+def counterexample(out: Path, args, space, params: dict, seed: int, number: int, result: dict, checkpoint) -> Path:
+    """The failing scene as a scenario file of one variant that pins what chose the run."""
+    cfg = load_scenario_file(args.scenario, overrides=nested(params)).variant(space.variant)
+    base = {k: v for k, v in msgspec.to_builtins(cfg).items() if k not in ("name", "variant")}
+    name = f"{args.scenario}-falsified-{args.policy.replace(':', '_')}-{args.projection}-t{number}"
+    doc = {"name": name, "trained_on": args.scenario,
+           "description": f"bench falsify counterexample: {result['outcome']} (robustness {result['robustness']:.3f})",
+           "falsified": {"scenario": args.scenario, "variant": space.variant, "seed": seed, "policy": args.policy,
+                         "projection": args.projection, "params": params, "trial": number,
+                         "checkpoint": str(checkpoint) if checkpoint else None, "checkpoint_sha256": _sha(checkpoint),
+                         "shield_sha256": _sha(SHIELD_FILE), "at_fault": result["at_fault"],
+                         "replay": f"bench run --scenario FILE --seed {seed} --policy {args.policy} --projection "
+                                   f"{args.projection}"},
+           "base": base, "variants": {"falsified": {}}}
+    path = out / "counterexamples" / f"{name}.yaml"
+    path.parent.mkdir(parents=True, exist_ok=True)
+    path.write_text(yaml.safe_dump(doc, sort_keys=False))
+    return path
+
+
+def main(args) -> int:
+    try:
+        import optuna  # optional: pip install -e '.[falsify]'
+        from optuna.trial import TrialState
+    except ImportError:
+        raise SystemExit("bench falsify: optuna is not installed; pip install -e '.[falsify]'") from None
+    from agents.checkpoints import resolve_checkpoint
+
+    optuna.logging.set_verbosity(optuna.logging.WARNING)
+    space, point = load_search(args.scenario)
+    out = Path(args.out)
+    out.mkdir(parents=True, exist_ok=True)
+    checkpoint = str(resolve_checkpoint(None, args.scenario)) if args.policy == "tricod" else None
+    sampler = (optuna.samplers.CmaEsSampler(seed=args.seed, x0=point) if args.sampler == "cmaes"
+               else optuna.samplers.TPESampler(seed=args.seed))
+    study = optuna.create_study(study_name=f"{args.scenario}/{args.policy}/{args.projection}/{args.sampler}/"
+                                f"{args.seed}", storage=f"sqlite:///{out / 'study.db'}", sampler=sampler,
+                                direction="minimize", load_if_exists=True)
+    for t in study.get_trials(deepcopy=False, states=(TrialState.RUNNING,)):  # left by a crash: again
+        study.enqueue_trial(t.params)
+        study.tell(t.number, state=TrialState.FAIL)
+    if not study.get_trials(deepcopy=False):
+        study.enqueue_trial(point)  # the nominal scene first
+    base = {"scenario": args.scenario, "variant": space.variant, "policy": args.policy,
+            "projection": args.projection, "checkpoint": checkpoint}
+    while (done := len(study.get_trials(deepcopy=False, states=(TrialState.COMPLETE,)))) < args.budget:
+        trials = [study.ask() for _ in range(min(BATCH, args.budget - done))]
+        tasks = [base | {"number": t.number, "seed": args.seed * 100_003 + t.number,
+                         "params": {k: t.suggest_float(k, lo, hi) for k, (lo, hi) in space.parameters.items()}}
+                 for t in trials]
+        results = {r["number"]: r for r in run_tasks(evaluate, tasks, args.workers, args.executor, args.address)}
+        for t, task in zip(trials, tasks):  # in trial order: the same study on any executor
+            r = results[t.number]
+            for k in ("collision", "at_fault", "min_ttc", "outcome", "robustness"):
+                t.set_user_attr(k, r[k])
+            t.set_user_attr("seed", task["seed"])
+            study.tell(t, min(r["robustness"], CAP))
+        print(f"bench falsify: {done + len(trials)}/{args.budget} evaluations, min robustness "
+              f"{study.best_value:.3f}", file=sys.stderr, flush=True)
+    return report(study, out, args, space, checkpoint)
+
+
+def report(study, out: Path, args, space, checkpoint) -> int:
+    from optuna.trial import TrialState
+
+    trials = study.get_trials(deepcopy=False, states=(TrialState.COMPLETE,))
+    failing = [t for t in trials if t.user_attrs.get("collision")]
+    cex, replays = [], 0
+    for t in failing:
+        path = counterexample(out, args, space, t.params, t.user_attrs["seed"], t.number, t.user_attrs, checkpoint)
+        cex.append(str(path))
+    for path in cex:  # replayed once from the file alone (the scene, seed, policy and projection it pins)
+        doc = yaml.safe_load(Path(path).read_text())["falsified"]
+        again = evaluate({"scenario": path, "variant": "falsified", "policy": doc["policy"], "checkpoint": checkpoint,
+                          "projection": doc["projection"], "seed": doc["seed"], "params": {}, "number": -1})
+        replays += 1
+        if not again["collision"]:
+            raise SystemExit(f"bench falsify: counterexample {path} does not replay to a collision")
+    rob = [t.value for t in trials]
+    summary = {"scenario": args.scenario, "policy": args.policy, "projection": args.projection,
+               "evaluations": len(trials), "collisions": len(failing),
+               "at_fault": sum(bool(t.user_attrs.get("at_fault")) for t in failing),
+               "violations": sum(t.value < 0 for t in trials), "min_robustness": min(rob) if rob else None,
+               "first_failure": next((i + 1 for i, t in enumerate(trials) if t.user_attrs.get("collision")), None),
+               "counterexamples": cex, "replays": replays}
+    (out / "falsify.json").write_text(json.dumps(summary, indent=1) + "\n")
+    if args.json:
+        print(json.dumps(summary))
+    else:
+        print(f"{summary['evaluations']} evaluations: {summary['collisions']} collisions ({summary['at_fault']} at "
+              f"fault), {summary['violations']} property violations, min robustness {summary['min_robustness']:.3f}")
+    _plot(rob, out / "robustness.png", summary)
+    return 0
+
+
+def _plot(rob: list[float], path: Path, summary: dict) -> None:
+    import matplotlib
+
+    matplotlib.use("Agg")
+    import matplotlib.pyplot as plt
+
+    fig, ax = plt.subplots(figsize=(7, 3.5))
+    ax.plot(np.arange(1, len(rob) + 1), rob, ".", ms=4, label="evaluation")
+    ax.plot(np.arange(1, len(rob) + 1), np.minimum.accumulate(rob), "-", label="lowest so far")
+    ax.axhline(0.0, color="k", lw=0.8)
+    ax.set(xlabel="evaluation", ylabel="robustness", title=f"{summary['scenario']}: {summary['policy']}, "
+           f"projection {summary['projection']}")
+    ax.legend()
+    fig.tight_layout()
+    fig.savefig(path, dpi=100)
+    plt.close(fig)

@@ -1,0 +1,77 @@
+"""bench falsify: the search finds the unshielded actor's collisions, each kept as a scenario file that replays to
+the collision in a real run; the study resumes (a crash's running trial queued again) and is deterministic."""
+
+import json
+import subprocess
+import sys
+from types import SimpleNamespace
+
+import pytest
+import yaml
+
+optuna = pytest.importorskip("optuna")
+
+from bench.experiments import falsify  # noqa: E402
+from world.search_space import load_search  # noqa: E402
+from world.typed_config import ConfigError  # noqa: E402
+
+
+def args(out, **kw):
+    return SimpleNamespace(**({"scenario": "traffic_accident", "policy": "rule", "projection": "priority",
+                               "budget": 4, "seed": 1, "sampler": "tpe", "workers": 2, "executor": "process",
+                               "address": None, "out": str(out), "json": True} | kw))
+
+
+def test_the_unshielded_actor_is_falsified_and_the_counterexample_replays(tmp_path, endpoint):
+    assert falsify.main(args(tmp_path, policy="tricod", projection="identity")) == 0
+    s = json.loads((tmp_path / "falsify.json").read_text())
+    assert s["evaluations"] == 4 and s["collisions"] >= 1 and s["first_failure"] is not None
+    assert s["replays"] == len(s["counterexamples"]) == s["collisions"] and (tmp_path / "robustness.png").exists()
+    cex = s["counterexamples"][0]
+    pinned = yaml.safe_load(open(cex))["falsified"]
+    assert pinned["checkpoint_sha256"] and pinned["shield_sha256"] and pinned["projection"] == "identity"
+    r = subprocess.run([sys.executable, "-m", "bench.cli", "run", "--scenario", cex, "--seed", str(pinned["seed"]),
+                        "--policy", "tricod", "--projection", "identity", "--endpoint", endpoint, "--json"],
+                       capture_output=True, text=True, timeout=600, cwd=tmp_path)
+    assert r.returncode == 0, r.stderr[-2000:]
+    assert json.loads(r.stdout)["collision_rate"] == 1.0  # the distributed run collides as the search's did
+
+
+def test_the_study_resumes_and_a_crashed_trial_runs_again(tmp_path):
+    a = args(tmp_path / "s")
+    falsify.main(a)
+    study = optuna.load_study(study_name="traffic_accident/rule/priority/tpe/1",
+                              storage=f"sqlite:///{tmp_path / 's' / 'study.db'}")
+    lost = study.ask()  # as a crash leaves it: running, never told
+    lost_params = {k: lost.suggest_float(k, lo, hi) for k, (lo, hi) in load_search("traffic_accident")[0]
+                   .parameters.items()}
+    falsify.main(args(tmp_path / "s", budget=6))
+    trials = study.get_trials(deepcopy=False)
+    states = [t.state.name for t in trials]
+    assert states.count("COMPLETE") == 6 and "RUNNING" not in states  # 4 + 2 more, the lost one failed...
+    assert any(t.params == lost_params and t.state.name == "COMPLETE" for t in trials)  # ...and run again
+    same = args(tmp_path / "again", budget=6)  # a fresh study of the same seed: the same trials, in order
+    falsify.main(same)
+    again = optuna.load_study(study_name="traffic_accident/rule/priority/tpe/1",
+                              storage=f"sqlite:///{tmp_path / 'again' / 'study.db'}")
+    first4 = [(t.params, t.value) for t in trials if t.state.name == "COMPLETE"][:4]
+    assert [(t.params, t.value) for t in again.get_trials(deepcopy=False)][:4] == first4
+
+
+def test_a_search_space_outside_the_contract_or_the_config_is_refused(tmp_path, monkeypatch):
+    from world import scenario_config
+
+    base = (scenario_config.SCENARIO_DIR / "human_interference.yaml").read_text().split("search:")[0]
+    for block, words in (("  variant: nope\n  parameters: {}\n", ["search.variant", "nope"]),
+                         ("  variant: emergency_brake\n  parameters:\n    disturbances.emergency_brake.decel: "
+                          "[2.0, 7.5]\n", ["search.parameters.disturbances.emergency_brake.decel", "7.5",
+                                          "hdv_brake_max"]),
+                         ("  variant: emergency_brake\n  parameters:\n    disturbances.cut_in.at_s: [1, 5]\n",
+                          ["disturbances.cut_in.at_s", "not a number"]),
+                         ("  variant: emergency_brake\n  parameters:\n    duration: [40, 50]\n",
+                          ["duration", "nominal value 30"])):
+        f = tmp_path / "hi.yaml"
+        f.write_text(base + "search:\n" + block)
+        with pytest.raises(ConfigError) as exc:
+            load_search(str(f))
+        assert all(w in str(exc.value) for w in words), str(exc.value)
