@@ -6,8 +6,9 @@ fixed-size batches, evaluated in parallel (``--executor process|ray``) and told 
 give the same study.  The study lives in SQLite (``OUT/study.db``): a run resumes it, trials a crash left running are
 queued again, evaluations of several runs add up.  Each collision is written as a scenario file
 (``OUT/counterexamples/*.yaml``) that pins the scene, the seed, the policy, the projection and the checkpoint with
-their hashes, and that ``bench run --scenario FILE --seed S --policy P --projection X`` replays; each one is
-replayed once in-process to check it (extra to the budget, reported).
+their hashes, and that ``bench run --scenario FILE --seed S --policy P --projection X`` replays; the first
+``--shrink`` of them are first moved back toward the nominal scene while they still collide, and each one is
+replayed once in-process to check it (shrinking and replays are extra to the budget, reported).
 
 Every episode of a trial runs in-process (``bench.runtime.inprocess``, equal to a lockstep ``bench run``):
 policies are the agents' (``tricod``, ``rule``, a plug-in).  Network faults are not in the space: real time does
@@ -52,7 +53,30 @@ def _sha(path) -> str | None:
     return hashlib.sha256(Path(path).read_bytes()).hexdigest() if path and Path(path).is_file() else None
 
 
-def counterexample(out: Path, args, space, params: dict, seed: int, number: int, result: dict, checkpoint) -> Path:
+def shrink(base: dict, params: dict, seed: int, nominal: dict, args, steps: int = 2) -> tuple[dict, dict, int]:
+    """Move each parameter back toward the nominal scene (bisection, ``steps`` per parameter) while the episode
+    still collides: the counterexample nearest the nominal scene found.  Returns (params, result, evaluations)."""
+    best, result, n = dict(params), None, 0
+    for key in params:
+        lo_fail, hi_ok = best[key], nominal[key]  # collides at lo_fail; hi_ok: toward the nominal (may pass)
+        for _ in range(steps):
+            trial = dict(best, **{key: (lo_fail + hi_ok) / 2})
+            (r,) = run_tasks(evaluate, [base | {"number": 0, "seed": seed, "params": trial}], 1, args.executor,
+                             args.address)
+            n += 1
+            if r["collision"]:
+                lo_fail, best, result = trial[key], trial, r
+            else:
+                hi_ok = trial[key]
+    if result is None:  # nothing moved: the search's own result stands
+        (result,) = run_tasks(evaluate, [base | {"number": 0, "seed": seed, "params": best}], 1, args.executor,
+                              args.address)
+        n += 1
+    return best, result, n
+
+
+def counterexample(out: Path, args, space, params: dict, seed: int, number: int, result: dict, checkpoint,
+                   found: dict | None = None) -> Path:
     """The failing scene as a scenario file of one variant that pins what chose the run."""
     cfg = load_scenario_file(args.scenario, overrides=nested(params)).variant(space.variant)
     base = {k: v for k, v in msgspec.to_builtins(cfg).items() if k not in ("name", "variant")}
@@ -61,6 +85,7 @@ def counterexample(out: Path, args, space, params: dict, seed: int, number: int,
            "description": f"bench falsify counterexample: {result['outcome']} (robustness {result['robustness']:.3f})",
            "falsified": {"scenario": args.scenario, "variant": space.variant, "seed": seed, "policy": args.policy,
                          "projection": args.projection, "params": params, "trial": number,
+                         "found": found,  # the search's point, before shrinking toward the nominal scene
                          "checkpoint": str(checkpoint) if checkpoint else None, "checkpoint_sha256": _sha(checkpoint),
                          "shield_sha256": _sha(SHIELD_FILE), "at_fault": result["at_fault"],
                          "replay": f"bench run --scenario FILE --seed {seed} --policy {args.policy} --projection "
@@ -119,9 +144,16 @@ def report(study, out: Path, args, space, checkpoint) -> int:
 
     trials = study.get_trials(deepcopy=False, states=(TrialState.COMPLETE,))
     failing = [t for t in trials if t.user_attrs.get("collision")]
-    cex, replays = [], 0
-    for t in failing:
-        path = counterexample(out, args, space, t.params, t.user_attrs["seed"], t.number, t.user_attrs, checkpoint)
+    cex, replays, shrink_evals = [], 0, 0
+    base = {"scenario": args.scenario, "variant": space.variant, "policy": args.policy,
+            "projection": args.projection, "checkpoint": checkpoint}
+    for k, t in enumerate(failing):
+        params, result, n = t.params, dict(t.user_attrs), 0
+        if k < args.shrink:
+            params, result, n = shrink(base, t.params, t.user_attrs["seed"], load_search(args.scenario)[1], args)
+            shrink_evals += n
+        path = counterexample(out, args, space, params, t.user_attrs["seed"], t.number, result, checkpoint,
+                              found=t.params if n else None)
         cex.append(str(path))
     for path in cex:  # replayed once from the file alone (the scene, seed, policy and projection it pins)
         doc = yaml.safe_load(Path(path).read_text())["falsified"]
@@ -136,7 +168,7 @@ def report(study, out: Path, args, space, checkpoint) -> int:
                "at_fault": sum(bool(t.user_attrs.get("at_fault")) for t in failing),
                "violations": sum(t.value < 0 for t in trials), "min_robustness": min(rob) if rob else None,
                "first_failure": next((i + 1 for i, t in enumerate(trials) if t.user_attrs.get("collision")), None),
-               "counterexamples": cex, "replays": replays}
+               "counterexamples": cex, "replays": replays, "shrink_evaluations": shrink_evals}
     (out / "falsify.json").write_text(json.dumps(summary, indent=1) + "\n")
     if args.json:
         print(json.dumps(summary))

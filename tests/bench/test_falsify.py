@@ -19,16 +19,21 @@ from world.typed_config import ConfigError  # noqa: E402
 def args(out, **kw):
     return SimpleNamespace(**({"scenario": "traffic_accident", "policy": "rule", "projection": "priority",
                                "budget": 4, "seed": 1, "sampler": "tpe", "workers": 2, "executor": "process",
-                               "address": None, "out": str(out), "json": True} | kw))
+                               "address": None, "out": str(out), "json": True, "shrink": 0} | kw))
 
 
 def test_the_unshielded_actor_is_falsified_and_the_counterexample_replays(tmp_path, endpoint):
-    assert falsify.main(args(tmp_path, policy="tricod", projection="identity")) == 0
+    assert falsify.main(args(tmp_path, policy="tricod", projection="identity", shrink=2)) == 0
     s = json.loads((tmp_path / "falsify.json").read_text())
+    assert s["shrink_evaluations"] > 0
     assert s["evaluations"] == 4 and s["collisions"] >= 1 and s["first_failure"] is not None
     assert s["replays"] == len(s["counterexamples"]) == s["collisions"] and (tmp_path / "robustness.png").exists()
     cex = s["counterexamples"][0]
     pinned = yaml.safe_load(open(cex))["falsified"]
+    nominal = load_search("traffic_accident")[1]
+    second = yaml.safe_load(open(s["counterexamples"][1]))["falsified"]  # (the first: the nominal scene itself)
+    moved = [k for k in nominal if second["found"][k] != second["params"][k]]
+    assert moved and all(abs(second["params"][k] - nominal[k]) < abs(second["found"][k] - nominal[k]) for k in moved)
     assert pinned["checkpoint_sha256"] and pinned["shield_sha256"] and pinned["projection"] == "identity"
     r = subprocess.run([sys.executable, "-m", "bench.cli", "run", "--scenario", cex, "--seed", str(pinned["seed"]),
                         "--policy", "tricod", "--projection", "identity", "--endpoint", endpoint, "--json"],
