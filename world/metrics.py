@@ -14,6 +14,9 @@ Definitions (per episode; the bench averages them over episodes):
 * ``max_drac`` [m/s^2]: maximum deceleration rate to avoid a crash, (v_f - v_l)^2 / (2 gap),
   of a member behind any closing vehicle in its lane, over the steps before the first
   contact of a member (at contact the gap tends to zero and the rate to infinity).
+* ``min_pet`` [s], ``pet_conflicts``: SUMO's post-encroachment time (its SSM device's ``PET``) of the
+  lane-change encroachments between a member and another vehicle, the smallest (``PET_CAP`` if none) and how
+  many fell below SUMO's threshold of 2 s (``pet_events``).
 * ``collision``: some member was in a crash (an HDV-only crash does not count; it is
   reported apart as ``hdv_only_crashes``).
 * ``collision_at_fault``: some member's crash is attributed to the platoon
@@ -41,6 +44,8 @@ from world.dimensions import DEFAULT_FREQUENCY
 from world.shield import DEFAULT_SHIELD, ShieldConfig, required_gap
 
 TTC_CAP = 30.0  # [s]
+PET_CAP = TTC_CAP  # [s] an episode without a lane-change encroachment
+PET_THRESHOLD = 2.0  # [s] SUMO's device.ssm default threshold for PET (MSDevice_SSM.cpp DEFAULT_THRESHOLD_PET)
 HEADWAY_RANGE = 200.0  # [m]
 FORMATION_GAP = 16.0  # [m] bumper gap within which a follower counts as in formation (2 x the target 8 m)
 HALT_SPEED = 0.5  # [m/s]
@@ -179,6 +184,34 @@ def drac_series(trace: Trace) -> np.ndarray:
     return np.where(ok, closing**2 / (2 * np.where(ok, gap, 1.0)), 0.0)
 
 
+def pet_events(trace: Trace, frequency: float = DEFAULT_FREQUENCY) -> list[float]:
+    """SUMO's post-encroachment time (PET) of every lane-change encroachment between a member and another vehicle:
+    at a step where one of the two enters the other's lane, the time [s] from then until the follower's front
+    reaches where the leader's rear was (0 if it is already there: alongside; inf if it never gets there).
+    Mates are left out, as in ``min_ttc``: they cooperate."""
+    x, lane, half = trace.x, trace.lane, trace.length / 2.0
+    others = np.flatnonzero(trace.role != ROLE_CAV)
+    out = []
+    for c in trace.cav_cols:
+        act = trace.active[:, c]
+        same = lane[:, others] == lane[:, [c]]
+        joined = np.flatnonzero((same[1:] & ~same[:-1]).any(axis=1) & act[1:]) + 1
+        for t in joined:
+            for j in others[same[t] & ~same[t - 1]]:
+                lead, foll = (j, c) if x[t, j] > x[t, c] else (c, j)
+                mark = x[t, lead] - half[lead]  # where the leader's rear was
+                front = x[t:, foll] + half[foll]
+                k = int(np.argmax(front >= mark)) if (front >= mark).any() else -1
+                if k < 0:
+                    out.append(float("inf"))
+                elif k == 0:
+                    out.append(0.0)
+                else:  # between steps k - 1 and k, linearly
+                    frac = (mark - front[k - 1]) / (front[k] - front[k - 1])
+                    out.append((k - 1 + frac) / frequency)
+    return out
+
+
 def first_contact(trace: Trace) -> int:
     """Step of the first crash of a member (``trace.steps`` if none)."""
     hit = trace.crashed[:, trace.cav_cols].any(axis=1)
@@ -312,6 +345,8 @@ def episode_metrics(trace: Trace, hazard_x: float | None = None, hazard_end_x: f
         "cohesion": cohesion(trace),
         "min_ttc": float(ttc_series(trace).min()) if trace.steps else TTC_CAP,
         "max_drac": float(drac_series(trace)[:max(first_contact(trace), 1)].max()) if trace.steps else 0.0,
+        "min_pet": min(pet_events(trace, frequency) + [PET_CAP]),  # SUMO's PET; capped as min_ttc
+        "pet_conflicts": sum(p < PET_THRESHOLD for p in pet_events(trace, frequency)),  # below SUMO's threshold
         "collision": collided(trace),
         "collision_at_fault": any(r["at_fault"] for r in attribute_collisions(trace, frequency, DEFAULT_SHIELD)),
         "passed": passed(trace, hazard_x, hazard_end_x, broken_col),

@@ -6,10 +6,12 @@ from world.metrics import (
     ROLE_CAV,
     ROLE_HDV,
     ROLE_STALLED,
+    PET_CAP,
     TTC_CAP,
     Trace,
     aggregate,
     episode_metrics,
+    pet_events,
     platoon_gaps,
     ttc_ahead,
 )
@@ -254,3 +256,21 @@ def test_ttc_term_warns_a_member_closing_in_and_counts_in_the_crash_margin():
                                                                ttc=0.5).crash_margin(3, 3, 0.99, 8.0)
     with pytest.raises(ValueError, match="ttc"):
         platoon_reward(**state, w=w)
+
+
+def test_pet_of_a_cut_in_by_hand():
+    # an HDV cuts into the CAV's lane at step 1 (from lane 0 to 1); the CAV drives 20 m/s from 100 m, the HDV 15 m/s
+    # from 130 m: at that step the HDV's rear is at 128.5 m, the CAV's front at 103.83 m, 24.67 m at 20 m/s
+    steps = 40
+    t = np.arange(steps) / 15.0
+    x = np.stack([100 + 20 * t, 130 + 15 * t], axis=1)
+    lanes = np.ones((steps, 2), int)
+    lanes[0, 1] = 0
+    tr = make_trace(x, np.stack([np.full(steps, 20.0), np.full(steps, 15.0)], axis=1), lanes, [ROLE_CAV, ROLE_HDV])
+    (pet,) = pet_events(tr, 15.0)
+    assert pet == pytest.approx(((130 + 15 / 15 - 2.5) - (100 + 20 / 15 + 2.5)) / 20.0, abs=1e-9)
+    m = episode_metrics(tr)
+    assert m["min_pet"] == pytest.approx(pet) and m["pet_conflicts"] == 1  # under SUMO's 2 s
+    lanes[:, 1] = 1  # no lane change: no encroachment, the cap
+    assert pet_events(make_trace(x, 20.0, lanes, [ROLE_CAV, ROLE_HDV]), 15.0) == []
+    assert episode_metrics(make_trace(x, 20.0, lanes, [ROLE_CAV, ROLE_HDV]))["min_pet"] == PET_CAP
