@@ -20,9 +20,11 @@ from highway_env.envs.common.abstract import AbstractEnv
 from world.actions import FALLBACK_COMMAND, N_ACTIONS, CavCommand, commands_for  # noqa: F401 - re-exported
 from world.metrics import ROLE_CAV, ROLE_STALLED, Trace, episode_metrics, ttc_ahead
 from world.observation import FEATURES, Snapshot, global_observation, local_observations
+from world.rss import violation_share as rss_violation_share
 from world.reward import platoon_reward
 from world.scenario_config import ScenarioConfig, ScenarioFile, load_scenario_file
 from world.scenarios import LANE_WIDTH, Scene, build_scene, realized_density
+from world.shield import DEFAULT_SHIELD
 from world.typed_config import ConfigError
 
 
@@ -218,8 +220,10 @@ class PlatoonEnv(AbstractEnv):
 
     def episode_metrics(self) -> dict:
         broken = [c.cav_index for c in self.cavs if c.broken]
-        m = episode_metrics(self.trace(), self.scene.hazard_x, self.scene.hazard_end_x,
-                            broken[0] if broken else None, self.cfg.frequency)
+        trace = self.trace()
+        m = episode_metrics(trace, self.scene.hazard_x, self.scene.hazard_end_x, broken[0] if broken else None,
+                            self.cfg.frequency)
+        m["rss_violation_share"] = rss_violation_share(trace, DEFAULT_SHIELD)  # RSS, the shield's contract
         m["hdv_only_crashes"] = self.hdv_only_crashes
         m["density"] = self.density
         m["variant"] = self.cfg.variant

@@ -103,7 +103,7 @@ def main(args) -> int:
         from optuna.trial import TrialState
     except ImportError:
         raise SystemExit("bench falsify: optuna is not installed; pip install -e '.[falsify]'") from None
-    from agents.checkpoints import resolve_checkpoint
+    from agents.checkpoints import resolve_checkpoint  # lazy: torch-free, but only the search needs it
 
     optuna.logging.set_verbosity(optuna.logging.WARNING)
     space, point = load_search(args.scenario)
