@@ -10,6 +10,7 @@ from agents.train_config import TrainConfig, load_reward, load_train_config
 from bench.orchestration.deploy import load_topology
 from bench.runtime.faults import load_faults
 from world.scenario_config import load_scenario_file
+from world.search_space import load_search
 from world.shield import ShieldConfig, load_shield
 from world.typed_config import ConfigError, read_yaml
 
@@ -28,7 +29,11 @@ def validate_file(path: str | Path) -> str:
     if "variants" in data or "base" in data:
 
         s = load_scenario_file(p)
-        return f"{p}: scenario {s.name!r} OK: variants {sorted(s.variants)}"
+        search = ""
+        if "search" in data:  # bench falsify's search space, checked against the variant and the contract
+            space, _ = load_search(str(p))
+            search = f"; search space: {len(space.parameters)} parameters around {space.variant!r}"
+        return f"{p}: scenario {s.name!r} OK: variants {sorted(s.variants)}{search}"
     if "learning_rate" in data or "n_steps" in data or (data and set(data) <= {f.name for f in fields(TrainConfig)}):
 
         load_train_config(p)

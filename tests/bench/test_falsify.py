@@ -80,3 +80,15 @@ def test_a_search_space_outside_the_contract_or_the_config_is_refused(tmp_path, 
         with pytest.raises(ConfigError) as exc:
             load_search(str(f))
         assert all(w in str(exc.value) for w in words), str(exc.value)
+
+
+def test_bench_validate_checks_the_search_space(tmp_path):
+    from bench.orchestration.validate import validate_file
+    from world import scenario_config
+
+    good = scenario_config.SCENARIO_DIR / "traffic_accident.yaml"
+    assert "search space: 5 parameters around 'block_left_two'" in validate_file(good)
+    bad = tmp_path / "ta.yaml"
+    bad.write_text(good.read_text().replace("platoon_speed: [18.0, 30.0]", "platoon_speed: [26.0, 30.0]"))
+    with pytest.raises(ConfigError, match="search.parameters.platoon_speed"):
+        validate_file(bad)
