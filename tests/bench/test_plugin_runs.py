@@ -92,11 +92,12 @@ def test_bench_eval_runs_a_plugin_in_the_framework(user_dir, tmp_path):
     assert bad.returncode != 0 and "mypolicies:Nope" in bad.stderr
 
 
-def test_a_user_projection_runs_labelled_unshielded_and_judged(user_dir, tmp_path):
+@pytest.mark.parametrize("mode,port", [("lockstep", 18934), ("realtime", 18938)])
+def test_a_user_projection_runs_labelled_unshielded_and_judged(user_dir, tmp_path, mode, port):
     rec = tmp_path / "p.rrd"
     r = bench("run", "--scenario", "traffic_accident", "--policy", "rule", "--projection", "mypolicies:Greedy",
-              "--max-steps", "40", "--no-fsm", "--endpoint", "tcp/127.0.0.1:18934", "--json", "--record", str(rec),
-              cwd=tmp_path, pythonpath=user_dir)
+              "--max-steps", "40", "--no-fsm", "--mode", mode, "--endpoint", f"tcp/127.0.0.1:{port}", "--json",
+              "--record", str(rec), cwd=tmp_path, pythonpath=user_dir)
     assert r.returncode == 0, r.stderr[-2000:]
     s = json.loads(r.stdout)
     assert s["projection"] == "user projection (unshielded): mypolicies:Greedy"
@@ -105,11 +106,12 @@ def test_a_user_projection_runs_labelled_unshielded_and_judged(user_dir, tmp_pat
 
     assert "/__properties/projection" in load_run(rec).entities
     bad = bench("run", "--scenario", "traffic_accident", "--policy", "rule", "--projection", "mypolicies:Broken",
-                "--max-steps", "30", "--no-fsm", "--endpoint", "tcp/127.0.0.1:18935", "--json", cwd=tmp_path,
-                pythonpath=user_dir)
+                "--max-steps", "30", "--no-fsm", "--mode", mode, "--endpoint", f"tcp/127.0.0.1:{port + 10}", "--json",
+                cwd=tmp_path, pythonpath=user_dir)
     assert bad.returncode == 0, bad.stderr[-2000:]
     b = json.loads(bad.stdout)
-    assert b["projection_errors"] == 30 and b["steps"] == 30 and b["collision_rate"] == 0.0  # the built-in's ticks
+    assert b["steps"] == 30 and b["collision_rate"] == 0.0
+    assert b["projection_errors"] >= 30 * 0.9  # every decided tick (real time may skip a late state's decision)
 
 
 def test_the_example_package_is_found_by_its_entry_points(tmp_path):
