@@ -302,10 +302,11 @@ def _warmup(args) -> int:
 
     from agents.tricod import scene_kernel, twin, twin_kernel
     from world import levelk
+    from world.shield import load_shield
 
     twins = (twin_kernel.simulate, twin_kernel.priority_search, scene_kernel.window_rows, scene_kernel.ghost_rows,
              scene_kernel.cav_targets, scene_kernel.ahead_rows)
-    for name, warm, kernels in (("twin world", twin.warm_up, twins),
+    for name, warm, kernels in (("twin world", lambda: twin.warm_up(load_shield()), twins),
                                 ("Level-K look-ahead", levelk.warm_up, (levelk._rollout_kernel,))):
         t0 = time.perf_counter()
         warm()

@@ -167,9 +167,12 @@ def test_realtime_mode_names_the_ticks_whose_command_came_too_late(endpoint, tmp
     assert s["steps"] == 30 and 3 <= s["deadline_misses"] == len(s["missed_ticks"])
     assert all(ep == 0 and 0 <= step < 30 for ep, step in s["missed_ticks"])
     assert s["missed_ticks"] == sorted(s["missed_ticks"])
-    # each of them executed the plan of the state before (verified over the horizon), not the fallback
-    assert s["held_ticks"] == s["deadline_misses"] and s["fallback_steps"] == 0
+    # each of them executed the plan of the state before (verified over the horizon), not the fallback; only ticks
+    # before the first command of all (lost too: the faults' draw follows the run id) have no plan to hold
     executed = load_run(rec).executed
+    first = min(t for t in executed if executed[t]["how"] == "fresh")
+    assert s["held_ticks"] + s["fallback_steps"] == s["deadline_misses"] and s["fallback_steps"] == first
+    assert all(executed[t]["how"] == "fallback" for t in executed if t < first)
     held = sorted(executed[t]["plan_offset"] for t in executed if executed[t]["how"] == "held")
     assert len(held) == s["held_ticks"] and held[0] >= 1
     r = replay(rec)  # what was executed, held steps included, re-drives the world to the same states
