@@ -36,10 +36,13 @@ def _all(**rule) -> list[dict]:
     return [{"key": k, **rule} for k in TOPICS.values()]
 
 
-def _delay(total_ms: float) -> list[dict]:
-    half = total_ms / 2
-    return [{"key": TOPICS["state"], "delay_ms": half}, {"key": TOPICS["obs"], "delay_ms": half},
-            {"key": TOPICS["command"], "delay_ms": half}] if total_ms else []
+def _cell(loss: float, total_ms: float) -> list[dict]:
+    """A sweep cell's rules: ``loss`` on the four tick topics, half of the state -> command delay on the world's
+    messages (state, observations), half on the commands; one rule per key (the first matching rule applies)."""
+    delayed = {TOPICS["state"], TOPICS["obs"], TOPICS["command"]}
+    rules = [{"key": k, **({"drop": loss} if loss else {}), **({"delay_ms": total_ms / 2} if total_ms and k in delayed
+                                                               else {})} for k in TOPICS.values()]
+    return [r for r in rules if len(r) > 1]
 
 
 CASES = {  # name -> fault plan rules, or a shipped link profile, or a process fault
@@ -193,7 +196,7 @@ def sweep_rows(scenarios, seeds, policies: dict, losses=LOSSES, delays=DELAYS_MS
                      if shape == "grid" or lo == 0.0 or d == 0]
             for lo, d in cells:
                 for sc in scenarios:
-                    rules = (_all(drop=lo) if lo else []) + _delay(d)
+                    rules = _cell(lo, d)
                     out.append({"experiment": "sweep", "policy": policy, "scenario": sc, "case": sweep_cell(lo, d),
                                 "loss": lo, "delay_ms": d, "seeds": ch, "fault": {"rules": rules}})
     return out

@@ -9,6 +9,9 @@ around ``Bus.publish``.  A plan (``configs/faults/*.yaml``) lists rules per key 
       - {key: "world/obs/*", drop: 0.1}
       - {key: "agent/*/proposal", duplicate: 0.05, reorder: 0.05, delay_ms: 5}
 
+A key gets the first rule whose pattern matches it; two rules of the same pattern are refused (put their faults
+in one rule).
+
 Detected kinds use the same names as injected ones.  Kinds: ``drop`` (not sent; also a Gilbert-Elliott burst's
 loss), ``duplicate`` (sent twice), ``reorder`` (held back and sent after the next message on the key), ``delay``
 (sent later: ``delay_ms`` + jitter + heavy tail + the rate limit's queue, ``bench.runtime.link_model``; jitter
@@ -83,6 +86,13 @@ class FaultPlan(Config):
     host: HostLink = HostLink()
     description: str = ""  # a link profile's: what it emulates
     sources: tuple[str, ...] = ()  # ... and where its figures come from (or "assumed")
+
+    def validate(self) -> None:
+        keys = [r.key for r in self.rules]
+        for i, k in enumerate(keys):
+            if k in keys[:i]:
+                raise ConfigError(f"key 'rules': rules {keys.index(k)} and {i} are both for {k!r}: a key gets the "
+                                  "first rule that matches it; put their faults in one rule")
 
 
 def fault_file(name_or_path: str | Path) -> Path:

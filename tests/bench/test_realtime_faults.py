@@ -72,3 +72,27 @@ def test_pairing_judges_against_the_same_seeds_of_the_fault_free_case():
 def test_a_sweep_without_its_fault_free_cell_is_refused():
     with pytest.raises(ValueError, match="loss 0 and delay 0"):
         sweep_rows(["s"], [0], {"tricod": "grid"}, losses=(0.1, 0.3), delays=(0,))
+
+
+def test_a_sweep_cell_with_loss_and_delay_applies_both_on_each_key():
+    """One rule per key: a second rule of the same key would never apply (the first matching rule does)."""
+    from bench.runtime.faults import FaultInjector, FaultPlan
+    from world.typed_config import load
+
+    (cell,) = [r for r in sweep_rows(["human_interference"], [1], {"tricod": "grid"}, (0.0, 0.3), (0, 80))
+               if r["loss"] == 0.3 and r["delay_ms"] == 80]
+    inj = FaultInjector(load(FaultPlan, {"rules": cell["fault"]["rules"]}), seed_key="k")
+    for key, delay in (("world/state", 40.0), ("world/obs/1", 40.0), ("coord/command", 40.0),
+                       ("agent/2/proposal", 0.0)):
+        r = inj.rule_for(f"tricod/r/{key}")
+        assert r.drop == 0.3 and r.delay_ms == delay, key
+
+
+def test_two_rules_of_one_key_are_refused():
+    import pytest
+
+    from bench.runtime.faults import FaultPlan
+    from world.typed_config import ConfigError, load
+
+    with pytest.raises(ConfigError, match="both for 'world/state'"):
+        load(FaultPlan, {"rules": [{"key": "world/state", "drop": 0.1}, {"key": "world/state", "delay_ms": 20}]})
