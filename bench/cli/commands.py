@@ -274,7 +274,7 @@ def _add_reports(sub) -> None:
 
     pl = sub.add_parser("plot", help="training curves (reward vs steps, mean +- std over seeds) to PNG")
     pl.add_argument("--runs", default="runs/train", help="folder of <algo>_<scenario>_s<seed> runs")
-    pl.add_argument("--out", default="docs/training")
+    pl.add_argument("--out", default="results/training")
     pl.set_defaults(func=_plot)
 
     f = sub.add_parser("formation", help="HIL cases (leader breakdown, static obstruction): dissolution and "

@@ -32,7 +32,7 @@ def add_faults(sub) -> None:
     ca.add_argument("--base-port", type=int, default=18100,
                     help="router ports from here, three apart per pooled case (two campaigns at once: apart)")
     ca.add_argument("--workers", type=int, default=None)
-    ca.add_argument("--out", default=None, help="default docs/faults (lockstep), docs/faults/realtime (realtime)")
+    ca.add_argument("--out", default=None, help="default results/faults (lockstep), results/faults/realtime (realtime)")
     ca.add_argument("--mode", choices=("lockstep", "realtime"), default="lockstep",
                     help="realtime: each faulted episode paired with the fault-free real-time episode of its seed and "
                          "a fault-free null pair, runs one at a time, resuming by rows (the cases: "
@@ -52,7 +52,7 @@ def add_faults(sub) -> None:
     sw.add_argument("--losses", default="0,0.1,0.2,0.3,0.4,0.5", help="loss levels on the four tick topics")
     sw.add_argument("--delays", default="0,40,80,150", help="state -> command delays [ms]")
     sw.add_argument("--base-port", type=int, default=18400)
-    sw.add_argument("--out", default="docs/faults/realtime")
+    sw.add_argument("--out", default="results/faults/realtime")
     sw.add_argument("--max-steps", type=int, default=None, help="cut episodes after this many steps (smoke tests)")
     sw.add_argument("--tables-only", action="store_true", help="write the tables from the rows there, run none")
     sw.add_argument("--rt-priority", type=int, default=0, help=RT_HELP)
@@ -63,11 +63,11 @@ def _campaign(args) -> int:
     if args.mode == "realtime":
         from bench.experiments import realtime_report
 
-        args.out, args.policy = args.out or "docs/faults/realtime", args.policy or "tricod"
+        args.out, args.policy = args.out or "results/faults/realtime", args.policy or "tricod"
         return realtime_report.main_campaign(args)
     from bench.experiments import campaign
 
-    args.out, args.policy = args.out or "docs/faults", args.policy or "rule"
+    args.out, args.policy = args.out or "results/faults", args.policy or "rule"
     return campaign.main(args)
 
 

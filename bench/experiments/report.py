@@ -28,7 +28,7 @@ from pathlib import Path
 from world.provenance import ENV
 
 ROOT = Path(__file__).resolve().parents[2]
-STAMPS = ROOT / "docs" / "stamps.json"
+STAMPS = ROOT / "results" / "stamps.json"
 KINDS = ("table", "timing", "training")
 
 
@@ -46,30 +46,30 @@ def _eval(out: str) -> tuple[str, ...]:
 
 ENTRIES = (  # the tables' commands; fresh and training seeds move to their own directory when regenerated
     Entry("eval", "table", "bench eval --scenarios all --policies tricod,ppo,suplc,siplc --episodes 100 --seed 0 "
-          "--distributed 2 --out docs/eval", _eval("docs/eval")),
+          "--distributed 2 --out results/eval", _eval("results/eval")),
     Entry("fresh_seeds", "table", "bench eval --scenarios all --policies tricod --seeds 1000-1099 --out "
-          "docs/eval/fresh", _eval("docs/eval/fresh")),
+          "results/eval/fresh", _eval("results/eval/fresh")),
     Entry("training_seeds", "table", "bench eval --scenarios all --policies tricod --seeds 1000-1049 "
-          "--training-seeds 0-2 --workers 2 --out docs/eval/training", _eval("docs/eval/training")),
+          "--training-seeds 0-2 --workers 2 --out results/eval/training", _eval("results/eval/training")),
     Entry("adversarial", "table", "bench eval --scenarios adversarial_levelk,adversarial_level0 --policies "
-          "tricod,ppo,a2c,dqn,rppo,suplc,siplc --episodes 100 --seed 0 --out docs/eval/adversarial",
-          _eval("docs/eval/adversarial")),
+          "tricod,ppo,a2c,dqn,rppo,suplc,siplc --episodes 100 --seed 0 --out results/eval/adversarial",
+          _eval("results/eval/adversarial")),
     Entry("cross_density", "table", "bench eval --cross-density --scenarios traffic_accident --policies tricod,ppo "
-          "--episodes 50 --seed 0 --out docs/eval", tuple(f"docs/eval/cross_density.{x}" for x in ("md", "csv",
+          "--episodes 50 --seed 0 --out results/eval", tuple(f"results/eval/cross_density.{x}" for x in ("md", "csv",
                                                                                                    "json"))),
     Entry("faults_lockstep", "table", "bench faults campaign --seeds 0-19 --workers 3 --cases 'drop all 10%,drop all "
-          "30%' --out docs/faults", ("docs/faults/campaign.md", "docs/faults/campaign.json", "docs/faults/runs.json")),
+          "30%' --out results/faults", ("results/faults/campaign.md", "results/faults/campaign.json", "results/faults/runs.json")),
     Entry("faults_tricod", "table", "bench faults campaign --seeds 0-19 --policy tricod --cases 'drop all 30%' --out "
-          "docs/faults/tricod", ("docs/faults/tricod/campaign.md", "docs/faults/tricod/campaign.json",
-                                 "docs/faults/tricod/runs.json")),
+          "results/faults/tricod", ("results/faults/tricod/campaign.md", "results/faults/tricod/campaign.json",
+                                 "results/faults/tricod/runs.json")),
     Entry("faults_realtime", "timing", "bench faults campaign --mode realtime --scenarios human_interference,"
-          "traffic_accident,flow_oscillation --seeds 5000-5019 --policy tricod --out docs/faults/realtime "
-          "--rt-priority 50", ("docs/faults/realtime/campaign.md", "docs/faults/realtime/campaign.json")),
+          "traffic_accident,flow_oscillation --seeds 5000-5019 --policy tricod --out results/faults/realtime "
+          "--rt-priority 50", ("results/faults/realtime/campaign.md", "results/faults/realtime/campaign.json")),
     Entry("sensitivity", "timing", "bench faults sweep --scenarios human_interference,traffic_accident --seeds "
-          "6000-6004 --policy tricod --axes-policies rule --out docs/faults/realtime --rt-priority 50",
-          tuple(f"docs/faults/realtime/sensitivity.{x}" for x in ("md", "json", "png"))),
+          "6000-6004 --policy tricod --axes-policies rule --out results/faults/realtime --rt-priority 50",
+          tuple(f"results/faults/realtime/sensitivity.{x}" for x in ("md", "json", "png"))),
     Entry("training_curves", "training", "bench train --algo ALGO --scenario S --seed K (docs/learning.md)",
-          ("docs/training",)),
+          ("results/training",)),
 )
 
 

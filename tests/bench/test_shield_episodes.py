@@ -5,7 +5,7 @@ import pytest
 
 from bench.runtime.inprocess import run_inprocess
 
-# seeds of the 100-episode table of commit 076b85f where TriCoD collided (docs/eval/eval.csv of then)
+# seeds of the 100-episode table of commit 076b85f where TriCoD collided (results/eval/eval.csv of then)
 CRASHED_BEFORE = [("human_interference", 12), ("traffic_accident", 3), ("flow_oscillation", 2)]
 
 
