@@ -28,7 +28,8 @@ from pathlib import Path
 from world.provenance import ENV
 
 ROOT = Path(__file__).resolve().parents[2]
-STAMPS = ROOT / "results" / "stamps.json"
+RESULTS = ROOT / "results"  # written only by the entries' commands
+STAMPS = RESULTS / "stamps.json"
 KINDS = ("table", "timing", "training")
 
 
@@ -54,17 +55,25 @@ ENTRIES = (  # the tables' commands; fresh and training seeds move to their own 
     Entry("adversarial", "table", "bench eval --scenarios adversarial_levelk,adversarial_level0 --policies "
           "tricod,ppo,a2c,dqn,rppo,suplc,siplc --episodes 100 --seed 0 --out results/eval/adversarial",
           _eval("results/eval/adversarial")),
+    Entry("adversarial_fresh", "table", "bench eval --scenarios adversarial_levelk,adversarial_level0 --policies "
+          "tricod,suplc --seeds 1000-1099 --out results/eval/adversarial_fresh", _eval("results/eval/adversarial_fresh")),
     Entry("cross_density", "table", "bench eval --cross-density --scenarios traffic_accident --policies tricod,ppo "
           "--episodes 50 --seed 0 --out results/eval", tuple(f"results/eval/cross_density.{x}" for x in ("md", "csv",
                                                                                                    "json"))),
     Entry("faults_lockstep", "table", "bench faults campaign --seeds 0-19 --workers 3 --cases 'drop all 10%,drop all "
           "30%' --out results/faults", ("results/faults/campaign.md", "results/faults/campaign.json", "results/faults/runs.json")),
+    Entry("faults_grid", "table", "bench faults campaign --seeds 0-4 --cases 'drop state 10%,drop state 30%,drop state "
+          "50%,drop obs 10%,drop obs 30%,drop obs 50%,drop proposal 10%,drop proposal 30%,drop proposal 50%,drop command "
+          "10%,drop command 30%,drop command 50%,delay 5 ms,duplicate 10%,reorder 10%,corrupt 5%,agent1 restart,"
+          "coordinator restart,router restart,partition,world kill' --out results/faults/grid",
+          ("results/faults/grid/campaign.md", "results/faults/grid/campaign.json", "results/faults/grid/runs.json")),
     Entry("faults_tricod", "table", "bench faults campaign --seeds 0-19 --policy tricod --cases 'drop all 30%' --out "
           "results/faults/tricod", ("results/faults/tricod/campaign.md", "results/faults/tricod/campaign.json",
                                  "results/faults/tricod/runs.json")),
     Entry("faults_realtime", "timing", "bench faults campaign --mode realtime --scenarios human_interference,"
           "traffic_accident,flow_oscillation --seeds 5000-5019 --policy tricod --out results/faults/realtime "
-          "--rt-priority 50", ("results/faults/realtime/campaign.md", "results/faults/realtime/campaign.json")),
+          "--rt-priority 50", ("results/faults/realtime/campaign.md", "results/faults/realtime/campaign.json",
+                                    "results/faults/realtime/rows.jsonl")),
     Entry("sensitivity", "timing", "bench faults sweep --scenarios human_interference,traffic_accident --seeds "
           "6000-6004 --policy tricod --axes-policies rule --out results/faults/realtime --rt-priority 50",
           tuple(f"results/faults/realtime/sensitivity.{x}" for x in ("md", "json", "png"))),
@@ -129,6 +138,13 @@ def check(stamps: dict, entries=ENTRIES, root: Path = ROOT) -> list[dict]:
     return rows
 
 
+def orphans(entries=ENTRIES, root: Path = ROOT) -> list[str]:
+    """Files under results/ that no entry's command writes (a table left behind by a renamed or dropped command)."""
+    owned = [o for e in entries for o in e.outputs] + [_rel(STAMPS)]
+    files = sorted(p.relative_to(root).as_posix() for p in (root / "results").rglob("*") if p.is_file())
+    return [f for f in files if not any(f == o or f.startswith(o.rstrip("/") + "/") for o in owned)]
+
+
 def _commit() -> str:
     try:
         head = subprocess.run(["git", "rev-parse", "--short", "HEAD"], cwd=ROOT, capture_output=True, text=True,
@@ -175,10 +191,13 @@ def main(args) -> int:
             regenerate(e)
         rows = check(load_stamps(), entries)
     stale = [r for r in rows if r["state"] in ("stale", "unstamped")]
+    lost = orphans() if not args.only else []
     if args.json:
-        print(json.dumps({"stale": len(stale), "entries": rows}, indent=1))
+        print(json.dumps({"stale": len(stale), "entries": rows, "orphans": lost}, indent=1))
     else:
         for r in rows:
             extra = f" ({len(r['changed'])} inputs changed: {', '.join(r['changed'][:3])})" if r.get("changed") else ""
             print(f"{r['name']:<20} {r['kind']:<9} {r['state']:<10} {r.get('commit') or '-'}{extra}")
-    return 1 if stale and args.check else 0
+        for f in lost:
+            print(f"{f}: written by no entry's command (remove it, or add the command that writes it)")
+    return 1 if (stale or lost) and args.check else 0

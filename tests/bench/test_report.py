@@ -43,5 +43,15 @@ def test_check_lists_every_entry_and_runs_nothing(tmp_path):
                        text=True, timeout=120, cwd=tmp_path)
     out = json.loads(r.stdout)
     assert [e["name"] for e in out["entries"]] == [e.name for e in ENTRIES]
-    assert r.returncode == (1 if out["stale"] else 0)
+    assert r.returncode == (1 if out["stale"] or out["orphans"] else 0)
     assert all(e["state"] in ("fresh", "stale", "unstamped", "stamped", "listed") for e in out["entries"])
+
+
+def test_a_result_no_command_writes_is_named(tmp_path):
+    from bench.experiments.report import orphans
+
+    e = Entry("t", "table", "bench eval --out results/t", ("results/t/eval.md", "results/curves"))
+    for f in ("results/t/eval.md", "results/curves/a/b.csv", "results/t/old_name.md", "results/stamps.json"):
+        (tmp_path / f).parent.mkdir(parents=True, exist_ok=True)
+        (tmp_path / f).write_text("x")
+    assert orphans((e,), root=tmp_path) == ["results/t/old_name.md"]
