@@ -234,6 +234,9 @@ class ScenarioConfig(Config):
     disturbances: Disturbances = Disturbances()
     levelk: LevelK | None = None  # Level-K drivers near the platoon (None: every HDV is IDM/MOBIL)
     reward: RewardWeights = RewardWeights()
+    # A falsification scene beyond the shield's contract (``bench falsify --outside-contract``): its HDVs may brake
+    # harder than ``hdv_brake_max``; its collisions are reported apart, not as the shield's failures.
+    outside_contract: bool = False
 
     def validate(self) -> None:
         if not isinstance(self.density, float):
@@ -252,10 +255,12 @@ class ScenarioConfig(Config):
                         )
         if d.accident is not None and len(set(d.accident.lanes)) >= self.lanes:
             raise ConfigError("key 'disturbances.accident.lanes': blocks every lane; nothing can pass")
-        if d.emergency_brake is not None and d.emergency_brake.decel > DEFAULT_SHIELD.hdv_brake_max:
+        if (d.emergency_brake is not None and d.emergency_brake.decel > DEFAULT_SHIELD.hdv_brake_max
+                and not self.outside_contract):
             raise ConfigError(f"key 'disturbances.emergency_brake.decel': value {d.emergency_brake.decel} exceeds "
                               f"the most an HDV brakes in the shield's assumptions ({DEFAULT_SHIELD.hdv_brake_max}, "
-                              f"hdv_brake_max in {SHIELD_FILE})")
+                              f"hdv_brake_max in {SHIELD_FILE}; a falsification scene beyond it sets "
+                              f"outside_contract: true)")
         if d.cut_in is not None and self.lanes < 2:
             raise ConfigError("key 'disturbances.cut_in': needs at least two lanes")
 

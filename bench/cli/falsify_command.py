@@ -17,6 +17,8 @@ def add_falsify(sub) -> None:
     f.add_argument("--sampler", choices=("tpe", "cmaes"), default="tpe", help="optuna's (cmaes: pip install cmaes)")
     f.add_argument("--shrink", type=int, default=3, help="move this many counterexamples back toward the nominal "
                    "scene while they still collide (2 bisection steps a parameter, extra to the budget)")
+    f.add_argument("--outside-contract", action="store_true", help="search the scenario's outside_contract ranges "
+                   "too (scenes beyond the shield's assumptions); their findings are reported apart")
     f.add_argument("--workers", type=int, default=None)
     f.add_argument("--out", required=True, help="the study (study.db), falsify.json, robustness.png, "
                    "counterexamples/")

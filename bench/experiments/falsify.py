@@ -28,7 +28,7 @@ import yaml
 
 from bench.orchestration.executors import run_tasks
 from world.scenario_config import load_scenario_file
-from world.search_space import load_search, nested
+from world.search_space import beyond_contract, load_search, nested
 from world.shield import SHIELD_FILE
 
 BATCH = 4  # trials per batch (asked, evaluated in parallel, told in order)
@@ -40,9 +40,10 @@ def evaluate(task: dict) -> dict:
     from bench.runtime.inprocess import run_inprocess  # lazy: each worker imports the world once
     from world.robustness import robustness
 
+    beyond = {"outside_contract": True} if task.get("beyond") else {}
     s = run_inprocess(task["scenario"], seed=task["seed"], policy=task["policy"], projection=task["projection"],
                       variant=task["variant"], checkpoint=task["checkpoint"], keep_trace=True,
-                      overrides=nested(task["params"]))
+                      overrides=nested(task["params"]) | beyond)
     ep = s["per_episode"][0]
     return {"number": task["number"], "robustness": robustness(s["traces"][0]), "collision": bool(ep["collision"]),
             "at_fault": bool(ep["collision_at_fault"]), "min_ttc": float(ep["min_ttc"]), "steps": int(ep["steps"]),
@@ -61,15 +62,17 @@ def shrink(base: dict, params: dict, seed: int, nominal: dict, args, steps: int 
         lo_fail, hi_ok = best[key], nominal[key]  # collides at lo_fail; hi_ok: toward the nominal (may pass)
         for _ in range(steps):
             trial = dict(best, **{key: (lo_fail + hi_ok) / 2})
-            (r,) = run_tasks(evaluate, [base | {"number": 0, "seed": seed, "params": trial}], 1, args.executor,
-                             args.address)
+            (r,) = run_tasks(evaluate, [base | {"number": 0, "seed": seed, "params": trial,
+                                                "beyond": beyond_contract(args.scenario, trial)}], 1,
+                             args.executor, args.address)
             n += 1
             if r["collision"]:
                 lo_fail, best, result = trial[key], trial, r
             else:
                 hi_ok = trial[key]
     if result is None:  # nothing moved: the search's own result stands
-        (result,) = run_tasks(evaluate, [base | {"number": 0, "seed": seed, "params": best}], 1, args.executor,
+        (result,) = run_tasks(evaluate, [base | {"number": 0, "seed": seed, "params": best,
+                                             "beyond": beyond_contract(args.scenario, best)}], 1, args.executor,
                               args.address)
         n += 1
     return best, result, n
@@ -78,7 +81,8 @@ def shrink(base: dict, params: dict, seed: int, nominal: dict, args, steps: int 
 def counterexample(out: Path, args, space, params: dict, seed: int, number: int, result: dict, checkpoint,
                    found: dict | None = None) -> Path:
     """The failing scene as a scenario file of one variant that pins what chose the run."""
-    cfg = load_scenario_file(args.scenario, overrides=nested(params)).variant(space.variant)
+    beyond = {"outside_contract": True} if beyond_contract(args.scenario, params) else {}
+    cfg = load_scenario_file(args.scenario, overrides=nested(params) | beyond).variant(space.variant)
     base = {k: v for k, v in msgspec.to_builtins(cfg).items() if k not in ("name", "variant")}
     name = f"{args.scenario}-falsified-{args.policy.replace(':', '_')}-{args.projection}-t{number}"
     doc = {"name": name, "trained_on": args.scenario,
@@ -106,14 +110,16 @@ def main(args) -> int:
     from agents.checkpoints import resolve_checkpoint  # lazy: torch-free, but only the search needs it
 
     optuna.logging.set_verbosity(optuna.logging.WARNING)
-    space, point = load_search(args.scenario)
+    outside = bool(getattr(args, "outside_contract", False))
+    space, point = load_search(args.scenario, outside)
+    ranges = space.ranges(outside)
     out = Path(args.out)
     out.mkdir(parents=True, exist_ok=True)
     checkpoint = str(resolve_checkpoint(None, args.scenario)) if args.policy == "tricod" else None
     sampler = (optuna.samplers.CmaEsSampler(seed=args.seed, x0=point) if args.sampler == "cmaes"
                else optuna.samplers.TPESampler(seed=args.seed))
     study = optuna.create_study(study_name=f"{args.scenario}/{args.policy}/{args.projection}/{args.sampler}/"
-                                f"{args.seed}", storage=f"sqlite:///{out / 'study.db'}", sampler=sampler,
+                                f"{args.seed}" + ("/outside_contract" if outside else ""), storage=f"sqlite:///{out / 'study.db'}", sampler=sampler,
                                 direction="minimize", load_if_exists=True)
     for t in study.get_trials(deepcopy=False, states=(TrialState.RUNNING,)):  # left by a crash: again
         study.enqueue_trial(t.params)
@@ -125,14 +131,17 @@ def main(args) -> int:
     while (done := len(study.get_trials(deepcopy=False, states=(TrialState.COMPLETE,)))) < args.budget:
         trials = [study.ask() for _ in range(min(BATCH, args.budget - done))]
         tasks = [base | {"number": t.number, "seed": args.seed * 100_003 + t.number,
-                         "params": {k: t.suggest_float(k, lo, hi) for k, (lo, hi) in space.parameters.items()}}
+                         "params": {k: t.suggest_float(k, lo, hi) for k, (lo, hi) in ranges.items()}}
                  for t in trials]
+        for task in tasks:
+            task["beyond"] = outside and beyond_contract(args.scenario, task["params"])
         results = {r["number"]: r for r in run_tasks(evaluate, tasks, args.workers, args.executor, args.address)}
         for t, task in zip(trials, tasks):  # in trial order: the same study on any executor
             r = results[t.number]
             for k in ("collision", "at_fault", "min_ttc", "outcome", "robustness"):
                 t.set_user_attr(k, r[k])
             t.set_user_attr("seed", task["seed"])
+            t.set_user_attr("beyond", task["beyond"])
             study.tell(t, min(r["robustness"], CAP))
         print(f"bench falsify: {done + len(trials)}/{args.budget} evaluations, min robustness "
               f"{study.best_value:.3f}", file=sys.stderr, flush=True)
@@ -142,15 +151,19 @@ def main(args) -> int:
 def report(study, out: Path, args, space, checkpoint) -> int:
     from optuna.trial import TrialState
 
-    trials = study.get_trials(deepcopy=False, states=(TrialState.COMPLETE,))
-    failing = [t for t in trials if t.user_attrs.get("collision")]
+    every = study.get_trials(deepcopy=False, states=(TrialState.COMPLETE,))
+    trials = [t for t in every if not t.user_attrs.get("beyond")]  # inside the shield's contract
+    apart = [t for t in every if t.user_attrs.get("beyond")]
+    failing = [t for t in every if t.user_attrs.get("collision")]
     cex, replays, shrink_evals = [], 0, 0
     base = {"scenario": args.scenario, "variant": space.variant, "policy": args.policy,
             "projection": args.projection, "checkpoint": checkpoint}
     for k, t in enumerate(failing):
         params, result, n = t.params, dict(t.user_attrs), 0
         if k < args.shrink:
-            params, result, n = shrink(base, t.params, t.user_attrs["seed"], load_search(args.scenario)[1], args)
+            params, result, n = shrink(base, t.params, t.user_attrs["seed"],
+                                       load_search(args.scenario, outside=set(t.params) - set(space.parameters)
+                                                   != set())[1], args)
             shrink_evals += n
         path = counterexample(out, args, space, params, t.user_attrs["seed"], t.number, result, checkpoint,
                               found=t.params if n else None)
@@ -164,18 +177,28 @@ def report(study, out: Path, args, space, checkpoint) -> int:
             raise SystemExit(f"bench falsify: counterexample {path} does not replay to a collision")
     rob = [t.value for t in trials]
     summary = {"scenario": args.scenario, "policy": args.policy, "projection": args.projection,
-               "evaluations": len(trials), "collisions": len(failing),
-               "at_fault": sum(bool(t.user_attrs.get("at_fault")) for t in failing),
+               "evaluations": len(every), "collisions": sum(bool(t.user_attrs.get("collision")) for t in trials),
+               "at_fault": sum(bool(t.user_attrs.get("collision") and t.user_attrs.get("at_fault")) for t in trials),
                "violations": sum(t.value < 0 for t in trials), "min_robustness": min(rob) if rob else None,
-               "first_failure": next((i + 1 for i, t in enumerate(trials) if t.user_attrs.get("collision")), None),
-               "counterexamples": cex, "replays": replays, "shrink_evaluations": shrink_evals}
+               "first_failure": next((i + 1 for i, t in enumerate(every) if t.user_attrs.get("collision")
+                                 and not t.user_attrs.get("beyond")), None),
+               "counterexamples": cex, "replays": replays, "shrink_evaluations": shrink_evals,
+               "outside_contract": {"evaluations": len(apart),  # beyond the contract: not the shield's failures
+                                    "collisions": sum(bool(t.user_attrs.get("collision")) for t in apart),
+                                    "at_fault": sum(bool(t.user_attrs.get("collision") and t.user_attrs.get(
+                                        "at_fault")) for t in apart),
+                                    "min_robustness": min((t.value for t in apart), default=None)}}
     (out / "falsify.json").write_text(json.dumps(summary, indent=1) + "\n")
     if args.json:
         print(json.dumps(summary))
     else:
+        o, low = summary["outside_contract"], summary["min_robustness"]
         print(f"{summary['evaluations']} evaluations: {summary['collisions']} collisions ({summary['at_fault']} at "
-              f"fault), {summary['violations']} property violations, min robustness {summary['min_robustness']:.3f}")
-    _plot(rob, out / "robustness.png", summary)
+              f"fault), {summary['violations']} property violations, min robustness "
+              f"{'-' if low is None else f'{low:.3f}'}" + (f"; beyond the shield's contract: {o['evaluations']} "
+                                                          f"evaluations, {o['collisions']} collisions ({o['at_fault']}"
+                                                          f" at fault)" if o["evaluations"] else ""))
+    _plot([t.value for t in every], out / "robustness.png", summary)
     return 0
 
 

@@ -32,7 +32,9 @@ def validate_file(path: str | Path) -> str:
         search = ""
         if "search" in data:  # bench falsify's search space, checked against the variant and the contract
             space, _ = load_search(str(p))
-            search = f"; search space: {len(space.parameters)} parameters around {space.variant!r}"
+            search = f"; search space: {len(space.parameters)} parameters around {space.variant!r}" + (
+                f" ({len(space.outside_contract)} beyond the contract with --outside-contract)"
+                if space.outside_contract else "")
         return f"{p}: scenario {s.name!r} OK: variants {sorted(s.variants)}{search}"
     if "learning_rate" in data or "n_steps" in data or (data and set(data) <= {f.name for f in fields(TrainConfig)}):
 

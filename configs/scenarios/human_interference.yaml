@@ -33,3 +33,5 @@ search:  # bench falsify: the scene it searches around and the ranges (inside th
     disturbances.emergency_brake.duration_s: [0.5, 6.0]
     drivers.aggressive: [0.0, 1.0]
     density: [10.0, 40.0]
+  outside_contract:  # only with bench falsify --outside-contract; findings reported apart
+    disturbances.emergency_brake.decel: [2.0, 9.0]  # beyond hdv_brake_max (6.0, configs/shield.yaml)

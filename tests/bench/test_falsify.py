@@ -92,3 +92,47 @@ def test_bench_validate_checks_the_search_space(tmp_path):
     bad.write_text(good.read_text().replace("platoon_speed: [18.0, 30.0]", "platoon_speed: [26.0, 30.0]"))
     with pytest.raises(ConfigError, match="search.parameters.platoon_speed"):
         validate_file(bad)
+
+
+def test_outside_contract_ranges_are_searched_only_when_asked_and_reported_apart(tmp_path):
+    from world.search_space import beyond_contract
+
+    space, point = load_search("human_interference")
+    key = "disturbances.emergency_brake.decel"
+    assert space.ranges(outside=False)[key] == (2.0, 6.0) and space.ranges(outside=True)[key] == (2.0, 9.0)
+    assert beyond_contract("human_interference", {"disturbances.emergency_brake.decel": 8.0})
+    assert not beyond_contract("human_interference", {"disturbances.emergency_brake.decel": 5.5})
+    a = args(tmp_path, scenario="human_interference", outside_contract=True, shrink=1)
+    assert falsify.main(a) == 0
+    s = json.loads((tmp_path / "falsify.json").read_text())
+    study = optuna.load_study(study_name="human_interference/rule/priority/tpe/1/outside_contract",
+                              storage=f"sqlite:///{tmp_path / 'study.db'}")
+    trials = study.get_trials(deepcopy=False)
+    beyond = [t for t in trials if t.params["disturbances.emergency_brake.decel"] > 6.0]
+    assert beyond and s["outside_contract"]["evaluations"] == len(beyond) and s["evaluations"] == len(trials) == 4
+    assert s["collisions"] == sum(t.user_attrs["collision"] for t in trials if t not in beyond)
+    assert s["outside_contract"]["collisions"] == sum(t.user_attrs["collision"] for t in beyond)
+    for cex in s["counterexamples"]:  # a scene beyond the contract says so, and loads (replays) only so
+        doc = yaml.safe_load(open(cex))
+        assert doc["base"]["outside_contract"] == (doc["falsified"]["params"]["disturbances.emergency_brake.decel"]
+                                                   > 6.0)
+
+
+def test_an_outside_contract_range_must_leave_the_contract(tmp_path):
+    from world import scenario_config
+
+    text = (scenario_config.SCENARIO_DIR / "human_interference.yaml").read_text()
+    for old, new, words in (("decel: [2.0, 9.0]", "decel: [4.0, 5.5]", ["stays inside", "search.parameters"]),
+                            ("decel: [2.0, 9.0]", "decel: [5.0, 11.0]", ["outside_contract", "11.0"]),
+                            ("decel: [2.0, 9.0]", "decel: [5.5, 9.0]", ["outside_contract", "nominal value 5.0"])):
+        f = tmp_path / "hi.yaml"
+        f.write_text(text.replace(old, new))
+        with pytest.raises(ConfigError) as exc:
+            load_search(str(f))
+        assert all(w in str(exc.value) for w in words), str(exc.value)
+    with pytest.raises(ConfigError, match="outside_contract: true"):
+        scenario_config.load_scenario_file("human_interference", overrides={"disturbances": {
+            "emergency_brake": {"decel": 8.0}}})
+    cfg = scenario_config.load_scenario_file("human_interference", overrides={"outside_contract": True, "disturbances": {
+        "emergency_brake": {"decel": 8.0}}}).variant("emergency_brake")
+    assert cfg.disturbances.emergency_brake.decel == 8.0
