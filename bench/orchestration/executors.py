@@ -7,7 +7,7 @@ self-contained, so a sweep gives the same results on either executor
 
 * ``process``: ``ProcessPoolExecutor`` with ``workers`` spawned interpreters;
 * ``ray`` (``pip install -e '.[ray]'``): each task a Ray task of one CPU, on the cluster at
-  ``address`` (``ray://HOST:10001`` or ``auto``), else a local Ray of ``workers`` CPUs.  The
+  ``address`` (``HOST:PORT`` of its head, ``ray://HOST:10001`` or ``auto``), else a local Ray of ``workers`` CPUs.  The
   cluster's nodes need the bench installed (the image of the ``Dockerfile``), and a plug-in importable: the
   driver's ``PYTHONPATH`` goes to every worker (``runtime_env``), so a path that exists on the nodes works.
 """
@@ -35,6 +35,22 @@ def run_tasks(fn: Callable, tasks: list, workers: int | None = None, executor: s
     yield from _ray_tasks(fn, tasks, workers, address)
 
 
+def _driver_ip(address: str) -> dict:
+    """A driver joining a cluster by its GCS address (``HOST:PORT``) names itself by the interface it reaches that
+    host on: on another address than its nodes (a cluster bound to 127.0.0.1) it would wait forever."""
+    import socket
+
+    if address == "auto" or address.startswith("ray://") or ":" not in address:
+        return {}
+    host, port = address.rsplit(":", 1)
+    with socket.socket(socket.AF_INET, socket.SOCK_DGRAM) as s:
+        try:
+            s.connect((host, int(port)))  # UDP: no packet sent, only the route chosen
+        except (OSError, ValueError):
+            return {}
+        return {"_node_ip_address": s.getsockname()[0]}
+
+
 def _ray_tasks(fn, tasks, workers, address):
     try:
         import ray  # optional: the [ray] extra
@@ -42,7 +58,7 @@ def _ray_tasks(fn, tasks, workers, address):
         raise SystemExit("--executor ray: Ray is not installed; pip install -e '.[ray]'") from None
     started = not ray.is_initialized()
     if started:
-        kw = {"address": address} if address else {"num_cpus": workers}
+        kw = {"address": address, **_driver_ip(address)} if address else {"num_cpus": workers}
         if os.environ.get("PYTHONPATH"):  # plug-ins (agents.interface) on the path: the workers import them too
             kw["runtime_env"] = {"env_vars": {"PYTHONPATH": os.environ["PYTHONPATH"]}}
         ray.init(include_dashboard=False, log_to_driver=False, **kw)

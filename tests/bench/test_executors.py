@@ -73,3 +73,50 @@ def test_training_sweep_is_the_same_on_ray(tmp_path):
     for s in (0, 1):
         assert np.array_equal(params["pool", s], params["ray", s])
     assert not np.array_equal(params["pool", 0], params["pool", 1])  # the seeds differ
+
+
+@pytest.fixture
+def two_node_cluster(tmp_path):
+    """A real Ray cluster of two nodes on this machine, one CPU each, started with --node-ip-address 127.0.0.1
+    (Ray 2.61 resolves a loopback address to the machine's interface, for the nodes and the driver alike)."""
+    import os
+    import shutil
+    import socket
+    import tempfile
+    from pathlib import Path
+
+    temp = tempfile.mkdtemp(prefix="ray", dir="/tmp")  # short: Ray's unix sockets live under it (108 bytes)
+    with socket.socket() as s:
+        s.bind(("127.0.0.1", 0))
+        port = s.getsockname()[1]
+    ray_cli = str(Path(sys.executable).with_name("ray"))
+    env = dict(os.environ, RAY_USAGE_STATS_ENABLED="0")
+    common = ["--num-cpus", "1", "--node-ip-address", "127.0.0.1", "--disable-usage-stats"]
+    try:
+        subprocess.run([ray_cli, "start", "--head", "--port", str(port), "--include-dashboard", "false",
+                        "--temp-dir", temp, *common], check=True, env=env, capture_output=True,
+                       timeout=180)
+        subprocess.run([ray_cli, "start", "--address", f"127.0.0.1:{port}", *common], check=True, env=env,
+                       capture_output=True, timeout=180)
+        yield f"127.0.0.1:{port}"
+    finally:
+        subprocess.run([ray_cli, "stop", "--force"], env=env, capture_output=True, timeout=180)
+        shutil.rmtree(temp, ignore_errors=True)
+
+
+def test_a_two_node_cluster_runs_the_tasks_on_both_nodes_and_bench_eval_equals_the_pool(two_node_cluster, tmp_path):
+    import os
+    import time
+    from pathlib import Path
+
+    raylets = sorted(set(run_tasks(lambda t: (time.sleep(2), os.getppid())[1], list(range(4)), 1, "ray",
+                                   two_node_cluster)))
+    assert len(raylets) == 2  # a worker's parent is its node's raylet: both nodes ran tasks
+    assert not ray.is_initialized()
+    root = Path(__file__).resolve().parents[2]
+    argv = ["eval", "--scenarios", "human_interference", "--policies", "suplc", "--episodes", "2", "--seed", "5",
+            "--workers", "2"]
+    _run(argv + ["--out", str(tmp_path / "pool")], root)
+    _run(argv + ["--out", str(tmp_path / "ray"), "--executor", "ray", "--address", two_node_cluster], root)
+    for name in ("eval.json", "eval.csv", "eval.md"):
+        assert (tmp_path / "pool" / name).read_bytes() == (tmp_path / "ray" / name).read_bytes(), name
