@@ -223,7 +223,7 @@ class PlatoonEnv(AbstractEnv):
         trace = self.trace()
         m = episode_metrics(trace, self.scene.hazard_x, self.scene.hazard_end_x, broken[0] if broken else None,
                             self.cfg.frequency)
-        m["rss_violation_share"] = rss_violation_share(trace, DEFAULT_SHIELD)  # RSS, the shield's contract
+        m["rss_violation_share"] = rss_violation_share(trace, DEFAULT_SHIELD, self.cfg.dt)  # the shield's contract
         m["hdv_only_crashes"] = self.hdv_only_crashes
         m["density"] = self.density
         m["variant"] = self.cfg.variant
