@@ -199,8 +199,9 @@ def make_model_policy(algo: str, model) -> ModelPolicy:
     return ModelPolicy(algo, model)
 
 
-def play_episodes(env, policy: ModelPolicy, seeds) -> list[dict]:
-    """Run ``policy`` in ``env`` once per seed; the episode metrics of each, with ``reward``."""
+def play_episodes(env, policy: ModelPolicy, seeds, traces: list | None = None) -> list[dict]:
+    """Run ``policy`` in ``env`` once per seed; the episode metrics of each, with ``reward`` (``traces``: a list that
+    gets each episode's trace)."""
     out = []
     for seed in seeds:
         env.reset(seed=seed)
@@ -213,6 +214,8 @@ def play_episodes(env, policy: ModelPolicy, seeds) -> list[dict]:
         m = dict(info["episode_metrics"])
         m["reward"] = total
         out.append(m)
+        if traces is not None:
+            traces.append(env.trace())
     return out
 
 

@@ -43,7 +43,9 @@ def run_episodes(policy: str, scenario: str, seeds: list[int], density=None, che
     return [m | {"seed": int(s)} for s, m in zip(seeds, eps)]
 
 
-def _episodes(policy: str, scenario: str, seeds: list[int], density, checkpoint, shield: dict) -> list[dict]:
+def _episodes(policy: str, scenario: str, seeds: list[int], density, checkpoint, shield: dict, variant=None,
+              overrides=None, traces: list | None = None) -> list[dict]:
+    """Each seed's episode metrics; ``traces``: a list that gets each episode's trace (``world.metrics.Trace``)."""
     import torch
 
     torch.set_num_threads(1)
@@ -52,13 +54,19 @@ def _episodes(policy: str, scenario: str, seeds: list[int], density, checkpoint,
             run_inprocess,  # lazy: each policy kind imports what it runs
         )
 
-        return [run_inprocess(scenario, seed=s, policy=policy, density=density, checkpoint=checkpoint, **shield)
-                ["per_episode"][0] for s in seeds]
+        out = []
+        for s in seeds:
+            r = run_inprocess(scenario, seed=s, policy=policy, density=density, checkpoint=checkpoint, variant=variant,
+                              overrides=overrides, keep_trace=traces is not None, **shield)
+            out.append(r["per_episode"][0])
+            if traces is not None:
+                traces.append(r["traces"][0])
+        return out
     from world.env import (
         PlatoonEnv,  # lazy: highway-env: only for the DRL baselines and planners
     )
 
-    env = PlatoonEnv(scenario=scenario, density=density)
+    env = PlatoonEnv(scenario=scenario, density=density, variant=variant, overrides=overrides)
     if policy in DRL:
         from agents.checkpoints import (  # lazy: torch, stable-baselines3
             load_model,
@@ -70,7 +78,7 @@ def _episodes(policy: str, scenario: str, seeds: list[int], density, checkpoint,
         )
 
         path = resolve_checkpoint(checkpoint, scenario, algo=policy)
-        return play_episodes(env, make_model_policy(policy, load_model(path, policy, env=env)), seeds)
+        return play_episodes(env, make_model_policy(policy, load_model(path, policy, env=env)), seeds, traces)
     from agents.platoon_lc import SiPLC, SuPLC  # lazy: only for the planners
     from agents.tricod.twin import TwinScene
 
@@ -88,6 +96,8 @@ def _episodes(policy: str, scenario: str, seeds: list[int], density, checkpoint,
         m = dict(info["episode_metrics"])
         m["reward"] = total
         out.append(m)
+        if traces is not None:
+            traces.append(env.trace())
     return out
 
 

@@ -10,9 +10,10 @@ their hashes, and that ``bench run --scenario FILE --seed S --policy P --project
 ``--shrink`` of them are first moved back toward the nominal scene while they still collide, and each one is
 replayed once in-process to check it (shrinking and replays are extra to the budget, reported).
 
-Every episode of a trial runs in-process (``bench.runtime.inprocess``, equal to a lockstep ``bench run``):
-policies are the agents' (``tricod``, ``rule``, a plug-in).  Network faults are not in the space: real time does
-not replay.
+Every episode of a trial runs in-process, as ``bench eval`` runs it: the agents' policies (``tricod``, ``rule``, a
+plug-in) through ``bench.runtime.inprocess`` (equal to a lockstep ``bench run``), the centralised baselines (the
+DRL ones and the planners, unshielded: projection ``none``) in the environment; their counterexamples replay with
+``bench eval --scenarios FILE``.  Network faults are not in the space: real time does not replay.
 """
 
 from __future__ import annotations
@@ -31,21 +32,22 @@ from world.scenario_config import load_scenario_file
 from world.search_space import beyond_contract, load_search, nested
 from world.shield import SHIELD_FILE
 
+BASELINES = ("ppo", "a2c", "dqn", "rppo", "suplc", "siplc")  # centralised: no agents, no projection
 BATCH = 4  # trials per batch (asked, evaluated in parallel, told in order)
 CAP = 10.0  # robustness reported to the optimiser at most this (a scene with nothing near scores +inf)
 
 
 def evaluate(task: dict) -> dict:
     """One trial's episode, in-process: its robustness, collision and attribution."""
-    from bench.runtime.inprocess import run_inprocess  # lazy: each worker imports the world once
+    from bench.experiments.evaluate import _episodes  # lazy: each worker imports the world once
     from world.robustness import robustness
 
     beyond = {"outside_contract": True} if task.get("beyond") else {}
-    s = run_inprocess(task["scenario"], seed=task["seed"], policy=task["policy"], projection=task["projection"],
-                      variant=task["variant"], checkpoint=task["checkpoint"], keep_trace=True,
-                      overrides=nested(task["params"]) | beyond)
-    ep = s["per_episode"][0]
-    return {"number": task["number"], "robustness": robustness(s["traces"][0]), "collision": bool(ep["collision"]),
+    shield = {} if task["policy"] in BASELINES else {"projection": task["projection"]}
+    traces: list = []
+    (ep,) = _episodes(task["policy"], task["scenario"], [task["seed"]], None, task["checkpoint"], shield,
+                      variant=task["variant"], overrides=nested(task["params"]) | beyond, traces=traces)
+    return {"number": task["number"], "robustness": robustness(traces[0]), "collision": bool(ep["collision"]),
             "at_fault": bool(ep["collision_at_fault"]), "min_ttc": float(ep["min_ttc"]), "steps": int(ep["steps"]),
             "outcome": ep.get("outcome", "")}
 
@@ -92,8 +94,10 @@ def counterexample(out: Path, args, space, params: dict, seed: int, number: int,
                          "found": found,  # the search's point, before shrinking toward the nominal scene
                          "checkpoint": str(checkpoint) if checkpoint else None, "checkpoint_sha256": _sha(checkpoint),
                          "shield_sha256": _sha(SHIELD_FILE), "at_fault": result["at_fault"],
-                         "replay": f"bench run --scenario FILE --seed {seed} --policy {args.policy} --projection "
-                                   f"{args.projection}"},
+                         "replay": (f"bench eval --scenarios FILE --policies {args.policy} --seeds {seed}"
+                                    if args.policy in BASELINES else
+                                    f"bench run --scenario FILE --seed {seed} --policy {args.policy} --projection "
+                                    f"{args.projection}")},
            "base": base, "variants": {"falsified": {}}}
     path = out / "counterexamples" / f"{name}.yaml"
     path.parent.mkdir(parents=True, exist_ok=True)
@@ -115,7 +119,11 @@ def main(args) -> int:
     ranges = space.ranges(outside)
     out = Path(args.out)
     out.mkdir(parents=True, exist_ok=True)
-    checkpoint = str(resolve_checkpoint(None, args.scenario)) if args.policy == "tricod" else None
+    if args.policy in BASELINES:
+        args.projection = "none"  # a centralised baseline decides for the platoon itself, unshielded
+    drl = args.policy in BASELINES[:4]
+    checkpoint = (str(resolve_checkpoint(None, args.scenario, algo=args.policy)) if args.policy == "tricod" or drl
+                  else None)
     sampler = (optuna.samplers.CmaEsSampler(seed=args.seed, x0=point) if args.sampler == "cmaes"
                else optuna.samplers.TPESampler(seed=args.seed))
     study = optuna.create_study(study_name=f"{args.scenario}/{args.policy}/{args.projection}/{args.sampler}/"

@@ -136,3 +136,22 @@ def test_an_outside_contract_range_must_leave_the_contract(tmp_path):
     cfg = scenario_config.load_scenario_file("human_interference", overrides={"outside_contract": True, "disturbances": {
         "emergency_brake": {"decel": 8.0}}}).variant("emergency_brake")
     assert cfg.disturbances.emergency_brake.decel == 8.0
+
+
+def test_a_centralised_baseline_is_falsified_and_its_counterexample_replays_in_bench_eval(tmp_path):
+    import csv
+
+    assert falsify.main(args(tmp_path, policy="ppo", budget=4, workers=2)) == 0
+    s = json.loads((tmp_path / "falsify.json").read_text())
+    assert s["evaluations"] == 4 and s["projection"] == "none" and s["collisions"] >= 1
+    assert s["replays"] == len(s["counterexamples"]) == s["collisions"]
+    doc = yaml.safe_load(open(s["counterexamples"][0]))["falsified"]
+    assert doc["replay"].startswith("bench eval") and doc["checkpoint_sha256"]
+    r = subprocess.run([sys.executable, "-m", "bench.cli", "eval", "--scenarios", s["counterexamples"][0],
+                        "--policies", "ppo", "--seeds", str(doc["seed"]), "--workers", "1", "--out",
+                        str(tmp_path / "replay")], capture_output=True, text=True, timeout=600)
+    assert r.returncode == 0, r.stderr[-2000:]
+    (row,) = csv.DictReader(open(tmp_path / "replay" / "eval.csv"))
+    assert row["collision"] == "True"  # bench eval replays the baseline's counterexample to its collision
+    planner = falsify.main(args(tmp_path / "suplc", policy="suplc", budget=4, workers=2))  # the planners too
+    assert planner == 0 and json.loads((tmp_path / "suplc" / "falsify.json").read_text())["evaluations"] == 4
