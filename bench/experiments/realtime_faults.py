@@ -148,6 +148,9 @@ def paired(rows: list[dict], base_case) -> list[dict]:
             "collisions": sum(int(e["collision"]) for e, _ in pairs),
             "baseline_collisions": sum(int(b["collision"]) for _, b in pairs),
             "caused": sum(max(0, int(e["collision"]) - int(b["collision"])) for e, b in pairs),
+            "caused_outcomes": [f"seed {e['seed']}: {e.get('outcome') or 'collision'}" for e, b in pairs
+                                if e["collision"] and not b["collision"]],
+            "largest_drop": _drop(pairs),
             "at_fault": sum(int(e["collision_at_fault"]) for e, _ in pairs),
             "speed": round(speed, 3), "baseline_speed": round(base_speed, 3),
             "speed_ratio": round(speed / base_speed, 3) if base_speed > 0 else None,
@@ -164,6 +167,15 @@ def paired(rows: list[dict], base_case) -> list[dict]:
             "state_age_p99_ms": round(max(a["p99"] for a in ages), 1) if ages else None,
         })
     return out
+
+
+def _drop(pairs) -> str | None:
+    """The episode that lost the most speed against its pair, and what happened in it."""
+    e, b = min(pairs, key=lambda p: p[0]["avg_speed"] - p[1]["avg_speed"])
+    if e["avg_speed"] >= b["avg_speed"]:
+        return None
+    return (f"seed {e['seed']} {b['avg_speed']:.1f} -> {e['avg_speed']:.1f} m/s"
+            + (f": {e['outcome']}" if e.get("outcome") else ""))
 
 
 def _share(flags) -> float | None:

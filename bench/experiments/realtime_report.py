@@ -20,20 +20,26 @@ from bench.experiments.realtime_faults import (
 )
 
 SPEED_BOUND = 0.9  # the bound: average speed at least this share of the fault-free run's
+DOMAIN = (0.3, 100)  # the bounds hold up to this loss and state -> command delay [ms]; beyond, the table says how far
 
 
 def _bound(t: dict) -> str:
     broken = []
     if t["caused"] > 0:
-        broken.append(f"{t['caused']} caused")
+        where = "; ".join(t.get("caused_outcomes") or [])
+        broken.append(f"{t['caused']} caused" + (f" ({where})" if where else ""))
     if t["speed_ratio"] is not None and t["speed_ratio"] < SPEED_BOUND:
         lag = t.get("command_lag_max") or 0
-        why = (f"fallback {t['fallback_share']:.0%} of ticks" if t["fallback_share"] > 0.05
-               else f"commands {lag} ticks late: response times +{lag} ticks" if lag >= 2
-               else f"{t['check_brakes']} check brakes" if t["check_brakes"] else f"held {t['held_share']:.0%}")
-        if t.get("cleared") is not None and t.get("baseline_cleared") is not None:
-            why += f"; cleared {t['cleared']:.0%} of episodes, the pairs {t['baseline_cleared']:.0%}"
-        broken.append(f"speed {t['speed_ratio']:.2f}x < {SPEED_BOUND}x ({why})")
+        why = []
+        if t.get("cleared") is not None and t.get("baseline_cleared") is not None and \
+                t["cleared"] < t["baseline_cleared"]:
+            why.append(f"cleared the hazard in {t['cleared']:.0%} of episodes, the pairs in {t['baseline_cleared']:.0%}")
+        why.append(f"fallback {t['fallback_share']:.0%} of ticks" if t["fallback_share"] > 0.05
+                   else f"commands up to {lag} ticks late" if lag >= 2
+                   else f"{t['check_brakes']} check brakes" if t["check_brakes"] else f"held {t['held_share']:.0%}")
+        if t.get("largest_drop"):
+            why.append(f"largest drop {t['largest_drop']}")
+        broken.append(f"speed {t['speed_ratio']:.2f}x < {SPEED_BOUND}x ({'; '.join(why)})")
     return "met" if not broken else "broken: " + ", ".join(broken)
 
 
@@ -90,6 +96,13 @@ def write_sweep(out: Path, rows: list[dict], command: str, n_todo: int, losses=L
                 cells.append("" if t is None else f"{t['caused']} / {t['speed_ratio']:.2f}")
             if any(cells):
                 lines.append(f"| {d} ms | " + " | ".join(cells) + " |")
+        broken = [t for t in table if (t["policy"], t["scenario"]) == (policy, scenario) and _bound(t) != "met"
+                  and (t["loss"], t["delay_ms"]) != (0.0, 0)]
+        lines.append("\nBounds (0 caused, speed ratio >= 0.9): " + ("met in every cell." if not broken else ""))
+        for t in sorted(broken, key=lambda t: (t["delay_ms"], t["loss"])):
+            inside = t["loss"] <= DOMAIN[0] and t["delay_ms"] <= DOMAIN[1]
+            lines.append(f"- {t['loss']:.0%} loss, {t['delay_ms']} ms{'' if inside else ' (beyond 30 %, 100 ms)'}: "
+                         f"{_bound(t)}")
     (out / "sensitivity.md").write_text("\n".join(lines) + "\n")
     _plot(out / "sensitivity.png", table, delays)
     print("\n".join(lines))

@@ -65,8 +65,34 @@ def test_pairing_judges_against_the_same_seeds_of_the_fault_free_case():
                 "stand_ins": 0, "state_age_ms": {"p50": 1.0, "p99": 2.0, "max": 3.0}}
     rows = [{"policy": "p", "scenario": "s", "case": "baseline", "episodes": [ep(1, 20.0), ep(2, 10.0)], **counters},
             {"policy": "p", "scenario": "s", "case": "f", "episodes": [ep(1, 18.0, True), ep(2, 10.0)], **counters}]
+    rows[1]["episodes"][0]["outcome"] = "collision at 2.0 s (not at fault)"
     t = {x["case"]: x for x in paired(rows, lambda c: "baseline")}["f"]
     assert (t["collisions"], t["caused"], t["speed_ratio"], t["held_share"]) == (1, 1, round(28 / 30, 3), 0.25)
+    assert t["caused_outcomes"] == ["seed 1: collision at 2.0 s (not at fault)"]  # where a bound breaks, and why
+
+
+def test_the_sweep_table_names_each_cell_that_breaks_a_bound_and_why(tmp_path):
+    from bench.experiments.realtime_report import write_sweep
+
+    def row(loss, delay, speed, coll=False, outcome=None):
+        e = {"seed": 1, "avg_speed": speed, "collision": coll, "collision_at_fault": False, "min_ttc": 3.0,
+             "passed": not coll, "cleared": True, "steps": 10, "outcome": outcome}
+        return {"policy": "tricod", "scenario": "s", "case": f"loss {loss} delay {delay}", "loss": loss,
+                "delay_ms": delay, "episodes": [e], "steps": 10, "held_ticks": 5, "fallback_steps": 0,
+                "check_brakes": 0, "stale_proposals": 0, "stand_ins": 0, "command_lag_max": 3,
+                "state_age_ms": {"p50": 1.0, "p99": 2.0, "max": 3.0}}
+
+    rows = [row(0.0, 0, 20.0), row(0.1, 40, 20.0, True, "collision at 9.0 s (not at fault)"), row(0.3, 0, 19.5),
+            row(0.0, 150, 9.0)]
+    for r in rows[1:]:
+        r["case"] = f"loss {r['loss']:.0%} delay {r['delay_ms']} ms"
+    rows[0]["case"] = "loss 0% delay 0 ms"
+    write_sweep(tmp_path, rows, "bench faults sweep", 4, losses=(0.0, 0.1, 0.3), delays=(0, 40, 150))
+    md = (tmp_path / "sensitivity.md").read_text()
+    assert "- 10% loss, 40 ms: broken: 1 caused (seed 1: collision at 9.0 s (not at fault))" in md
+    assert "- 0% loss, 150 ms (beyond 30 %, 100 ms): broken: speed 0.45x < 0.9x (commands up to 3 ticks late; " \
+        "largest drop seed 1 20.0 -> 9.0 m/s)" in md
+    assert "30% loss, 0 ms" not in md  # 0.975x: met
 
 
 def test_a_sweep_without_its_fault_free_cell_is_refused():
