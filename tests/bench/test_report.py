@@ -55,3 +55,21 @@ def test_a_result_no_command_writes_is_named(tmp_path):
         (tmp_path / f).parent.mkdir(parents=True, exist_ok=True)
         (tmp_path / f).write_text("x")
     assert orphans((e,), root=tmp_path) == ["results/t/old_name.md"]
+
+
+def test_every_entry_is_a_command_bench_accepts():
+    """A typo in an entry would surface only after hours of regeneration: each parses, and writes where it says."""
+    import shlex
+
+    from bench.cli.main import build_parser
+
+    parser = build_parser()
+    for e in ENTRIES:
+        argv = shlex.split(e.command)
+        if e.kind == "training":
+            continue  # a recipe (ALGO, S, K), listed, never run by bench report
+        args = parser.parse_args(argv[1:])
+        assert args.func, e.name
+        out = getattr(args, "out", None)
+        assert out and all(o.startswith(out.rstrip("/") + "/") or o == out for o in e.outputs), (e.name, out)
+        assert all(o.startswith("results/") for o in e.outputs), e.name
