@@ -14,7 +14,8 @@ def add_falsify(sub) -> None:
                    "exhaustive | PKG.MODULE:NAME")
     f.add_argument("--budget", type=int, default=100, help="search evaluations (the study's, over its runs)")
     f.add_argument("--seed", type=int, default=0, help="the optimiser's seed and the episodes' seeds")
-    f.add_argument("--sampler", choices=("tpe", "cmaes"), default="tpe", help="optuna's (cmaes: pip install cmaes)")
+    f.add_argument("--sampler", choices=("tpe", "cmaes", "random"), default="tpe", help="optuna's (cmaes: pip install "
+                   "cmaes); random: plain random sampling of the same space, the yardstick of a search")
     f.add_argument("--shrink", type=int, default=3, help="move this many counterexamples back toward the nominal "
                    "scene while they still collide (2 bisection steps a parameter, extra to the budget)")
     f.add_argument("--outside-contract", action="store_true", help="search the scenario's outside_contract ranges "

@@ -124,11 +124,13 @@ def main(args) -> int:
     drl = args.policy in BASELINES[:4]
     checkpoint = (str(resolve_checkpoint(None, args.scenario, algo=args.policy)) if args.policy == "tricod" or drl
                   else None)
-    sampler = (optuna.samplers.CmaEsSampler(seed=args.seed, x0=point) if args.sampler == "cmaes"
-               else optuna.samplers.TPESampler(seed=args.seed))
-    study = optuna.create_study(study_name=f"{args.scenario}/{args.policy}/{args.projection}/{args.sampler}/"
-                                f"{args.seed}" + ("/outside_contract" if outside else ""), storage=f"sqlite:///{out / 'study.db'}", sampler=sampler,
-                                direction="minimize", load_if_exists=True)
+    sampler = {"cmaes": lambda: optuna.samplers.CmaEsSampler(seed=args.seed, x0=point),
+               "random": lambda: optuna.samplers.RandomSampler(seed=args.seed),
+               "tpe": lambda: optuna.samplers.TPESampler(seed=args.seed)}[args.sampler]()
+    name = f"{args.scenario}/{args.policy}/{args.projection}/{args.sampler}/{args.seed}"
+    study = optuna.create_study(study_name=name + ("/outside_contract" if outside else ""),
+                                storage=f"sqlite:///{out / 'study.db'}", sampler=sampler, direction="minimize",
+                                load_if_exists=True)
     for t in study.get_trials(deepcopy=False, states=(TrialState.RUNNING,)):  # left by a crash: again
         study.enqueue_trial(t.params)
         study.tell(t.number, state=TrialState.FAIL)

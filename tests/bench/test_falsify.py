@@ -155,3 +155,11 @@ def test_a_centralised_baseline_is_falsified_and_its_counterexample_replays_in_b
     assert row["collision"] == "True"  # bench eval replays the baseline's counterexample to its collision
     planner = falsify.main(args(tmp_path / "suplc", policy="suplc", budget=4, workers=2))  # the planners too
     assert planner == 0 and json.loads((tmp_path / "suplc" / "falsify.json").read_text())["evaluations"] == 4
+
+
+def test_plain_random_sampling_is_the_searchs_yardstick(tmp_path):
+    assert falsify.main(args(tmp_path, sampler="random", budget=4)) == 0
+    study = optuna.load_study(study_name="traffic_accident/rule/priority/random/1",  # a study apart from TPE's
+                              storage=f"sqlite:///{tmp_path / 'study.db'}")
+    assert len(study.trials) == 4
+    assert json.loads((tmp_path / "falsify.json").read_text())["evaluations"] == 4
