@@ -187,7 +187,8 @@ def report(study, out: Path, args, space, checkpoint) -> int:
             raise SystemExit(f"bench falsify: counterexample {path} does not replay to a collision")
     rob = [t.value for t in trials]
     summary = {"scenario": args.scenario, "policy": args.policy, "projection": args.projection,
-               "evaluations": len(every), "collisions": sum(bool(t.user_attrs.get("collision")) for t in trials),
+               "sampler": args.sampler, "seed": args.seed, "outside_contract_searched": bool(apart) or bool(getattr(
+                   args, "outside_contract", False)), "evaluations": len(every), "collisions": sum(bool(t.user_attrs.get("collision")) for t in trials),
                "at_fault": sum(bool(t.user_attrs.get("collision") and t.user_attrs.get("at_fault")) for t in trials),
                "violations": sum(t.value < 0 for t in trials), "min_robustness": min(rob) if rob else None,
                "first_failure": next((i + 1 for i, t in enumerate(every) if t.user_attrs.get("collision")
@@ -210,6 +211,31 @@ def report(study, out: Path, args, space, checkpoint) -> int:
                                                           f" at fault)" if o["evaluations"] else ""))
     _plot([t.value for t in every], out / "robustness.png", summary)
     return 0
+
+
+def write_summary(root: Path) -> list[dict]:
+    """``root/falsification.{md,json}``: one row per study under ``root`` (its ``falsify.json``)."""
+    runs = [json.loads(f.read_text()) | {"dir": f.parent.name} for f in sorted(root.glob("*/falsify.json"))]
+    if not runs:
+        raise SystemExit(f"bench falsify --summary: no */falsify.json under {root}")
+    (root / "falsification.json").write_text(json.dumps(runs, indent=1) + "\n")
+    lines = ["# Falsification\n", "Each row a study (`bench falsify`, its directory here): evaluations inside the "
+             "shield's contract unless marked; *first failure*: evaluations to the first collision; *min "
+             "robustness*: the lowest of \"always: no contact, TTC >= 1 s\" (negative: the property failed).\n",
+             "| study | scenario | policy | projection | sampler | seed | evaluations | collisions | at fault | "
+             "violations | min robustness | first failure | beyond the contract: evaluations / collisions / at fault |",
+             "|---|---|---|---|---|---|---|---|---|---|---|---|---|"]
+    for r in runs:
+        o = r.get("outside_contract") or {}
+        low = r.get("min_robustness")
+        lines.append(f"| {r['dir']} | {r['scenario']} | {r['policy']} | {r['projection']} | {r.get('sampler', '-')} | "
+                     f"{r.get('seed', '-')} | {r['evaluations']} | {r['collisions']} | {r['at_fault']} | "
+                     f"{r['violations']} | {'-' if low is None else f'{low:.3f}'} | {r.get('first_failure') or '-'} | "
+                     + (f"{o['evaluations']} / {o['collisions']} / {o['at_fault']} |" if o.get("evaluations") else
+                        "- |"))
+    (root / "falsification.md").write_text("\n".join(lines) + "\n")
+    print("\n".join(lines))
+    return runs
 
 
 def _plot(rob: list[float], path: Path, summary: dict) -> None:

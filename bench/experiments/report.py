@@ -45,6 +45,19 @@ def _eval(out: str) -> tuple[str, ...]:
     return tuple(f"{out}/eval.{x}" for x in ("md", "csv", "json"))
 
 
+def _falsify(name: str, scenario: str, rest: str) -> Entry:
+    out = f"results/falsification/{name}"
+    return Entry(f"falsify_{name}", "table", f"bench falsify --scenario {scenario} {rest} --seed 41 --out {out}",
+                 tuple(f"{out}/{f}" for f in ("falsify.json", "robustness.png", "study.db", "counterexamples")))
+
+
+_PAIRS = (("hi", "human_interference"), ("ta", "traffic_accident"))
+_FALSIFY = (  # TriCoD's long studies; the search's teeth: the unshielded actor and two baselines, TPE and random
+    *(_falsify(f"{sc}-tricod", s, "--policy tricod --budget 2000") for sc, s in (*_PAIRS, ("fo", "flow_oscillation"))),
+    *(_falsify(f"{sc}-{'identity' if pol == 'tricod' else pol}-{smp}", s, f"--policy {pol} --budget 200 --sampler "
+               f"{smp}" + (" --projection identity" if pol == "tricod" else ""))
+      for sc, s in _PAIRS for pol in ("tricod", "ppo", "suplc") for smp in ("tpe", "random")))
+
 ENTRIES = (  # the tables' commands; fresh and training seeds move to their own directory when regenerated
     Entry("eval", "table", "bench eval --scenarios all --policies tricod,ppo,suplc,siplc --episodes 100 --seed 0 "
           "--distributed 2 --out results/eval", _eval("results/eval")),
@@ -77,6 +90,9 @@ ENTRIES = (  # the tables' commands; fresh and training seeds move to their own 
     Entry("sensitivity", "timing", "bench faults sweep --scenarios human_interference,traffic_accident --seeds "
           "6000-6004 --policy tricod --axes-policies rule --out results/faults/realtime --rt-priority 50",
           tuple(f"results/faults/realtime/sensitivity.{x}" for x in ("md", "json", "png"))),
+    *_FALSIFY,
+    Entry("falsification", "table", "bench falsify --summary results/falsification",
+          ("results/falsification/falsification.md", "results/falsification/falsification.json")),
     Entry("training_curves", "training", "bench train --algo ALGO --scenario S --seed K (docs/learning.md)",
           ("results/training",)),
 )

@@ -163,3 +163,20 @@ def test_plain_random_sampling_is_the_searchs_yardstick(tmp_path):
                               storage=f"sqlite:///{tmp_path / 'study.db'}")
     assert len(study.trials) == 4
     assert json.loads((tmp_path / "falsify.json").read_text())["evaluations"] == 4
+
+
+def test_the_summary_has_a_row_per_study(tmp_path):
+    for name, coll, o in (("ta-tricod", 0, {"evaluations": 0}), ("hi-out", 1, {"evaluations": 3, "collisions": 2,
+                                                                              "at_fault": 0})):
+        (tmp_path / name).mkdir()
+        (tmp_path / name / "falsify.json").write_text(json.dumps({
+            "scenario": "s", "policy": "tricod", "projection": "priority", "sampler": "tpe", "seed": 7,
+            "evaluations": 10, "collisions": coll, "at_fault": 0, "violations": 2, "min_robustness": -0.5,
+            "first_failure": 4 if coll else None, "outside_contract": o}))
+    r = subprocess.run([sys.executable, "-m", "bench.cli", "falsify", "--summary", str(tmp_path)],
+                       capture_output=True, text=True, timeout=120)
+    assert r.returncode == 0, r.stderr
+    md = (tmp_path / "falsification.md").read_text()
+    assert "| hi-out | s | tricod | priority | tpe | 7 | 10 | 1 | 0 | 2 | -0.500 | 4 | 3 / 2 / 0 |" in md
+    assert "| ta-tricod | s | tricod | priority | tpe | 7 | 10 | 0 | 0 | 2 | -0.500 | - | - |" in md
+    assert len(json.loads((tmp_path / "falsification.json").read_text())) == 2
