@@ -252,6 +252,8 @@ def _add_recordings(sub) -> None:
     an.add_argument("recordings", nargs="+")
     an.add_argument("--csv", default=None)
     an.add_argument("--png", default=None)
+    an.add_argument("--collisions", action="store_true", help="what happened before each collision: partner, "
+                    "attribution and why, how the world executed the commands (fresh, held, fallback, brakes)")
     an.set_defaults(func=_analyze)
     rp = sub.add_parser("replay", help="re-drive the world from a recording's commands and check the states")
     rp.add_argument("recording")
