@@ -12,8 +12,8 @@ RT_HELP = ("realtime: run every episode's processes under SCHED_RR at this prior
 def executor_args(p) -> None:
     p.add_argument("--executor", choices=["process", "ray"], default="process",
                    help="where the tasks run: local worker processes, or Ray (pip install -e '.[ray]')")
-    p.add_argument("--address", default=None, help="--executor ray: the cluster (HOST:PORT of its head, ray://HOST:10001, auto); "
-                                                   "default a local Ray of --workers CPUs")
+    p.add_argument("--address", default=None, help="--executor ray: the cluster (HOST:PORT of its head, "
+                   "ray://HOST:10001, auto); default a local Ray of --workers CPUs")
 
 
 def add_faults(sub) -> None:

@@ -11,6 +11,9 @@ def add_report(sub) -> None:
     r.add_argument("--only", default=None, help="these entries (comma-separated); a timing entry named here is "
                    "re-run too")
     r.add_argument("--json", action="store_true")
+    r.add_argument("--executor", choices=["process", "ray"], default=None, help="run the tables' tasks here "
+                   "(each command that takes --executor; timing entries always run alone)")
+    r.add_argument("--address", default=None, help="--executor ray: the cluster (HOST:PORT of its head)")
     r.set_defaults(func=_report)
 
 

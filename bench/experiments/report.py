@@ -172,9 +172,22 @@ def _commit() -> str:
         return "unknown"
 
 
-def regenerate(entry: Entry, stamps_path: Path = STAMPS, cwd: Path = ROOT) -> dict:
-    """Run the entry's command with every process recording its inputs; its stamp written into ``stamps_path``."""
-    argv = shlex.split(entry.command)
+def executor_flags(entry: Entry, executor: str | None, address: str | None = None) -> list[str]:
+    """``--executor``/``--address`` for an entry whose command takes them (a table: the same result on any
+    executor, by test); none for timing entries (real time runs alone) or commands without them."""
+    if not executor or entry.kind != "table":
+        return []
+    from bench.cli.main import build_parser  # lazy: the CLI's parser, only to ask what the command takes
+
+    if "executor" not in vars(build_parser().parse_args(shlex.split(entry.command)[1:])):
+        return []
+    return ["--executor", executor] + (["--address", address] if address else [])
+
+
+def regenerate(entry: Entry, stamps_path: Path = STAMPS, cwd: Path = ROOT, extra: list[str] = ()) -> dict:
+    """Run the entry's command (plus ``extra`` flags that do not change its result) with every process recording
+    its inputs; its stamp written into ``stamps_path``."""
+    argv = shlex.split(entry.command) + list(extra)
     if argv[0] != "bench":
         raise ValueError(f"{entry.name}: a command of bench, not {argv[0]!r}")
     with tempfile.TemporaryDirectory() as d:
@@ -204,7 +217,7 @@ def main(args) -> int:
                 or (args.only and e.kind == "timing")]
         for e in todo:
             print(f"bench report: {e.name}: {e.command}", file=sys.stderr, flush=True)
-            regenerate(e)
+            regenerate(e, extra=executor_flags(e, args.executor, args.address))
         rows = check(load_stamps(), entries)
     stale = [r for r in rows if r["state"] in ("stale", "unstamped")]
     lost = orphans() if not args.only else []

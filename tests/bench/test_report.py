@@ -73,3 +73,13 @@ def test_every_entry_is_a_command_bench_accepts():
         out = getattr(args, "out", None) or getattr(args, "summary", None)
         assert out and all(o.startswith(out.rstrip("/") + "/") or o == out for o in e.outputs), (e.name, out)
         assert all(o.startswith("results/") for o in e.outputs), e.name
+
+
+def test_the_executor_goes_to_the_tables_that_take_it_never_to_real_time():
+    from bench.experiments.report import executor_flags
+
+    by = {e.name: e for e in ENTRIES}
+    assert executor_flags(by["eval"], "ray", "127.0.0.1:6379") == ["--executor", "ray", "--address", "127.0.0.1:6379"]
+    assert executor_flags(by["falsify_ta-tricod"], "process") == ["--executor", "process"]
+    assert executor_flags(by["sensitivity"], "ray") == [] and executor_flags(by["faults_realtime"], "ray") == []
+    assert executor_flags(by["eval"], None) == []
