@@ -141,6 +141,13 @@ class PlatoonAgentsVecEnv(VecEnv):
         self.envs[p].reset(seed=self._seed * 100_003 + self._episode)
         self._episode += 1
 
+    def episodes_started(self) -> list[int]:
+        """The episode counter each env's next seed comes from (``agents.rng_state``: a resumed training goes on)."""
+        return [self._episode]
+
+    def resume_episodes(self, counts: list[int]) -> None:
+        self._episode = int(counts[0])
+
     def reset(self):
         n = self.n_cavs
         for p in range(len(self.envs)):

@@ -52,6 +52,11 @@ def _worker(conn, scenario, density, n_cavs, overrides, seed_base, use_mask, hor
                     final, metrics = vectors(), info.get("episode_metrics", {})
                     reset()
                 conn.send((vectors(), float(r), bool(term), bool(trunc), final, metrics))
+            elif cmd == "episodes":  # the counter the next episode's seed comes from (agents.rng_state)
+                conn.send(episode)
+            elif cmd == "set_episodes":
+                episode = int(arg)
+                conn.send(episode)
             elif cmd in ("get_attr", "set_attr", "env_method"):
                 try:
                     if cmd == "get_attr":
@@ -153,6 +158,18 @@ class SubprocPlatoonVecEnv(VecEnv):
 
     def seed(self, seed=None):
         return [seed] * self.num_envs
+
+    def episodes_started(self) -> list[int]:
+        """Each worker's episode counter (``agents.rng_state``: a resumed training goes on)."""
+        for c in self.conns:
+            c.send(("episodes", None))
+        return [int(c.recv()) for c in self.conns]
+
+    def resume_episodes(self, counts: list[int]) -> None:
+        for c, n in zip(self.conns, counts):
+            c.send(("set_episodes", n))
+        for c in self.conns:
+            c.recv()
 
     def _idx(self, indices):
         if indices is None:

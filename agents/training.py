@@ -22,6 +22,7 @@ import numpy as np
 from gymnasium import spaces
 from stable_baselines3.common.callbacks import BaseCallback
 
+from agents import rng_state
 from agents.ctde import make_tricod_model
 from agents.ctde_vec import make_vec_env
 from agents.imitation import clone_into, demonstrations
@@ -174,6 +175,7 @@ class TrainLogger(BaseCallback):
             self.next_ckpt += self.cfg.checkpoint_every
             keep_obs_norm(self.model)
             self.model.save(self.out / "checkpoint.zip")
+            rng_state.save(self.model, self.out)
         return True
 
     def _on_training_end(self) -> None:
@@ -348,6 +350,7 @@ def train(algo: str, scenario: str, seed: int, steps: int | None, out: Path | No
         model = make_tricod_model(vec, cfg, seed)
         if ckpt.exists():
             model = model_class(algo).load(ckpt, env=vec, device="cpu")
+            rng_state.restore(model, out)
     else:
         env, n = baseline_env(scenario, density, cfg, n_cavs, seed)
         model = _baseline_model(algo, env, cfg, seed)
@@ -358,6 +361,7 @@ def train(algo: str, scenario: str, seed: int, steps: int | None, out: Path | No
         if ckpt.exists():
             model = model_class(algo).load(ckpt, env=env, device="cpu")
             restore_obs_norm(model)
+            rng_state.restore(model, out)
         model.action_repeat = repeat  # saved with the model (SB3 saves its attributes): evaluations replay it
         model.baseline_obs = cfg.baseline_obs  # likewise: evaluations build the observation it was trained on
     done_steps = model.num_timesteps * repeat // k
@@ -368,6 +372,7 @@ def train(algo: str, scenario: str, seed: int, steps: int | None, out: Path | No
         model.learn(total_timesteps=-(-remaining * k // repeat), callback=cb, reset_num_timesteps=False)
     keep_obs_norm(model)
     model.save(out / "checkpoint.zip")
+    rng_state.save(model, out)
     model.save(out / "final.zip")
     if algo == "tricod":  # the actor as numpy weights: agent processes run it without torch
 
