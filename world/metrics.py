@@ -14,6 +14,9 @@ Definitions (per episode; the bench averages them over episodes):
 * ``max_drac`` [m/s^2]: maximum deceleration rate to avoid a crash, (v_f - v_l)^2 / (2 gap),
   of a member behind any closing vehicle in its lane, over the steps before the first
   contact of a member (at contact the gap tends to zero and the rate to infinity).
+* ``traffic_ahead_speed`` [m/s]: mean speed of the HDVs ahead of the platoon's leader within
+  ``AHEAD_RANGE``, in every lane, over steps (steps with none skipped; NaN if never): the flow the platoon
+  follows or must pass, a reference for what its ``avg_speed`` can reach.
 * ``min_pet`` [s], ``pet_conflicts``: SUMO's post-encroachment time (its SSM device's ``PET``) of the
   lane-change encroachments between a member and another vehicle, the smallest (``PET_CAP`` if none) and how
   many fell below SUMO's threshold of 2 s (``pet_events``).
@@ -47,6 +50,7 @@ TTC_CAP = 30.0  # [s]
 PET_CAP = TTC_CAP  # [s] an episode without a lane-change encroachment
 PET_THRESHOLD = 2.0  # [s] SUMO's device.ssm default threshold for PET (MSDevice_SSM.cpp DEFAULT_THRESHOLD_PET)
 HEADWAY_RANGE = 200.0  # [m]
+AHEAD_RANGE = 150.0  # [m] the traffic ahead of the leader whose speed ``traffic_ahead_speed`` reports
 FORMATION_GAP = 16.0  # [m] bumper gap within which a follower counts as in formation (2 x the target 8 m)
 HALT_SPEED = 0.5  # [m/s]
 BLAME_WINDOW = 2.0  # [s] looked back from a contact to attribute it
@@ -333,6 +337,18 @@ def outcome(trace: Trace, hazard_x: float | None = None, hazard_end_x: float | N
     return f"still short of the hazard at the end ({end}), moving, no collision"
 
 
+def traffic_ahead_speed(trace: Trace) -> float:
+    """Mean over steps of the mean speed of the HDVs within ``AHEAD_RANGE`` ahead of the frontmost active member."""
+    cols = np.asarray(trace.cav_cols)
+    act = trace.active[:, cols]
+    lead = np.where(act, trace.x[:, cols], -np.inf).max(axis=1, keepdims=True)  # (T, 1)
+    dx = trace.x - lead
+    sel = (trace.role == ROLE_HDV)[None, :] & ~trace.crashed & (dx > 0) & (dx <= AHEAD_RANGE) & np.isfinite(lead)
+    n = sel.sum(axis=1)
+    per_step = np.where(sel, trace.vx, 0.0).sum(axis=1)[n > 0] / n[n > 0]
+    return float(per_step.mean()) if per_step.size else float("nan")
+
+
 def episode_metrics(trace: Trace, hazard_x: float | None = None, hazard_end_x: float | None = None,
                     broken_col: int | None = None, frequency: float = DEFAULT_FREQUENCY) -> dict:
     act = trace.active[:, trace.cav_cols]
@@ -340,6 +356,7 @@ def episode_metrics(trace: Trace, hazard_x: float | None = None, hazard_end_x: f
     return {
         "steps": int(trace.steps),
         "avg_speed": float(speeds.mean()) if speeds.size else 0.0,
+        "traffic_ahead_speed": traffic_ahead_speed(trace),
         "avg_headway": _mean(platoon_gaps(trace)[0]),
         "leader_gap": _mean(leader_gaps(trace)),
         "cohesion": cohesion(trace),

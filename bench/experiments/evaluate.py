@@ -19,8 +19,9 @@ from agents.plugins import names_plugin
 from world.scenario_config import PAPER_SCENARIOS
 
 SCENARIOS = PAPER_SCENARIOS
-METRICS = ("avg_speed", "avg_headway", "leader_gap", "cohesion", "s1_share", "min_ttc", "max_drac", "min_pet",
-           "rss_violation_share", "collision", "collision_at_fault", "passed", "cleared", "reward")  # s1_share: only where an FSM decides (tricod, rule)
+METRICS = ("avg_speed", "traffic_ahead_speed", "avg_headway", "leader_gap", "cohesion", "s1_share", "min_ttc",
+           "max_drac", "min_pet", "rss_violation_share", "collision", "collision_at_fault", "passed", "cleared",
+           "reward")  # s1_share: only where an FSM decides (tricod, rule)
 TABLE = ("avg_speed", "avg_headway", "leader_gap", "cohesion", "s1_share", "min_ttc", "max_drac", "collision",
          "collision_at_fault", "passed", "cleared")
 PAPER_COLUMNS = ("avg_speed", "avg_headway", "min_ttc", "max_drac", "collision", "passed")  # order of PAPER
