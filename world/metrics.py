@@ -33,7 +33,8 @@ Definitions (per episode; the bench averages them over episodes):
   pass); in scenarios without such a hazard, no collision up to the time limit.
 * ``cleared``: no collision, and every active member beyond the hazard at the end (a safe halt
   before it passes, it does not clear); in scenarios without a hazard, ``passed``.
-* ``outcome``: what happened, in a line: the collision and its time, the time the hazard was
+* ``outcome``: what happened, in a line: the collision and its time (at fault or not; the first member to
+  crash, its partner and the attribution's reason), the time the hazard was
   cleared, or the halt behind it (from when to the end).
 """
 
@@ -320,9 +321,14 @@ def outcome(trace: Trace, hazard_x: float | None = None, hazard_end_x: float | N
     dt = 1.0 / frequency
     end = f"{trace.steps * dt:.1f} s"
     if collided(trace):
-        blamed = any(r["at_fault"] for r in attribute_collisions(trace, frequency, DEFAULT_SHIELD))
+        records = attribute_collisions(trace, frequency, DEFAULT_SHIELD)
+        blamed = any(r["at_fault"] for r in records)
         at = "at fault" if blamed else "not at fault"
-        return f"collision at {first_contact(trace) * dt:.1f} s ({at})"
+        first = min(records, key=lambda r: r["step"])  # a record per crashed member: never empty here
+        partner = {ROLE_HDV: "an HDV", ROLE_CAV: "a platoon mate"}.get(int(trace.role[first["partner"]]),
+                                                                       "a stalled vehicle")
+        return (f"collision at {first_contact(trace) * dt:.1f} s ({at}; member {first['cav']} with {partner}: "
+                f"{first['reason']})")
     beyond = _beyond(trace, hazard_x, hazard_end_x, broken_col)
     if hazard_x is None and broken_col is None:
         return f"no hazard ahead: drove the {end} without a collision"

@@ -117,6 +117,7 @@ def test_cleared_is_beyond_the_hazard_and_the_outcome_says_what_happened():
     crashed = np.array([[False, False, False], [True, False, True]])
     m = episode_metrics(make_trace(part, [20, 20, 0], [1, 1, 1], roles, crashed=crashed), hazard_x=295.0)
     assert not m["cleared"] and m["outcome"].startswith("collision at 0.1 s")
+    assert "member 0 with a stalled vehicle: " in m["outcome"]  # who, with what, and the attribution's reason
     free = episode_metrics(make_trace(x[:, :2], [20, 20], [1, 1], roles[:2]))
     assert free["cleared"] and free["outcome"].startswith("no hazard ahead")
 
