@@ -44,7 +44,8 @@ def collision_reports(run: RecordedRun) -> list[dict]:
                 "partner": ROLES.get(int(trace.role[p]), "a stalled vehicle"), "at_fault": r["at_fault"],
                 "reason": r["reason"], "member_speed": round(float(trace.vx[t, c]), 2),
                 "partner_speed": round(float(trace.vx[t, p]), 2),
-                "dx": round(float(trace.x[t, p] - trace.x[t, c]), 2), "dy": round(float(trace.y[t, p] - trace.y[t, c]), 2),
+                "dx": round(float(trace.x[t, p] - trace.x[t, c]), 2),
+                "dy": round(float(trace.y[t, p] - trace.y[t, c]), 2),
                 "window_s": round(len(span) / freq, 2), "executed": dict(how),
                 "max_plan_offset": max(offsets, default=0), "member_brakes": kinds.count("brake"),
                 "member_fallbacks": kinds.count("fallback")})

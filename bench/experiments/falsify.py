@@ -187,8 +187,9 @@ def report(study, out: Path, args, space, checkpoint) -> int:
             raise SystemExit(f"bench falsify: counterexample {path} does not replay to a collision")
     rob = [t.value for t in trials]
     summary = {"scenario": args.scenario, "policy": args.policy, "projection": args.projection,
-               "sampler": args.sampler, "seed": args.seed, "outside_contract_searched": bool(apart) or bool(getattr(
-                   args, "outside_contract", False)), "evaluations": len(every), "collisions": sum(bool(t.user_attrs.get("collision")) for t in trials),
+               "sampler": args.sampler, "seed": args.seed,
+               "outside_contract_searched": bool(apart) or bool(getattr(args, "outside_contract", False)),
+               "evaluations": len(every), "collisions": sum(bool(t.user_attrs.get("collision")) for t in trials),
                "at_fault": sum(bool(t.user_attrs.get("collision") and t.user_attrs.get("at_fault")) for t in trials),
                "violations": sum(t.value < 0 for t in trials), "min_robustness": min(rob) if rob else None,
                "first_failure": next((i + 1 for i, t in enumerate(every) if t.user_attrs.get("collision")

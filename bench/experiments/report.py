@@ -69,12 +69,14 @@ ENTRIES = (  # the tables' commands; fresh and training seeds move to their own 
           "tricod,ppo,a2c,dqn,rppo,suplc,siplc --episodes 100 --seed 0 --out results/eval/adversarial",
           _eval("results/eval/adversarial")),
     Entry("adversarial_fresh", "table", "bench eval --scenarios adversarial_levelk,adversarial_level0 --policies "
-          "tricod,suplc --seeds 1000-1099 --out results/eval/adversarial_fresh", _eval("results/eval/adversarial_fresh")),
+          "tricod,suplc --seeds 1000-1099 --out results/eval/adversarial_fresh",
+          _eval("results/eval/adversarial_fresh")),
     Entry("cross_density", "table", "bench eval --cross-density --scenarios traffic_accident --policies tricod,ppo "
           "--episodes 50 --seed 0 --out results/eval", tuple(f"results/eval/cross_density.{x}" for x in ("md", "csv",
                                                                                                    "json"))),
     Entry("faults_lockstep", "table", "bench faults campaign --seeds 0-19 --workers 3 --cases 'drop all 10%,drop all "
-          "30%' --out results/faults", ("results/faults/campaign.md", "results/faults/campaign.json", "results/faults/runs.json")),
+          "30%' --out results/faults",
+          ("results/faults/campaign.md", "results/faults/campaign.json", "results/faults/runs.json")),
     Entry("faults_grid", "table", "bench faults campaign --seeds 0-4 --cases 'drop state 10%,drop state 30%,drop state "
           "50%,drop obs 10%,drop obs 30%,drop obs 50%,drop proposal 10%,drop proposal 30%,drop proposal 50%,drop command "
           "10%,drop command 30%,drop command 50%,delay 5 ms,duplicate 10%,reorder 10%,corrupt 5%,agent1 restart,"
