@@ -8,7 +8,8 @@ from bench.runtime.inprocess import run_inprocess
 
 @pytest.mark.xfail(strict=True, reason="known (found by the real-time campaign): in flow_oscillation seed 5000 "
                    "(waves_long) the platoon splits across lanes in a wave, then all three members stand from about "
-                   "7 s to the end with their lanes clear ahead; cause not found yet")
+                   "7 s to the end with their lanes clear ahead: the actor proposes CRUISE (keep 0 m/s) for two of "
+                   "them, S2 keeps it (reforming every tick), the third follows by LQR")
 def test_a_split_platoon_starts_again_after_a_wave():
     s = run_inprocess("flow_oscillation", seed=5000, policy="tricod", keep_trace=True)
     tr = s["traces"][0]
