@@ -141,13 +141,6 @@ def picture(path, out, episode: int = 0) -> str:
 
 
 def main(args) -> int:
-    if getattr(args, "collisions", False):
-        from dashboards.collisions import collision_reports, format_reports
-        from dashboards.rrd_read import load_run
-
-        for p in args.recordings:
-            print(f"{p}:\n{format_reports(collision_reports(load_run(p)))}")
-        return 0
     results = {p: analyze_run(p) for p in args.recordings}
     print(side_by_side(results))
     rows = [r for rs in results.values() for r in rs]

@@ -14,7 +14,7 @@ from collections import Counter
 import numpy as np
 
 from dashboards.analyze import episode_trace
-from dashboards.rrd_read import RecordedRun
+from dashboards.rrd_read import RecordedRun, load_run
 from world.actions import COMMAND_KINDS
 from world.dimensions import DEFAULT_FREQUENCY
 from world.metrics import BLAME_WINDOW, ROLE_CAV, ROLE_HDV, attribute_collisions
@@ -65,3 +65,9 @@ def format_reports(reports: list[dict]) -> str:
             f"{r['window_s']} s before: ticks {ex}, plans up to {r['max_plan_offset']} ticks old, the member's "
             f"emergency brakes {r['member_brakes']}, fallbacks {r['member_fallbacks']}")
     return "\n".join(lines)
+
+
+def main(args) -> int:
+    for p in args.recordings:
+        print(f"{p}:\n{format_reports(collision_reports(load_run(p)))}")
+    return 0

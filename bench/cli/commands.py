@@ -99,6 +99,10 @@ def _compare(args) -> int:
 
 
 def _analyze(args) -> int:
+    if args.collisions:
+        from dashboards import collisions  # lazy: as every command, its module only when run
+
+        return collisions.main(args)
     from dashboards import analyze
 
     return analyze.main(args)

@@ -174,14 +174,14 @@ def _commit() -> str:
         return "unknown"
 
 
+EXECUTOR_COMMANDS = ("eval", "faults campaign", "falsify", "train")  # the commands with --executor/--address
+
+
 def executor_flags(entry: Entry, executor: str | None, address: str | None = None) -> list[str]:
     """``--executor``/``--address`` for an entry whose command takes them (a table: the same result on any
     executor, by test); none for timing entries (real time runs alone) or commands without them."""
-    if not executor or entry.kind != "table":
-        return []
-    from bench.cli.main import build_parser  # lazy: the CLI's parser, only to ask what the command takes
-
-    if "executor" not in vars(build_parser().parse_args(shlex.split(entry.command)[1:])):
+    argv = shlex.split(entry.command)[1:]
+    if not executor or entry.kind != "table" or not any(" ".join(argv).startswith(c) for c in EXECUTOR_COMMANDS):
         return []
     return ["--executor", executor] + (["--address", address] if address else [])
 

@@ -83,3 +83,10 @@ def test_the_executor_goes_to_the_tables_that_take_it_never_to_real_time():
     assert executor_flags(by["falsify_ta-tricod"], "process") == ["--executor", "process"]
     assert executor_flags(by["sensitivity"], "ray") == [] and executor_flags(by["faults_realtime"], "ray") == []
     assert executor_flags(by["eval"], None) == []
+    from bench.cli.main import build_parser  # the static list agrees with the commands' own parsers
+
+    parser = build_parser()
+    for e in ENTRIES:
+        if e.kind == "table":
+            takes = "executor" in vars(parser.parse_args(__import__("shlex").split(e.command)[1:]))
+            assert bool(executor_flags(e, "ray")) == takes, e.name
