@@ -17,10 +17,8 @@ from dashboards.analyze import episode_trace
 from dashboards.rrd_read import RecordedRun, load_run
 from world.actions import COMMAND_KINDS
 from world.dimensions import DEFAULT_FREQUENCY
-from world.metrics import BLAME_WINDOW, ROLE_CAV, ROLE_HDV, attribute_collisions
+from world.metrics import BLAME_WINDOW, ROLE_NAMES, attribute_collisions
 from world.shield import DEFAULT_SHIELD
-
-ROLES = {ROLE_HDV: "an HDV", ROLE_CAV: "a platoon mate"}
 
 
 def collision_reports(run: RecordedRun) -> list[dict]:
@@ -41,7 +39,7 @@ def collision_reports(run: RecordedRun) -> list[dict]:
             offsets = [run.executed[k]["plan_offset"] for k in span if k in run.executed]
             out.append({
                 "episode": ep, "seed": seed, "time_s": round(t / freq, 2), "member": r["cav"],
-                "partner": ROLES.get(int(trace.role[p]), "a stalled vehicle"), "at_fault": r["at_fault"],
+                "partner": ROLE_NAMES[int(trace.role[p])], "at_fault": r["at_fault"],
                 "reason": r["reason"], "member_speed": round(float(trace.vx[t, c]), 2),
                 "partner_speed": round(float(trace.vx[t, p]), 2),
                 "dx": round(float(trace.x[t, p] - trace.x[t, c]), 2),

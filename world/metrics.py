@@ -58,6 +58,7 @@ BLAME_WINDOW = 2.0  # [s] looked back from a contact to attribute it
 LATERAL_MOVE = 1.0  # [m] a partner moving this much toward a CAV in the window moved into it
 BRAKE_TOLERANCE = 0.5  # [m/s^2] above the assumed HDV maximum: beyond the assumptions
 ROLE_HDV, ROLE_CAV, ROLE_STALLED = 0, 1, 2
+ROLE_NAMES = {ROLE_HDV: "an HDV", ROLE_CAV: "a platoon mate", ROLE_STALLED: "a stalled vehicle"}  # as a partner
 
 
 @dataclass
@@ -325,8 +326,7 @@ def outcome(trace: Trace, hazard_x: float | None = None, hazard_end_x: float | N
         blamed = any(r["at_fault"] for r in records)
         at = "at fault" if blamed else "not at fault"
         first = min(records, key=lambda r: r["step"])  # a record per crashed member: never empty here
-        partner = {ROLE_HDV: "an HDV", ROLE_CAV: "a platoon mate"}.get(int(trace.role[first["partner"]]),
-                                                                       "a stalled vehicle")
+        partner = ROLE_NAMES[int(trace.role[first["partner"]])]
         return (f"collision at {first_contact(trace) * dt:.1f} s ({at}; member {first['cav']} with {partner}: "
                 f"{first['reason']})")
     beyond = _beyond(trace, hazard_x, hazard_end_x, broken_col)
