@@ -58,7 +58,8 @@ def _ray_tasks(fn, tasks, workers, address):
         raise SystemExit("--executor ray: Ray is not installed; pip install -e '.[ray]'") from None
     started = not ray.is_initialized()
     if started:
-        kw = {"address": address, **_driver_ip(address)} if address else {"num_cpus": workers}
+        # no address: a Ray of our own ("local"), never a cluster left running on this machine or named by RAY_ADDRESS
+        kw = {"address": address, **_driver_ip(address)} if address else {"address": "local", "num_cpus": workers}
         if os.environ.get("PYTHONPATH"):  # plug-ins (agents.interface) on the path: the workers import them too
             kw["runtime_env"] = {"env_vars": {"PYTHONPATH": os.environ["PYTHONPATH"]}}
         ray.init(include_dashboard=False, log_to_driver=False, **kw)

@@ -113,6 +113,13 @@ def test_a_two_node_cluster_runs_the_tasks_on_both_nodes_and_bench_eval_equals_t
                                    two_node_cluster)))
     assert len(raylets) == 2  # a worker's parent is its node's raylet: both nodes ran tasks
     assert not ray.is_initialized()
+    # no --address: a Ray of its own, not this running cluster (as CI found one left behind) nor RAY_ADDRESS's
+    os.environ["RAY_ADDRESS"] = two_node_cluster
+    try:
+        own = set(run_tasks(lambda t: os.getppid(), list(range(2)), 2, "ray"))
+    finally:
+        del os.environ["RAY_ADDRESS"]
+    assert own and not own & set(raylets)
     root = Path(__file__).resolve().parents[2]
     argv = ["eval", "--scenarios", "human_interference", "--policies", "suplc", "--episodes", "2", "--seed", "5",
             "--workers", "2"]
