@@ -14,7 +14,8 @@ shield as any proposal (so a member still swerves when nothing else is safe):
   object, a broken-down or crashed car) between it and the platoon's front in that lane passes
   the obstacle first in the nearest lane free up to it (``_detour``); the leader waits
   (decelerates) for a member falling behind, down to ``WAIT_MIN_SPEED``; a member beyond the
-  join gap closes up; the others cruise.
+  join gap closes up; the others cruise, but one that would cruise slower than ``WAIT_MIN_SPEED`` with its
+  way ahead clear accelerates (``_starts``: a platoon halted in a wave starts again).
 * ``cohere_probs`` (cohesion), in every other S2 tick: the actors' proposals with the
   followers' lane changes away from the leader's lane ranked last and the change toward it
   first; the leader's lane changes ranked last while its lane is clear ahead (it changes lanes
@@ -163,6 +164,7 @@ def rejoin_probs(scene: TwinScene, fsm: PlatoonFSM) -> np.ndarray | None:
         if r not in rows:
             continue
         k = int(np.flatnonzero(order == r)[0])
+        waits = False
         want = _detour(scene, r, target, front) if k > 0 else target
         if want is None:  # every lane is blocked before the platoon's front: it stays behind
             probs[i] = _probs((DECELERATE, CRUISE))
@@ -177,11 +179,25 @@ def rejoin_probs(scene: TwinScene, fsm: PlatoonFSM) -> np.ndarray | None:
             probs[i] = _probs((DECELERATE, CRUISE, ACCELERATE))
         elif k == 0:  # the leader waits for a member falling behind (not for one that is stuck)
             g = int(np.argmax(gaps))
-            if gaps[g] > fsm.join_gap / 2 and v[r] >= v[order[g + 1]] and v[r] > WAIT_MIN_SPEED:
+            waits = gaps[g] > fsm.join_gap / 2 and v[r] >= v[order[g + 1]]
+            if waits and v[r] > WAIT_MIN_SPEED:
                 probs[i] = _probs((DECELERATE, CRUISE, ACCELERATE))
         elif gaps[k - 1] > fsm.join_gap:
             probs[i] = _probs((ACCELERATE, CRUISE, DECELERATE))
+        if np.argmax(probs[i]) == CRUISE and not (k == 0 and waits) and _starts(scene, fsm, r):
+            probs[i] = _probs((ACCELERATE, CRUISE, DECELERATE))
     return probs
+
+
+def _starts(scene: TwinScene, fsm: PlatoonFSM, row: int) -> bool:
+    """Member ``row`` is slower than ``WAIT_MIN_SPEED`` with its way ahead clear, of mates too, by the FSM's hold
+    thresholds: it accelerates rather than cruise (keeping the speed of a halt in a wave is standing for good; one
+    halted mid lane change completes it only once it moves: FO seed 5000)."""
+    if scene["speed"][row] >= WAIT_MIN_SPEED:
+        return False
+    rest = np.ones(scene.size, bool)
+    rest[row] = False
+    return fsm.clear_ahead(scene, row, rest, hold=True)
 
 
 def _reorder(p: np.ndarray, first: tuple[int, ...] = (), last: tuple[int, ...] = ()) -> np.ndarray:

@@ -248,3 +248,19 @@ def test_in_reformation_the_leader_waits_for_a_member_far_behind_down_to_5_m_s()
     assert rejoin_probs(sc, fsm).argmax(axis=1).tolist() == [DECELERATE, CRUISE, LEFT]
     sc = split(4.0)
     assert rejoin_probs(sc, _fsm(sc)).argmax(axis=1).tolist()[0] == CRUISE
+
+
+def test_in_reformation_a_halted_member_with_its_way_clear_starts_again():
+    """Cruising keeps a halt's 0 m/s for good (FO seed 5000: all three members stood for 23 s on a clear road). A
+    halted member with its lane clear ahead accelerates; one with a halted mate just ahead waits for it; the
+    leader halted mid lane change accelerates too (it moves sideways only when it moves)."""
+    def halted(v):
+        return scene([(130.0, 1, v, 0), (100.0, 2, v, 1), (88.0, 2, v, 2)])
+
+    sc = halted(0.0)
+    assert rejoin_probs(sc, _fsm(sc)).argmax(axis=1).tolist() == [RIGHT, ACCELERATE, CRUISE]
+    sc = halted(8.0)  # at speed: they cruise
+    assert rejoin_probs(sc, _fsm(sc)).argmax(axis=1).tolist() == [RIGHT, CRUISE, CRUISE]
+    sc = halted(0.0)
+    sc["target_lane"][0] = 2  # the leader is changing lanes to the majority's
+    assert rejoin_probs(sc, _fsm(sc)).argmax(axis=1).tolist() == [ACCELERATE, CRUISE, CRUISE]  # 1 waits for it
