@@ -21,7 +21,10 @@ platoon member (an HDV: its commands are unknown) a CAV keeps the time headway `
 of an ACC instead, with the gain designed for it, and never exceeds the cruise command:
 u = min(-K_traffic x, k_v (v_ref - v)).  Behind a mate far away the LQR would close at any speed:
 it is capped at k_v (min(v_p + c(e), v_max) - v), c(e) = max(close_max, min(sqrt(2 b_c e), close_max_far)):
-a wide gap closes faster, slowing as it shrinks (``closing_speed``).
+a wide gap closes faster, slowing as it shrinks (``closing_speed``).  A CAV with no mate ahead (the leader)
+holds its cruise acceleration to ``lead_accel_spread`` while the nearest mate behind it in the lane lags more than
+``lag_tolerance`` beyond its reference gap (``follower_lag``): a follower accelerates at most k_v (c(e) + dv), so a
+leader accelerating harder after a slowdown would pull away from the platoon it leads.
 """
 
 from __future__ import annotations
@@ -56,8 +59,12 @@ class LQRConfig:
     close_max: float = 3.0  # a follower closes on its mate at most this fast [m/s] ...
     # ... or, from a wide gap, as fast as it can lose the speed again at close_decel before the reference
     # gap: sqrt(2 close_decel e) for a gap error e, at most close_max_far (close_decel 0: close_max only)
-    close_decel: float = 0.5  # [m/s^2]
+    close_decel: float = 1.0  # [m/s^2]
     close_max_far: float = 8.0  # [m/s]
+    # a CAV with no mate ahead accelerates at most lead_accel_spread while its mate behind lags more than
+    # lag_tolerance beyond its reference gap (the mate closes at most as fast as the leader pulls away)
+    lead_accel_spread: float = 1.0  # [m/s^2]
+    lag_tolerance: float = 5.0  # [m]
     accel_limit: tuple[float, float] = (-6.0, 3.0)  # [m/s^2]
     sense_range: float = 60.0  # predecessor searched within this gap [m]
     lane_tolerance: float = 2.0  # |dy| below this counts as the same lane [m]
@@ -170,6 +177,10 @@ class FormationController:
         lo, hi = cfg.accel_limit
         pred = predecessor(rows, cfg)
         cruise = cfg.leader_gain * (cfg.v_ref - v)
+        if pred is None or not pred[2]:
+            lag = follower_lag(rows, v, cfg)
+            if lag is not None and lag > cfg.lag_tolerance:
+                cruise = min(cruise, cfg.lead_accel_spread)
         if pred is None:
             u = cruise
         else:
@@ -189,6 +200,20 @@ def closing_speed(gap_error: float, cfg: LQRConfig = LQRConfig()) -> float:
     or, farther, the speed it can shed at close_decel within the gap error (at most close_max_far)."""
     far = math.sqrt(2.0 * cfg.close_decel * max(gap_error, 0.0))
     return float(max(cfg.close_max, min(far, cfg.close_max_far)))
+
+
+def follower_lag(obs, v: float, cfg: LQRConfig = LQRConfig()) -> float | None:
+    """How far beyond its reference gap [m] the nearest platoon mate behind in the lane is, if one is within
+    ``sense_range``."""
+    best, dx_best = None, 0.0
+    for r in obs[1:]:
+        if r[0] > 0.5 and r[5] > 0.5:
+            dx = r[1] * X_RANGE
+            if dx < 0 and abs(r[2] * Y_RANGE_DEFAULT) < cfg.lane_tolerance and (best is None or dx > dx_best):
+                best, dx_best = r, dx
+    if best is None or -dx_best - 5.0 > cfg.sense_range:
+        return None
+    return -dx_best - 5.0 - reference_gap(v + best[3] * V_RANGE, cfg, True)
 
 
 def predecessor(obs: np.ndarray, cfg: LQRConfig = LQRConfig()) -> tuple[float, float, bool] | None:

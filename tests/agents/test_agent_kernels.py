@@ -22,6 +22,19 @@ def _predecessor_numpy(obs, cfg=LQRConfig()):
     return None if gap > cfg.sense_range else (gap, float(rel[j, 3] * V_RANGE), bool(rel[j, 5] > 0.5))
 
 
+def _follower_lag_numpy(obs, v, cfg=LQRConfig()):
+    """The definition: the nearest present platoon mate behind within the lane tolerance (first row of equally
+    near), how far beyond its reference gap."""
+    rel = np.asarray(obs[1:], dtype=float)
+    dx, dy = rel[:, 1] * X_RANGE, rel[:, 2] * Y_RANGE_DEFAULT
+    behind = (rel[:, 0] > 0.5) & (rel[:, 5] > 0.5) & (dx < 0) & (np.abs(dy) < cfg.lane_tolerance)
+    if not behind.any():
+        return None
+    j = np.flatnonzero(behind)[np.argmax(dx[behind])]
+    gap = float(-dx[j] - 5.0)
+    return None if gap > cfg.sense_range else gap - reference_gap(v + float(rel[j, 3]) * V_RANGE, cfg, True)
+
+
 def _driven_observations(n_steps=150):
     out = []
     for scenario, n in (("human_interference", 3), ("traffic_accident", 6), ("flow_oscillation", 3)):
@@ -87,7 +100,7 @@ class _NumpyLQR:
     """The definition of ``FormationController.accel``: u = -K x in numpy, the closing speed's root in numpy."""
 
     def __init__(self, ctrl: FormationController):
-        self.c, self.prev_v, self.a = ctrl, None, 0.0
+        self.c, self.prev_v, self.a, self.lags = ctrl, None, 0.0, 0
 
     def accel(self, obs):
         c, cfg = self.c, self.c.cfg
@@ -97,6 +110,10 @@ class _NumpyLQR:
         self.prev_v = v
         pred = _predecessor_numpy(obs, cfg)
         cruise = cfg.leader_gain * (cfg.v_ref - v)
+        lag = _follower_lag_numpy(obs, v, cfg) if pred is None or not pred[2] else None
+        if lag is not None and lag > cfg.lag_tolerance:
+            self.lags += 1
+            cruise = min(cruise, cfg.lead_accel_spread)
         if pred is None:
             u = cruise
         else:
@@ -114,9 +131,12 @@ def test_lqr_accel_in_python_floats_is_the_numpy_definition():
     every gap: the same command to the last bit, from the array and from its rows."""
     rng = np.random.default_rng(3)
     cases = _driven_observations() + _edge_observations(rng, 5000)
-    for o in cases[::7]:  # mates ahead, the gap near the reference and wide
+    for o in cases[::7]:  # mates ahead, the gap near the reference and wide; and mates behind
         o = o.copy()
         o[1, :] = (1.0, rng.uniform(0.02, 0.4), 0.0, rng.uniform(-0.1, 0.1), 0.0, float(rng.random() < 0.6))
+        cases.append(o)
+        o = o.copy()
+        o[1, :] = (1.0, -rng.uniform(0.02, 0.4), 0.0, rng.uniform(-0.1, 0.1), 0.0, 1.0)
         cases.append(o)
     ctrl, rows_ctrl = FormationController(1), FormationController(1)
     ref = _NumpyLQR(FormationController(1))
@@ -127,7 +147,7 @@ def test_lqr_accel_in_python_floats_is_the_numpy_definition():
         assert rows_ctrl.accel(o.tolist()) == want, o
         pred = predecessor(o)
         kinds.add(None if pred is None else pred[2])
-    assert kinds == {None, True, False}
+    assert kinds == {None, True, False} and ref.lags > 100  # a leader holding back for a mate lagging behind
 
 
 def test_agent_proposal_from_rows_is_the_proposal_from_the_float32_array():

@@ -104,10 +104,10 @@ def test_s2_followers_behind_a_mate_keep_formation_with_the_lqr():
     # far behind a mate the LQR closes at most closing_speed faster than the mate, never above v_max
     o = np.zeros((10, 6))
     o[0] = [1, 0, 0, 2 * (20.0 + V_RANGE) / (2 * V_RANGE) - 1, 0, 1]  # own speed 20 m/s
-    o[1] = [1, 35.0 / X_RANGE, 0, 0, 0, 1.0]  # a mate 30 m ahead (bumper), same speed
-    e = 30.0 - (cfg.d0 + cfg.h * 20.0)  # 24 m too wide: sqrt(2 * 0.5 * 24) = 4.9 m/s
+    o[1] = [1, 25.0 / X_RANGE, 0, 0, 0, 1.0]  # a mate 20 m ahead (bumper), same speed
+    e = 20.0 - (cfg.d0 + cfg.h * 20.0)  # 14 m too wide: sqrt(2 * 1.0 * 14) = 5.3 m/s
     assert FormationController(1, cfg).accel(o) == pytest.approx(cfg.leader_gain * closing_speed(e, cfg))
-    assert closing_speed(e, cfg) == pytest.approx(np.sqrt(24.0))
+    assert closing_speed(e, cfg) == pytest.approx(np.sqrt(2 * cfg.close_decel * 14.0)) and cfg.close_decel == 1.0
     o[0, 3] = 2 * (27.0 + V_RANGE) / (2 * V_RANGE) - 1  # at 27 m/s: v_max 30 caps it
     assert FormationController(1, cfg).accel(o) == pytest.approx(cfg.leader_gain * (cfg.v_max - 27.0))
 
@@ -115,7 +115,7 @@ def test_s2_followers_behind_a_mate_keep_formation_with_the_lqr():
 def test_closing_speed_is_fast_from_a_wide_gap_and_close_max_near_it():
     cfg = LQRConfig()
     assert closing_speed(-5.0, cfg) == closing_speed(2.0, cfg) == cfg.close_max  # near: as before
-    assert closing_speed(36.0, cfg) == pytest.approx(6.0)  # sqrt(2 * 0.5 * 36)
+    assert closing_speed(18.0, cfg) == pytest.approx(6.0)  # sqrt(2 * 1.0 * 18)
     assert closing_speed(500.0, cfg) == cfg.close_max_far
     assert closing_speed(500.0, LQRConfig(close_decel=0.0)) == cfg.close_max
 
@@ -264,3 +264,18 @@ def test_in_reformation_a_halted_member_with_its_way_clear_starts_again():
     sc = halted(0.0)
     sc["target_lane"][0] = 2  # the leader is changing lanes to the majority's
     assert rejoin_probs(sc, _fsm(sc)).argmax(axis=1).tolist() == [ACCELERATE, CRUISE, CRUISE]  # 1 waits for it
+
+
+def test_a_leader_holds_back_its_acceleration_while_its_mate_lags_behind():
+    """After a slowdown the leader would accelerate at 3 m/s^2 while a follower closes at k_v (c(e) + dv): the
+    leader pulled away from its platoon (HI seed 7101: the middle member 30 m behind for 8 s of S1)."""
+    cfg = LQRConfig()
+    o = np.zeros((10, 6))
+    o[0] = [1, 0, 0, 2 * (15.0 + V_RANGE) / (2 * V_RANGE) - 1, 0, 1]  # own speed 15 m/s, nothing ahead
+    assert FormationController(0, cfg).accel(o) == cfg.accel_limit[1]  # k_v (25 - 15) = 5: at the limit
+    o[1] = [1, -30.0 / X_RANGE, 0, 0, 0, 1.0]  # a mate 25 m behind (bumper): 20 m beyond its 5 m reference
+    assert FormationController(0, cfg).accel(o) == cfg.lead_accel_spread
+    o[1, 1] = -12.0 / X_RANGE  # 7 m behind: within the tolerance
+    assert FormationController(0, cfg).accel(o) == cfg.accel_limit[1]
+    o[1, 1], o[1, 5] = -30.0 / X_RANGE, 0.0  # an HDV behind: not waited for
+    assert FormationController(0, cfg).accel(o) == cfg.accel_limit[1]
