@@ -113,6 +113,8 @@ def summarize(work: Path, n: int) -> dict:
         "stale_proposals": int(coord.get("stale_proposals", 0)),
         "state_age_ms": _percentiles(coord.get("state_age_ms")),
         "command_lag_max": max(coord.get("command_lag") or [0]),
+        "lookahead_ticks": int(coord.get("lookahead_ticks", 0)),  # decided on the scene where the command applies
+        "lookahead_max": int(coord.get("lookahead_max", 0)),
         "mode_switches": int(coord.get("mode_switches", 0)),
         "agents_lost": int(coord.get("agents_lost", 0)),
         "agents_joined": int(coord.get("agents_joined", 0)),

@@ -14,6 +14,7 @@ from agents.tricod.fsm import PlatoonFSM
 from bench.runtime import protocol as P
 from bench.runtime.bus import Bus
 from agents.tricod.decision import AgentProposal, Decider
+from agents.tricod.lookahead import advance, in_flight
 from bench.runtime.node_common import (
     StopFlag,
     base_parser,
@@ -32,7 +33,7 @@ from agents.tricod.twin import TwinScene, warm_up
 REALTIME_GATHER = 0.4  # in real time the proposals are awaited this share of the tick at most (then stand-ins):
 # the rest is the decision's and the command's, so that one late agent does not cost the whole platoon its tick
 STALE_TICKS = 5  # in real time a missing proposal is the CAV's last one if it is at most this many ticks old
-LAG_WINDOW = 15  # [ticks] the shield's response times grow by the largest command lag the world reported in these
+LAG_WINDOW = 15  # [ticks] real time: the decision looks ahead by the largest command lag the world reported in these
 
 
 def parse(argv):
@@ -131,12 +132,13 @@ class Coordinator:
         self.box = ProposalBox()
         self.counters = {"ticks": 0, "stale_states_skipped": 0, "stand_ins": 0, "replaced": 0, "mode_switches": 0,
                          "agents_lost": 0, "agents_joined": 0, "decision_ms": [], "stale_proposals": 0,
-                         "state_age_ms": [], "command_lag": [],
+                         "state_age_ms": [], "command_lag": [], "lookahead_ticks": 0, "lookahead_max": 0,
                          "stage_ms": {k: [] for k in ("state_transit", "agents", "proposal_transit", "coordinator")}}
         self.episode_seen = None
         self.decided: dict = {}  # the last tick decided -> its command (repeated for a retransmitted tick)
         self.shield = self.decider.shield  # as configured; in real time grown by the command lag (shield_for)
         self.lags: list[int] = []  # the command lags of the last LAG_WINDOW states
+        self.sent: dict[int, list] = {}  # real time: step -> the joint command sent for it (the ones in flight)
         self._shields: dict[tuple[int, float], ShieldConfig] = {}
 
     def on_alive(self, role, ident, up) -> None:
@@ -194,27 +196,42 @@ class Coordinator:
         return True
 
     def shield_for(self, lag: int, dt: float) -> ShieldConfig:
-        """The shield for commands applied ``lag`` ticks after their state: the response times to an HDV and to a mate
-        grown by the lag (the CAV responds that much later to what the state shows)."""
+        """The shield for commands applied ``lag`` ticks after their state, decided on the scene looked ahead by the
+        commands in flight (``look_ahead``): the response time to an HDV grown by the lag (what an HDV does beyond
+        the twin's prediction, the CAV answers that much later); a mate's is not (its commands are known)."""
         key = (lag, dt)
         if key not in self._shields:
             s = self.shield
-            self._shields[key] = s if lag == 0 else msgspec.structs.replace(
-                s, response_hdv=s.response_hdv + lag * dt, response_mate=s.response_mate + lag * dt)
+            self._shields[key] = s if lag == 0 else msgspec.structs.replace(s, response_hdv=s.response_hdv + lag * dt)
         return self._shields[key]
+
+    def look_ahead(self, scene: TwinScene, step: int, lag: int) -> TwinScene:
+        """Real time: the scene where this state's command will apply, ``lag`` ticks on, advanced by the commands
+        sent for the ``lag`` steps before it (``agents.tricod.lookahead``; one not sent is held)."""
+        for old in [q for q in self.sent if q < step - LAG_WINDOW]:
+            del self.sent[old]
+        if lag == 0:
+            return scene
+        return advance(scene, in_flight(self.sent, step, lag), self.shield)
 
     def decide(self, st: P.WorldState, t_state: float) -> None:
         if st.episode != self.episode_seen:
             self.episode_seen = st.episode
             self.decider.reset(seed=self.args.seed + st.episode)
             self.lags.clear()
+            self.sent.clear()
         realtime = self.args.mode == "realtime"
+        scene = TwinScene.from_arrays(st.scene, st.lanes, st.speed_limit, st.dt)
+        lag = 0
         if realtime:
             self.lags = (self.lags + [st.command_lag])[-LAG_WINDOW:]
-            self.decider.shield = self.shield_for(max(self.lags), st.dt)
+            lag = max(self.lags)
+            self.decider.shield = self.shield_for(lag, st.dt)
             self.counters["state_age_ms"].append((time.time() - st.t_send) * 1e3)
             self.counters["command_lag"].append(st.command_lag)
-        scene = TwinScene.from_arrays(st.scene, st.lanes, st.speed_limit, st.dt)
+            scene = self.look_ahead(scene, st.step, lag)
+            self.counters["lookahead_ticks"] += lag > 0
+            self.counters["lookahead_max"] = max(self.counters["lookahead_max"], lag)
         self.decider.prepare(scene, st.episode, st.step)  # while the proposals are on their way
         wait = min(self.args.deadline, REALTIME_GATHER * st.dt) if realtime else self.args.deadline
         until = time.perf_counter() - (time.time() - t_state) + wait  # from the state's arrival
@@ -225,12 +242,15 @@ class Coordinator:
         proposals = {v: AgentProposal.of(p) for v, p in (props | stale).items() if v < self.args.n_cavs}
         d = self.decider.decide(scene, proposals, st.episode, st.step)
         verified = self.args.projection not in ("identity",) and self.decider.user is None  # a user's: unshielded
-        horizon = self.args.horizon - 1 if verified else 0  # what the plan was checked over
-        cmd = P.Command(episode=st.episode, step=st.step, mode=d.mode, replaced=d.replaced, valid_until=st.step + horizon,
+        horizon = self.args.horizon - 1 if verified else 0  # what the plan was checked over (from ``lag`` on)
+        cmd = P.Command(episode=st.episode, step=st.step, mode=d.mode, replaced=d.replaced, lookahead=lag,
+                        valid_until=st.step + lag + horizon,
                         stand_ins=d.stand_ins, stale=sorted(stale), decision_ms=d.decision_ms,
                         actions=[{"kind": c.kind, "action": int(c.action), "accel": float(c.accel)}
                                  for c in d.commands])
         self.counters["stale_proposals"] += len(stale)
+        if realtime:
+            self.sent[st.step] = list(d.commands)
         self.bus.publish(self.bus.key("coord", "command"), cmd)
         _stages(self.counters["stage_ms"], st, t_state, props, t_gathered)
         self.decided.clear()

@@ -167,6 +167,7 @@ class Command(_Message, frozen=True):
     step: Count
     actions: Annotated[list[CommandEntry], Meta(min_length=1, max_length=MAX_CAVS)]
     valid_until: Count = 0  # [step] the last step of the horizon the plan was checked over (0: ``step``)
+    lookahead: Count = 0  # [ticks] real time: decided on the scene advanced this far (the command lag; 0: as sent)
     mode: Literal[MODES] = "S2"
     replaced: list[Replacement] = []
     stand_ins: list[int] = []  # CAVs whose proposal was missing

@@ -193,6 +193,24 @@ def test_realtime_a_late_agent_costs_a_stand_in_not_the_tick(endpoint, tmp_path)
     assert s["deadline_misses"] <= 5, s["missed_ticks"]  # a loaded machine may miss a few
 
 
+def test_realtime_a_late_command_is_decided_where_it_will_apply(endpoint, tmp_path):
+    # 40 ms on the state and on the command: each command reaches the world a tick after its state; the coordinator
+    # decides on the scene advanced by the commands in flight (agents.tricod.lookahead), and its plan is verified
+    # from there on: the world executes it within that horizon, no tick on the fallback after the first plan
+    faults = tmp_path / "late.yaml"
+    faults.write_text('seed: 1\nrules:\n  - {key: "world/state", delay_ms: 40}\n  - {key: "coord/command", delay_ms: 40}\n')
+    rec = tmp_path / "run.rrd"
+    s = run(RunOptions(scenario="human_interference", policy="rule", mode="realtime", max_steps=45,
+                       endpoint=endpoint, faults=str(faults), record=str(rec)))
+    assert s["steps"] == 45 and s["collision_rate"] == 0.0
+    assert s["command_lag_max"] >= 1 and s["lookahead_max"] == s["command_lag_max"]
+    assert s["lookahead_ticks"] >= 30  # every decision once the world reported the lag
+    executed = load_run(rec).executed
+    first = min(t for t in executed if executed[t]["how"] != "fallback")
+    assert all(executed[t]["how"] == "held" for t in executed if t > first + 2), executed
+    assert s["fallback_steps"] == first
+
+
 def _thread_names(pid: int) -> set[str]:
     names = set()
     try:
