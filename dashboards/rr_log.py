@@ -76,13 +76,8 @@ class RunLogger:
     def __init__(self, recording_id: str, role: str, ident: str, path: str | None, viewer_url: str | None,
                  queue_size: int = QUEUE_SIZE):
         self.role, self.ident = role, ident
-        self.rec = rr.RecordingStream("tricod", recording_id=recording_id)
-        sinks = []
-        if path:
-            sinks.append(rr.FileSink(path))
-        if viewer_url:
-            sinks.append(rr.GrpcSink(viewer_url))
-        self.rec.set_sinks(*sinks)
+        self._stream = (recording_id, path, viewer_url)
+        self.rec: rr.RecordingStream | None = None  # made on the logging thread (``_open``)
         self._static_done = False
         self.mode = "S2"
         self.dropped = 0  # items the full queue refused
@@ -91,8 +86,26 @@ class RunLogger:
         self._series: dict[str, tuple[list, list]] = {}  # path -> (ticks, values) not sent yet (logging thread)
         self._flushed_at = 0
         _warm_archetypes()
+        self._opened = threading.Event()
+        self._open_error: BaseException | None = None
         self._thread = threading.Thread(target=self._drain, name="rerun-log", daemon=True)
         self._thread.start()
+        self._opened.wait()
+        if self._open_error is not None:
+            raise self._open_error
+
+    def _open(self) -> None:
+        """The recording stream and its sinks, made on the logging thread once it is niced: the threads Rerun
+        starts for them (chunk batcher, stream, file writer) inherit its nice value, so encoding and writing
+        the recording never compete with a tick's threads for the CPU."""
+        recording_id, path, viewer_url = self._stream
+        self.rec = rr.RecordingStream("tricod", recording_id=recording_id)
+        sinks = []
+        if path:
+            sinks.append(rr.FileSink(path))
+        if viewer_url:
+            sinks.append(rr.GrpcSink(viewer_url))
+        self.rec.set_sinks(*sinks)
 
     def _put(self, fn, *args) -> None:
         """Queue ``fn(*args)`` for the logging thread; dropped (and counted) when the queue is full."""
@@ -106,6 +119,13 @@ class RunLogger:
             os.setpriority(os.PRIO_PROCESS, threading.get_native_id(), LOG_NICE)
         except (OSError, AttributeError):
             pass
+        try:
+            self._open()
+        except BaseException as e:  # noqa: BLE001 - raised in the constructor's thread
+            self._open_error = e
+            return
+        finally:
+            self._opened.set()
         while True:
             item = self._q.get()
             if item is None:

@@ -95,3 +95,29 @@ def test_logging_never_blocks_its_caller_and_counts_what_it_drops(tmp_path):
     log.close()
     r = load_run(path)
     assert list(r.steps) == [0, 1, 2] and r.log_dropped == log.dropped
+
+
+def test_the_threads_that_encode_and_write_a_recording_run_below_the_tick(tmp_path):
+    """Rerun's own threads (chunk batcher, stream, file writer) are started on the logging thread, so they inherit
+    its nice value: encoding and writing the recording wait for the tick's threads (a recorded run's first ticks,
+    when every process's recording starts at once, are on time)."""
+    import os
+    import threading
+    import time
+
+    import rerun as rr
+
+    from dashboards.rr_log import LOG_NICE, RunLogger
+
+    log = RunLogger("rid", "world", "0", str(tmp_path / "n.rrd"), None)
+    done = threading.Event()
+    log._put(lambda: (log.rec.log("x", rr.Points2D(np.zeros((2, 2)))), log.rec.flush(), done.set()))
+    assert done.wait(30)
+    time.sleep(0.2)
+    nice = {}
+    for t in os.listdir("/proc/self/task"):
+        stat = open(f"/proc/self/task/{t}/stat").read()
+        nice[open(f"/proc/self/task/{t}/comm").read().strip()] = int(stat[stat.rindex(")") + 2:].split()[16])
+    log.close()
+    ours = {name: n for name, n in nice.items() if name.startswith(("ChunkBatcher", "RecordingStream", "file_writer"))}
+    assert len(ours) >= 3 and set(ours.values()) == {LOG_NICE}, nice
