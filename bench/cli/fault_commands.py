@@ -26,7 +26,8 @@ def add_faults(sub) -> None:
     ca.add_argument("--policy", default=None, help="the agents' policy (tricod: the shipped checkpoints); default rule "
                     "(lockstep), tricod (realtime)")
     ca.add_argument("--cases", default=None,
-                    help="comma-separated case names (default: the whole grid; the baseline always runs)")
+                    help="comma-separated case names (default: the whole grid; the baseline and, in real time, the "
+                         "null pair always run)")
     ca.add_argument("--report-only", default=None, metavar="DIR",
                     help="rewrite DIR/campaign.json and .md from DIR/runs.json (no run)")
     ca.add_argument("--base-port", type=int, default=18100,

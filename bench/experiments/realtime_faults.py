@@ -23,6 +23,7 @@ import numpy as np
 
 from bench.experiments.campaign import RESTART_AT, TOPICS, _restarter
 from bench.orchestration.launcher import RunOptions, run
+from bench.runtime.node_common import source_commit
 from world.scenario_config import PAPER_SCENARIOS
 
 CHUNK = 5  # seeds per run (a row)
@@ -100,6 +101,12 @@ def load_rows(out: Path) -> list[dict]:
     return [json.loads(line) for line in f.read_text().splitlines() if line.strip()] if f.exists() else []
 
 
+def commits(rows: list[dict]) -> str:
+    """The commits the rows were run at, for a table's header (rows before rows carried one: "unrecorded")."""
+    seen = sorted({(r.get("commit") or "unrecorded")[:12] for r in rows})
+    return ", ".join(seen) if seen else "none"
+
+
 def _key(row: dict) -> tuple:
     return (row["policy"], row["scenario"], row["case"], tuple(row["seeds"]))
 
@@ -111,11 +118,13 @@ def run_rows(todo: list[dict], out: Path, port: int, max_steps: int | None = Non
     out.mkdir(parents=True, exist_ok=True)
     done = {_key(r) for r in load_rows(out)}
     left = [t for t in todo if _key(t) not in done]
+    commit = source_commit() if left else None
     with tqdm(total=len(todo), initial=len(todo) - len(left), desc="real-time faults", unit="row") as bar:
         for t in left:
             res = run_row(t["scenario"], t["policy"], t["seeds"], t["fault"], port, max_steps, rt_priority=rt_priority)
             with (out / "rows.jsonl").open("a") as f:
-                f.write(json.dumps({k: v for k, v in t.items() if k != "fault"} | res, default=float) + "\n")
+                f.write(json.dumps({k: v for k, v in t.items() if k != "fault"} | res | {"commit": commit},
+                                   default=float) + "\n")
             bar.update(1)
     return load_rows(out)
 

@@ -12,6 +12,7 @@ from bench.experiments.realtime_faults import (
     DELAYS_MS,
     LOSSES,
     campaign_rows,
+    commits,
     load_rows,
     paired,
     run_rows,
@@ -51,8 +52,8 @@ def write_campaign(out: Path, rows: list[dict], command: str, n_todo: int) -> li
     table = paired(rows, lambda case: "baseline")
     (out / "campaign.json").write_text(json.dumps(table, indent=1) + "\n")
     lines = [f"# Real-time fault campaign\n\nMade with `{command}` and earlier runs of it that share its rows "
-             f"(`rows.jsonl`: {len(rows)} rows, each a run of 5 seeds; this command's grid is {n_todo} rows; a rerun "
-             "resumes).\n",
+             f"(`rows.jsonl`: {len(rows)} rows, each a run of 5 seeds, run at commit {commits(rows)}; this command's "
+             f"grid is {n_todo} rows; a rerun resumes).\n",
              "Every episode is paired with the fault-free real-time episode of its seed (*baseline*); *null* is a "
              "second fault-free run of the same seeds, the pairing's noise floor.  *caused*: collisions with the "
              "fault where its pair had none; *speed ratio*: mean speed against the pair's; *held*, *fallback*: "
@@ -80,7 +81,7 @@ def write_sweep(out: Path, rows: list[dict], command: str, n_todo: int, losses=L
         t["collision_rate"] = round(t["collisions"] / max(len(t["seeds"]), 1), 3)
     (out / "sensitivity.json").write_text(json.dumps(table, indent=1) + "\n")
     lines = [f"# Real-time sensitivity to loss and delay\n\nMade with `{command}` (`rows.jsonl`: {len(rows)} rows, "
-             f"each a run of 5 seeds; the grid is {n_todo} rows; a rerun resumes).\n",
+             f"each a run of 5 seeds, run at commit {commits(rows)}; the grid is {n_todo} rows; a rerun resumes).\n",
              "Loss on the four tick topics (state, observations, proposals, commands); delay = state -> command, half "
              "on the world's messages (state, observations), half on the commands.  Each cell paired with the "
              "fault-free cell (loss 0, delay 0) of the same seeds.  Cells: *caused* collisions / speed ratio; the "

@@ -9,6 +9,7 @@ import sys
 import pytest
 
 from bench.experiments.realtime_faults import paired, sweep_rows
+from bench.runtime.node_common import source_commit
 
 
 def bench(*args, cwd):
@@ -24,6 +25,8 @@ def test_realtime_campaign_pairs_each_case_with_the_fault_free_run_and_resumes(t
     assert r.returncode == 0, r.stderr[-2000:]
     rows = [json.loads(x) for x in (out / "rows.jsonl").read_text().splitlines()]
     assert [x["case"] for x in rows] == ["baseline", "null", "drop 30%"]
+    assert {x["commit"] for x in rows} == {source_commit()}  # what code made them (rows of two commits don't pair)
+    assert f"run at commit {source_commit()[:12]}" in (out / "campaign.md").read_text()
     table = {t["case"]: t for t in json.loads((out / "campaign.json").read_text())}
     drop = table["drop 30%"]
     assert drop["seeds"] == [3] and drop["caused"] == 0 and drop["held_share"] > 0  # lost commands: plans held
