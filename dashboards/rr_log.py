@@ -36,6 +36,7 @@ from __future__ import annotations
 import os
 import queue
 import threading
+import time
 
 import numpy as np
 import rerun as rr
@@ -106,6 +107,10 @@ class RunLogger:
         if viewer_url:
             sinks.append(rr.GrpcSink(viewer_url))
         self.rec.set_sinks(*sinks)
+        # the stream's first chunk encoded and written now, at start-up, not during a run's first ticks (a
+        # component name no other entity uses: one shared with another type makes Rerun drop one of them)
+        self.rec.log("log/opened", rr.AnyValues(opened_by=[f"{self.role} {self.ident}"]), static=True)
+        self.rec.flush()
 
     def _put(self, fn, *args) -> None:
         """Queue ``fn(*args)`` for the logging thread; dropped (and counted) when the queue is full."""
@@ -135,6 +140,17 @@ class RunLogger:
                 fn(*args)
             except Exception:  # noqa: BLE001 - a logging failure must not end the process's logging
                 self.errors += 1
+            finally:
+                self._q.task_done()
+
+    def settle(self, timeout: float = 5.0) -> bool:
+        """Wait (at most ``timeout``) until the logging thread has done what is queued: before a run's first tick,
+        so that the start-up's logging (the static scene, the blueprint, the first episode's entity table) does
+        not share the first ticks' CPU and GIL with them.  True if it has."""
+        end = time.monotonic() + timeout
+        while self._q.unfinished_tasks and time.monotonic() < end:
+            time.sleep(0.005)
+        return not self._q.unfinished_tasks
 
     def _t(self, step: int) -> None:
         self.rec.set_time(STEP, sequence=int(step))

@@ -256,6 +256,7 @@ class WorldServer:
                 rr.log_properties(run_properties(args))
             rr.log_episode_start(self.tick, ep, args.seed + ep, env)
             self.log_world(ep, 0, None)
+            rr.settle()  # the start-up's logging done before the first tick (its CPU and GIL not the tick's)
         next_tick = time.perf_counter()
         while not stop:
             if args.mode == "realtime":  # how late this tick starts against the wall-clock schedule

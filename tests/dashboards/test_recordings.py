@@ -121,3 +121,23 @@ def test_the_threads_that_encode_and_write_a_recording_run_below_the_tick(tmp_pa
     log.close()
     ours = {name: n for name, n in nice.items() if name.startswith(("ChunkBatcher", "RecordingStream", "file_writer"))}
     assert len(ours) >= 3 and set(ours.values()) == {LOG_NICE}, nice
+
+
+def test_settle_waits_for_the_queued_logging_and_gives_up_at_its_timeout(tmp_path):
+    """The world settles its logger before a run's first tick: what was queued is done when settle returns True."""
+    import threading
+    import time
+
+    from dashboards.rr_log import RunLogger
+
+    log = RunLogger("rid", "world", "0", str(tmp_path / "s.rrd"), None)
+    done = []
+    log._put(lambda: (time.sleep(0.3), done.append(1)))
+    assert log.settle(5.0) and done == [1]
+    release = threading.Event()
+    log._put(release.wait)
+    t0 = time.monotonic()
+    assert not log.settle(0.2) and time.monotonic() - t0 < 2.0  # a stalled thread: no wait past the timeout
+    release.set()
+    assert log.settle(5.0)
+    log.close()
