@@ -89,21 +89,29 @@ def held(plan: Plan, step: int, formation_accels) -> list[CavCommand]:
     return out
 
 
-def unsafe(scene: TwinScene, commands: list[CavCommand], fallback_accels, shield: ShieldConfig) -> list[int]:
-    """The active CAVs whose margin (or contact) fails within one tick if every CAV executes ``commands`` from the
-    true ``scene``; ``fallback_accels[i]``: CAV i's fallback acceleration now (its IDM following)."""
-    n = len(commands)
+def candidates(commands: list[CavCommand] | None, n: int, fallback_accels=None) -> tuple[np.ndarray, np.ndarray]:
+    """One tick's joint command as twin candidates (1, n): meta-actions, the brake, accelerations (NaN: none); a
+    fallback command accelerates at ``fallback_accels[i]`` where given; a missing command or CAV is held
+    (``CRUISE``: targets kept)."""
     actions = np.full((1, n), CRUISE, dtype=np.int64)
     accels = np.full((1, n), np.nan)
-    for i, c in enumerate(commands):
+    for i, c in enumerate((commands or [])[:n]):
         if c.kind == "meta":
             actions[0, i] = c.action
         elif c.kind == "brake":
             actions[0, i] = BRAKE
         elif c.kind == "accel":
             accels[0, i] = c.accel
-        else:
+        elif fallback_accels is not None:
             accels[0, i] = fallback_accels[i]
+    return actions, accels
+
+
+def unsafe(scene: TwinScene, commands: list[CavCommand], fallback_accels, shield: ShieldConfig) -> list[int]:
+    """The active CAVs whose margin (or contact) fails within one tick if every CAV executes ``commands`` from the
+    true ``scene``; ``fallback_accels[i]``: CAV i's fallback acceleration now (its IDM following)."""
+    n = len(commands)
+    actions, accels = candidates(commands, n, fallback_accels)
     margin, collided, _, _ = scene.predict(actions, 1, shield=shield, accels=accels)
     rows = scene.cav_rows()
     return [i for i in range(n) if rows[i] >= 0 and scene["kind"][rows[i]] == KIND_CAV

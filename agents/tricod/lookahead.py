@@ -19,30 +19,16 @@ from __future__ import annotations
 
 import numpy as np
 
+from agents.tricod.execution import candidates
 from agents.tricod.twin import TwinScene
 from agents.tricod.twin_kernel import KIND_CAV, KIND_HDV
-from world.actions import BRAKE, CRUISE, CavCommand
+from world.actions import CavCommand
 from world.shield import ShieldConfig
-
-
-def _joint(commands: list[CavCommand] | None, n: int) -> tuple[np.ndarray, np.ndarray]:
-    """One tick's in-flight joint command as twin candidates (1, n): meta-actions, the brake, accelerations (NaN:
-    none); a missing command or CAV is held (``CRUISE``: targets kept)."""
-    actions = np.full((1, n), CRUISE, dtype=np.int64)
-    accels = np.full((1, n), np.nan)
-    for i, c in enumerate((commands or [])[:n]):
-        if c.kind == "meta":
-            actions[0, i] = c.action
-        elif c.kind == "brake":
-            actions[0, i] = BRAKE
-        elif c.kind == "accel":
-            accels[0, i] = c.accel
-    return actions, accels
 
 
 def step_scene(scene: TwinScene, commands: list[CavCommand] | None, shield: ShieldConfig) -> TwinScene:
     """``scene`` one tick later, the CAVs executing ``commands`` (see the module's docstring)."""
-    actions, accels = _joint(commands, scene.n_cavs)
+    actions, accels = candidates(commands, scene.n_cavs)  # a fallback or missing command: held
     _m, _c, traj, rows = scene.predict(actions, 1, record=True, shield=shield, accels=accels)
     tl, tv, _ac = scene.candidate_targets(actions, 1, accels, shield.cav_brake_max)
     a = {k: v.copy() for k, v in scene.arrays.items()}
