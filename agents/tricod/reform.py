@@ -10,10 +10,14 @@ shield as any proposal (so a member still swerves when nothing else is safe):
   (or, if that is not clear, the leader's).  A member in another lane asks to change one lane
   toward it, dropping back first when a vehicle there is beside it or slower just ahead (its
   slot is behind it); a member in that lane with a merging member beside or just ahead drops
-  back to open the gap, however slow the merging one is; a member with an obstacle (a stalled
+  back to open the gap, however slow the merging one is; a merging member whose own lane is
+  blocked by an obstacle ranks the changes into the other free lanes next (``_free_lanes``: it
+  passes the obstacle there rather than queue behind it); a member with an obstacle (a stalled
   object, a broken-down or crashed car) between it and the platoon's front in that lane passes
   the obstacle first in the nearest lane free up to it (``_detour``); the leader waits
-  (decelerates) for a member falling behind, down to ``WAIT_MIN_SPEED``; a member beyond the
+  (decelerates) for a member falling behind, down to ``WAIT_MIN_SPEED``, but not within
+  ``PASS_BEFORE_WAIT`` past a hazard still ahead of that member (``_near_hazard``: there it
+  drives on, accelerating up to ``DRIVE_ON_SPEED``, clear of where the others merge); a member beyond the
   join gap closes up; the others cruise, but one that would cruise slower than ``WAIT_MIN_SPEED`` with its
   way ahead clear accelerates (``_starts``: a platoon halted in a wave starts again).
 * ``cohere_probs`` (cohesion), in every other S2 tick: the actors' proposals with the
@@ -40,6 +44,8 @@ from agents.tricod.twin import TwinScene
 from agents.tricod.twin_kernel import KIND_BROKEN, KIND_STATIC
 
 LEADER_RUNS_AWAY = 16.0  # [m] in S2 the leader ranks ACCELERATE last while its nearest mate is this far behind
+PASS_BEFORE_WAIT = 30.0  # [m] the leader waits for a member only this far past any hazard between them
+DRIVE_ON_SPEED = 15.0  # [m/s] ... and drives on, up to this speed, until it is that far past
 WAIT_MIN_SPEED = 5.0  # [m/s] the leader waits for the platoon down to this speed (a step of the speed targets)
 
 
@@ -120,6 +126,16 @@ def _detour(scene: TwinScene, row: int, target: int, front: float) -> int | None
     return min(free, key=lambda ln: (abs(ln - own), abs(ln - target))) if free else None
 
 
+def _near_hazard(scene: TwinScene, behind: float, lead: float, reach: float) -> bool:
+    """An obstacle (a stalled object, a broken-down or crashed car), in any lane, ends ahead of ``behind`` (a member's
+    centre) and less than ``PASS_BEFORE_WAIT`` behind ``lead`` (the leader's), and starts less than ``reach`` ahead of
+    it: a leader that waited there would hold its lane by the hazard, where the members stuck behind it merge."""
+    kind, x, half = scene["kind"], scene["x"], scene["length"] / 2
+    fixed = (kind == KIND_STATIC) | (kind == KIND_BROKEN) | scene["crashed"]
+    front = x + half
+    return bool((fixed & (front > behind - 5.0) & (front > lead - PASS_BEFORE_WAIT) & (x - half < lead + reach)).any())
+
+
 def _standing_ends(scene: TwinScene, lane: int, x0: float, x1: float, members: np.ndarray) -> float | None:
     """The front end of the farthest standing body (an obstacle, or a car queued or stalled: not a member)
     reaching into ``lane`` between ``x0`` (less a car length) and ``x1``; None if none."""
@@ -128,17 +144,23 @@ def _standing_ends(scene: TwinScene, lane: int, x0: float, x1: float, members: n
     return _ends(scene, standing, x0, x1)
 
 
-def _way_round(scene: TwinScene, row: int, members: np.ndarray, reach: float) -> int | None:
+def _free_lanes(scene: TwinScene, row: int, members: np.ndarray, reach: float) -> list[int]:
     """When an obstacle (a stalled object, a broken-down or crashed car: it will not move) stands in member
-    ``row``'s lane within ``reach``: the lane nearest to its own free of standing bodies (the obstacle's,
-    cars queued behind it) up to the end of the farthest standing in its own lane there; else None (also when
-    no lane is free).  Cars halted in a queue without an obstacle ahead will move again: they do not count."""
+    ``row``'s lane within ``reach``: the lanes free of standing bodies (the obstacle's, cars queued behind it) up
+    to the end of the farthest standing in its own lane there, nearest to its own first; else [] (also when no
+    lane is free).  Cars halted in a queue without an obstacle ahead will move again: they do not count."""
     own, x = int(scene["lane"][row]), scene["x"][row]
     if _obstacle_ends(scene, own, x, x + reach) is None:
-        return None
+        return []
     end = _standing_ends(scene, own, x, x + reach, members)
     free = [ln for ln in range(scene.n_lanes) if ln != own and _standing_ends(scene, ln, x, end, members) is None]
-    return min(free, key=lambda ln: abs(ln - own)) if free else None
+    return sorted(free, key=lambda ln: abs(ln - own))
+
+
+def _way_round(scene: TwinScene, row: int, members: np.ndarray, reach: float) -> int | None:
+    """The nearest of ``_free_lanes`` round an obstacle in member ``row``'s lane within ``reach``; else None."""
+    free = _free_lanes(scene, row, members, reach)
+    return free[0] if free else None
 
 
 def rejoin_probs(scene: TwinScene, fsm: PlatoonFSM) -> np.ndarray | None:
@@ -174,14 +196,22 @@ def rejoin_probs(scene: TwinScene, fsm: PlatoonFSM) -> np.ndarray | None:
         elif lanes[r] != target:
             toward = LEFT if lanes[r] > target else RIGHT  # lanes are numbered from the left
             slot = DECELERATE if _slot_behind(scene, r, target, fsm.side_range) else CRUISE
-            probs[i] = _probs((toward, slot, CRUISE, DECELERATE))
+            # its own lane blocked by an obstacle ahead: failing the change toward the platoon, one into any free
+            # lane (past the obstacle it rejoins) rather than queue behind it (TA seed 7123, development)
+            free = _free_lanes(scene, r, rows, fsm.blocked_range) if lanes[r] == scene["lane"][r] else []
+            aside = tuple(LEFT if ln < lanes[r] else RIGHT for ln in free)
+            probs[i] = _probs((toward, *aside, slot, CRUISE, DECELERATE))
         elif _opens_gap(scene, r, order[lanes[order] != target], fsm.side_range):
             probs[i] = _probs((DECELERATE, CRUISE, ACCELERATE))
         elif k == 0:  # the leader waits for a member falling behind (not for one that is stuck)
             g = int(np.argmax(gaps))
-            waits = gaps[g] > fsm.join_gap / 2 and v[r] >= v[order[g + 1]]
-            if waits and v[r] > WAIT_MIN_SPEED:
+            lags = gaps[g] > fsm.join_gap / 2 and v[r] >= v[order[g + 1]]
+            hazard = lags and _near_hazard(scene, x[order[g + 1]], x[r], fsm.blocked_range)
+            waits = lags and not hazard
+            if waits and v[r] >= 1.5 * WAIT_MIN_SPEED:  # one step down (rint(v / 5) - 1) keeps WAIT_MIN_SPEED
                 probs[i] = _probs((DECELERATE, CRUISE, ACCELERATE))
+            elif hazard and v[r] < DRIVE_ON_SPEED:  # it drives on past the hazard, then waits (TA seed 7123)
+                probs[i] = _probs((ACCELERATE, CRUISE, DECELERATE))
         elif gaps[k - 1] > fsm.join_gap:
             probs[i] = _probs((ACCELERATE, CRUISE, DECELERATE))
         if np.argmax(probs[i]) == CRUISE and not (k == 0 and waits) and _starts(scene, fsm, r):

@@ -237,8 +237,8 @@ def test_members_in_a_blocked_lane_each_make_for_the_nearest_free_lane():
 
 def test_in_reformation_the_leader_waits_for_a_member_far_behind_down_to_5_m_s():
     """A member 35 m behind the leader (beyond half the join gap), the tail merging behind it: the leader past an
-    slows for it at 8 m/s, and drives on once below 5 m/s (with the limit at 10 m/s the leader past the
-    accident drove on far ahead of members stuck behind it: docs/formation.md)."""
+    slows for it at 8 m/s, and cruises at 6 m/s (a step down would target 0 m/s) and below 5 m/s (with the limit
+    at 10 m/s the leader past the accident drove on far ahead of members stuck behind it: docs/formation.md)."""
     def split(v):
         return scene([(200.0, 1, v, 0), (160.0, 1, v, 1), (150.0, 2, v, 2)])
 
@@ -246,8 +246,44 @@ def test_in_reformation_the_leader_waits_for_a_member_far_behind_down_to_5_m_s()
     fsm = _fsm(sc)
     assert fsm.last_threat == "split"
     assert rejoin_probs(sc, fsm).argmax(axis=1).tolist() == [DECELERATE, CRUISE, LEFT]
-    sc = split(4.0)
-    assert rejoin_probs(sc, _fsm(sc)).argmax(axis=1).tolist()[0] == CRUISE
+    for v in (6.0, 4.0):
+        sc = split(v)
+        assert rejoin_probs(sc, _fsm(sc)).argmax(axis=1).tolist()[0] == CRUISE
+
+
+def test_in_reformation_the_leader_drives_past_a_hazard_before_it_waits():
+    """The same split with an obstacle in lane 0 ending 13 m behind the leader (TA seed 7123, development: the
+    leader waited beside the accident, holding its lane where the members stuck behind it merge): at 8 m/s it
+    accelerates, at 20 m/s it cruises; with the obstacle 33 m behind it, or behind the lagging member, it waits."""
+    def split(v, x_obstacle):
+        sc = scene([(200.0, 1, v, 0), (160.0, 1, v, 1), (150.0, 2, v, 2), (x_obstacle, 0, 0.0, -1)])
+        sc.arrays["kind"][-1] = KIND_STATIC
+        return sc
+
+    for v, x_obstacle, leader in ((8.0, 185.0, ACCELERATE), (20.0, 185.0, CRUISE), (8.0, 165.0, DECELERATE),
+                                  (8.0, 150.0, DECELERATE)):
+        sc = split(v, x_obstacle)
+        fsm = _fsm(sc)
+        assert fsm.last_threat == "split"
+        assert rejoin_probs(sc, fsm).argmax(axis=1).tolist()[0] == leader, (v, x_obstacle)
+
+
+def test_a_merging_member_whose_lane_is_blocked_ranks_any_free_lane_next():
+    """The tail in lane 1 behind a stalled car, the platoon ahead in lane 0 (TA seed 7123, development: the change
+    left was unsafe tick after tick and the tail queued behind the car while lane 2 flowed): it ranks the change
+    toward the platoon first and the one into lane 2 second; without the car, the change right is not ranked."""
+    def merging(stalled):
+        sc = scene([(200.0, 0, 15.0, 0), (188.0, 0, 15.0, 1), (100.0, 1, 15.0, 2)]
+                   + ([(130.0, 1, 0.0, -1)] if stalled else []))
+        sc.arrays["kind"][3:] = KIND_STATIC
+        return sc
+
+    sc = merging(True)
+    fsm = _fsm(sc)
+    assert fsm.last_threat == "split"
+    assert np.argsort(-rejoin_probs(sc, fsm)[2])[:2].tolist() == [LEFT, RIGHT]
+    sc = merging(False)
+    assert np.argsort(-rejoin_probs(sc, _fsm(sc))[2])[:2].tolist() == [LEFT, CRUISE]
 
 
 def test_in_reformation_a_halted_member_with_its_way_clear_starts_again():
