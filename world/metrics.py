@@ -17,6 +17,9 @@ Definitions (per episode; the bench averages them over episodes):
 * ``traffic_ahead_speed`` [m/s]: mean speed of the HDVs ahead of the platoon's leader within
   ``AHEAD_RANGE``, in every lane, over steps (steps with none skipped; NaN if never): the flow the platoon
   follows or must pass, a reference for what its ``avg_speed`` can reach.
+* ``lane_flow_bound`` [m/s]: mean over steps of the fastest lane's pace ahead of that leader (in each lane the
+  speed of the nearest non-member within ``AHEAD_RANGE`` ahead, a standing body's 0, ``TOP_SPEED`` if none): a
+  platoon outruns no lane's flow for long, so ``avg_speed`` stays below it but for passing (an estimate).
 * ``min_pet`` [s], ``pet_conflicts``: SUMO's post-encroachment time (its SSM device's ``PET``) of the
   lane-change encroachments between a member and another vehicle, the smallest (``PET_CAP`` if none) and how
   many fell below SUMO's threshold of 2 s (``pet_events``).
@@ -40,46 +43,22 @@ Definitions (per episode; the bench averages them over episodes):
 
 from __future__ import annotations
 
-from dataclasses import dataclass
-
 import numpy as np
 
 from world.dimensions import DEFAULT_FREQUENCY
 from world.shield import DEFAULT_SHIELD, ShieldConfig, required_gap
+from world.ssm import PET_CAP, PET_THRESHOLD, pet_events  # noqa: F401 - SUMO's measures, reported with ours
+from world.trace import ROLE_CAV, ROLE_HDV, ROLE_NAMES, ROLE_STALLED, Trace  # noqa: F401 - the metrics' input
 
 TTC_CAP = 30.0  # [s]
-PET_CAP = TTC_CAP  # [s] an episode without a lane-change encroachment
-PET_THRESHOLD = 2.0  # [s] SUMO's device.ssm default threshold for PET (MSDevice_SSM.cpp DEFAULT_THRESHOLD_PET)
 HEADWAY_RANGE = 200.0  # [m]
 AHEAD_RANGE = 150.0  # [m] the traffic ahead of the leader whose speed ``traffic_ahead_speed`` reports
+TOP_SPEED = 30.0  # [m/s] the CAVs' highest target speed (world.vehicles.PlatoonVehicle), a lane's pace when empty
 FORMATION_GAP = 16.0  # [m] bumper gap within which a follower counts as in formation (2 x the target 8 m)
 HALT_SPEED = 0.5  # [m/s]
 BLAME_WINDOW = 2.0  # [s] looked back from a contact to attribute it
 LATERAL_MOVE = 1.0  # [m] a partner moving this much toward a CAV in the window moved into it
 BRAKE_TOLERANCE = 0.5  # [m/s^2] above the assumed HDV maximum: beyond the assumptions
-ROLE_HDV, ROLE_CAV, ROLE_STALLED = 0, 1, 2
-ROLE_NAMES = {ROLE_HDV: "an HDV", ROLE_CAV: "a platoon mate", ROLE_STALLED: "a stalled vehicle"}  # as a partner
-
-
-@dataclass
-class Trace:
-    """Per-step arrays of every entity (vehicles, then stalled objects), shape (T, M)."""
-
-    x: np.ndarray
-    y: np.ndarray
-    vx: np.ndarray  # longitudinal speed [m/s]
-    lane: np.ndarray  # int lane ids
-    crashed: np.ndarray  # bool
-    active: np.ndarray  # bool: member of the platoon and not broken down
-    role: np.ndarray  # (M,) ROLE_*
-    length: np.ndarray  # (M,) [m]
-    cav_cols: np.ndarray  # (N,) column of each CAV
-
-    @property
-    def steps(self) -> int:
-        return self.x.shape[0]
-
-
 def neighbours(trace: Trace) -> tuple[np.ndarray, np.ndarray]:
     """Columns of the nearest entity ahead and behind each CAV in its lane: (T, N), -1 if none."""
     x, lane = trace.x, trace.lane
@@ -188,34 +167,6 @@ def drac_series(trace: Trace) -> np.ndarray:
     gap, closing, valid = _pair(trace, cav, fa)
     ok = valid & trace.active[:, trace.cav_cols] & (closing > 0) & (gap > 0)
     return np.where(ok, closing**2 / (2 * np.where(ok, gap, 1.0)), 0.0)
-
-
-def pet_events(trace: Trace, frequency: float = DEFAULT_FREQUENCY) -> list[float]:
-    """SUMO's post-encroachment time (PET) of every lane-change encroachment between a member and another vehicle:
-    at a step where one of the two enters the other's lane, the time [s] from then until the follower's front
-    reaches where the leader's rear was (0 if it is already there: alongside; inf if it never gets there).
-    Mates are left out, as in ``min_ttc``: they cooperate."""
-    x, lane, half = trace.x, trace.lane, trace.length / 2.0
-    others = np.flatnonzero(trace.role != ROLE_CAV)
-    out = []
-    for c in trace.cav_cols:
-        act = trace.active[:, c]
-        same = lane[:, others] == lane[:, [c]]
-        joined = np.flatnonzero((same[1:] & ~same[:-1]).any(axis=1) & act[1:]) + 1
-        for t in joined:
-            for j in others[same[t] & ~same[t - 1]]:
-                lead, foll = (j, c) if x[t, j] > x[t, c] else (c, j)
-                mark = x[t, lead] - half[lead]  # where the leader's rear was
-                front = x[t:, foll] + half[foll]
-                k = int(np.argmax(front >= mark)) if (front >= mark).any() else -1
-                if k < 0:
-                    out.append(float("inf"))
-                elif k == 0:
-                    out.append(0.0)
-                else:  # between steps k - 1 and k, linearly
-                    frac = (mark - front[k - 1]) / (front[k] - front[k - 1])
-                    out.append((k - 1 + frac) / frequency)
-    return out
 
 
 def first_contact(trace: Trace) -> int:
@@ -343,16 +294,34 @@ def outcome(trace: Trace, hazard_x: float | None = None, hazard_end_x: float | N
     return f"still short of the hazard at the end ({end}), moving, no collision"
 
 
+def _ahead(trace: Trace) -> tuple[np.ndarray, np.ndarray]:
+    """(T, M) distance of every entity ahead of the frontmost active member, and (T, M) within ``AHEAD_RANGE``."""
+    cols = np.asarray(trace.cav_cols)
+    lead = np.where(trace.active[:, cols], trace.x[:, cols], -np.inf).max(axis=1, keepdims=True)  # (T, 1)
+    dx = trace.x - lead
+    return dx, (dx > 0) & (dx <= AHEAD_RANGE) & np.isfinite(lead)
+
+
 def traffic_ahead_speed(trace: Trace) -> float:
     """Mean over steps of the mean speed of the HDVs within ``AHEAD_RANGE`` ahead of the frontmost active member."""
-    cols = np.asarray(trace.cav_cols)
-    act = trace.active[:, cols]
-    lead = np.where(act, trace.x[:, cols], -np.inf).max(axis=1, keepdims=True)  # (T, 1)
-    dx = trace.x - lead
-    sel = (trace.role == ROLE_HDV)[None, :] & ~trace.crashed & (dx > 0) & (dx <= AHEAD_RANGE) & np.isfinite(lead)
+    sel = (trace.role == ROLE_HDV)[None, :] & ~trace.crashed & _ahead(trace)[1]
     n = sel.sum(axis=1)
     per_step = np.where(sel, trace.vx, 0.0).sum(axis=1)[n > 0] / n[n > 0]
     return float(per_step.mean()) if per_step.size else float("nan")
+
+
+def lane_flow_bound(trace: Trace) -> float:
+    """Mean over steps of the fastest lane's pace ahead of the frontmost active member (module docstring)."""
+    dx, near = _ahead(trace)
+    near &= (trace.role != ROLE_CAV)[None, :]
+    v = np.where(trace.crashed | (trace.role == ROLE_STALLED)[None, :], 0.0, trace.vx)
+    steps = np.flatnonzero(np.isfinite(dx).any(axis=1))  # a member active
+    pace = np.full((steps.size, int(trace.lane.max()) + 1 if trace.lane.size else 1), TOP_SPEED)
+    for ln in range(pace.shape[1]):
+        d = np.where(near & (trace.lane == ln), dx, np.inf)[steps]
+        has = np.isfinite(d.min(axis=1))
+        pace[has, ln] = v[steps[has], np.argmin(d[has], axis=1)]
+    return float(pace.max(axis=1).mean()) if steps.size else float("nan")
 
 
 def episode_metrics(trace: Trace, hazard_x: float | None = None, hazard_end_x: float | None = None,
@@ -363,6 +332,7 @@ def episode_metrics(trace: Trace, hazard_x: float | None = None, hazard_end_x: f
         "steps": int(trace.steps),
         "avg_speed": float(speeds.mean()) if speeds.size else 0.0,
         "traffic_ahead_speed": traffic_ahead_speed(trace),
+        "lane_flow_bound": lane_flow_bound(trace),
         "avg_headway": _mean(platoon_gaps(trace)[0]),
         "leader_gap": _mean(leader_gaps(trace)),
         "cohesion": cohesion(trace),

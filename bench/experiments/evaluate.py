@@ -19,10 +19,10 @@ from agents.plugins import names_plugin
 from world.scenario_config import PAPER_SCENARIOS
 
 SCENARIOS = PAPER_SCENARIOS
-METRICS = ("avg_speed", "traffic_ahead_speed", "avg_headway", "leader_gap", "cohesion", "s1_share", "min_ttc",
+METRICS = ("avg_speed", "traffic_ahead_speed", "lane_flow_bound", "avg_headway", "leader_gap", "cohesion", "s1_share", "min_ttc",
            "max_drac", "min_pet", "rss_violation_share", "collision", "collision_at_fault", "passed", "cleared",
            "reward")  # s1_share: only where an FSM decides (tricod, rule)
-TABLE = ("avg_speed", "avg_headway", "leader_gap", "cohesion", "s1_share", "min_ttc", "max_drac", "collision",
+TABLE = ("avg_speed", "lane_flow_bound", "avg_headway", "leader_gap", "cohesion", "s1_share", "min_ttc", "max_drac", "collision",
          "collision_at_fault", "passed", "cleared")
 PAPER_COLUMNS = ("avg_speed", "avg_headway", "min_ttc", "max_drac", "collision", "passed")  # order of PAPER
 PAPER = {  # Table "Performance metrics comparison of multiple metrics ..." (speed, HWD, TTC, DRAC, coll., pass)
@@ -219,10 +219,11 @@ def parse_seeds(text: str, option: str = "--seeds") -> list[int]:
 
 def to_markdown(table: dict, command: str) -> str:
     lines = [f"# Evaluation\n\nMade with `{command}`; mean +- 95 % confidence half-width over episodes; "
-             "the paper's value in brackets.\n",
-             "| scenario | model | avg speed m/s | avg HWD m | leader gap m | cohesion | S1 share | min TTC s "
-             "| max DRAC m/s^2 | collision rate | at fault | pass rate | cleared |",
-             "|---|---|---|---|---|---|---|---|---|---|---|---|---|"]
+             "the paper's value in brackets; *lane flow*: the fastest lane's pace ahead of the platoon "
+             "(`world.metrics.lane_flow_bound`), what its speed can reach but for passing.\n",
+             "| scenario | model | avg speed m/s | lane flow m/s | avg HWD m | leader gap m | cohesion | S1 share "
+             "| min TTC s | max DRAC m/s^2 | collision rate | at fault | pass rate | cleared |",
+             "|---|---|---|---|---|---|---|---|---|---|---|---|---|---|"]
     for sc, rows in table.items():
         for p, s in rows.items():
             paper = PAPER.get(sc, {}).get("drl" if p in DRL else p)
