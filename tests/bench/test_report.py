@@ -90,3 +90,27 @@ def test_the_executor_goes_to_the_tables_that_take_it_never_to_real_time():
         if e.kind == "table":
             takes = "executor" in vars(parser.parse_args(__import__("shlex").split(e.command)[1:]))
             assert bool(executor_flags(e, "ray")) == takes, e.name
+
+
+def test_a_stamp_names_a_clean_commit_when_only_results_changed(tmp_path, monkeypatch):
+    """A regenerated table rewrites its own outputs before it is stamped: those do not make the commit '+changes';
+    an edited source does."""
+    import bench.experiments.report as report
+
+    def git(*args):
+        subprocess.run(["git", "-c", "user.name=t", "-c", "user.email=t@t", *args], cwd=tmp_path, check=True,
+                       capture_output=True)
+
+    (tmp_path / "results").mkdir()
+    (tmp_path / "results" / "t.md").write_text("old\n")
+    (tmp_path / "code.py").write_text("x = 1\n")
+    git("init", "-q")
+    git("add", ".")
+    git("commit", "-qm", "c")
+    monkeypatch.setattr(report, "ROOT", tmp_path)
+    head = report._commit()
+    assert head and "+" not in head
+    (tmp_path / "results" / "t.md").write_text("new\n")
+    assert report._commit() == head
+    (tmp_path / "code.py").write_text("x = 2\n")
+    assert report._commit() == head + "+changes"
