@@ -90,7 +90,7 @@ ENTRIES = (  # the tables' commands; fresh and training seeds move to their own 
           "--rt-priority 50", ("results/faults/realtime/campaign.md", "results/faults/realtime/campaign.json",
                                     "results/faults/realtime/rows.jsonl")),
     Entry("faults_realtime_check", "timing", "bench faults campaign --mode realtime --scenarios human_interference,"
-          "traffic_accident --seeds 8300-8319 --policy tricod --cases 'baseline,drop 30%,delay 40 ms,delay 100 ms' "
+          "traffic_accident --seeds 8600-8619 --policy tricod --cases 'baseline,drop 30%,delay 40 ms,delay 100 ms' "
           "--out results/faults/realtime/check --rt-priority 50", tuple(f"results/faults/realtime/check/{x}" for x in (
               "campaign.md", "campaign.json", "rows.jsonl"))),
     Entry("sensitivity", "timing", "bench faults sweep --scenarios human_interference,traffic_accident --seeds "
