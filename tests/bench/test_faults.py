@@ -184,8 +184,10 @@ def _watch(endpoint, run_id, on_state):
 
 def test_agent_killed_then_restarted_rejoins(endpoint):
     import subprocess
+    import time
 
     from bench.orchestration.launcher import agent_command
+    from bench.runtime.coordinator_node import STALE_TICKS
 
     # realtime (15 Hz): the 70 ticks between kill and restart take 4.7 s, time for a process to start
     # (in lockstep the world would race through them while the coordinator stands in)
@@ -196,10 +198,10 @@ def test_agent_killed_then_restarted_rejoins(endpoint):
     def hook(group, run_id):
         def on_state(msg, _k):
             if msg.step == 30 and "killed" not in state:
-                state["killed"] = True
+                state["killed"], state["dt"] = time.monotonic(), msg.dt
                 group.kill("agent1")
             if msg.step == 80 and "restarted" not in state:
-                state["restarted"] = True
+                state["restarted"] = time.monotonic()
                 cmd = agent_command(1, opts, run_id) + ["--connect", endpoint, "--run-id", run_id]
                 extra.append(subprocess.Popen(cmd, stdout=subprocess.DEVNULL, stderr=subprocess.DEVNULL))
         state["bus"] = _watch(endpoint, run_id, on_state)
@@ -213,9 +215,12 @@ def test_agent_killed_then_restarted_rejoins(endpoint):
             p.wait(10)
     assert s["steps"] == 150 and s["collision_rate"] == 0.0
     assert s["agents_lost"] >= 1 and s["agents_joined"] >= 4  # three at start, agent 1 again
-    # stood in while it was away (50 ticks, plus its start), not after it rejoined: without the rejoin the
-    # coordinator would have stood in for all 120 ticks after the kill
-    assert 50 <= s["stand_ins"] <= 100, s["stand_ins"]
+    # stood in while it was away, less the STALE_TICKS its last proposal is held: away is the wall time from kill
+    # to restart (this watcher may see tick 30 late on a loaded host, so not simply 50 ticks), plus its start
+    away = (state["restarted"] - state["killed"]) / state["dt"]
+    assert s["stand_ins"] >= away - STALE_TICKS - 2, (s["stand_ins"], away)
+    # and not after it rejoined: without the rejoin the coordinator would stand in for all ~115 ticks after the kill
+    assert s["stand_ins"] <= 100, s["stand_ins"]
 
 
 def test_coordinator_killed_in_accident_scenario_world_falls_back(endpoint):
