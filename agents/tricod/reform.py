@@ -106,16 +106,12 @@ def _ends(scene: TwinScene, bodies: np.ndarray, x0: float, x1: float) -> float |
     return float((x + half)[there].max()) if there.any() else None
 
 
-def _fixed(scene: TwinScene) -> np.ndarray:
-    """(M,) the obstacles: stalled objects, broken-down CAVs, crashed vehicles (they will not move)."""
-    kind = scene["kind"]
-    return (kind == KIND_STATIC) | (kind == KIND_BROKEN) | scene["crashed"]
-
-
 def _obstacle_ends(scene: TwinScene, lane: int, x0: float, x1: float) -> float | None:
-    """The front end of the farthest obstacle (``_fixed``) reaching into ``lane`` between ``x0`` (a member's
-    centre, a car length of margin behind) and ``x1``; None if none."""
-    return _ends(scene, _fixed(scene) & askew(scene, lane), x0, x1)
+    """The front end of the farthest obstacle (a stalled object, a broken-down CAV, a crashed vehicle) reaching
+    into ``lane`` between ``x0`` (a member's centre, a car length of margin behind) and ``x1``; None if none."""
+    kind = scene["kind"]
+    fixed = (kind == KIND_STATIC) | (kind == KIND_BROKEN) | scene["crashed"]
+    return _ends(scene, fixed & askew(scene, lane), x0, x1)
 
 
 def _detour(scene: TwinScene, row: int, target: int, front: float) -> int | None:
@@ -134,9 +130,10 @@ def _near_hazard(scene: TwinScene, behind: float, lead: float, reach: float) -> 
     """An obstacle (a stalled object, a broken-down or crashed car), in any lane, ends ahead of ``behind`` (a member's
     centre) and less than ``PASS_BEFORE_WAIT`` behind ``lead`` (the leader's), and starts less than ``reach`` ahead of
     it: a leader that waited there would hold its lane by the hazard, where the members stuck behind it merge."""
-    x, half = scene["x"], scene["length"] / 2
+    kind, x, half = scene["kind"], scene["x"], scene["length"] / 2
+    fixed = (kind == KIND_STATIC) | (kind == KIND_BROKEN) | scene["crashed"]
     front = x + half
-    return bool((_fixed(scene) & (front > behind - 5.0) & (front > lead - PASS_BEFORE_WAIT) & (x - half < lead + reach)).any())
+    return bool((fixed & (front > behind - 5.0) & (front > lead - PASS_BEFORE_WAIT) & (x - half < lead + reach)).any())
 
 
 def _standing_ends(scene: TwinScene, lane: int, x0: float, x1: float, members: np.ndarray) -> float | None:
