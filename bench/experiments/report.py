@@ -65,6 +65,8 @@ ENTRIES = (  # the tables' commands; fresh and training seeds move to their own 
           "results/eval/fresh", _eval("results/eval/fresh")),
     Entry("training_seeds", "table", "bench eval --scenarios all --policies tricod --seeds 1000-1049 "
           "--training-seeds 0-2 --workers 2 --out results/eval/training", _eval("results/eval/training")),
+    Entry("training_seeds_ppo", "table", "bench eval --scenarios all --policies ppo --seeds 1000-1049 "
+          "--training-seeds 0-2 --workers 2 --out results/eval/training_ppo", _eval("results/eval/training_ppo")),
     Entry("adversarial", "table", "bench eval --scenarios adversarial_levelk,adversarial_level0 --policies "
           "tricod,ppo,a2c,dqn,rppo,suplc,siplc --episodes 100 --seed 0 --out results/eval/adversarial",
           _eval("results/eval/adversarial")),
