@@ -9,7 +9,7 @@ import pytest
 from agents.checkpoints import load_model, shipped
 from bench.experiments.evaluate import SCENARIOS, run_episodes
 
-SEEDS = [1000, 1001, 1002, 1003, 1004, 1005]  # the first fresh seeds of results/eval/training_seeds.md
+SEEDS = [1000, 1001, 1002, 1003, 1004, 1005]  # the first fresh seeds of results/eval/training_ppo/eval.md
 
 
 @pytest.mark.parametrize("scenario", SCENARIOS)
