@@ -1,0 +1,100 @@
+name: human_interference-falsified-ppo-none-t35
+trained_on: human_interference
+description: 'bench falsify counterexample: collision at 9.6 s (at fault; member 0
+  with an HDV: ran into a vehicle ahead) (robustness -1.000)'
+falsified:
+  scenario: human_interference
+  variant: cut_in_then_brake
+  seed: 4100158
+  policy: ppo
+  projection: none
+  params:
+    disturbances.cut_in.at_s: 2.7283563428701942
+    disturbances.cut_in.ahead_m: 24.68604759187377
+    disturbances.cut_in.speed_delta: 3.9234180945206703
+    disturbances.emergency_brake.at_s: 6.3122169436976225
+    disturbances.emergency_brake.ahead_m: 32.825802250980146
+    disturbances.emergency_brake.decel: 4.765090337372804
+    disturbances.emergency_brake.duration_s: 3.719221185492752
+    drivers.aggressive: 0.3644500627442663
+    density: 31.740642401099212
+  trial: 35
+  found:
+    disturbances.cut_in.at_s: 4.913425371480777
+    disturbances.cut_in.ahead_m: 27.581396789165026
+    disturbances.cut_in.speed_delta: 3.9234180945206703
+    disturbances.emergency_brake.at_s: 5.749622591596831
+    disturbances.emergency_brake.ahead_m: 28.767736334640198
+    disturbances.emergency_brake.decel: 4.060361349491215
+    disturbances.emergency_brake.duration_s: 5.876884741971007
+    drivers.aggressive: 0.4289001254885326
+    density: 31.740642401099212
+  checkpoint: /work/main/agents/trained/ppo_human_interference.zip
+  checkpoint_sha256: de5c66de7f8de7872f09d6d0a8bd3fc01abe08e889f98934b746b363d0b380a5
+  shield_sha256: d75d1538717e8054d92c4df7c6a25ca9eb47c6a90c851f14740cd598784cf0d8
+  at_fault: true
+  replay: bench eval --scenarios FILE --policies ppo --seeds 4100158
+base:
+  lanes: 3
+  n_cavs: 3
+  platoon_lane: 1
+  platoon_gap: 8.0
+  platoon_speed: 25.0
+  leader_x: 300.0
+  density: 31.740642401099212
+  spawn_behind: 200.0
+  spawn_ahead: 400.0
+  duration: 30.0
+  frequency: 15
+  speed_limit: 33.3
+  d_vision: 200.0
+  obs_vehicles: 10
+  hdv_speed:
+    kind: uniform
+    low: 21.0
+    high: 26.0
+    modes:
+    - 14.0
+    - 28.0
+    std: 1.5
+    weight: 0.5
+  shuffle_speeds: false
+  drivers:
+    aggressive: 0.3644500627442663
+    neutral: 0.4
+    conservative: 0.3
+  disturbances:
+    cut_in:
+      at_s: 2.7283563428701942
+      ahead_m: 24.68604759187377
+      side: any
+      speed_delta: 3.9234180945206703
+    emergency_brake:
+      at_s: 6.3122169436976225
+      ahead_m: 32.825802250980146
+      decel: 4.765090337372804
+      duration_s: 3.719221185492752
+    stalled: null
+    accident: null
+    leader_breakdown: null
+    stop_and_go: null
+  levelk: null
+  reward:
+    collision: 5.0
+    lane: -0.1
+    speed: 0.4
+    accel: 0.1
+    lanes_used: 0.2
+    headway: 0.02
+    speed_sync: 0.05
+    v_min: 20.0
+    v_max: 30.0
+    a_max: 5.0
+    target_gap: 8.0
+    gap_error_cap: null
+    speed_error_cap: null
+    ttc: 0.0
+    ttc_horizon: 3.0
+  outside_contract: false
+variants:
+  falsified: {}
