@@ -1,0 +1,91 @@
+name: human_interference-falsified-ppo-none-t67
+trained_on: human_interference
+description: 'bench falsify counterexample: collision at 11.1 s (at fault; member
+  1 with a platoon mate: platoon mate) (robustness -1.000)'
+falsified:
+  scenario: human_interference
+  variant: cut_in_then_brake
+  seed: 4100190
+  policy: ppo
+  projection: none
+  params:
+    disturbances.cut_in.at_s: 8.172999062052657
+    disturbances.cut_in.ahead_m: 5.240913445497262
+    disturbances.cut_in.speed_delta: 4.782657821426437
+    disturbances.emergency_brake.at_s: 5.442560757802147
+    disturbances.emergency_brake.ahead_m: 59.076155451303876
+    disturbances.emergency_brake.decel: 3.1880241910068317
+    disturbances.emergency_brake.duration_s: 1.4289206792192157
+    drivers.aggressive: 0.21957450825707492
+    density: 36.8223567889204
+  trial: 67
+  found: null
+  checkpoint: /work/main/agents/trained/ppo_human_interference.zip
+  checkpoint_sha256: de5c66de7f8de7872f09d6d0a8bd3fc01abe08e889f98934b746b363d0b380a5
+  shield_sha256: d75d1538717e8054d92c4df7c6a25ca9eb47c6a90c851f14740cd598784cf0d8
+  at_fault: true
+  replay: bench eval --scenarios FILE --policies ppo --seeds 4100190
+base:
+  lanes: 3
+  n_cavs: 3
+  platoon_lane: 1
+  platoon_gap: 8.0
+  platoon_speed: 25.0
+  leader_x: 300.0
+  density: 36.8223567889204
+  spawn_behind: 200.0
+  spawn_ahead: 400.0
+  duration: 30.0
+  frequency: 15
+  speed_limit: 33.3
+  d_vision: 200.0
+  obs_vehicles: 10
+  hdv_speed:
+    kind: uniform
+    low: 21.0
+    high: 26.0
+    modes:
+    - 14.0
+    - 28.0
+    std: 1.5
+    weight: 0.5
+  shuffle_speeds: false
+  drivers:
+    aggressive: 0.21957450825707492
+    neutral: 0.4
+    conservative: 0.3
+  disturbances:
+    cut_in:
+      at_s: 8.172999062052657
+      ahead_m: 5.240913445497262
+      side: any
+      speed_delta: 4.782657821426437
+    emergency_brake:
+      at_s: 5.442560757802147
+      ahead_m: 59.076155451303876
+      decel: 3.1880241910068317
+      duration_s: 1.4289206792192157
+    stalled: null
+    accident: null
+    leader_breakdown: null
+    stop_and_go: null
+  levelk: null
+  reward:
+    collision: 5.0
+    lane: -0.1
+    speed: 0.4
+    accel: 0.1
+    lanes_used: 0.2
+    headway: 0.02
+    speed_sync: 0.05
+    v_min: 20.0
+    v_max: 30.0
+    a_max: 5.0
+    target_gap: 8.0
+    gap_error_cap: null
+    speed_error_cap: null
+    ttc: 0.0
+    ttc_horizon: 3.0
+  outside_contract: false
+variants:
+  falsified: {}
