@@ -90,6 +90,7 @@ def main(args) -> int:
     if args.out:
         from pathlib import Path
 
+        Path(args.out).parent.mkdir(parents=True, exist_ok=True)
         Path(args.out).write_text(md + "\n")
     print(json.dumps(rows) if args.json else md)
     return 0

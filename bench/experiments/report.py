@@ -51,6 +51,14 @@ def _falsify(name: str, scenario: str, rest: str) -> Entry:
                  tuple(f"{out}/{f}" for f in ("falsify.json", "robustness.png", "study.db", "counterexamples")))
 
 
+_ABLATION = (  # docs/twin.md: the shield with one element off at a time (configs/shield_ablation/), seeds 0-29
+    ("full", ""), ("exhaustive", " --projection exhaustive"),
+    *((n, f" --shield configs/shield_ablation/{n}.yaml") for n in (
+        "no_stopping_distance", "no_emergency_brake", "circles", "no_lane_change_discipline", "all_off",
+        "s1_held_15_steps")))
+_ABLATIONS = tuple(Entry(f"ablation_{n}", "table", f"bench eval --scenarios all --policies tricod --seeds 0-29{flags}"
+                         f" --out results/eval/ablation/{n}", _eval(f"results/eval/ablation/{n}"))
+                   for n, flags in _ABLATION)
 _PAIRS = (("hi", "human_interference"), ("ta", "traffic_accident"))
 _FALSIFY = (  # TriCoD's long studies; the search's teeth: the unshielded actor and two baselines, TPE and random
     *(_falsify(f"{sc}-tricod", s, "--policy tricod --budget 2000") for sc, s in (*_PAIRS, ("fo", "flow_oscillation"))),
@@ -76,6 +84,9 @@ ENTRIES = (  # the tables' commands; fresh and training seeds move to their own 
     Entry("cross_density", "table", "bench eval --cross-density --scenarios traffic_accident --policies tricod,ppo "
           "--episodes 50 --seed 0 --out results/eval", tuple(f"results/eval/cross_density.{x}" for x in ("md", "csv",
                                                                                                    "json"))),
+    Entry("comparison", "table", "bench compare --episodes 10 --out results/comparison/comparison.md",
+          ("results/comparison/comparison.md",)),
+    *_ABLATIONS,
     Entry("faults_lockstep", "table", "bench faults campaign --seeds 0-19 --workers 3 --cases 'drop all 10%,drop all "
           "30%' --out results/faults",
           ("results/faults/campaign.md", "results/faults/campaign.json", "results/faults/runs.json")),
