@@ -39,6 +39,7 @@ class Entry:
     kind: str
     command: str  # bench's arguments, as a user types them (run from the repository's root)
     outputs: tuple[str, ...]  # what it writes, relative to the root
+    stdout: str | None = None  # for a command that prints its table: the file its output goes to (one of outputs)
 
 
 def _eval(out: str) -> tuple[str, ...]:
@@ -87,6 +88,8 @@ ENTRIES = (  # the tables' commands; fresh and training seeds move to their own 
     Entry("comparison", "table", "bench compare --episodes 10 --out results/comparison/comparison.md",
           ("results/comparison/comparison.md",)),
     *_ABLATIONS,
+    Entry("formation", "table", "bench formation", ("results/formation/formation.txt",),
+          stdout="results/formation/formation.txt"),
     Entry("faults_lockstep", "table", "bench faults campaign --seeds 0-19 --workers 3 --cases 'drop all 10%,drop all "
           "30%' --out results/faults",
           ("results/faults/campaign.md", "results/faults/campaign.json", "results/faults/runs.json")),
@@ -211,7 +214,16 @@ def regenerate(entry: Entry, stamps_path: Path = STAMPS, cwd: Path = ROOT, extra
         raise ValueError(f"{entry.name}: a command of bench, not {argv[0]!r}")
     with tempfile.TemporaryDirectory() as d:
         t0 = time.time()
-        r = subprocess.run([sys.executable, "-m", "bench.cli", *argv[1:]], cwd=cwd, env=dict(os.environ, **{ENV: d}))
+        out = None
+        if entry.stdout:
+            (cwd / entry.stdout).parent.mkdir(parents=True, exist_ok=True)
+            out = (cwd / entry.stdout).open("w")
+        try:
+            r = subprocess.run([sys.executable, "-m", "bench.cli", *argv[1:]], cwd=cwd, stdout=out,
+                               env=dict(os.environ, **{ENV: d}))
+        finally:
+            if out is not None:
+                out.close()
         if r.returncode != 0:
             raise SystemExit(f"bench report: {entry.name}: `{entry.command}` exited {r.returncode}")
         records = [json.loads(f.read_text()) for f in sorted(Path(d).glob("*.json"))]

@@ -114,3 +114,13 @@ def test_a_stamp_names_a_clean_commit_when_only_results_changed(tmp_path, monkey
     assert report._commit() == head
     (tmp_path / "code.py").write_text("x = 2\n")
     assert report._commit() == head + "+changes"
+
+
+def test_a_printed_table_goes_to_its_file_and_is_stamped(tmp_path):
+    out = tmp_path / "formation" / "formation.txt"
+    e = Entry("formation", "table", "bench formation --seeds 1", (str(out),), stdout=str(out))
+    stamp = regenerate(e, tmp_path / "stamps.json")
+    text = out.read_text()
+    assert "hil_leader_breakdown/breakdown_early" in text and "seed 0: breakdown at" in text and "seed 1" not in text
+    assert "bench.experiments.formation_report" in stamp["modules"]
+    assert any(f.startswith("configs/scenarios/hil_static_obstruction") for f in stamp["files"])
