@@ -70,7 +70,7 @@ def test_every_entry_is_a_command_bench_accepts():
             continue  # a recipe (ALGO, S, K), listed, never run by bench report
         args = parser.parse_args(argv[1:])
         assert args.func, e.name
-        out = getattr(args, "out", None) or getattr(args, "summary", None)
+        out = getattr(args, "out", None) or getattr(args, "summary", None) or e.stdout
         assert out and all(o.startswith(out.rstrip("/") + "/") or o == out for o in e.outputs), (e.name, out)
         assert all(o.startswith("results/") for o in e.outputs), e.name
 
