@@ -14,6 +14,7 @@ and unstamped ones (a fresh one is skipped: it resumes).  Kinds:
 
 from __future__ import annotations
 
+import contextlib
 import hashlib
 import json
 import os
@@ -214,16 +215,11 @@ def regenerate(entry: Entry, stamps_path: Path = STAMPS, cwd: Path = ROOT, extra
         raise ValueError(f"{entry.name}: a command of bench, not {argv[0]!r}")
     with tempfile.TemporaryDirectory() as d:
         t0 = time.time()
-        out = None
         if entry.stdout:
             (cwd / entry.stdout).parent.mkdir(parents=True, exist_ok=True)
-            out = (cwd / entry.stdout).open("w")
-        try:
+        with (cwd / entry.stdout).open("w") if entry.stdout else contextlib.nullcontext() as out:
             r = subprocess.run([sys.executable, "-m", "bench.cli", *argv[1:]], cwd=cwd, stdout=out,
                                env=dict(os.environ, **{ENV: d}))
-        finally:
-            if out is not None:
-                out.close()
         if r.returncode != 0:
             raise SystemExit(f"bench report: {entry.name}: `{entry.command}` exited {r.returncode}")
         records = [json.loads(f.read_text()) for f in sorted(Path(d).glob("*.json"))]
