@@ -61,6 +61,11 @@ _ABLATION = (  # docs/twin.md: the shield with one element off at a time (config
 _ABLATIONS = tuple(Entry(f"ablation_{n}", "table", f"bench eval --scenarios all --policies tricod --seeds 0-29{flags}"
                          f" --out results/eval/ablation/{n}", _eval(f"results/eval/ablation/{n}"))
                    for n, flags in _ABLATION)
+_PERF = (  # the benchmarks the guides quote, each printing its figure beside its baseline: timing, run alone
+    ("world", ""), ("levelk", ""), ("twin", ""), ("decide", ""), ("protocol", ""), ("train", ""),
+    ("loop", " --projection priority"), ("loop_10", " --projection priority --n-cavs 10"))
+_PERFS = tuple(Entry(f"perf_{n}", "timing", f"bench perf {n.split('_')[0]}{flags}", (f"results/perf/{n}.txt",),
+                     stdout=f"results/perf/{n}.txt") for n, flags in _PERF)
 _PAIRS = (("hi", "human_interference"), ("ta", "traffic_accident"))
 _FALSIFY = (  # TriCoD's long studies; the search's teeth: the unshielded actor and two baselines, TPE and random
     *(_falsify(f"{sc}-tricod", s, "--policy tricod --budget 2000") for sc, s in (*_PAIRS, ("fo", "flow_oscillation"))),
@@ -116,6 +121,7 @@ ENTRIES = (  # the tables' commands; fresh and training seeds move to their own 
     *_FALSIFY,
     Entry("falsification", "table", "bench falsify --summary results/falsification",
           ("results/falsification/falsification.md", "results/falsification/falsification.json")),
+    *_PERFS,
     Entry("training_curves", "training", "bench train --algo ALGO --scenario S --seed K (docs/learning.md)",
           ("results/training",)),
 )
