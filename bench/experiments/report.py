@@ -38,9 +38,19 @@ KINDS = ("table", "timing", "training")
 class Entry:
     name: str
     kind: str
-    command: str  # bench's arguments, as a user types them (run from the repository's root)
+    command: str  # bench's arguments, as a user types them (run from the repository's root); several: ' && '
     outputs: tuple[str, ...]  # what it writes, relative to the root
     stdout: str | None = None  # for a command that prints its table: the file its output goes to (one of outputs)
+
+
+def commands(entry: Entry, tmp: str = "{tmp}") -> list[list[str]]:
+    """The entry's commands, each an argv of bench; ``{tmp}`` in them is a scratch directory (a figure's recording),
+    removed after the entry ran."""
+    out = [shlex.split(part.replace("{tmp}", tmp)) for part in entry.command.split(" && ")]
+    for argv in out:
+        if not argv or argv[0] != "bench":
+            raise ValueError(f"{entry.name}: a command of bench, not {(argv or [''])[0]!r}")
+    return out
 
 
 def _eval(out: str) -> tuple[str, ...]:
@@ -66,6 +76,11 @@ _PERF = (  # the benchmarks the guides quote, each printing its figure beside it
     ("loop", " --projection priority"), ("loop_10", " --projection priority --n-cavs 10"))
 _PERFS = tuple(Entry(f"perf_{n}", "timing", f"bench perf {n.split('_')[0]}{flags}", (f"results/perf/{n}.txt",),
                      stdout=f"results/perf/{n}.txt") for n, flags in _PERF)
+_FIGURES = (  # docs/formation.md's pictures: a recorded lockstep run drawn by bench analyze
+    ("leader_breakdown", "hil_leader_breakdown --variant breakdown_early --seed 0"),
+    ("static_obstruction", "hil_static_obstruction --variant block_center_and_left --seed 1"))
+_FIGS = tuple(Entry(f"figure_{n}", "table", f"bench run --scenario {run} --record {{tmp}}/run.rrd && bench analyze "
+                    f"{{tmp}}/run.rrd --png results/figures/{n}.png", (f"results/figures/{n}.png",)) for n, run in _FIGURES)
 _PAIRS = (("hi", "human_interference"), ("ta", "traffic_accident"))
 _FALSIFY = (  # TriCoD's long studies; the search's teeth: the unshielded actor and two baselines, TPE and random
     *(_falsify(f"{sc}-tricod", s, "--policy tricod --budget 2000") for sc, s in (*_PAIRS, ("fo", "flow_oscillation"))),
@@ -94,6 +109,7 @@ ENTRIES = (  # the tables' commands; fresh and training seeds move to their own 
     Entry("comparison", "table", "bench compare --episodes 10 --out results/comparison/comparison.md",
           ("results/comparison/comparison.md",)),
     *_ABLATIONS,
+    *_FIGS,
     Entry("formation", "table", "bench formation", ("results/formation/formation.txt",),
           stdout="results/formation/formation.txt"),
     Entry("faults_lockstep", "table", "bench faults campaign --seeds 0-19 --workers 3 --cases 'drop all 10%,drop all "
@@ -207,7 +223,7 @@ EXECUTOR_COMMANDS = ("eval", "faults campaign", "falsify", "train")  # the comma
 def executor_flags(entry: Entry, executor: str | None, address: str | None = None) -> list[str]:
     """``--executor``/``--address`` for an entry whose command takes them (a table: the same result on any
     executor, by test); none for timing entries (real time runs alone) or commands without them."""
-    argv = shlex.split(entry.command)[1:]
+    argv = commands(entry)[0][1:]
     if not executor or entry.kind != "table" or not any(" ".join(argv).startswith(c) for c in EXECUTOR_COMMANDS):
         return []
     return ["--executor", executor] + (["--address", address] if address else [])
@@ -216,18 +232,16 @@ def executor_flags(entry: Entry, executor: str | None, address: str | None = Non
 def regenerate(entry: Entry, stamps_path: Path = STAMPS, cwd: Path = ROOT, extra: list[str] = ()) -> dict:
     """Run the entry's command (plus ``extra`` flags that do not change its result) with every process recording
     its inputs; its stamp written into ``stamps_path``."""
-    argv = shlex.split(entry.command) + list(extra)
-    if argv[0] != "bench":
-        raise ValueError(f"{entry.name}: a command of bench, not {argv[0]!r}")
-    with tempfile.TemporaryDirectory() as d:
+    with tempfile.TemporaryDirectory() as d, tempfile.TemporaryDirectory() as scratch:
         t0 = time.time()
-        if entry.stdout:
-            (cwd / entry.stdout).parent.mkdir(parents=True, exist_ok=True)
-        with (cwd / entry.stdout).open("w") if entry.stdout else contextlib.nullcontext() as out:
-            r = subprocess.run([sys.executable, "-m", "bench.cli", *argv[1:]], cwd=cwd, stdout=out,
-                               env=dict(os.environ, **{ENV: d}))
-        if r.returncode != 0:
-            raise SystemExit(f"bench report: {entry.name}: `{entry.command}` exited {r.returncode}")
+        for o in entry.outputs:
+            (cwd / o).parent.mkdir(parents=True, exist_ok=True)
+        for i, argv in enumerate(commands(entry, scratch)):
+            with (cwd / entry.stdout).open("w" if i == 0 else "a") if entry.stdout else contextlib.nullcontext() as out:
+                r = subprocess.run([sys.executable, "-m", "bench.cli", *argv[1:], *(extra if i == 0 else ())],
+                                   cwd=cwd, stdout=out, env=dict(os.environ, **{ENV: d}))
+            if r.returncode != 0:
+                raise SystemExit(f"bench report: {entry.name}: `{shlex.join(argv)}` exited {r.returncode}")
         records = [json.loads(f.read_text()) for f in sorted(Path(d).glob("*.json"))]
     stamp = {"kind": entry.kind, "command": entry.command, "commit": _commit(),
              "generated": time.strftime("%Y-%m-%d %H:%M", time.gmtime()), "seconds": round(time.time() - t0, 1)}

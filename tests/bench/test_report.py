@@ -63,15 +63,21 @@ def test_every_entry_is_a_command_bench_accepts():
 
     from bench.cli.main import build_parser
 
+    from bench.experiments.report import commands
+
     parser = build_parser()
     for e in ENTRIES:
-        argv = shlex.split(e.command)
         if e.kind == "training":
             continue  # a recipe (ALGO, S, K), listed, never run by bench report
-        args = parser.parse_args(argv[1:])
-        assert args.func, e.name
-        out = getattr(args, "out", None) or getattr(args, "summary", None) or e.stdout
-        assert out and all(o.startswith(out.rstrip("/") + "/") or o == out for o in e.outputs), (e.name, out)
+        outs = []
+        for argv in commands(e, "/scratch"):
+            args = parser.parse_args(argv[1:])
+            assert args.func, e.name
+            out = (getattr(args, "out", None) or getattr(args, "summary", None) or getattr(args, "png", None)
+                   or getattr(args, "record", None) or e.stdout)
+            assert out, (e.name, argv)
+            outs.append(out)
+        assert all(any(o.startswith(x.rstrip("/") + "/") or o == x for x in outs) for o in e.outputs), (e.name, outs)
         assert all(o.startswith("results/") for o in e.outputs), e.name
 
 
@@ -84,11 +90,12 @@ def test_the_executor_goes_to_the_tables_that_take_it_never_to_real_time():
     assert executor_flags(by["sensitivity"], "ray") == [] and executor_flags(by["faults_realtime"], "ray") == []
     assert executor_flags(by["eval"], None) == []
     from bench.cli.main import build_parser  # the static list agrees with the commands' own parsers
+    from bench.experiments.report import commands
 
     parser = build_parser()
     for e in ENTRIES:
         if e.kind == "table":
-            takes = "executor" in vars(parser.parse_args(__import__("shlex").split(e.command)[1:]))
+            takes = "executor" in vars(parser.parse_args(commands(e)[0][1:]))
             assert bool(executor_flags(e, "ray")) == takes, e.name
 
 
@@ -124,3 +131,18 @@ def test_a_printed_table_goes_to_its_file_and_is_stamped(tmp_path):
     assert "hil_leader_breakdown/breakdown_early" in text and "seed 0: breakdown at" in text and "seed 1" not in text
     assert "bench.experiments.formation_report" in stamp["modules"]
     assert any(f.startswith("configs/scenarios/hil_static_obstruction") for f in stamp["files"])
+
+
+def test_a_figure_is_drawn_from_a_recording_made_in_a_scratch_directory(tmp_path):
+    """Two commands, the first's recording in ``{tmp}`` (gone after), the second's PNG kept and stamped with the
+    modules of both (the run's nodes included)."""
+    from bench.experiments.report import commands
+
+    png = tmp_path / "fig.png"
+    e = Entry("fig", "table", f"bench run --scenario traffic_accident --seed 3 --max-steps 20 --record {{tmp}}/r.rrd "
+              f"&& bench analyze {{tmp}}/r.rrd --png {png}", (str(png),))
+    assert commands(e, "/s")[0][-1] == "/s/r.rrd" and commands(e, "/s")[1][1:3] == ["analyze", "/s/r.rrd"]
+    stamp = regenerate(e, tmp_path / "stamps.json")
+    assert png.read_bytes()[:8] == b"\x89PNG\r\n\x1a\n"
+    assert "bench.runtime.protocol" in stamp["modules"] and "dashboards.analyze" in stamp["modules"]
+    assert not list(tmp_path.rglob("*.rrd"))
