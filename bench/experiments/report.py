@@ -41,6 +41,7 @@ class Entry:
     command: str  # bench's arguments, as a user types them (run from the repository's root); several: ' && '
     outputs: tuple[str, ...]  # what it writes, relative to the root
     stdout: str | None = None  # for a command that prints its table: the file its output goes to (one of outputs)
+    broken_exit: int | None = None  # the exit code by which the command reports a broken bound (its table written)
 
 
 def commands(entry: Entry, tmp: str = "{tmp}") -> list[list[str]]:
@@ -126,11 +127,11 @@ ENTRIES = (  # the tables' commands; fresh and training seeds move to their own 
     Entry("faults_realtime", "timing", "bench faults campaign --mode realtime --scenarios human_interference,"
           "traffic_accident,flow_oscillation --seeds 5000-5019 --policy tricod --out results/faults/realtime "
           "--rt-priority 50", ("results/faults/realtime/campaign.md", "results/faults/realtime/campaign.json",
-                                    "results/faults/realtime/rows.jsonl")),
+                                    "results/faults/realtime/rows.jsonl"), broken_exit=1),
     Entry("faults_realtime_check", "timing", "bench faults campaign --mode realtime --scenarios human_interference,"
           "traffic_accident --seeds 8600-8619 --policy tricod --cases 'baseline,drop 30%,delay 40 ms,delay 100 ms' "
           "--out results/faults/realtime/check --rt-priority 50", tuple(f"results/faults/realtime/check/{x}" for x in (
-              "campaign.md", "campaign.json", "rows.jsonl"))),
+              "campaign.md", "campaign.json", "rows.jsonl")), broken_exit=1),
     Entry("sensitivity", "timing", "bench faults sweep --scenarios human_interference,traffic_accident --seeds "
           "6000-6004 --policy tricod --axes-policies rule --out results/faults/realtime --rt-priority 50",
           tuple(f"results/faults/realtime/sensitivity.{x}" for x in ("md", "json", "png"))),
@@ -229,6 +230,13 @@ def executor_flags(entry: Entry, executor: str | None, address: str | None = Non
     return ["--executor", executor] + (["--address", address] if address else [])
 
 
+def _reported(entry: Entry, code: int, cwd: Path, since: float) -> bool:
+    """The command exited with its broken-bound code and rewrote every output file: a result, not a failure."""
+    files = [cwd / o for o in entry.outputs if not o.endswith("/")]
+    return (code == entry.broken_exit and all(f.is_file() for f in files)
+            and all(f.stat().st_mtime >= since - 1.0 for f in files if f.suffix in (".md", ".json")))
+
+
 def regenerate(entry: Entry, stamps_path: Path = STAMPS, cwd: Path = ROOT, extra: list[str] = ()) -> dict:
     """Run the entry's command (plus ``extra`` flags that do not change its result) with every process recording
     its inputs; its stamp written into ``stamps_path``."""
@@ -240,7 +248,7 @@ def regenerate(entry: Entry, stamps_path: Path = STAMPS, cwd: Path = ROOT, extra
             with (cwd / entry.stdout).open("w" if i == 0 else "a") if entry.stdout else contextlib.nullcontext() as out:
                 r = subprocess.run([sys.executable, "-m", "bench.cli", *argv[1:], *(extra if i == 0 else ())],
                                    cwd=cwd, stdout=out, env=dict(os.environ, **{ENV: d}))
-            if r.returncode != 0:
+            if r.returncode != 0 and not _reported(entry, r.returncode, cwd, t0):
                 raise SystemExit(f"bench report: {entry.name}: `{shlex.join(argv)}` exited {r.returncode}")
         records = [json.loads(f.read_text()) for f in sorted(Path(d).glob("*.json"))]
     stamp = {"kind": entry.kind, "command": entry.command, "commit": _commit(),

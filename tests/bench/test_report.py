@@ -146,3 +146,21 @@ def test_a_figure_is_drawn_from_a_recording_made_in_a_scratch_directory(tmp_path
     assert png.read_bytes()[:8] == b"\x89PNG\r\n\x1a\n"
     assert "bench.runtime.protocol" in stamp["modules"] and "dashboards.analyze" in stamp["modules"]
     assert not list(tmp_path.rglob("*.rrd"))
+
+
+def test_a_broken_bound_is_a_result_only_when_the_tables_were_written(tmp_path):
+    """A campaign that exits 1 because a fault caused a collision has written its table: stamped. The same exit
+    without a fresh table (a crash) is a failure."""
+    import time
+
+    from bench.experiments.report import _reported
+
+    out = tmp_path / "results" / "c.md"
+    e = Entry("c", "timing", "bench faults campaign --out results", ("results/c.md",), broken_exit=1)
+    t0 = time.time()
+    out.parent.mkdir(parents=True)
+    out.write_text("table\n")
+    assert _reported(e, 1, tmp_path, t0)
+    assert not _reported(e, 2, tmp_path, t0)  # another code: a failure
+    assert not _reported(Entry("d", "timing", "bench x", ("results/c.md",)), 1, tmp_path, t0)  # none declared
+    assert not _reported(e, 1, tmp_path, t0 + 60.0)  # the table is older than the run: it crashed before writing
