@@ -232,7 +232,7 @@ def executor_flags(entry: Entry, executor: str | None, address: str | None = Non
 
 def _reported(entry: Entry, code: int, cwd: Path, since: float) -> bool:
     """The command exited with its broken-bound code and rewrote every output file: a result, not a failure."""
-    files = [cwd / o for o in entry.outputs if not o.endswith("/")]
+    files = [cwd / o for o in entry.outputs]
     return (code == entry.broken_exit and all(f.is_file() for f in files)
             and all(f.stat().st_mtime >= since - 1.0 for f in files if f.suffix in (".md", ".json")))
 
