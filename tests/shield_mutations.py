@@ -34,9 +34,11 @@ PATCHES = {  # name -> (file, the source as it is, the source without the term)
     "standing bodies reaching into the path": (
         KERNEL, "        if j != i and x[j] > x[i] and (kind[j] == KIND_STATIC",
         "        if False and j != i and x[j] > x[i] and (kind[j] == KIND_STATIC"),
-    "stopping distance to the leader": (KERNEL, """        need = _closing(v[i], v[f], sp[P_RHO_HDV], sp[P_B_CAV], sp[P_B_HDV])
-    return gap - need * sp[P_STOPPING] - sp[P_DMIN]""", """        need = _closing(v[i], v[f], sp[P_RHO_HDV], sp[P_B_CAV], sp[P_B_HDV])
+    "stopping distance to the leader": (KERNEL, """        need = _closing(v[i], v_lead, sp[P_RHO_HDV], sp[P_B_CAV], sp[P_B_HDV])
+    return gap - need * sp[P_STOPPING] - sp[P_DMIN]""", """        need = _closing(v[i], v_lead, sp[P_RHO_HDV], sp[P_B_CAV], sp[P_B_HDV])
     return gap - sp[P_DMIN]"""),
+    "an HDV ahead may brake within the step": (
+        KERNEL, "        v_lead = max(v[f] - max(acc[f] + sp[P_B_HDV], 0.0) * dt, 0.0)", "        pass"),
     "a broken vehicle's known deceleration": (
         KERNEL, "        b_l = brake_dec[f] if brake_dec[f] > 0 else sp[P_B_CAV]", "        b_l = sp[P_B_CAV]"),
     "the emergency brake": ("agents/tricod/projection.py", "((opts != BRAKE) | shield.emergency_brake)",

@@ -215,10 +215,19 @@ def _closing(v_f, v_l, rho, b_f, b_l):
 
 
 @njit(inline="always", **J)
-def _lead_margin(i, f, x, v, kind, crashed, length, brake_dec, sp):
-    """Gap from CAV i to the entity f ahead minus the gap i needs to stop if f brakes its hardest."""
+def _lead_margin(i, f, x, v, acc, kind, crashed, length, brake_dec, sp, dt):
+    """Gap from CAV i to the entity f ahead minus the gap i needs to stop if f brakes its hardest.
+
+    An HDV ahead may have braked at ``hdv_brake_max`` during the step just simulated, whatever the twin predicted
+    for it (IDM: an HDV under a scripted or aggressive brake keeps braking where IDM accelerates): its speed is
+    judged as if it had (the position does not change within the step: positions move at the step's starting
+    speed).  So the margin after one step holds for every HDV within the contract, not only the predicted one,
+    and the emergency brake stays available at the next tick (RSS's proper response)."""
     gap = x[f] - x[i] - (length[f] + length[i]) / 2
     k = kind[f]
+    v_lead = v[f]
+    if k == KIND_HDV or k == KIND_GHOST:
+        v_lead = max(v[f] - max(acc[f] + sp[P_B_HDV], 0.0) * dt, 0.0)
     if k == KIND_STATIC or crashed[f]:
         need = _closing(v[i], 0.0, sp[P_RHO_HDV], sp[P_B_CAV], 1.0)
     elif k == KIND_CAV:
@@ -227,7 +236,7 @@ def _lead_margin(i, f, x, v, kind, crashed, length, brake_dec, sp):
         b_l = brake_dec[f] if brake_dec[f] > 0 else sp[P_B_CAV]
         need = _closing(v[i], v[f], sp[P_RHO_MATE], sp[P_B_CAV], b_l)
     else:
-        need = _closing(v[i], v[f], sp[P_RHO_HDV], sp[P_B_CAV], sp[P_B_HDV])
+        need = _closing(v[i], v_lead, sp[P_RHO_HDV], sp[P_B_CAV], sp[P_B_HDV])
     return gap - need * sp[P_STOPPING] - sp[P_DMIN]
 
 
@@ -245,8 +254,8 @@ def _rear_margin(i, r, x, v, kind, length, sp):
 
 
 @njit(inline="always", **J)
-def _cav_margin(i, x, y, v, ch, sh, kind, crashed, length, width, brake_dec, tl, n_lanes, lane_w,
-                members, count, sp):
+def _cav_margin(i, x, y, v, acc, ch, sh, kind, crashed, length, width, brake_dec, tl, n_lanes, lane_w,
+                members, count, sp, dt):
     """The shield's margin of CAV i now: the worst over the lanes its body overlaps and its target lane, and
     over standing bodies (crashed, static, or below ``STANDING_SPEED``) that reach into its path from another
     lane: askew, a crashed car, or one turned across the lanes by a lane change at walking pace."""
@@ -261,13 +270,13 @@ def _cav_margin(i, x, y, v, ch, sh, kind, crashed, length, width, brake_dec, tl,
             rest = y[j] + (max(v[j], 0.0) * sh[j] * SLIDE_TIME if crashed[j] else 0.0)
             off = max(0.0, max(min(y[j], rest) - y[i], y[i] - max(y[j], rest)))
             if off < ext + _half_extent(0.0, 1.0, ch[j], sh[j], length[j], width[j]):
-                d = min(d, _lead_margin(i, j, x, v, kind, crashed, length, brake_dec, sp))
+                d = min(d, _lead_margin(i, j, x, v, acc, kind, crashed, length, brake_dec, sp, dt))
     for ln in range(min(lo, tl[i]), max(hi, tl[i]) + 1):
         if ln != tl[i] and (ln < lo or ln > hi):
             continue
         f, _r = _neighbours(i, ln, x, members, count)
         if f >= 0:
-            d = min(d, _lead_margin(i, f, x, v, kind, crashed, length, brake_dec, sp))
+            d = min(d, _lead_margin(i, f, x, v, acc, kind, crashed, length, brake_dec, sp, dt))
     if abs(y[i] - tl[i] * lane_w) > sp[P_LC_DONE]:
         _f, r = _neighbours(i, tl[i], x, members, count)
         if r >= 0:
@@ -432,8 +441,8 @@ def _run_one(b, x0, y0, h0, v0s, lane0, kind, crashed0, length, width, a_i, b_i,
             if collided[b, k]:
                 margin[b, k] = -1.0
                 continue
-            d = _cav_margin(i, x, y, v, ch, sh, kind, crashed, length, width, brake_dec, tl, n_lanes, lane_w,
-                            members, count, sp)
+            d = _cav_margin(i, x, y, v, acc, ch, sh, kind, crashed, length, width, brake_dec, tl, n_lanes, lane_w,
+                            members, count, sp, dt)
             margin[b, k] = min(margin[b, k], d)
         if record:
             for i in range(m):

@@ -84,3 +84,20 @@ def test_no_hdv_changes_lanes_into_a_member_passing_a_slow_queue(seed):
     # the projection's 15 steps saw the merge and took DECELERATE.
     ep = run_inprocess("flow_oscillation", seed=seed, policy="tricod")["per_episode"][0]
     assert not ep["collision"] and ep["steps"] == 451, ep
+
+
+def test_no_collision_behind_an_hdv_braking_harder_than_its_idm():
+    # the falsified counterexample of human_interference (trial 153 of the TriCoD study, seed 4100276): a cut-in at
+    # 3.2 s 15 m ahead, then the HDV ahead braking at 5.85 m/s^2 (inside hdv_brake_max) for 5.6 s.  The twin predicted
+    # that HDV by IDM (accelerating), the margin eroded tick by tick and the leader hit it at 7.4 s, at fault
+    from world.search_space import nested
+
+    params = {"density": 31.170809042113234, "disturbances.cut_in.ahead_m": 15.346214809918289,
+              "disturbances.cut_in.at_s": 3.1848164411288566, "disturbances.cut_in.speed_delta": -3.3435880080479556,
+              "disturbances.emergency_brake.ahead_m": 28.85338052991292,
+              "disturbances.emergency_brake.at_s": 3.5384974836400187,
+              "disturbances.emergency_brake.decel": 5.848649576250729,
+              "disturbances.emergency_brake.duration_s": 5.60034324701391, "drivers.aggressive": 0.8438407202995655}
+    ep = run_inprocess("human_interference", seed=4100276, policy="tricod", variant="cut_in_then_brake",
+                       overrides=nested(params))["per_episode"][0]
+    assert not ep["collision"] and ep["steps"] == 451, ep

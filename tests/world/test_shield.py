@@ -5,7 +5,7 @@ import numpy as np
 import pytest
 from highway_env import utils
 
-from world.actions import BRAKE, CRUISE, DECELERATE, LEFT, RIGHT
+from world.actions import ACCELERATE, BRAKE, CRUISE, DECELERATE, LEFT, RIGHT
 from world.env import CavCommand, PlatoonEnv
 from agents.tricod.projection import lane_changes, project_priority, safety_mask
 from world.shield import DEFAULT_SHIELD, closing_distance, required_gap
@@ -275,3 +275,32 @@ def test_lead_term_a_broken_vehicle_brakes_at_its_known_deceleration():
     gentle = margin_of([cav, {"kind": KIND_BROKEN, "x": 118.0, "lane": 1, "v": 20.0, "ci": -1, "brake_decel": 2.0}])
     hard = margin_of([cav, {"kind": KIND_BROKEN, "x": 118.0, "lane": 1, "v": 20.0, "ci": -1, "brake_decel": 0.0}])
     assert gentle[0] > hard[0] + 5.0  # its known 2 m/s^2 instead of a mate's 8: 13 m less needed here
+
+
+def test_lead_term_an_hdv_ahead_may_brake_harder_than_the_twin_predicts():
+    # an HDV 8 m/s ahead of a 16 m/s CAV, on a free road, so IDM accelerates it; the world may brake it at 6 m/s^2
+    # instead (a scripted emergency brake, an aggressive driver).  The margin after one step must hold for that HDV
+    # too: judged at the speed it would have after braking its hardest within the step (falsification trial 153 of
+    # human_interference: a 5.85 m/s^2 brake held 5.6 s, the CAV accepted ACCELERATE on IDM's optimism and hit it)
+    dt = 1 / 15
+
+    def after_one_step(gap, action=CRUISE):
+        rows = [{"kind": CAV, "x": 100.0, "lane": 1, "v": 16.0, "ci": 0},
+                {"kind": HDV, "x": 105.0 + gap, "lane": 1, "v": 8.0, "ci": -1}]
+        sc = scene_with(rows)
+        sc.arrays["target_speed"][1] = 30.0  # IDM: accelerates, nothing ahead
+        m, c, _, _ = sc.predict(np.array([[action]]), 1, shield=S)
+        return float(m[0, 0]), sc
+
+    gap = 16.0
+    m, sc = after_one_step(gap)
+    gap_1 = gap + (8.0 - 16.0) * dt  # positions move at the step's starting speeds
+    braked = required_gap(16.0, 8.0 - S.hdv_brake_max * dt, S.response_hdv, S.cav_brake_max, S.hdv_brake_max, S.d_min)
+    predicted = required_gap(16.0, 8.0 + 2.0 * dt, S.response_hdv, S.cav_brake_max, S.hdv_brake_max, S.d_min)
+    assert m == pytest.approx(gap_1 - braked, abs=0.02)
+    assert gap_1 - predicted > m + 0.5  # what the margin was when it judged the HDV as IDM predicted it
+    # a gap that the braking HDV leaves too small after one step: neither accelerating nor cruising passes
+    tight = braked - 0.3 - (8.0 - 16.0) * dt
+    assert after_one_step(tight)[0] < 0 and after_one_step(tight, ACCELERATE)[0] < 0
+    res = project_priority(after_one_step(tight)[1], probs(ACCELERATE), shield=S)
+    assert res.actions[0] in (DECELERATE, BRAKE)
