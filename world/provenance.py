@@ -30,6 +30,9 @@ def ours() -> dict[str, str]:
     """The project's modules this process imported: name -> source file."""
     out = {}
     for name, mod in list(sys.modules.items()):
+        spec = getattr(mod, "__spec__", None)
+        if name == "__main__" and spec is not None and spec.name:  # ``python -m bench.runtime.world_server``
+            name = spec.name
         f = getattr(mod, "__file__", None)
         if f and name.split(".")[0] in PACKAGES and f.endswith(".py"):
             out[name] = str(Path(f).resolve())

@@ -145,6 +145,8 @@ def test_a_figure_is_drawn_from_a_recording_made_in_a_scratch_directory(tmp_path
     stamp = regenerate(e, tmp_path / "stamps.json")
     assert png.read_bytes()[:8] == b"\x89PNG\r\n\x1a\n"
     assert "bench.runtime.protocol" in stamp["modules"] and "dashboards.analyze" in stamp["modules"]
+    # the nodes run as ``python -m bench.runtime.X``: each its own module, not ``__main__``
+    assert {"bench.runtime.world_server", "bench.runtime.coordinator_node"} <= set(stamp["modules"])
     assert not list(tmp_path.rglob("*.rrd"))
 
 
