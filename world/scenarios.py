@@ -127,6 +127,7 @@ def build_scene(cfg: ScenarioConfig, rng: np.random.Generator) -> Scene:
     if dist.accident is not None:
         acc = dist.accident
         x0 = x_lead + acc.ahead_m + (rng.uniform(-acc.jitter_m, acc.jitter_m) if acc.jitter_m else 0.0)
+        x0 = max(x0, x_lead + _stoppable_ahead(cfg))
         for k in range(acc.vehicles):
             lane = acc.lanes[k % len(acc.lanes)]
             x = x0 + (acc.spread_m * k / max(acc.vehicles - 1, 1))
@@ -140,7 +141,7 @@ def build_scene(cfg: ScenarioConfig, rng: np.random.Generator) -> Scene:
         st = dist.stalled
         for k in range(st.count):
             lane = st.lanes[k % len(st.lanes)] if st.lanes else int(rng.integers(cfg.lanes))
-            x = x_lead + float(rng.uniform(*st.ahead_m))
+            x = max(x_lead + float(rng.uniform(*st.ahead_m)), x_lead + _stoppable_ahead(cfg))
             o = StalledVehicle(road, [x, lane_y(lane)], 0.0)
             scene.stalled.append(o)
             hazard_xs.append(x)
@@ -267,6 +268,15 @@ def _cap_initial_speeds(road: FastRoad) -> None:
             vmax = float(np.sqrt(max(front.speed, 0.0) ** 2 + 2 * SPAWN_BRAKE * max(gap, 0.0)))
             if back.speed > vmax:
                 back.speed = vmax
+
+
+def _stoppable_ahead(cfg: ScenarioConfig, shield: ShieldConfig = DEFAULT_SHIELD) -> float:
+    """The nearest [m, centre to centre] a standing hazard may start ahead of the leader: where the leader can still
+    stop at the shield's assumed braking (``world.shield.required_gap`` to a standing body), plus both half lengths
+    and 1 m for a body turned across the lane.  A hazard drawn nearer (an ``ahead_m`` less its ``jitter_m`` below it:
+    the falsifier found one 41 m ahead of a platoon at 27 m/s) is placed here: no scene starts unsurvivable."""
+    need = required_gap(cfg.platoon_speed, 0.0, shield.response_hdv, shield.cav_brake_max, 1.0, shield.d_min)
+    return need + VEHICLE_LENGTH + 1.0
 
 
 def _unsurvivable_fronts(road: FastRoad, cavs: list[PlatoonVehicle], shield: ShieldConfig) -> list:

@@ -124,6 +124,26 @@ def test_no_cav_spawns_within_its_stopping_distance(scenario):
                                        S.d_min), (seed, cav.cav_index, gap, f.speed)
 
 
+@pytest.mark.parametrize("disturbance", [{"accident": {"ahead_m": 80.0, "jitter_m": 40.0}},
+                                         {"stalled": {"count": 3, "ahead_m": [20.0, 120.0]}}])
+def test_no_standing_hazard_starts_within_the_platoons_stopping_distance(disturbance):
+    """traffic_accident, falsification trial 180: an accident drawn 80 m +- 40 m ahead lay 41 m ahead of a platoon at
+    27 m/s, which cannot stop in less than 51 m: a collision no controller avoids, counted at fault."""
+    from world.shield import DEFAULT_SHIELD as S
+    from world.shield import required_gap
+
+    env = PlatoonEnv(scenario="traffic_accident", variant="stalled_random",
+                     overrides={"platoon_speed": 30.0, "disturbances": disturbance})
+    need = required_gap(30.0, 0.0, S.response_hdv, S.cav_brake_max, 1.0, S.d_min) + 5.0
+    nearest = []
+    for seed in range(10):
+        env.reset(seed=seed)
+        lead = env.cavs[0]
+        nearest.append(min(o.position[0] for o in env.scene.stalled) - lead.position[0])
+    assert min(nearest) >= need, (need, nearest)
+    assert max(nearest) > min(nearest)  # still drawn: only the ones too near moved
+
+
 def test_emergency_brake_ahead():
     env = PlatoonEnv(scenario="human_interference", variant="emergency_brake")
     env.reset(seed=0)
