@@ -80,6 +80,18 @@ def shrink(base: dict, params: dict, seed: int, nominal: dict, args, steps: int 
     return best, result, n
 
 
+def _portable(path) -> str | None:
+    """A checkpoint's path as the file names it: relative to the project's packages where it lies among them
+    (``agents/trained/...``, the same on every machine and install), else as given."""
+    if not path:
+        return None
+    root = Path(__file__).resolve().parents[2]
+    try:
+        return str(Path(path).resolve().relative_to(root))
+    except ValueError:
+        return str(path)
+
+
 def counterexample(out: Path, args, space, params: dict, seed: int, number: int, result: dict, checkpoint,
                    found: dict | None = None) -> Path:
     """The failing scene as a scenario file of one variant that pins what chose the run."""
@@ -92,7 +104,7 @@ def counterexample(out: Path, args, space, params: dict, seed: int, number: int,
            "falsified": {"scenario": args.scenario, "variant": space.variant, "seed": seed, "policy": args.policy,
                          "projection": args.projection, "params": params, "trial": number,
                          "found": found,  # the search's point, before shrinking toward the nominal scene
-                         "checkpoint": str(checkpoint) if checkpoint else None, "checkpoint_sha256": _sha(checkpoint),
+                         "checkpoint": _portable(checkpoint), "checkpoint_sha256": _sha(checkpoint),
                          "shield_sha256": _sha(SHIELD_FILE), "at_fault": result["at_fault"],
                          "replay": (f"bench eval --scenarios FILE --policies {args.policy} --seeds {seed}"
                                     if args.policy in BASELINES else

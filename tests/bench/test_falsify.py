@@ -35,6 +35,7 @@ def test_the_unshielded_actor_is_falsified_and_the_counterexample_replays(tmp_pa
     moved = [k for k in nominal if second["found"][k] != second["params"][k]]
     assert moved and all(abs(second["params"][k] - nominal[k]) < abs(second["found"][k] - nominal[k]) for k in moved)
     assert pinned["checkpoint_sha256"] and pinned["shield_sha256"] and pinned["projection"] == "identity"
+    assert pinned["checkpoint"] == "agents/trained/tricod_traffic_accident.zip"  # the same on every machine
     r = subprocess.run([sys.executable, "-m", "bench.cli", "run", "--scenario", cex, "--seed", str(pinned["seed"]),
                         "--policy", "tricod", "--projection", "identity", "--endpoint", endpoint, "--json"],
                        capture_output=True, text=True, timeout=600, cwd=tmp_path)
