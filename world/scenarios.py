@@ -124,10 +124,11 @@ def build_scene(cfg: ScenarioConfig, rng: np.random.Generator) -> Scene:
 
     # --- static hazards ---
     hazard_xs = []
+    stoppable = x_lead + _stoppable_ahead(cfg, DEFAULT_SHIELD)  # the scenarios' contract
     if dist.accident is not None:
         acc = dist.accident
         x0 = x_lead + acc.ahead_m + (rng.uniform(-acc.jitter_m, acc.jitter_m) if acc.jitter_m else 0.0)
-        x0 = max(x0, x_lead + _stoppable_ahead(cfg))
+        x0 = max(x0, stoppable)
         for k in range(acc.vehicles):
             lane = acc.lanes[k % len(acc.lanes)]
             x = x0 + (acc.spread_m * k / max(acc.vehicles - 1, 1))
@@ -141,7 +142,7 @@ def build_scene(cfg: ScenarioConfig, rng: np.random.Generator) -> Scene:
         st = dist.stalled
         for k in range(st.count):
             lane = st.lanes[k % len(st.lanes)] if st.lanes else int(rng.integers(cfg.lanes))
-            x = max(x_lead + float(rng.uniform(*st.ahead_m)), x_lead + _stoppable_ahead(cfg))
+            x = max(x_lead + float(rng.uniform(*st.ahead_m)), stoppable)
             o = StalledVehicle(road, [x, lane_y(lane)], 0.0)
             scene.stalled.append(o)
             hazard_xs.append(x)
@@ -270,7 +271,7 @@ def _cap_initial_speeds(road: FastRoad) -> None:
                 back.speed = vmax
 
 
-def _stoppable_ahead(cfg: ScenarioConfig, shield: ShieldConfig = DEFAULT_SHIELD) -> float:
+def _stoppable_ahead(cfg: ScenarioConfig, shield: ShieldConfig) -> float:
     """The nearest [m, centre to centre] a standing hazard may start ahead of the leader: where the leader can still
     stop at the shield's assumed braking (``world.shield.required_gap`` to a standing body), plus both half lengths
     and 1 m for a body turned across the lane.  A hazard drawn nearer (an ``ahead_m`` less its ``jitter_m`` below it:
