@@ -20,6 +20,7 @@ from __future__ import annotations
 
 import hashlib
 import json
+import os
 import sys
 from pathlib import Path
 
@@ -56,7 +57,38 @@ def _sha(path) -> str | None:
     return hashlib.sha256(Path(path).read_bytes()).hexdigest() if path and Path(path).is_file() else None
 
 
-def shrink(base: dict, params: dict, seed: int, nominal: dict, args, steps: int = 2) -> tuple[dict, dict, int]:
+class Workers:
+    """Where a study's episodes run, for all its batches: one process pool for the study (a pool per batch of 4
+    would spawn its interpreters again each time, which re-import the simulator and torch and warm the kernels:
+    about 8 s a batch, more than half its episodes' time), or Ray through ``run_tasks``."""
+
+    def __init__(self, workers: int | None, executor: str = "process", address: str | None = None):
+        self.workers, self.executor, self.address, self.pool = workers, executor, address, None
+
+    def __enter__(self) -> "Workers":
+        if self.executor == "process":
+            from concurrent.futures import ProcessPoolExecutor
+            from multiprocessing import get_context
+
+            self.pool = ProcessPoolExecutor(self.workers or os.cpu_count() or 2, mp_context=get_context("spawn"))
+        return self
+
+    def __exit__(self, *exc) -> None:
+        if self.pool is not None:
+            self.pool.shutdown(cancel_futures=True)
+            self.pool = None
+
+    def run(self, tasks: list[dict]) -> list[dict]:
+        """``evaluate`` of every task, in the tasks' order."""
+        if self.pool is None:
+            order = [t["number"] for t in tasks]
+            return sorted(run_tasks(evaluate, tasks, self.workers, self.executor, self.address),
+                          key=lambda r: order.index(r["number"]))
+        return [f.result() for f in [self.pool.submit(evaluate, t) for t in tasks]]
+
+
+def shrink(base: dict, params: dict, seed: int, nominal: dict, scenario: str, workers: Workers,
+           steps: int = 2) -> tuple[dict, dict, int]:
     """Move each parameter back toward the nominal scene (bisection, ``steps`` per parameter) while the episode
     still collides: the counterexample nearest the nominal scene found.  Returns (params, result, evaluations)."""
     best, result, n = dict(params), None, 0
@@ -64,18 +96,16 @@ def shrink(base: dict, params: dict, seed: int, nominal: dict, args, steps: int 
         lo_fail, hi_ok = best[key], nominal[key]  # collides at lo_fail; hi_ok: toward the nominal (may pass)
         for _ in range(steps):
             trial = dict(best, **{key: (lo_fail + hi_ok) / 2})
-            (r,) = run_tasks(evaluate, [base | {"number": 0, "seed": seed, "params": trial,
-                                                "beyond": beyond_contract(args.scenario, trial)}], 1,
-                             args.executor, args.address)
+            (r,) = workers.run([base | {"number": 0, "seed": seed, "params": trial,
+                                        "beyond": beyond_contract(scenario, trial)}])
             n += 1
             if r["collision"]:
                 lo_fail, best, result = trial[key], trial, r
             else:
                 hi_ok = trial[key]
     if result is None:  # nothing moved: the search's own result stands
-        (result,) = run_tasks(evaluate, [base | {"number": 0, "seed": seed, "params": best,
-                                             "beyond": beyond_contract(args.scenario, best)}], 1, args.executor,
-                              args.address)
+        (result,) = workers.run([base | {"number": 0, "seed": seed, "params": best,
+                                         "beyond": beyond_contract(scenario, best)}])
         n += 1
     return best, result, n
 
@@ -150,6 +180,15 @@ def main(args) -> int:
         study.enqueue_trial(point)  # the nominal scene first
     base = {"scenario": args.scenario, "variant": space.variant, "policy": args.policy,
             "projection": args.projection, "checkpoint": checkpoint}
+    with Workers(args.workers, args.executor, args.address) as workers:
+        search(study, args, ranges, outside, base, workers)
+        return report(study, out, args, space, checkpoint, workers)
+
+
+def search(study, args, ranges: dict, outside: bool, base: dict, workers: Workers) -> None:
+    """Ask, evaluate and tell batches until the study holds ``args.budget`` completed evaluations."""
+    from optuna.trial import TrialState
+
     while (done := len(study.get_trials(deepcopy=False, states=(TrialState.COMPLETE,)))) < args.budget:
         trials = [study.ask() for _ in range(min(BATCH, args.budget - done))]
         tasks = [base | {"number": t.number, "seed": args.seed * 100_003 + t.number,
@@ -157,9 +196,7 @@ def main(args) -> int:
                  for t in trials]
         for task in tasks:
             task["beyond"] = outside and beyond_contract(args.scenario, task["params"])
-        results = {r["number"]: r for r in run_tasks(evaluate, tasks, args.workers, args.executor, args.address)}
-        for t, task in zip(trials, tasks):  # in trial order: the same study on any executor
-            r = results[t.number]
+        for t, task, r in zip(trials, tasks, workers.run(tasks)):  # in trial order: the same study on any executor
             for k in ("collision", "at_fault", "min_ttc", "outcome", "robustness"):
                 t.set_user_attr(k, r[k])
             t.set_user_attr("seed", task["seed"])
@@ -167,10 +204,9 @@ def main(args) -> int:
             study.tell(t, min(r["robustness"], CAP))
         print(f"bench falsify: {done + len(trials)}/{args.budget} evaluations, min robustness "
               f"{study.best_value:.3f}", file=sys.stderr, flush=True)
-    return report(study, out, args, space, checkpoint)
 
 
-def report(study, out: Path, args, space, checkpoint) -> int:
+def report(study, out: Path, args, space, checkpoint, workers: Workers) -> int:
     from optuna.trial import TrialState
 
     every = study.get_trials(deepcopy=False, states=(TrialState.COMPLETE,))
@@ -185,7 +221,7 @@ def report(study, out: Path, args, space, checkpoint) -> int:
         if k < args.shrink:
             params, result, n = shrink(base, t.params, t.user_attrs["seed"],
                                        load_search(args.scenario, outside=set(t.params) - set(space.parameters)
-                                                   != set())[1], args)
+                                                   != set())[1], args.scenario, workers)
             shrink_evals += n
         path = counterexample(out, args, space, params, t.user_attrs["seed"], t.number, result, checkpoint,
                               found=t.params if n else None)

@@ -181,3 +181,16 @@ def test_the_summary_has_a_row_per_study(tmp_path):
     assert "| hi-out | s | tricod | priority | tpe | 7 | 10 | 1 | 0 | 2 | -0.500 | 4 | 3 / 2 / 0 |" in md
     assert "| ta-tricod | s | tricod | priority | tpe | 7 | 10 | 0 | 0 | 2 | -0.500 | - | - |" in md
     assert len(json.loads((tmp_path / "falsification.json").read_text())) == 2
+
+
+def test_a_study_on_ray_is_the_study_of_the_process_pool(tmp_path):
+    """Two batches: the pool's workers, kept for the whole study, evaluate as Ray's fresh ones do."""
+    pytest.importorskip("ray")
+    studies = {}
+    for ex in ("process", "ray"):
+        assert falsify.main(args(tmp_path / ex, budget=8, executor=ex)) == 0
+        study = optuna.load_study(study_name="traffic_accident/rule/priority/tpe/1",
+                                  storage=f"sqlite:///{tmp_path / ex / 'study.db'}")
+        studies[ex] = [(t.number, t.params, t.value, t.user_attrs) for t in study.get_trials(deepcopy=False)]
+    assert len(studies["process"]) == 8 and studies["process"] == studies["ray"]
+    assert len({v for _, _, v, _ in studies["process"]}) > 1  # the trials differ: a real search, not one scene
