@@ -5,7 +5,9 @@ for all) records, per entry: the commit and the command that made it, and its fi
 command imported (every process of it, pool workers and a run's nodes included: ``world.provenance``) and the
 configs and checkpoints it read, each with its SHA-256.  ``bench report --check`` recomputes those hashes and lists
 the entries whose inputs changed (stale) or that carry no stamp, running nothing; ``bench report`` re-runs the stale
-and unstamped ones (a fresh one is skipped: it resumes).  Kinds:
+and unstamped ones (a fresh one is skipped: it resumes).  A stale entry with state of its own to resume from
+(``Entry.restart``: a falsification study's database) starts over, that state having been made by other code; an
+unstamped one resumes it (a run in progress).  Kinds:
 
 * ``table``: fingerprinted; deterministic, so a fresh stamp means the table is what HEAD would write;
 * ``timing``: stamped only (real time and timings are not reproducible): regenerated when asked by name;
@@ -19,6 +21,7 @@ import hashlib
 import json
 import os
 import shlex
+import shutil
 import subprocess
 import sys
 import tempfile
@@ -42,6 +45,7 @@ class Entry:
     outputs: tuple[str, ...]  # what it writes, relative to the root
     stdout: str | None = None  # for a command that prints its table: the file its output goes to (one of outputs)
     broken_exit: int | None = None  # the exit code by which the command reports a broken bound (its table written)
+    restart: tuple[str, ...] = ()  # state the command resumes from (a study's database): discarded when stale
 
 
 def commands(entry: Entry, tmp: str = "{tmp}") -> list[list[str]]:
@@ -61,7 +65,8 @@ def _eval(out: str) -> tuple[str, ...]:
 def _falsify(name: str, scenario: str, rest: str) -> Entry:
     out = f"results/falsification/{name}"
     return Entry(f"falsify_{name}", "table", f"bench falsify --scenario {scenario} {rest} --seed 41 --out {out}",
-                 tuple(f"{out}/{f}" for f in ("falsify.json", "robustness.png", "study.db", "counterexamples")))
+                 tuple(f"{out}/{f}" for f in ("falsify.json", "robustness.png", "study.db", "counterexamples")),
+                 restart=(f"{out}/study.db", f"{out}/counterexamples"))
 
 
 _ABLATION = (  # docs/twin.md: the shield with one element off at a time (configs/shield_ablation/), seeds 0-29
@@ -237,9 +242,14 @@ def _reported(entry: Entry, code: int, cwd: Path, since: float) -> bool:
             and all(f.stat().st_mtime >= since - 1.0 for f in files if f.suffix in (".md", ".json")))
 
 
-def regenerate(entry: Entry, stamps_path: Path = STAMPS, cwd: Path = ROOT, extra: list[str] = ()) -> dict:
+def regenerate(entry: Entry, stamps_path: Path = STAMPS, cwd: Path = ROOT, extra: list[str] = (),
+               restart: bool = False) -> dict:
     """Run the entry's command (plus ``extra`` flags that do not change its result) with every process recording
-    its inputs; its stamp written into ``stamps_path``."""
+    its inputs; its stamp written into ``stamps_path``.  ``restart``: the state it would resume from
+    (``entry.restart``) is removed first, so that it starts over under the code in front of it."""
+    for r in entry.restart if restart else ():
+        path = cwd / r
+        shutil.rmtree(path) if path.is_dir() else path.unlink(missing_ok=True)
     with tempfile.TemporaryDirectory() as d, tempfile.TemporaryDirectory() as scratch:
         t0 = time.time()
         for o in entry.outputs:
@@ -261,6 +271,13 @@ def regenerate(entry: Entry, stamps_path: Path = STAMPS, cwd: Path = ROOT, extra
     return stamp
 
 
+def todo(entries, rows: list[dict], named: bool = False) -> list[tuple[Entry, bool]]:
+    """The entries to regenerate, each with whether it starts over: a stale one does (what it resumes from was made by
+    other code); an unstamped one resumes (a run in progress); a timing entry runs again when ``named``."""
+    return [(e, r["state"] == "stale") for e, r in zip(entries, rows)
+            if r["state"] in ("stale", "unstamped") or (named and e.kind == "timing")]
+
+
 def main(args) -> int:
     entries = [e for e in ENTRIES if not args.only or e.name in args.only.split(",")]
     unknown = set((args.only or "").split(",")) - {e.name for e in ENTRIES} - {""}
@@ -268,11 +285,10 @@ def main(args) -> int:
         raise SystemExit(f"bench report: --only: unknown {sorted(unknown)}; entries: {[e.name for e in ENTRIES]}")
     rows = check(load_stamps(), entries)
     if not args.check:
-        todo = [e for e, r in zip(entries, rows) if r["state"] in ("stale", "unstamped")
-                or (args.only and e.kind == "timing")]
-        for e in todo:
-            print(f"bench report: {e.name}: {e.command}", file=sys.stderr, flush=True)
-            regenerate(e, extra=executor_flags(e, args.executor, args.address))
+        for e, restart in todo(entries, rows, bool(args.only)):
+            print(f"bench report: {e.name}: {e.command}" + (" (started over)" if restart and e.restart else ""),
+                  file=sys.stderr, flush=True)
+            regenerate(e, extra=executor_flags(e, args.executor, args.address), restart=restart)
         rows = check(load_stamps(), entries)
     stale = [r for r in rows if r["state"] in ("stale", "unstamped")]
     lost = orphans() if not args.only else []

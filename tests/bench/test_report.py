@@ -166,3 +166,27 @@ def test_a_broken_bound_is_a_result_only_when_the_tables_were_written(tmp_path):
     assert not _reported(e, 2, tmp_path, t0)  # another code: a failure
     assert not _reported(Entry("d", "timing", "bench x", ("results/c.md",)), 1, tmp_path, t0)  # none declared
     assert not _reported(e, 1, tmp_path, t0 + 60.0)  # the table is older than the run: it crashed before writing
+
+
+def test_a_stale_study_starts_over_and_an_unstamped_one_resumes(tmp_path):
+    """A falsification study resumes from its database: regenerated because its code changed, that database (made by
+    the old code) goes first, else the new stamp would vouch for the old evaluations; an unfinished one resumes."""
+    from bench.experiments.report import todo
+
+    study = next(e for e in ENTRIES if e.name == "falsify_ta-tricod")
+    assert set(study.restart) == {"results/falsification/ta-tricod/study.db",
+                                  "results/falsification/ta-tricod/counterexamples"}
+    assert set(study.restart) <= set(study.outputs)
+    rows = [{"state": s} for s in ("stale", "unstamped", "fresh")]
+    assert todo((study, study, study), rows) == [(study, True), (study, False)]
+    out = tmp_path / "formation.txt"
+    db, kept = tmp_path / "s" / "study.db", tmp_path / "s" / "counterexamples" / "t1.yaml"
+    e = Entry("formation", "table", "bench formation --seeds 1", (str(out), str(db)), stdout=str(out),
+              restart=(str(db), str(kept.parent)))
+    for f in (db, kept):
+        f.parent.mkdir(parents=True, exist_ok=True)
+        f.write_text("old")
+    regenerate(e, tmp_path / "stamps.json", restart=False)
+    assert db.read_text() == "old" and kept.is_file()
+    regenerate(e, tmp_path / "stamps.json", restart=True)
+    assert not db.exists() and not kept.parent.exists() and out.is_file()
