@@ -46,6 +46,7 @@ class Entry:
     stdout: str | None = None  # for a command that prints its table: the file its output goes to (one of outputs)
     broken_exit: int | None = None  # the exit code by which the command reports a broken bound (its table written)
     restart: tuple[str, ...] = ()  # state the command resumes from (a study's database): discarded when stale
+    gathers: tuple[str, ...] = ()  # entries whose results it reads (a summary): stale when one of them is not fresh
 
 
 def commands(entry: Entry, tmp: str = "{tmp}") -> list[list[str]]:
@@ -142,7 +143,8 @@ ENTRIES = (  # the tables' commands; fresh and training seeds move to their own 
           tuple(f"results/faults/realtime/sensitivity.{x}" for x in ("md", "json", "png"))),
     *_FALSIFY,
     Entry("falsification", "table", "bench falsify --summary results/falsification",
-          ("results/falsification/falsification.md", "results/falsification/falsification.json")),
+          ("results/falsification/falsification.md", "results/falsification/falsification.json"),
+          gathers=tuple(e.name for e in _FALSIFY)),
     *_PERFS,
     Entry("training_curves", "training", "bench train --algo ALGO --scenario S --seed K (docs/learning.md)",
           ("results/training",)),
@@ -174,6 +176,13 @@ def fingerprint(records: list[dict]) -> dict:
             "files": {_rel(f): sha256(Path(f)) for f in reads if Path(f).exists()}}
 
 
+def gathered(entry: Entry, root: Path = ROOT) -> dict[str, str]:
+    """The result files of the entries ``entry`` gathers, each with its hash now (a summary's inputs)."""
+    by_name = {e.name: e for e in ENTRIES}
+    files = [root / o for g in entry.gathers for o in by_name[g].outputs]
+    return {_rel(f): sha256(f) for f in files if f.is_file()}
+
+
 def changed(stamp: dict, root: Path = ROOT) -> list[str]:
     """What of an entry's fingerprint differs from the tree at ``root`` (files changed or gone)."""
     out = []
@@ -202,6 +211,11 @@ def check(stamps: dict, entries=ENTRIES, root: Path = ROOT) -> list[dict]:
             diff = changed(s, root)
             row |= {"state": "stale" if diff else "fresh", "commit": s.get("commit"), "changed": diff}
         rows.append(row)
+    state = {r["name"]: r["state"] for r in rows}
+    for e, row in zip(entries, rows):  # a summary of results that are not what HEAD would write is not either
+        behind = [f"entry {g} ({state[g]})" for g in e.gathers if state.get(g, "fresh") != "fresh"]
+        if behind and row["state"] == "fresh":
+            row |= {"state": "stale", "changed": row["changed"] + behind}
     return rows
 
 
@@ -265,6 +279,7 @@ def regenerate(entry: Entry, stamps_path: Path = STAMPS, cwd: Path = ROOT, extra
              "generated": time.strftime("%Y-%m-%d %H:%M", time.gmtime()), "seconds": round(time.time() - t0, 1)}
     if entry.kind == "table":
         stamp |= fingerprint(records)
+        stamp["files"] |= gathered(entry, cwd)
     stamps = load_stamps(stamps_path)
     stamps[entry.name] = stamp
     stamps_path.write_text(json.dumps(stamps, indent=1, sort_keys=True) + "\n")
@@ -283,13 +298,17 @@ def main(args) -> int:
     unknown = set((args.only or "").split(",")) - {e.name for e in ENTRIES} - {""}
     if unknown:
         raise SystemExit(f"bench report: --only: unknown {sorted(unknown)}; entries: {[e.name for e in ENTRIES]}")
-    rows = check(load_stamps(), entries)
     if not args.check:
-        for e, restart in todo(entries, rows, bool(args.only)):
+        for e in entries:  # checked just before it runs: a summary sees the studies regenerated before it
+            pairs = todo((e,), check(load_stamps(), (e,) + tuple(x for x in ENTRIES if x.name in e.gathers)),
+                         bool(args.only))
+            if not pairs:
+                continue
+            restart = pairs[0][1]
             print(f"bench report: {e.name}: {e.command}" + (" (started over)" if restart and e.restart else ""),
                   file=sys.stderr, flush=True)
             regenerate(e, extra=executor_flags(e, args.executor, args.address), restart=restart)
-        rows = check(load_stamps(), entries)
+    rows = check(load_stamps(), entries)
     stale = [r for r in rows if r["state"] in ("stale", "unstamped")]
     lost = orphans() if not args.only else []
     if args.json:

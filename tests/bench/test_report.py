@@ -190,3 +190,26 @@ def test_a_stale_study_starts_over_and_an_unstamped_one_resumes(tmp_path):
     assert db.read_text() == "old" and kept.is_file()
     regenerate(e, tmp_path / "stamps.json", restart=True)
     assert not db.exists() and not kept.parent.exists() and out.is_file()
+
+
+def test_a_summary_is_stale_while_a_study_it_gathers_is(tmp_path):
+    """The falsification summary reads the studies' falsify.json: stamped with their hashes, and stale while any study
+    it gathers is not fresh (the table would change when that study is regenerated)."""
+    from bench.experiments.report import gathered, sha256
+
+    summary = next(e for e in ENTRIES if e.name == "falsification")
+    assert "falsify_hi-tricod" in summary.gathers and "falsify_ta-ppo-random" in summary.gathers
+    files = gathered(summary)
+    assert files["results/falsification/hi-tricod/falsify.json"] == sha256(
+        ROOT / "results/falsification/hi-tricod/falsify.json")
+    (tmp_path / "study.json").write_text("{}")
+    study = Entry("study", "table", "bench falsify --out x", ("study.json",))
+    total = Entry("total", "table", "bench falsify --summary x", ("total.md",), gathers=("study",))
+    stamps = {"study": {"files": {"study.json": sha256(tmp_path / "study.json")}, "modules": {}},
+              "total": {"files": {}, "modules": {}}}
+    assert [r["state"] for r in check(stamps, (study, total), root=tmp_path)] == ["fresh", "fresh"]
+    (tmp_path / "study.json").write_text('{"evaluations": 1}')
+    rows = check(stamps, (study, total), root=tmp_path)
+    assert [r["state"] for r in rows] == ["stale", "stale"] and rows[1]["changed"] == ["entry study (stale)"]
+    del stamps["study"]
+    assert check(stamps, (study, total), root=tmp_path)[1]["changed"] == ["entry study (unstamped)"]
