@@ -12,7 +12,7 @@ falsified:
   params:
     disturbances.cut_in.at_s: 2.228589186889426
     disturbances.cut_in.ahead_m: 17.661226404824376
-    disturbances.cut_in.speed_delta: 0.006190635011224854
+    disturbances.cut_in.speed_delta: 0.0061906350112250486
     disturbances.emergency_brake.at_s: 8.862839040309694
     disturbances.emergency_brake.ahead_m: 29.9366974614463
     disturbances.emergency_brake.decel: 4.244540623299967
@@ -21,7 +21,7 @@ falsified:
     density: 14.456850234069599
   trial: 109
   found: null
-  checkpoint: /work/main/agents/trained/tricod_human_interference.zip
+  checkpoint: agents/trained/tricod_human_interference.zip
   checkpoint_sha256: 6bbc25ec2b1fa3bed89e47da2d2d055be4c141d1261dbac99bbd770aeef70fae
   shield_sha256: d75d1538717e8054d92c4df7c6a25ca9eb47c6a90c851f14740cd598784cf0d8
   at_fault: true
@@ -60,7 +60,7 @@ base:
       at_s: 2.228589186889426
       ahead_m: 17.661226404824376
       side: any
-      speed_delta: 0.006190635011224854
+      speed_delta: 0.0061906350112250486
     emergency_brake:
       at_s: 8.862839040309694
       ahead_m: 29.9366974614463

@@ -16,11 +16,11 @@ falsified:
     disturbances.emergency_brake.ahead_m: 27.83599508572028
     disturbances.emergency_brake.decel: 4.1357119548515175
     disturbances.emergency_brake.duration_s: 0.8563522153064035
-    drivers.aggressive: 0.7608886766115391
+    drivers.aggressive: 0.7608886766115392
     density: 21.56980367549352
   trial: 113
   found: null
-  checkpoint: /work/main/agents/trained/tricod_human_interference.zip
+  checkpoint: agents/trained/tricod_human_interference.zip
   checkpoint_sha256: 6bbc25ec2b1fa3bed89e47da2d2d055be4c141d1261dbac99bbd770aeef70fae
   shield_sha256: d75d1538717e8054d92c4df7c6a25ca9eb47c6a90c851f14740cd598784cf0d8
   at_fault: true
@@ -51,7 +51,7 @@ base:
     weight: 0.5
   shuffle_speeds: false
   drivers:
-    aggressive: 0.7608886766115391
+    aggressive: 0.7608886766115392
     neutral: 0.4
     conservative: 0.3
   disturbances:

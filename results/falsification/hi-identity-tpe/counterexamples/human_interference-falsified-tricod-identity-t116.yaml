@@ -17,11 +17,11 @@ falsified:
     disturbances.emergency_brake.ahead_m: 22.661620897523186
     disturbances.emergency_brake.decel: 4.367733006089391
     disturbances.emergency_brake.duration_s: 4.769600552802886
-    drivers.aggressive: 0.7343649099202211
+    drivers.aggressive: 0.734364909920221
     density: 18.46946040653444
   trial: 116
   found: null
-  checkpoint: /work/main/agents/trained/tricod_human_interference.zip
+  checkpoint: agents/trained/tricod_human_interference.zip
   checkpoint_sha256: 6bbc25ec2b1fa3bed89e47da2d2d055be4c141d1261dbac99bbd770aeef70fae
   shield_sha256: d75d1538717e8054d92c4df7c6a25ca9eb47c6a90c851f14740cd598784cf0d8
   at_fault: true
@@ -52,7 +52,7 @@ base:
     weight: 0.5
   shuffle_speeds: false
   drivers:
-    aggressive: 0.7343649099202211
+    aggressive: 0.734364909920221
     neutral: 0.4
     conservative: 0.3
   disturbances:

@@ -15,12 +15,12 @@ falsified:
     disturbances.emergency_brake.at_s: 4.352229212198757
     disturbances.emergency_brake.ahead_m: 67.5298028631261
     disturbances.emergency_brake.decel: 4.230771700619709
-    disturbances.emergency_brake.duration_s: 1.0076068074575182
+    disturbances.emergency_brake.duration_s: 1.007606807457518
     drivers.aggressive: 0.6979206286456384
     density: 22.3254097821058
   trial: 131
   found: null
-  checkpoint: /work/main/agents/trained/tricod_human_interference.zip
+  checkpoint: agents/trained/tricod_human_interference.zip
   checkpoint_sha256: 6bbc25ec2b1fa3bed89e47da2d2d055be4c141d1261dbac99bbd770aeef70fae
   shield_sha256: d75d1538717e8054d92c4df7c6a25ca9eb47c6a90c851f14740cd598784cf0d8
   at_fault: true
@@ -64,7 +64,7 @@ base:
       at_s: 4.352229212198757
       ahead_m: 67.5298028631261
       decel: 4.230771700619709
-      duration_s: 1.0076068074575182
+      duration_s: 1.007606807457518
     stalled: null
     accident: null
     leader_breakdown: null

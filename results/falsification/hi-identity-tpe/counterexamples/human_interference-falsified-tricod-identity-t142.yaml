@@ -11,16 +11,16 @@ falsified:
   params:
     disturbances.cut_in.at_s: 2.5653875660760295
     disturbances.cut_in.ahead_m: 10.059255134911677
-    disturbances.cut_in.speed_delta: 0.8303856630989758
+    disturbances.cut_in.speed_delta: 0.8303856630989757
     disturbances.emergency_brake.at_s: 4.281818814788997
     disturbances.emergency_brake.ahead_m: 47.883981154346856
     disturbances.emergency_brake.decel: 5.043431239160848
-    disturbances.emergency_brake.duration_s: 3.669638553961227
-    drivers.aggressive: 0.26299110708431506
+    disturbances.emergency_brake.duration_s: 3.6696385539612275
+    drivers.aggressive: 0.26299110708431517
     density: 20.47543392981187
   trial: 142
   found: null
-  checkpoint: /work/main/agents/trained/tricod_human_interference.zip
+  checkpoint: agents/trained/tricod_human_interference.zip
   checkpoint_sha256: 6bbc25ec2b1fa3bed89e47da2d2d055be4c141d1261dbac99bbd770aeef70fae
   shield_sha256: d75d1538717e8054d92c4df7c6a25ca9eb47c6a90c851f14740cd598784cf0d8
   at_fault: true
@@ -51,7 +51,7 @@ base:
     weight: 0.5
   shuffle_speeds: false
   drivers:
-    aggressive: 0.26299110708431506
+    aggressive: 0.26299110708431517
     neutral: 0.4
     conservative: 0.3
   disturbances:
@@ -59,12 +59,12 @@ base:
       at_s: 2.5653875660760295
       ahead_m: 10.059255134911677
       side: any
-      speed_delta: 0.8303856630989758
+      speed_delta: 0.8303856630989757
     emergency_brake:
       at_s: 4.281818814788997
       ahead_m: 47.883981154346856
       decel: 5.043431239160848
-      duration_s: 3.669638553961227
+      duration_s: 3.6696385539612275
     stalled: null
     accident: null
     leader_breakdown: null

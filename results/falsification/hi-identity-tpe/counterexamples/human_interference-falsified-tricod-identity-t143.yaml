@@ -14,13 +14,13 @@ falsified:
     disturbances.cut_in.speed_delta: 0.9746005807497141
     disturbances.emergency_brake.at_s: 8.248855170321672
     disturbances.emergency_brake.ahead_m: 41.754416458697314
-    disturbances.emergency_brake.decel: 4.9112843416514735
+    disturbances.emergency_brake.decel: 4.911284341651473
     disturbances.emergency_brake.duration_s: 1.9671196657845342
     drivers.aggressive: 0.2654741248117237
     density: 20.72243913245339
   trial: 143
   found: null
-  checkpoint: /work/main/agents/trained/tricod_human_interference.zip
+  checkpoint: agents/trained/tricod_human_interference.zip
   checkpoint_sha256: 6bbc25ec2b1fa3bed89e47da2d2d055be4c141d1261dbac99bbd770aeef70fae
   shield_sha256: d75d1538717e8054d92c4df7c6a25ca9eb47c6a90c851f14740cd598784cf0d8
   at_fault: true
@@ -63,7 +63,7 @@ base:
     emergency_brake:
       at_s: 8.248855170321672
       ahead_m: 41.754416458697314
-      decel: 4.9112843416514735
+      decel: 4.911284341651473
       duration_s: 1.9671196657845342
     stalled: null
     accident: null

@@ -9,7 +9,7 @@ falsified:
   policy: tricod
   projection: identity
   params:
-    disturbances.cut_in.at_s: 1.7998321469982645
+    disturbances.cut_in.at_s: 1.799832146998264
     disturbances.cut_in.ahead_m: 22.867109285678094
     disturbances.cut_in.speed_delta: 4.115545083371072
     disturbances.emergency_brake.at_s: 5.855563770403833
@@ -20,7 +20,7 @@ falsified:
     density: 32.2426818035078
   trial: 164
   found: null
-  checkpoint: /work/main/agents/trained/tricod_human_interference.zip
+  checkpoint: agents/trained/tricod_human_interference.zip
   checkpoint_sha256: 6bbc25ec2b1fa3bed89e47da2d2d055be4c141d1261dbac99bbd770aeef70fae
   shield_sha256: d75d1538717e8054d92c4df7c6a25ca9eb47c6a90c851f14740cd598784cf0d8
   at_fault: true
@@ -56,7 +56,7 @@ base:
     conservative: 0.3
   disturbances:
     cut_in:
-      at_s: 1.7998321469982645
+      at_s: 1.799832146998264
       ahead_m: 22.867109285678094
       side: any
       speed_delta: 4.115545083371072

@@ -15,12 +15,12 @@ falsified:
     disturbances.emergency_brake.at_s: 4.255407398922224
     disturbances.emergency_brake.ahead_m: 27.69314437026982
     disturbances.emergency_brake.decel: 4.215501997053379
-    disturbances.emergency_brake.duration_s: 3.619626264647057
+    disturbances.emergency_brake.duration_s: 3.6196262646470574
     drivers.aggressive: 0.5662906284783401
     density: 34.536112309507565
   trial: 180
   found: null
-  checkpoint: /work/main/agents/trained/tricod_human_interference.zip
+  checkpoint: agents/trained/tricod_human_interference.zip
   checkpoint_sha256: 6bbc25ec2b1fa3bed89e47da2d2d055be4c141d1261dbac99bbd770aeef70fae
   shield_sha256: d75d1538717e8054d92c4df7c6a25ca9eb47c6a90c851f14740cd598784cf0d8
   at_fault: true
@@ -64,7 +64,7 @@ base:
       at_s: 4.255407398922224
       ahead_m: 27.69314437026982
       decel: 4.215501997053379
-      duration_s: 3.619626264647057
+      duration_s: 3.6196262646470574
     stalled: null
     accident: null
     leader_breakdown: null

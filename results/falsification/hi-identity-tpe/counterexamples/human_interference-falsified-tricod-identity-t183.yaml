@@ -16,12 +16,12 @@ falsified:
     disturbances.emergency_brake.at_s: 4.272456358700196
     disturbances.emergency_brake.ahead_m: 45.18191429925449
     disturbances.emergency_brake.decel: 4.922900707421086
-    disturbances.emergency_brake.duration_s: 4.204302442561567
-    drivers.aggressive: 0.39265467023639017
+    disturbances.emergency_brake.duration_s: 4.204302442561568
+    drivers.aggressive: 0.3926546702363902
     density: 22.288785627964632
   trial: 183
   found: null
-  checkpoint: /work/main/agents/trained/tricod_human_interference.zip
+  checkpoint: agents/trained/tricod_human_interference.zip
   checkpoint_sha256: 6bbc25ec2b1fa3bed89e47da2d2d055be4c141d1261dbac99bbd770aeef70fae
   shield_sha256: d75d1538717e8054d92c4df7c6a25ca9eb47c6a90c851f14740cd598784cf0d8
   at_fault: true
@@ -52,7 +52,7 @@ base:
     weight: 0.5
   shuffle_speeds: false
   drivers:
-    aggressive: 0.39265467023639017
+    aggressive: 0.3926546702363902
     neutral: 0.4
     conservative: 0.3
   disturbances:
@@ -65,7 +65,7 @@ base:
       at_s: 4.272456358700196
       ahead_m: 45.18191429925449
       decel: 4.922900707421086
-      duration_s: 4.204302442561567
+      duration_s: 4.204302442561568
     stalled: null
     accident: null
     leader_breakdown: null

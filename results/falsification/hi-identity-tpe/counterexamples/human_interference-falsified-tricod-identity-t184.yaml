@@ -16,12 +16,12 @@ falsified:
     disturbances.emergency_brake.at_s: 3.7984326312257295
     disturbances.emergency_brake.ahead_m: 46.79344479329481
     disturbances.emergency_brake.decel: 4.842121743099505
-    disturbances.emergency_brake.duration_s: 4.6059017128844255
+    disturbances.emergency_brake.duration_s: 4.605901712884426
     drivers.aggressive: 0.42562897898571683
     density: 20.03781761446246
   trial: 184
   found: null
-  checkpoint: /work/main/agents/trained/tricod_human_interference.zip
+  checkpoint: agents/trained/tricod_human_interference.zip
   checkpoint_sha256: 6bbc25ec2b1fa3bed89e47da2d2d055be4c141d1261dbac99bbd770aeef70fae
   shield_sha256: d75d1538717e8054d92c4df7c6a25ca9eb47c6a90c851f14740cd598784cf0d8
   at_fault: true
@@ -65,7 +65,7 @@ base:
       at_s: 3.7984326312257295
       ahead_m: 46.79344479329481
       decel: 4.842121743099505
-      duration_s: 4.6059017128844255
+      duration_s: 4.605901712884426
     stalled: null
     accident: null
     leader_breakdown: null

@@ -15,12 +15,12 @@ falsified:
     disturbances.emergency_brake.at_s: 3.4061152560231225
     disturbances.emergency_brake.ahead_m: 42.767528625194565
     disturbances.emergency_brake.decel: 4.932068755334269
-    disturbances.emergency_brake.duration_s: 3.9698659314372393
-    drivers.aggressive: 0.42293785736307676
+    disturbances.emergency_brake.duration_s: 3.9698659314372398
+    drivers.aggressive: 0.4229378573630768
     density: 20.099262335597416
   trial: 193
   found: null
-  checkpoint: /work/main/agents/trained/tricod_human_interference.zip
+  checkpoint: agents/trained/tricod_human_interference.zip
   checkpoint_sha256: 6bbc25ec2b1fa3bed89e47da2d2d055be4c141d1261dbac99bbd770aeef70fae
   shield_sha256: d75d1538717e8054d92c4df7c6a25ca9eb47c6a90c851f14740cd598784cf0d8
   at_fault: true
@@ -51,7 +51,7 @@ base:
     weight: 0.5
   shuffle_speeds: false
   drivers:
-    aggressive: 0.42293785736307676
+    aggressive: 0.4229378573630768
     neutral: 0.4
     conservative: 0.3
   disturbances:
@@ -64,7 +64,7 @@ base:
       at_s: 3.4061152560231225
       ahead_m: 42.767528625194565
       decel: 4.932068755334269
-      duration_s: 3.9698659314372393
+      duration_s: 3.9698659314372398
     stalled: null
     accident: null
     leader_breakdown: null

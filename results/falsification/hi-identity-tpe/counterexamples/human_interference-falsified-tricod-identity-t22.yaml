@@ -15,12 +15,12 @@ falsified:
     disturbances.emergency_brake.at_s: 4.483119216506824
     disturbances.emergency_brake.ahead_m: 55.31404964636963
     disturbances.emergency_brake.decel: 4.151306522909374
-    disturbances.emergency_brake.duration_s: 1.0419381420135687
+    disturbances.emergency_brake.duration_s: 1.0419381420135683
     drivers.aggressive: 0.7132533959109998
     density: 21.94041202887485
   trial: 22
   found: null
-  checkpoint: /work/main/agents/trained/tricod_human_interference.zip
+  checkpoint: agents/trained/tricod_human_interference.zip
   checkpoint_sha256: 6bbc25ec2b1fa3bed89e47da2d2d055be4c141d1261dbac99bbd770aeef70fae
   shield_sha256: d75d1538717e8054d92c4df7c6a25ca9eb47c6a90c851f14740cd598784cf0d8
   at_fault: true
@@ -64,7 +64,7 @@ base:
       at_s: 4.483119216506824
       ahead_m: 55.31404964636963
       decel: 4.151306522909374
-      duration_s: 1.0419381420135687
+      duration_s: 1.0419381420135683
     stalled: null
     accident: null
     leader_breakdown: null

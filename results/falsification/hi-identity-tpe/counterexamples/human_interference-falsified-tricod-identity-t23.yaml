@@ -15,12 +15,12 @@ falsified:
     disturbances.emergency_brake.at_s: 3.429195794988579
     disturbances.emergency_brake.ahead_m: 46.37644488643503
     disturbances.emergency_brake.decel: 4.881661004380321
-    disturbances.emergency_brake.duration_s: 3.9619761131513322
-    drivers.aggressive: 0.3883388149308356
+    disturbances.emergency_brake.duration_s: 3.9619761131513327
+    drivers.aggressive: 0.38833881493083566
     density: 21.62513532448537
   trial: 23
   found: null
-  checkpoint: /work/main/agents/trained/tricod_human_interference.zip
+  checkpoint: agents/trained/tricod_human_interference.zip
   checkpoint_sha256: 6bbc25ec2b1fa3bed89e47da2d2d055be4c141d1261dbac99bbd770aeef70fae
   shield_sha256: d75d1538717e8054d92c4df7c6a25ca9eb47c6a90c851f14740cd598784cf0d8
   at_fault: true
@@ -51,7 +51,7 @@ base:
     weight: 0.5
   shuffle_speeds: false
   drivers:
-    aggressive: 0.3883388149308356
+    aggressive: 0.38833881493083566
     neutral: 0.4
     conservative: 0.3
   disturbances:
@@ -64,7 +64,7 @@ base:
       at_s: 3.429195794988579
       ahead_m: 46.37644488643503
       decel: 4.881661004380321
-      duration_s: 3.9619761131513322
+      duration_s: 3.9619761131513327
     stalled: null
     accident: null
     leader_breakdown: null

@@ -10,7 +10,7 @@ falsified:
   projection: identity
   params:
     disturbances.cut_in.at_s: 7.307879256228601
-    disturbances.cut_in.ahead_m: 15.182067150946006
+    disturbances.cut_in.ahead_m: 15.182067150946008
     disturbances.cut_in.speed_delta: -2.2560132569256615
     disturbances.emergency_brake.at_s: 3.149750184425136
     disturbances.emergency_brake.ahead_m: 32.45944507319648
@@ -20,7 +20,7 @@ falsified:
     density: 23.272291768444877
   trial: 31
   found: null
-  checkpoint: /work/main/agents/trained/tricod_human_interference.zip
+  checkpoint: agents/trained/tricod_human_interference.zip
   checkpoint_sha256: 6bbc25ec2b1fa3bed89e47da2d2d055be4c141d1261dbac99bbd770aeef70fae
   shield_sha256: d75d1538717e8054d92c4df7c6a25ca9eb47c6a90c851f14740cd598784cf0d8
   at_fault: true
@@ -57,7 +57,7 @@ base:
   disturbances:
     cut_in:
       at_s: 7.307879256228601
-      ahead_m: 15.182067150946006
+      ahead_m: 15.182067150946008
       side: any
       speed_delta: -2.2560132569256615
     emergency_brake:

@@ -9,9 +9,9 @@ falsified:
   policy: tricod
   projection: identity
   params:
-    disturbances.cut_in.at_s: 3.456821036126074
+    disturbances.cut_in.at_s: 3.4568210361260743
     disturbances.cut_in.ahead_m: 21.054914711597124
-    disturbances.cut_in.speed_delta: 4.293405344622419
+    disturbances.cut_in.speed_delta: 4.29340534462242
     disturbances.emergency_brake.at_s: 5.333095987618989
     disturbances.emergency_brake.ahead_m: 22.6483217173906
     disturbances.emergency_brake.decel: 4.062309593407446
@@ -20,7 +20,7 @@ falsified:
     density: 38.60307583842811
   trial: 32
   found: null
-  checkpoint: /work/main/agents/trained/tricod_human_interference.zip
+  checkpoint: agents/trained/tricod_human_interference.zip
   checkpoint_sha256: 6bbc25ec2b1fa3bed89e47da2d2d055be4c141d1261dbac99bbd770aeef70fae
   shield_sha256: d75d1538717e8054d92c4df7c6a25ca9eb47c6a90c851f14740cd598784cf0d8
   at_fault: true
@@ -56,10 +56,10 @@ base:
     conservative: 0.3
   disturbances:
     cut_in:
-      at_s: 3.456821036126074
+      at_s: 3.4568210361260743
       ahead_m: 21.054914711597124
       side: any
-      speed_delta: 4.293405344622419
+      speed_delta: 4.29340534462242
     emergency_brake:
       at_s: 5.333095987618989
       ahead_m: 22.6483217173906

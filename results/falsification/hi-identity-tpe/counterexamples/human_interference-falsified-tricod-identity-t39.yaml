@@ -18,10 +18,10 @@ falsified:
     disturbances.emergency_brake.decel: 3.539441318029314
     disturbances.emergency_brake.duration_s: 0.9608087249141078
     drivers.aggressive: 0.7036929818074501
-    density: 21.080981618749853
+    density: 21.080981618749856
   trial: 39
   found: null
-  checkpoint: /work/main/agents/trained/tricod_human_interference.zip
+  checkpoint: agents/trained/tricod_human_interference.zip
   checkpoint_sha256: 6bbc25ec2b1fa3bed89e47da2d2d055be4c141d1261dbac99bbd770aeef70fae
   shield_sha256: d75d1538717e8054d92c4df7c6a25ca9eb47c6a90c851f14740cd598784cf0d8
   at_fault: true
@@ -33,7 +33,7 @@ base:
   platoon_gap: 8.0
   platoon_speed: 25.0
   leader_x: 300.0
-  density: 21.080981618749853
+  density: 21.080981618749856
   spawn_behind: 200.0
   spawn_ahead: 400.0
   duration: 30.0

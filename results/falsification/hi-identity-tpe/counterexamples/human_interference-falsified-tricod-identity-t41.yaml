@@ -16,12 +16,12 @@ falsified:
     disturbances.emergency_brake.at_s: 6.711708413619872
     disturbances.emergency_brake.ahead_m: 32.26030652051695
     disturbances.emergency_brake.decel: 3.7584400463352665
-    disturbances.emergency_brake.duration_s: 1.2803275676348
+    disturbances.emergency_brake.duration_s: 1.2803275676347994
     drivers.aggressive: 0.7846447176000391
     density: 20.750593877301537
   trial: 41
   found: null
-  checkpoint: /work/main/agents/trained/tricod_human_interference.zip
+  checkpoint: agents/trained/tricod_human_interference.zip
   checkpoint_sha256: 6bbc25ec2b1fa3bed89e47da2d2d055be4c141d1261dbac99bbd770aeef70fae
   shield_sha256: d75d1538717e8054d92c4df7c6a25ca9eb47c6a90c851f14740cd598784cf0d8
   at_fault: true
@@ -65,7 +65,7 @@ base:
       at_s: 6.711708413619872
       ahead_m: 32.26030652051695
       decel: 3.7584400463352665
-      duration_s: 1.2803275676348
+      duration_s: 1.2803275676347994
     stalled: null
     accident: null
     leader_breakdown: null

@@ -11,7 +11,7 @@ falsified:
   params:
     disturbances.cut_in.at_s: 4.829510937856774
     disturbances.cut_in.ahead_m: 26.714276425927853
-    disturbances.cut_in.speed_delta: 3.2255204194874794
+    disturbances.cut_in.speed_delta: 3.22552041948748
     disturbances.emergency_brake.at_s: 6.854395635116348
     disturbances.emergency_brake.ahead_m: 31.39983240772013
     disturbances.emergency_brake.decel: 4.221820234306
@@ -20,7 +20,7 @@ falsified:
     density: 24.05161225517582
   trial: 45
   found: null
-  checkpoint: /work/main/agents/trained/tricod_human_interference.zip
+  checkpoint: agents/trained/tricod_human_interference.zip
   checkpoint_sha256: 6bbc25ec2b1fa3bed89e47da2d2d055be4c141d1261dbac99bbd770aeef70fae
   shield_sha256: d75d1538717e8054d92c4df7c6a25ca9eb47c6a90c851f14740cd598784cf0d8
   at_fault: true
@@ -59,7 +59,7 @@ base:
       at_s: 4.829510937856774
       ahead_m: 26.714276425927853
       side: any
-      speed_delta: 3.2255204194874794
+      speed_delta: 3.22552041948748
     emergency_brake:
       at_s: 6.854395635116348
       ahead_m: 31.39983240772013

@@ -10,7 +10,7 @@ falsified:
   projection: identity
   params:
     disturbances.cut_in.at_s: 3.8025428998335937
-    disturbances.cut_in.ahead_m: 12.903427101087065
+    disturbances.cut_in.ahead_m: 12.903427101087063
     disturbances.cut_in.speed_delta: -1.3950956394588752
     disturbances.emergency_brake.at_s: 10.891100097317963
     disturbances.emergency_brake.ahead_m: 61.71956299898812
@@ -20,7 +20,7 @@ falsified:
     density: 32.0673615336073
   trial: 47
   found: null
-  checkpoint: /work/main/agents/trained/tricod_human_interference.zip
+  checkpoint: agents/trained/tricod_human_interference.zip
   checkpoint_sha256: 6bbc25ec2b1fa3bed89e47da2d2d055be4c141d1261dbac99bbd770aeef70fae
   shield_sha256: d75d1538717e8054d92c4df7c6a25ca9eb47c6a90c851f14740cd598784cf0d8
   at_fault: true
@@ -57,7 +57,7 @@ base:
   disturbances:
     cut_in:
       at_s: 3.8025428998335937
-      ahead_m: 12.903427101087065
+      ahead_m: 12.903427101087063
       side: any
       speed_delta: -1.3950956394588752
     emergency_brake:

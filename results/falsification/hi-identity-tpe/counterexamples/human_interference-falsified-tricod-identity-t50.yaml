@@ -11,16 +11,16 @@ falsified:
   params:
     disturbances.cut_in.at_s: 3.18024803119841
     disturbances.cut_in.ahead_m: 28.446022568366992
-    disturbances.cut_in.speed_delta: 0.7414071287450419
+    disturbances.cut_in.speed_delta: 0.7414071287450423
     disturbances.emergency_brake.at_s: 7.513564011798717
     disturbances.emergency_brake.ahead_m: 24.622586085778902
     disturbances.emergency_brake.decel: 3.6750422885692777
     disturbances.emergency_brake.duration_s: 5.4654172332667414
-    drivers.aggressive: 0.5437375494374497
+    drivers.aggressive: 0.5437375494374498
     density: 26.503594348778357
   trial: 50
   found: null
-  checkpoint: /work/main/agents/trained/tricod_human_interference.zip
+  checkpoint: agents/trained/tricod_human_interference.zip
   checkpoint_sha256: 6bbc25ec2b1fa3bed89e47da2d2d055be4c141d1261dbac99bbd770aeef70fae
   shield_sha256: d75d1538717e8054d92c4df7c6a25ca9eb47c6a90c851f14740cd598784cf0d8
   at_fault: true
@@ -51,7 +51,7 @@ base:
     weight: 0.5
   shuffle_speeds: false
   drivers:
-    aggressive: 0.5437375494374497
+    aggressive: 0.5437375494374498
     neutral: 0.4
     conservative: 0.3
   disturbances:
@@ -59,7 +59,7 @@ base:
       at_s: 3.18024803119841
       ahead_m: 28.446022568366992
       side: any
-      speed_delta: 0.7414071287450419
+      speed_delta: 0.7414071287450423
     emergency_brake:
       at_s: 7.513564011798717
       ahead_m: 24.622586085778902

@@ -9,10 +9,10 @@ falsified:
   policy: tricod
   projection: identity
   params:
-    disturbances.cut_in.at_s: 2.1941061486982365
+    disturbances.cut_in.at_s: 2.194106148698237
     disturbances.cut_in.ahead_m: 17.8302710214682
-    disturbances.cut_in.speed_delta: 4.51894891255403
-    disturbances.emergency_brake.at_s: 4.1077584570468035
+    disturbances.cut_in.speed_delta: 4.5189489125540305
+    disturbances.emergency_brake.at_s: 4.107758457046803
     disturbances.emergency_brake.ahead_m: 27.0862420863473
     disturbances.emergency_brake.decel: 5.475226964009963
     disturbances.emergency_brake.duration_s: 4.434150094088879
@@ -20,7 +20,7 @@ falsified:
     density: 36.19201811345203
   trial: 56
   found: null
-  checkpoint: /work/main/agents/trained/tricod_human_interference.zip
+  checkpoint: agents/trained/tricod_human_interference.zip
   checkpoint_sha256: 6bbc25ec2b1fa3bed89e47da2d2d055be4c141d1261dbac99bbd770aeef70fae
   shield_sha256: d75d1538717e8054d92c4df7c6a25ca9eb47c6a90c851f14740cd598784cf0d8
   at_fault: true
@@ -56,12 +56,12 @@ base:
     conservative: 0.3
   disturbances:
     cut_in:
-      at_s: 2.1941061486982365
+      at_s: 2.194106148698237
       ahead_m: 17.8302710214682
       side: any
-      speed_delta: 4.51894891255403
+      speed_delta: 4.5189489125540305
     emergency_brake:
-      at_s: 4.1077584570468035
+      at_s: 4.107758457046803
       ahead_m: 27.0862420863473
       decel: 5.475226964009963
       duration_s: 4.434150094088879

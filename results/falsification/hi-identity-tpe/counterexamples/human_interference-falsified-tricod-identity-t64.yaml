@@ -10,7 +10,7 @@ falsified:
   projection: identity
   params:
     disturbances.cut_in.at_s: 5.88866029428138
-    disturbances.cut_in.ahead_m: 13.914979967024978
+    disturbances.cut_in.ahead_m: 13.91497996702498
     disturbances.cut_in.speed_delta: -0.2503872790891506
     disturbances.emergency_brake.at_s: 5.7107167915067585
     disturbances.emergency_brake.ahead_m: 54.47916690047264
@@ -20,7 +20,7 @@ falsified:
     density: 11.806059448931995
   trial: 64
   found: null
-  checkpoint: /work/main/agents/trained/tricod_human_interference.zip
+  checkpoint: agents/trained/tricod_human_interference.zip
   checkpoint_sha256: 6bbc25ec2b1fa3bed89e47da2d2d055be4c141d1261dbac99bbd770aeef70fae
   shield_sha256: d75d1538717e8054d92c4df7c6a25ca9eb47c6a90c851f14740cd598784cf0d8
   at_fault: true
@@ -57,7 +57,7 @@ base:
   disturbances:
     cut_in:
       at_s: 5.88866029428138
-      ahead_m: 13.914979967024978
+      ahead_m: 13.91497996702498
       side: any
       speed_delta: -0.2503872790891506
     emergency_brake:

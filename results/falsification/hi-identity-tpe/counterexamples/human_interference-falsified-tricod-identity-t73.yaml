@@ -10,7 +10,7 @@ falsified:
   projection: identity
   params:
     disturbances.cut_in.at_s: 2.8746436404467763
-    disturbances.cut_in.ahead_m: 17.857534548993275
+    disturbances.cut_in.ahead_m: 17.85753454899327
     disturbances.cut_in.speed_delta: 4.052336707497456
     disturbances.emergency_brake.at_s: 4.315680800433178
     disturbances.emergency_brake.ahead_m: 21.242559356764104
@@ -20,7 +20,7 @@ falsified:
     density: 38.29941054129895
   trial: 73
   found: null
-  checkpoint: /work/main/agents/trained/tricod_human_interference.zip
+  checkpoint: agents/trained/tricod_human_interference.zip
   checkpoint_sha256: 6bbc25ec2b1fa3bed89e47da2d2d055be4c141d1261dbac99bbd770aeef70fae
   shield_sha256: d75d1538717e8054d92c4df7c6a25ca9eb47c6a90c851f14740cd598784cf0d8
   at_fault: true
@@ -57,7 +57,7 @@ base:
   disturbances:
     cut_in:
       at_s: 2.8746436404467763
-      ahead_m: 17.857534548993275
+      ahead_m: 17.85753454899327
       side: any
       speed_delta: 4.052336707497456
     emergency_brake:

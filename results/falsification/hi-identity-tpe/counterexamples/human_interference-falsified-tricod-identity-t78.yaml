@@ -10,7 +10,7 @@ falsified:
   projection: identity
   params:
     disturbances.cut_in.at_s: 3.023639936376859
-    disturbances.cut_in.ahead_m: 21.955271300435506
+    disturbances.cut_in.ahead_m: 21.95527130043551
     disturbances.cut_in.speed_delta: 3.441115613756466
     disturbances.emergency_brake.at_s: 5.301138428729701
     disturbances.emergency_brake.ahead_m: 25.028893520455608
@@ -20,7 +20,7 @@ falsified:
     density: 24.46487787951178
   trial: 78
   found: null
-  checkpoint: /work/main/agents/trained/tricod_human_interference.zip
+  checkpoint: agents/trained/tricod_human_interference.zip
   checkpoint_sha256: 6bbc25ec2b1fa3bed89e47da2d2d055be4c141d1261dbac99bbd770aeef70fae
   shield_sha256: d75d1538717e8054d92c4df7c6a25ca9eb47c6a90c851f14740cd598784cf0d8
   at_fault: true
@@ -57,7 +57,7 @@ base:
   disturbances:
     cut_in:
       at_s: 3.023639936376859
-      ahead_m: 21.955271300435506
+      ahead_m: 21.95527130043551
       side: any
       speed_delta: 3.441115613756466
     emergency_brake:

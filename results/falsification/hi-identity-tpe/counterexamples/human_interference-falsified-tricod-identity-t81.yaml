@@ -11,7 +11,7 @@ falsified:
   params:
     disturbances.cut_in.at_s: 2.880746457371839
     disturbances.cut_in.ahead_m: 15.704930907091418
-    disturbances.cut_in.speed_delta: 4.274801486062639
+    disturbances.cut_in.speed_delta: 4.27480148606264
     disturbances.emergency_brake.at_s: 4.312338018987772
     disturbances.emergency_brake.ahead_m: 27.19967307985193
     disturbances.emergency_brake.decel: 5.309170125853502
@@ -20,7 +20,7 @@ falsified:
     density: 37.99567856638453
   trial: 81
   found: null
-  checkpoint: /work/main/agents/trained/tricod_human_interference.zip
+  checkpoint: agents/trained/tricod_human_interference.zip
   checkpoint_sha256: 6bbc25ec2b1fa3bed89e47da2d2d055be4c141d1261dbac99bbd770aeef70fae
   shield_sha256: d75d1538717e8054d92c4df7c6a25ca9eb47c6a90c851f14740cd598784cf0d8
   at_fault: true
@@ -59,7 +59,7 @@ base:
       at_s: 2.880746457371839
       ahead_m: 15.704930907091418
       side: any
-      speed_delta: 4.274801486062639
+      speed_delta: 4.27480148606264
     emergency_brake:
       at_s: 4.312338018987772
       ahead_m: 27.19967307985193

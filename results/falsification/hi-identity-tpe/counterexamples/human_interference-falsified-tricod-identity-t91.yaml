@@ -13,14 +13,14 @@ falsified:
     disturbances.cut_in.ahead_m: 15.736940861067403
     disturbances.cut_in.speed_delta: -0.309137859660242
     disturbances.emergency_brake.at_s: 5.04916935149818
-    disturbances.emergency_brake.ahead_m: 33.12187053983412
+    disturbances.emergency_brake.ahead_m: 33.12187053983413
     disturbances.emergency_brake.decel: 4.359334461348783
     disturbances.emergency_brake.duration_s: 5.440979387819449
     drivers.aggressive: 0.025081811911126475
     density: 13.098456573408894
   trial: 91
   found: null
-  checkpoint: /work/main/agents/trained/tricod_human_interference.zip
+  checkpoint: agents/trained/tricod_human_interference.zip
   checkpoint_sha256: 6bbc25ec2b1fa3bed89e47da2d2d055be4c141d1261dbac99bbd770aeef70fae
   shield_sha256: d75d1538717e8054d92c4df7c6a25ca9eb47c6a90c851f14740cd598784cf0d8
   at_fault: false
@@ -62,7 +62,7 @@ base:
       speed_delta: -0.309137859660242
     emergency_brake:
       at_s: 5.04916935149818
-      ahead_m: 33.12187053983412
+      ahead_m: 33.12187053983413
       decel: 4.359334461348783
       duration_s: 5.440979387819449
     stalled: null

@@ -14,14 +14,14 @@ falsified:
     disturbances.cut_in.ahead_m: 18.379297340756597
     disturbances.cut_in.speed_delta: 0.5524581448177663
     disturbances.emergency_brake.at_s: 5.972898438154111
-    disturbances.emergency_brake.ahead_m: 37.32328109669555
+    disturbances.emergency_brake.ahead_m: 37.32328109669556
     disturbances.emergency_brake.decel: 4.3172553055162455
     disturbances.emergency_brake.duration_s: 4.846578079024482
     drivers.aggressive: 0.1553411951879044
-    density: 10.798224951680991
+    density: 10.798224951680993
   trial: 99
   found: null
-  checkpoint: /work/main/agents/trained/tricod_human_interference.zip
+  checkpoint: agents/trained/tricod_human_interference.zip
   checkpoint_sha256: 6bbc25ec2b1fa3bed89e47da2d2d055be4c141d1261dbac99bbd770aeef70fae
   shield_sha256: d75d1538717e8054d92c4df7c6a25ca9eb47c6a90c851f14740cd598784cf0d8
   at_fault: true
@@ -33,7 +33,7 @@ base:
   platoon_gap: 8.0
   platoon_speed: 25.0
   leader_x: 300.0
-  density: 10.798224951680991
+  density: 10.798224951680993
   spawn_behind: 200.0
   spawn_ahead: 400.0
   duration: 30.0
@@ -63,7 +63,7 @@ base:
       speed_delta: 0.5524581448177663
     emergency_brake:
       at_s: 5.972898438154111
-      ahead_m: 37.32328109669555
+      ahead_m: 37.32328109669556
       decel: 4.3172553055162455
       duration_s: 4.846578079024482
     stalled: null
