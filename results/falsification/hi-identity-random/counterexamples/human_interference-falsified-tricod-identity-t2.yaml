@@ -30,7 +30,7 @@ falsified:
     disturbances.emergency_brake.duration_s: 0.8823625729638301
     drivers.aggressive: 0.7049825715783556
     density: 19.440308019386208
-  checkpoint: /work/main/agents/trained/tricod_human_interference.zip
+  checkpoint: agents/trained/tricod_human_interference.zip
   checkpoint_sha256: 6bbc25ec2b1fa3bed89e47da2d2d055be4c141d1261dbac99bbd770aeef70fae
   shield_sha256: d75d1538717e8054d92c4df7c6a25ca9eb47c6a90c851f14740cd598784cf0d8
   at_fault: true

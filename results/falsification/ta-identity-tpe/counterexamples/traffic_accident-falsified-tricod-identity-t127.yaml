@@ -11,12 +11,12 @@ falsified:
   params:
     disturbances.accident.ahead_m: 250.17357568872717
     disturbances.accident.spread_m: 50.251204251731465
-    hdv_speed.low: 21.39545237400664
+    hdv_speed.low: 21.395452374006638
     platoon_speed: 26.8790238232229
     density: 18.726068369081478
   trial: 127
   found: null
-  checkpoint: /work/main/agents/trained/tricod_traffic_accident.zip
+  checkpoint: agents/trained/tricod_traffic_accident.zip
   checkpoint_sha256: 60ac1eda22eba327b8ae3631face27d50fe540205f3da271e30eee657cd2c5c5
   shield_sha256: d75d1538717e8054d92c4df7c6a25ca9eb47c6a90c851f14740cd598784cf0d8
   at_fault: true
@@ -38,7 +38,7 @@ base:
   obs_vehicles: 10
   hdv_speed:
     kind: uniform
-    low: 21.39545237400664
+    low: 21.395452374006638
     high: 26.0
     modes:
     - 14.0

@@ -10,13 +10,13 @@ falsified:
   projection: identity
   params:
     disturbances.accident.ahead_m: 200.20895767201029
-    disturbances.accident.spread_m: 5.465029956944565
+    disturbances.accident.spread_m: 5.465029956944563
     hdv_speed.low: 24.18640967613466
     platoon_speed: 21.073054350379163
     density: 13.909957808358083
   trial: 17
   found: null
-  checkpoint: /work/main/agents/trained/tricod_traffic_accident.zip
+  checkpoint: agents/trained/tricod_traffic_accident.zip
   checkpoint_sha256: 60ac1eda22eba327b8ae3631face27d50fe540205f3da271e30eee657cd2c5c5
   shield_sha256: d75d1538717e8054d92c4df7c6a25ca9eb47c6a90c851f14740cd598784cf0d8
   at_fault: false
@@ -61,7 +61,7 @@ base:
       - 0
       - 1
       vehicles: 5
-      spread_m: 5.465029956944565
+      spread_m: 5.465029956944563
     leader_breakdown: null
     stop_and_go: null
   levelk: null

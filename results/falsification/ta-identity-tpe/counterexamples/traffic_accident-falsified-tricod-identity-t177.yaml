@@ -12,11 +12,11 @@ falsified:
     disturbances.accident.ahead_m: 183.32509638096286
     disturbances.accident.spread_m: 41.14015193740384
     hdv_speed.low: 19.189259958948274
-    platoon_speed: 23.242240271587583
+    platoon_speed: 23.242240271587587
     density: 18.02644375150086
   trial: 177
   found: null
-  checkpoint: /work/main/agents/trained/tricod_traffic_accident.zip
+  checkpoint: agents/trained/tricod_traffic_accident.zip
   checkpoint_sha256: 60ac1eda22eba327b8ae3631face27d50fe540205f3da271e30eee657cd2c5c5
   shield_sha256: d75d1538717e8054d92c4df7c6a25ca9eb47c6a90c851f14740cd598784cf0d8
   at_fault: true
@@ -26,7 +26,7 @@ base:
   n_cavs: 3
   platoon_lane: 1
   platoon_gap: 8.0
-  platoon_speed: 23.242240271587583
+  platoon_speed: 23.242240271587587
   leader_x: 300.0
   density: 18.02644375150086
   spawn_behind: 200.0

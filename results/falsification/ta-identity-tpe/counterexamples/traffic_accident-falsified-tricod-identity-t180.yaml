@@ -10,13 +10,13 @@ falsified:
   projection: identity
   params:
     disturbances.accident.ahead_m: 191.78905768919896
-    disturbances.accident.spread_m: 5.884105734311702
+    disturbances.accident.spread_m: 5.8841057343117
     hdv_speed.low: 23.786309467088365
     platoon_speed: 19.861646284041583
     density: 14.57706237417551
   trial: 180
   found: null
-  checkpoint: /work/main/agents/trained/tricod_traffic_accident.zip
+  checkpoint: agents/trained/tricod_traffic_accident.zip
   checkpoint_sha256: 60ac1eda22eba327b8ae3631face27d50fe540205f3da271e30eee657cd2c5c5
   shield_sha256: d75d1538717e8054d92c4df7c6a25ca9eb47c6a90c851f14740cd598784cf0d8
   at_fault: true
@@ -61,7 +61,7 @@ base:
       - 0
       - 1
       vehicles: 5
-      spread_m: 5.884105734311702
+      spread_m: 5.8841057343117
     leader_breakdown: null
     stop_and_go: null
   levelk: null

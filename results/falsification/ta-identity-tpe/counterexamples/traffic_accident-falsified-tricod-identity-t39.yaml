@@ -13,10 +13,10 @@ falsified:
     disturbances.accident.spread_m: 17.430339310514206
     hdv_speed.low: 21.191874007287574
     platoon_speed: 22.29070733215005
-    density: 14.88563477086414
+    density: 14.885634770864142
   trial: 39
   found: null
-  checkpoint: /work/main/agents/trained/tricod_traffic_accident.zip
+  checkpoint: agents/trained/tricod_traffic_accident.zip
   checkpoint_sha256: 60ac1eda22eba327b8ae3631face27d50fe540205f3da271e30eee657cd2c5c5
   shield_sha256: d75d1538717e8054d92c4df7c6a25ca9eb47c6a90c851f14740cd598784cf0d8
   at_fault: true
@@ -28,7 +28,7 @@ base:
   platoon_gap: 8.0
   platoon_speed: 22.29070733215005
   leader_x: 300.0
-  density: 14.88563477086414
+  density: 14.885634770864142
   spawn_behind: 200.0
   spawn_ahead: 400.0
   duration: 30.0

@@ -10,13 +10,13 @@ falsified:
   projection: identity
   params:
     disturbances.accident.ahead_m: 168.9685791337028
-    disturbances.accident.spread_m: 4.07843728448578
+    disturbances.accident.spread_m: 4.078437284485778
     hdv_speed.low: 22.266135839153883
     platoon_speed: 23.20738828614293
-    density: 18.466490773689724
+    density: 18.46649077368972
   trial: 41
   found: null
-  checkpoint: /work/main/agents/trained/tricod_traffic_accident.zip
+  checkpoint: agents/trained/tricod_traffic_accident.zip
   checkpoint_sha256: 60ac1eda22eba327b8ae3631face27d50fe540205f3da271e30eee657cd2c5c5
   shield_sha256: d75d1538717e8054d92c4df7c6a25ca9eb47c6a90c851f14740cd598784cf0d8
   at_fault: true
@@ -28,7 +28,7 @@ base:
   platoon_gap: 8.0
   platoon_speed: 23.20738828614293
   leader_x: 300.0
-  density: 18.466490773689724
+  density: 18.46649077368972
   spawn_behind: 200.0
   spawn_ahead: 400.0
   duration: 30.0
@@ -61,7 +61,7 @@ base:
       - 0
       - 1
       vehicles: 5
-      spread_m: 4.07843728448578
+      spread_m: 4.078437284485778
     leader_breakdown: null
     stop_and_go: null
   levelk: null

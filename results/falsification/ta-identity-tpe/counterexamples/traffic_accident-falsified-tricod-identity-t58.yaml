@@ -13,10 +13,10 @@ falsified:
     disturbances.accident.spread_m: 3.9405421269146883
     hdv_speed.low: 22.543181819241095
     platoon_speed: 21.129241118622804
-    density: 11.853919462213398
+    density: 11.853919462213396
   trial: 58
   found: null
-  checkpoint: /work/main/agents/trained/tricod_traffic_accident.zip
+  checkpoint: agents/trained/tricod_traffic_accident.zip
   checkpoint_sha256: 60ac1eda22eba327b8ae3631face27d50fe540205f3da271e30eee657cd2c5c5
   shield_sha256: d75d1538717e8054d92c4df7c6a25ca9eb47c6a90c851f14740cd598784cf0d8
   at_fault: true
@@ -28,7 +28,7 @@ base:
   platoon_gap: 8.0
   platoon_speed: 21.129241118622804
   leader_x: 300.0
-  density: 11.853919462213398
+  density: 11.853919462213396
   spawn_behind: 200.0
   spawn_ahead: 400.0
   duration: 30.0

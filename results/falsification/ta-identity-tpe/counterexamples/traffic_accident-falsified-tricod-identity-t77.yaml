@@ -10,13 +10,13 @@ falsified:
   projection: identity
   params:
     disturbances.accident.ahead_m: 139.96189545259756
-    disturbances.accident.spread_m: 4.24970531609476
+    disturbances.accident.spread_m: 4.249705316094759
     hdv_speed.low: 18.71689740946656
     platoon_speed: 25.36983804522754
     density: 35.90373927787347
   trial: 77
   found: null
-  checkpoint: /work/main/agents/trained/tricod_traffic_accident.zip
+  checkpoint: agents/trained/tricod_traffic_accident.zip
   checkpoint_sha256: 60ac1eda22eba327b8ae3631face27d50fe540205f3da271e30eee657cd2c5c5
   shield_sha256: d75d1538717e8054d92c4df7c6a25ca9eb47c6a90c851f14740cd598784cf0d8
   at_fault: true
@@ -61,7 +61,7 @@ base:
       - 0
       - 1
       vehicles: 5
-      spread_m: 4.24970531609476
+      spread_m: 4.249705316094759
     leader_breakdown: null
     stop_and_go: null
   levelk: null

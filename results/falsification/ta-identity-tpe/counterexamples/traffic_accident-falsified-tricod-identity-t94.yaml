@@ -10,13 +10,13 @@ falsified:
   projection: identity
   params:
     disturbances.accident.ahead_m: 280.5335224417748
-    disturbances.accident.spread_m: 12.161554840325698
+    disturbances.accident.spread_m: 12.1615548403257
     hdv_speed.low: 21.924426819132083
     platoon_speed: 27.984291777147092
     density: 20.85822090159611
   trial: 94
   found: null
-  checkpoint: /work/main/agents/trained/tricod_traffic_accident.zip
+  checkpoint: agents/trained/tricod_traffic_accident.zip
   checkpoint_sha256: 60ac1eda22eba327b8ae3631face27d50fe540205f3da271e30eee657cd2c5c5
   shield_sha256: d75d1538717e8054d92c4df7c6a25ca9eb47c6a90c851f14740cd598784cf0d8
   at_fault: false
@@ -61,7 +61,7 @@ base:
       - 0
       - 1
       vehicles: 5
-      spread_m: 12.161554840325698
+      spread_m: 12.1615548403257
     leader_breakdown: null
     stop_and_go: null
   levelk: null
