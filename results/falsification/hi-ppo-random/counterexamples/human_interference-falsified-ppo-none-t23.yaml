@@ -29,7 +29,7 @@ falsified:
     disturbances.emergency_brake.duration_s: 4.3099775140846335
     drivers.aggressive: 0.30163384814399463
     density: 10.69679602451913
-  checkpoint: /work/main/agents/trained/ppo_human_interference.zip
+  checkpoint: agents/trained/ppo_human_interference.zip
   checkpoint_sha256: de5c66de7f8de7872f09d6d0a8bd3fc01abe08e889f98934b746b363d0b380a5
   shield_sha256: d75d1538717e8054d92c4df7c6a25ca9eb47c6a90c851f14740cd598784cf0d8
   at_fault: true

@@ -14,13 +14,13 @@ falsified:
     disturbances.cut_in.speed_delta: 3.8851361727611056
     disturbances.emergency_brake.at_s: 3.121498944969725
     disturbances.emergency_brake.ahead_m: 23.129652822940646
-    disturbances.emergency_brake.decel: 5.096312808746472
+    disturbances.emergency_brake.decel: 5.096312808746473
     disturbances.emergency_brake.duration_s: 5.562494075667329
     drivers.aggressive: 0.45470613596840376
     density: 25.351637825052595
   trial: 105
   found: null
-  checkpoint: /work/main/agents/trained/ppo_human_interference.zip
+  checkpoint: agents/trained/ppo_human_interference.zip
   checkpoint_sha256: de5c66de7f8de7872f09d6d0a8bd3fc01abe08e889f98934b746b363d0b380a5
   shield_sha256: d75d1538717e8054d92c4df7c6a25ca9eb47c6a90c851f14740cd598784cf0d8
   at_fault: true
@@ -63,7 +63,7 @@ base:
     emergency_brake:
       at_s: 3.121498944969725
       ahead_m: 23.129652822940646
-      decel: 5.096312808746472
+      decel: 5.096312808746473
       duration_s: 5.562494075667329
     stalled: null
     accident: null

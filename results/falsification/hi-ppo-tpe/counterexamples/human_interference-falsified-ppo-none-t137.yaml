@@ -17,10 +17,10 @@ falsified:
     disturbances.emergency_brake.decel: 5.185897811650035
     disturbances.emergency_brake.duration_s: 5.959371633731172
     drivers.aggressive: 0.5857601610783489
-    density: 26.08872733108418
+    density: 26.088727331084176
   trial: 137
   found: null
-  checkpoint: /work/main/agents/trained/ppo_human_interference.zip
+  checkpoint: agents/trained/ppo_human_interference.zip
   checkpoint_sha256: de5c66de7f8de7872f09d6d0a8bd3fc01abe08e889f98934b746b363d0b380a5
   shield_sha256: d75d1538717e8054d92c4df7c6a25ca9eb47c6a90c851f14740cd598784cf0d8
   at_fault: true
@@ -32,7 +32,7 @@ base:
   platoon_gap: 8.0
   platoon_speed: 25.0
   leader_x: 300.0
-  density: 26.08872733108418
+  density: 26.088727331084176
   spawn_behind: 200.0
   spawn_ahead: 400.0
   duration: 30.0

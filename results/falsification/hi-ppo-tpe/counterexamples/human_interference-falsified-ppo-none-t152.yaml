@@ -12,15 +12,15 @@ falsified:
     disturbances.cut_in.at_s: 5.410059607334176
     disturbances.cut_in.ahead_m: 25.185665024577204
     disturbances.cut_in.speed_delta: 2.56726934483712
-    disturbances.emergency_brake.at_s: 4.066295489974775
+    disturbances.emergency_brake.at_s: 4.066295489974774
     disturbances.emergency_brake.ahead_m: 26.135750573297525
     disturbances.emergency_brake.decel: 4.559603933978768
     disturbances.emergency_brake.duration_s: 5.785434659898787
     drivers.aggressive: 0.4340816159123211
-    density: 21.71404575578063
+    density: 21.714045755780628
   trial: 152
   found: null
-  checkpoint: /work/main/agents/trained/ppo_human_interference.zip
+  checkpoint: agents/trained/ppo_human_interference.zip
   checkpoint_sha256: de5c66de7f8de7872f09d6d0a8bd3fc01abe08e889f98934b746b363d0b380a5
   shield_sha256: d75d1538717e8054d92c4df7c6a25ca9eb47c6a90c851f14740cd598784cf0d8
   at_fault: true
@@ -32,7 +32,7 @@ base:
   platoon_gap: 8.0
   platoon_speed: 25.0
   leader_x: 300.0
-  density: 21.71404575578063
+  density: 21.714045755780628
   spawn_behind: 200.0
   spawn_ahead: 400.0
   duration: 30.0
@@ -61,7 +61,7 @@ base:
       side: any
       speed_delta: 2.56726934483712
     emergency_brake:
-      at_s: 4.066295489974775
+      at_s: 4.066295489974774
       ahead_m: 26.135750573297525
       decel: 4.559603933978768
       duration_s: 5.785434659898787

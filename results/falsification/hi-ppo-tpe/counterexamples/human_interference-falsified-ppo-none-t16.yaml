@@ -29,7 +29,7 @@ falsified:
     disturbances.emergency_brake.duration_s: 5.400176816343614
     drivers.aggressive: 0.5067805595930905
     density: 37.444062361183626
-  checkpoint: /work/main/agents/trained/ppo_human_interference.zip
+  checkpoint: agents/trained/ppo_human_interference.zip
   checkpoint_sha256: de5c66de7f8de7872f09d6d0a8bd3fc01abe08e889f98934b746b363d0b380a5
   shield_sha256: d75d1538717e8054d92c4df7c6a25ca9eb47c6a90c851f14740cd598784cf0d8
   at_fault: true

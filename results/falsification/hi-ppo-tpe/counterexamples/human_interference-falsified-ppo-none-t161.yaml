@@ -14,13 +14,13 @@ falsified:
     disturbances.cut_in.speed_delta: 4.529239853866937
     disturbances.emergency_brake.at_s: 4.299644753492266
     disturbances.emergency_brake.ahead_m: 19.9600997681175
-    disturbances.emergency_brake.decel: 5.33217552922153
+    disturbances.emergency_brake.decel: 5.332175529221531
     disturbances.emergency_brake.duration_s: 5.715783692685216
-    drivers.aggressive: 0.5301425795114385
-    density: 25.953654569019655
+    drivers.aggressive: 0.5301425795114386
+    density: 25.95365456901965
   trial: 161
   found: null
-  checkpoint: /work/main/agents/trained/ppo_human_interference.zip
+  checkpoint: agents/trained/ppo_human_interference.zip
   checkpoint_sha256: de5c66de7f8de7872f09d6d0a8bd3fc01abe08e889f98934b746b363d0b380a5
   shield_sha256: d75d1538717e8054d92c4df7c6a25ca9eb47c6a90c851f14740cd598784cf0d8
   at_fault: true
@@ -32,7 +32,7 @@ base:
   platoon_gap: 8.0
   platoon_speed: 25.0
   leader_x: 300.0
-  density: 25.953654569019655
+  density: 25.95365456901965
   spawn_behind: 200.0
   spawn_ahead: 400.0
   duration: 30.0
@@ -51,7 +51,7 @@ base:
     weight: 0.5
   shuffle_speeds: false
   drivers:
-    aggressive: 0.5301425795114385
+    aggressive: 0.5301425795114386
     neutral: 0.4
     conservative: 0.3
   disturbances:
@@ -63,7 +63,7 @@ base:
     emergency_brake:
       at_s: 4.299644753492266
       ahead_m: 19.9600997681175
-      decel: 5.33217552922153
+      decel: 5.332175529221531
       duration_s: 5.715783692685216
     stalled: null
     accident: null

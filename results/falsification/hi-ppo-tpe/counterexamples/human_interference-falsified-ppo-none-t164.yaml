@@ -14,13 +14,13 @@ falsified:
     disturbances.cut_in.speed_delta: 4.453414204006236
     disturbances.emergency_brake.at_s: 3.5983339582439644
     disturbances.emergency_brake.ahead_m: 24.639211924516836
-    disturbances.emergency_brake.decel: 5.305573483024237
+    disturbances.emergency_brake.decel: 5.305573483024238
     disturbances.emergency_brake.duration_s: 5.852306956366483
-    drivers.aggressive: 0.5464202703444169
-    density: 26.228641839513664
+    drivers.aggressive: 0.546420270344417
+    density: 26.22864183951366
   trial: 164
   found: null
-  checkpoint: /work/main/agents/trained/ppo_human_interference.zip
+  checkpoint: agents/trained/ppo_human_interference.zip
   checkpoint_sha256: de5c66de7f8de7872f09d6d0a8bd3fc01abe08e889f98934b746b363d0b380a5
   shield_sha256: d75d1538717e8054d92c4df7c6a25ca9eb47c6a90c851f14740cd598784cf0d8
   at_fault: true
@@ -32,7 +32,7 @@ base:
   platoon_gap: 8.0
   platoon_speed: 25.0
   leader_x: 300.0
-  density: 26.228641839513664
+  density: 26.22864183951366
   spawn_behind: 200.0
   spawn_ahead: 400.0
   duration: 30.0
@@ -51,7 +51,7 @@ base:
     weight: 0.5
   shuffle_speeds: false
   drivers:
-    aggressive: 0.5464202703444169
+    aggressive: 0.546420270344417
     neutral: 0.4
     conservative: 0.3
   disturbances:
@@ -63,7 +63,7 @@ base:
     emergency_brake:
       at_s: 3.5983339582439644
       ahead_m: 24.639211924516836
-      decel: 5.305573483024237
+      decel: 5.305573483024238
       duration_s: 5.852306956366483
     stalled: null
     accident: null

@@ -16,11 +16,11 @@ falsified:
     disturbances.emergency_brake.ahead_m: 22.533246438200603
     disturbances.emergency_brake.decel: 4.7765050737823955
     disturbances.emergency_brake.duration_s: 5.676776262270712
-    drivers.aggressive: 0.40678326793942743
-    density: 25.526174763605866
+    drivers.aggressive: 0.4067832679394275
+    density: 25.526174763605862
   trial: 172
   found: null
-  checkpoint: /work/main/agents/trained/ppo_human_interference.zip
+  checkpoint: agents/trained/ppo_human_interference.zip
   checkpoint_sha256: de5c66de7f8de7872f09d6d0a8bd3fc01abe08e889f98934b746b363d0b380a5
   shield_sha256: d75d1538717e8054d92c4df7c6a25ca9eb47c6a90c851f14740cd598784cf0d8
   at_fault: true
@@ -32,7 +32,7 @@ base:
   platoon_gap: 8.0
   platoon_speed: 25.0
   leader_x: 300.0
-  density: 25.526174763605866
+  density: 25.526174763605862
   spawn_behind: 200.0
   spawn_ahead: 400.0
   duration: 30.0
@@ -51,7 +51,7 @@ base:
     weight: 0.5
   shuffle_speeds: false
   drivers:
-    aggressive: 0.40678326793942743
+    aggressive: 0.4067832679394275
     neutral: 0.4
     conservative: 0.3
   disturbances:

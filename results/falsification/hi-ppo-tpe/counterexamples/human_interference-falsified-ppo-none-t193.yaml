@@ -16,11 +16,11 @@ falsified:
     disturbances.emergency_brake.ahead_m: 29.148339685780854
     disturbances.emergency_brake.decel: 5.78585506157999
     disturbances.emergency_brake.duration_s: 5.735032119055835
-    drivers.aggressive: 0.49247683369348827
-    density: 25.339066206494465
+    drivers.aggressive: 0.4924768336934884
+    density: 25.33906620649446
   trial: 193
   found: null
-  checkpoint: /work/main/agents/trained/ppo_human_interference.zip
+  checkpoint: agents/trained/ppo_human_interference.zip
   checkpoint_sha256: de5c66de7f8de7872f09d6d0a8bd3fc01abe08e889f98934b746b363d0b380a5
   shield_sha256: d75d1538717e8054d92c4df7c6a25ca9eb47c6a90c851f14740cd598784cf0d8
   at_fault: true
@@ -32,7 +32,7 @@ base:
   platoon_gap: 8.0
   platoon_speed: 25.0
   leader_x: 300.0
-  density: 25.339066206494465
+  density: 25.33906620649446
   spawn_behind: 200.0
   spawn_ahead: 400.0
   duration: 30.0
@@ -51,7 +51,7 @@ base:
     weight: 0.5
   shuffle_speeds: false
   drivers:
-    aggressive: 0.49247683369348827
+    aggressive: 0.4924768336934884
     neutral: 0.4
     conservative: 0.3
   disturbances:

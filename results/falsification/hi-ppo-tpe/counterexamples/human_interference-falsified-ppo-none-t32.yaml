@@ -17,7 +17,7 @@ falsified:
     disturbances.emergency_brake.decel: 5.010599359306806
     disturbances.emergency_brake.duration_s: 3.3713717645805104
     drivers.aggressive: 0.31482667026677325
-    density: 31.514178420033616
+    density: 31.514178420033613
   trial: 32
   found:
     disturbances.cut_in.at_s: 5.52959869575134
@@ -28,8 +28,8 @@ falsified:
     disturbances.emergency_brake.decel: 5.042397437227224
     disturbances.emergency_brake.duration_s: 4.485487058322041
     drivers.aggressive: 0.359306681067093
-    density: 31.514178420033616
-  checkpoint: /work/main/agents/trained/ppo_human_interference.zip
+    density: 31.514178420033613
+  checkpoint: agents/trained/ppo_human_interference.zip
   checkpoint_sha256: de5c66de7f8de7872f09d6d0a8bd3fc01abe08e889f98934b746b363d0b380a5
   shield_sha256: d75d1538717e8054d92c4df7c6a25ca9eb47c6a90c851f14740cd598784cf0d8
   at_fault: true
@@ -41,7 +41,7 @@ base:
   platoon_gap: 8.0
   platoon_speed: 25.0
   leader_x: 300.0
-  density: 31.514178420033616
+  density: 31.514178420033613
   spawn_behind: 200.0
   spawn_ahead: 400.0
   duration: 30.0

@@ -13,23 +13,23 @@ falsified:
     disturbances.cut_in.ahead_m: 24.68604759187377
     disturbances.cut_in.speed_delta: 3.9234180945206703
     disturbances.emergency_brake.at_s: 6.3122169436976225
-    disturbances.emergency_brake.ahead_m: 32.825802250980146
+    disturbances.emergency_brake.ahead_m: 32.82580225098015
     disturbances.emergency_brake.decel: 4.765090337372804
     disturbances.emergency_brake.duration_s: 3.719221185492752
     drivers.aggressive: 0.3644500627442663
-    density: 31.740642401099212
+    density: 31.74064240109921
   trial: 35
   found:
     disturbances.cut_in.at_s: 4.913425371480777
     disturbances.cut_in.ahead_m: 27.581396789165026
     disturbances.cut_in.speed_delta: 3.9234180945206703
     disturbances.emergency_brake.at_s: 5.749622591596831
-    disturbances.emergency_brake.ahead_m: 28.767736334640198
+    disturbances.emergency_brake.ahead_m: 28.7677363346402
     disturbances.emergency_brake.decel: 4.060361349491215
     disturbances.emergency_brake.duration_s: 5.876884741971007
     drivers.aggressive: 0.4289001254885326
-    density: 31.740642401099212
-  checkpoint: /work/main/agents/trained/ppo_human_interference.zip
+    density: 31.74064240109921
+  checkpoint: agents/trained/ppo_human_interference.zip
   checkpoint_sha256: de5c66de7f8de7872f09d6d0a8bd3fc01abe08e889f98934b746b363d0b380a5
   shield_sha256: d75d1538717e8054d92c4df7c6a25ca9eb47c6a90c851f14740cd598784cf0d8
   at_fault: true
@@ -41,7 +41,7 @@ base:
   platoon_gap: 8.0
   platoon_speed: 25.0
   leader_x: 300.0
-  density: 31.740642401099212
+  density: 31.74064240109921
   spawn_behind: 200.0
   spawn_ahead: 400.0
   duration: 30.0
@@ -71,7 +71,7 @@ base:
       speed_delta: 3.9234180945206703
     emergency_brake:
       at_s: 6.3122169436976225
-      ahead_m: 32.825802250980146
+      ahead_m: 32.82580225098015
       decel: 4.765090337372804
       duration_s: 3.719221185492752
     stalled: null

@@ -14,13 +14,13 @@ falsified:
     disturbances.cut_in.speed_delta: 4.2365861675533685
     disturbances.emergency_brake.at_s: 3.5860191232327443
     disturbances.emergency_brake.ahead_m: 31.988654574570884
-    disturbances.emergency_brake.decel: 5.231499510207795
+    disturbances.emergency_brake.decel: 5.2314995102077955
     disturbances.emergency_brake.duration_s: 5.3704716471985625
-    drivers.aggressive: 0.45783504488774207
-    density: 24.191806670439643
+    drivers.aggressive: 0.4578350448877421
+    density: 24.19180667043964
   trial: 52
   found: null
-  checkpoint: /work/main/agents/trained/ppo_human_interference.zip
+  checkpoint: agents/trained/ppo_human_interference.zip
   checkpoint_sha256: de5c66de7f8de7872f09d6d0a8bd3fc01abe08e889f98934b746b363d0b380a5
   shield_sha256: d75d1538717e8054d92c4df7c6a25ca9eb47c6a90c851f14740cd598784cf0d8
   at_fault: true
@@ -32,7 +32,7 @@ base:
   platoon_gap: 8.0
   platoon_speed: 25.0
   leader_x: 300.0
-  density: 24.191806670439643
+  density: 24.19180667043964
   spawn_behind: 200.0
   spawn_ahead: 400.0
   duration: 30.0
@@ -51,7 +51,7 @@ base:
     weight: 0.5
   shuffle_speeds: false
   drivers:
-    aggressive: 0.45783504488774207
+    aggressive: 0.4578350448877421
     neutral: 0.4
     conservative: 0.3
   disturbances:
@@ -63,7 +63,7 @@ base:
     emergency_brake:
       at_s: 3.5860191232327443
       ahead_m: 31.988654574570884
-      decel: 5.231499510207795
+      decel: 5.2314995102077955
       duration_s: 5.3704716471985625
     stalled: null
     accident: null

@@ -14,13 +14,13 @@ falsified:
     disturbances.cut_in.speed_delta: 4.387049380126331
     disturbances.emergency_brake.at_s: 3.8593942667541024
     disturbances.emergency_brake.ahead_m: 32.929436385409474
-    disturbances.emergency_brake.decel: 4.888638090010346
+    disturbances.emergency_brake.decel: 4.888638090010347
     disturbances.emergency_brake.duration_s: 4.900923364334676
-    drivers.aggressive: 0.32215373330927466
-    density: 27.646995881797007
+    drivers.aggressive: 0.3221537333092747
+    density: 27.646995881797004
   trial: 62
   found: null
-  checkpoint: /work/main/agents/trained/ppo_human_interference.zip
+  checkpoint: agents/trained/ppo_human_interference.zip
   checkpoint_sha256: de5c66de7f8de7872f09d6d0a8bd3fc01abe08e889f98934b746b363d0b380a5
   shield_sha256: d75d1538717e8054d92c4df7c6a25ca9eb47c6a90c851f14740cd598784cf0d8
   at_fault: true
@@ -32,7 +32,7 @@ base:
   platoon_gap: 8.0
   platoon_speed: 25.0
   leader_x: 300.0
-  density: 27.646995881797007
+  density: 27.646995881797004
   spawn_behind: 200.0
   spawn_ahead: 400.0
   duration: 30.0
@@ -51,7 +51,7 @@ base:
     weight: 0.5
   shuffle_speeds: false
   drivers:
-    aggressive: 0.32215373330927466
+    aggressive: 0.3221537333092747
     neutral: 0.4
     conservative: 0.3
   disturbances:
@@ -63,7 +63,7 @@ base:
     emergency_brake:
       at_s: 3.8593942667541024
       ahead_m: 32.929436385409474
-      decel: 4.888638090010346
+      decel: 4.888638090010347
       duration_s: 4.900923364334676
     stalled: null
     accident: null

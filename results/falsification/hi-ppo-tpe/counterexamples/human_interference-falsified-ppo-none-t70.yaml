@@ -14,13 +14,13 @@ falsified:
     disturbances.cut_in.speed_delta: 4.3479418661954075
     disturbances.emergency_brake.at_s: 5.52959092532464
     disturbances.emergency_brake.ahead_m: 33.61512299526985
-    disturbances.emergency_brake.decel: 5.813257351491521
+    disturbances.emergency_brake.decel: 5.8132573514915205
     disturbances.emergency_brake.duration_s: 4.876278550802778
-    drivers.aggressive: 0.42069326899731274
-    density: 26.15597836508637
+    drivers.aggressive: 0.4206932689973128
+    density: 26.155978365086366
   trial: 70
   found: null
-  checkpoint: /work/main/agents/trained/ppo_human_interference.zip
+  checkpoint: agents/trained/ppo_human_interference.zip
   checkpoint_sha256: de5c66de7f8de7872f09d6d0a8bd3fc01abe08e889f98934b746b363d0b380a5
   shield_sha256: d75d1538717e8054d92c4df7c6a25ca9eb47c6a90c851f14740cd598784cf0d8
   at_fault: true
@@ -32,7 +32,7 @@ base:
   platoon_gap: 8.0
   platoon_speed: 25.0
   leader_x: 300.0
-  density: 26.15597836508637
+  density: 26.155978365086366
   spawn_behind: 200.0
   spawn_ahead: 400.0
   duration: 30.0
@@ -51,7 +51,7 @@ base:
     weight: 0.5
   shuffle_speeds: false
   drivers:
-    aggressive: 0.42069326899731274
+    aggressive: 0.4206932689973128
     neutral: 0.4
     conservative: 0.3
   disturbances:
@@ -63,7 +63,7 @@ base:
     emergency_brake:
       at_s: 5.52959092532464
       ahead_m: 33.61512299526985
-      decel: 5.813257351491521
+      decel: 5.8132573514915205
       duration_s: 4.876278550802778
     stalled: null
     accident: null

@@ -16,11 +16,11 @@ falsified:
     disturbances.emergency_brake.ahead_m: 24.68946454496838
     disturbances.emergency_brake.decel: 5.527750057353058
     disturbances.emergency_brake.duration_s: 5.870574572849821
-    drivers.aggressive: 0.5070076836271176
-    density: 25.237701560695943
+    drivers.aggressive: 0.5070076836271177
+    density: 25.23770156069594
   trial: 72
   found: null
-  checkpoint: /work/main/agents/trained/ppo_human_interference.zip
+  checkpoint: agents/trained/ppo_human_interference.zip
   checkpoint_sha256: de5c66de7f8de7872f09d6d0a8bd3fc01abe08e889f98934b746b363d0b380a5
   shield_sha256: d75d1538717e8054d92c4df7c6a25ca9eb47c6a90c851f14740cd598784cf0d8
   at_fault: true
@@ -32,7 +32,7 @@ base:
   platoon_gap: 8.0
   platoon_speed: 25.0
   leader_x: 300.0
-  density: 25.237701560695943
+  density: 25.23770156069594
   spawn_behind: 200.0
   spawn_ahead: 400.0
   duration: 30.0
@@ -51,7 +51,7 @@ base:
     weight: 0.5
   shuffle_speeds: false
   drivers:
-    aggressive: 0.5070076836271176
+    aggressive: 0.5070076836271177
     neutral: 0.4
     conservative: 0.3
   disturbances:

@@ -10,17 +10,17 @@ falsified:
   projection: none
   params:
     disturbances.cut_in.at_s: 5.142901288899248
-    disturbances.cut_in.ahead_m: 28.20159663149269
+    disturbances.cut_in.ahead_m: 28.201596631492695
     disturbances.cut_in.speed_delta: 4.581626771292383
     disturbances.emergency_brake.at_s: 3.8108422035552314
     disturbances.emergency_brake.ahead_m: 29.729278800382165
     disturbances.emergency_brake.decel: 5.443016213082103
     disturbances.emergency_brake.duration_s: 5.942552467100964
-    drivers.aggressive: 0.43778270461127944
-    density: 22.945632113653993
+    drivers.aggressive: 0.4377827046112795
+    density: 22.94563211365399
   trial: 79
   found: null
-  checkpoint: /work/main/agents/trained/ppo_human_interference.zip
+  checkpoint: agents/trained/ppo_human_interference.zip
   checkpoint_sha256: de5c66de7f8de7872f09d6d0a8bd3fc01abe08e889f98934b746b363d0b380a5
   shield_sha256: d75d1538717e8054d92c4df7c6a25ca9eb47c6a90c851f14740cd598784cf0d8
   at_fault: false
@@ -32,7 +32,7 @@ base:
   platoon_gap: 8.0
   platoon_speed: 25.0
   leader_x: 300.0
-  density: 22.945632113653993
+  density: 22.94563211365399
   spawn_behind: 200.0
   spawn_ahead: 400.0
   duration: 30.0
@@ -51,13 +51,13 @@ base:
     weight: 0.5
   shuffle_speeds: false
   drivers:
-    aggressive: 0.43778270461127944
+    aggressive: 0.4377827046112795
     neutral: 0.4
     conservative: 0.3
   disturbances:
     cut_in:
       at_s: 5.142901288899248
-      ahead_m: 28.20159663149269
+      ahead_m: 28.201596631492695
       side: any
       speed_delta: 4.581626771292383
     emergency_brake:

@@ -13,14 +13,14 @@ falsified:
     disturbances.cut_in.ahead_m: 26.82330351198347
     disturbances.cut_in.speed_delta: 4.666825589019037
     disturbances.emergency_brake.at_s: 4.226883758382057
-    disturbances.emergency_brake.ahead_m: 35.581645275070976
-    disturbances.emergency_brake.decel: 5.210131169981628
+    disturbances.emergency_brake.ahead_m: 35.58164527507097
+    disturbances.emergency_brake.decel: 5.210131169981629
     disturbances.emergency_brake.duration_s: 4.924133162829929
-    drivers.aggressive: 0.43497800693112426
+    drivers.aggressive: 0.4349780069311243
     density: 25.999694914445918
   trial: 81
   found: null
-  checkpoint: /work/main/agents/trained/ppo_human_interference.zip
+  checkpoint: agents/trained/ppo_human_interference.zip
   checkpoint_sha256: de5c66de7f8de7872f09d6d0a8bd3fc01abe08e889f98934b746b363d0b380a5
   shield_sha256: d75d1538717e8054d92c4df7c6a25ca9eb47c6a90c851f14740cd598784cf0d8
   at_fault: true
@@ -51,7 +51,7 @@ base:
     weight: 0.5
   shuffle_speeds: false
   drivers:
-    aggressive: 0.43497800693112426
+    aggressive: 0.4349780069311243
     neutral: 0.4
     conservative: 0.3
   disturbances:
@@ -62,8 +62,8 @@ base:
       speed_delta: 4.666825589019037
     emergency_brake:
       at_s: 4.226883758382057
-      ahead_m: 35.581645275070976
-      decel: 5.210131169981628
+      ahead_m: 35.58164527507097
+      decel: 5.210131169981629
       duration_s: 4.924133162829929
     stalled: null
     accident: null

@@ -14,13 +14,13 @@ falsified:
     disturbances.cut_in.speed_delta: 4.6741133669525725
     disturbances.emergency_brake.at_s: 3.622108626546728
     disturbances.emergency_brake.ahead_m: 29.324692121788658
-    disturbances.emergency_brake.decel: 5.0485963594323255
+    disturbances.emergency_brake.decel: 5.048596359432326
     disturbances.emergency_brake.duration_s: 5.826729726569636
-    drivers.aggressive: 0.25590068411257066
-    density: 21.474880434058864
+    drivers.aggressive: 0.2559006841125707
+    density: 21.47488043405886
   trial: 86
   found: null
-  checkpoint: /work/main/agents/trained/ppo_human_interference.zip
+  checkpoint: agents/trained/ppo_human_interference.zip
   checkpoint_sha256: de5c66de7f8de7872f09d6d0a8bd3fc01abe08e889f98934b746b363d0b380a5
   shield_sha256: d75d1538717e8054d92c4df7c6a25ca9eb47c6a90c851f14740cd598784cf0d8
   at_fault: true
@@ -32,7 +32,7 @@ base:
   platoon_gap: 8.0
   platoon_speed: 25.0
   leader_x: 300.0
-  density: 21.474880434058864
+  density: 21.47488043405886
   spawn_behind: 200.0
   spawn_ahead: 400.0
   duration: 30.0
@@ -51,7 +51,7 @@ base:
     weight: 0.5
   shuffle_speeds: false
   drivers:
-    aggressive: 0.25590068411257066
+    aggressive: 0.2559006841125707
     neutral: 0.4
     conservative: 0.3
   disturbances:
@@ -63,7 +63,7 @@ base:
     emergency_brake:
       at_s: 3.622108626546728
       ahead_m: 29.324692121788658
-      decel: 5.0485963594323255
+      decel: 5.048596359432326
       duration_s: 5.826729726569636
     stalled: null
     accident: null

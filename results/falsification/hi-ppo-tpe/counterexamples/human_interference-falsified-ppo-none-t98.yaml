@@ -17,10 +17,10 @@ falsified:
     disturbances.emergency_brake.decel: 4.548823991195665
     disturbances.emergency_brake.duration_s: 5.898556208355036
     drivers.aggressive: 0.3910437233336244
-    density: 26.825962750923814
+    density: 26.82596275092381
   trial: 98
   found: null
-  checkpoint: /work/main/agents/trained/ppo_human_interference.zip
+  checkpoint: agents/trained/ppo_human_interference.zip
   checkpoint_sha256: de5c66de7f8de7872f09d6d0a8bd3fc01abe08e889f98934b746b363d0b380a5
   shield_sha256: d75d1538717e8054d92c4df7c6a25ca9eb47c6a90c851f14740cd598784cf0d8
   at_fault: true
@@ -32,7 +32,7 @@ base:
   platoon_gap: 8.0
   platoon_speed: 25.0
   leader_x: 300.0
-  density: 26.825962750923814
+  density: 26.82596275092381
   spawn_behind: 200.0
   spawn_ahead: 400.0
   duration: 30.0
