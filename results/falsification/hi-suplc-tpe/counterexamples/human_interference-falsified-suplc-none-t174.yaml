@@ -1,30 +1,30 @@
-name: human_interference-falsified-suplc-none-t146
+name: human_interference-falsified-suplc-none-t174
 trained_on: human_interference
-description: 'bench falsify counterexample: collision at 13.1 s (at fault; member
-  0 with an HDV: changed lanes in front of the vehicle behind) (robustness -1.000)'
+description: 'bench falsify counterexample: collision at 14.9 s (at fault; member
+  0 with an HDV: changed lanes into a vehicle) (robustness -1.000)'
 falsified:
   scenario: human_interference
   variant: cut_in_then_brake
-  seed: 4100269
+  seed: 4100297
   policy: suplc
   projection: none
   params:
-    disturbances.cut_in.at_s: 5.2037238157716335
-    disturbances.cut_in.ahead_m: 12.995088821492795
-    disturbances.cut_in.speed_delta: 4.5007245590924905
-    disturbances.emergency_brake.at_s: 5.697050192825875
-    disturbances.emergency_brake.ahead_m: 14.729852055747132
-    disturbances.emergency_brake.decel: 5.266006181455079
-    disturbances.emergency_brake.duration_s: 5.8083499092729305
-    drivers.aggressive: 0.5384951492689347
-    density: 32.6760571897999
-  trial: 146
+    disturbances.cut_in.at_s: 4.978590508728278
+    disturbances.cut_in.ahead_m: 10.882226610628734
+    disturbances.cut_in.speed_delta: 4.7449446461157985
+    disturbances.emergency_brake.at_s: 6.671220527145656
+    disturbances.emergency_brake.ahead_m: 14.467261728581091
+    disturbances.emergency_brake.decel: 4.961789491969609
+    disturbances.emergency_brake.duration_s: 5.689717272330498
+    drivers.aggressive: 0.4752095080742746
+    density: 38.354607552904774
+  trial: 174
   found: null
   checkpoint: null
   checkpoint_sha256: null
   shield_sha256: d75d1538717e8054d92c4df7c6a25ca9eb47c6a90c851f14740cd598784cf0d8
   at_fault: true
-  replay: bench eval --scenarios FILE --policies suplc --seeds 4100269
+  replay: bench eval --scenarios FILE --policies suplc --seeds 4100297
 base:
   lanes: 3
   n_cavs: 3
@@ -32,7 +32,7 @@ base:
   platoon_gap: 8.0
   platoon_speed: 25.0
   leader_x: 300.0
-  density: 32.6760571897999
+  density: 38.354607552904774
   spawn_behind: 200.0
   spawn_ahead: 400.0
   duration: 30.0
@@ -51,20 +51,20 @@ base:
     weight: 0.5
   shuffle_speeds: false
   drivers:
-    aggressive: 0.5384951492689347
+    aggressive: 0.4752095080742746
     neutral: 0.4
     conservative: 0.3
   disturbances:
     cut_in:
-      at_s: 5.2037238157716335
-      ahead_m: 12.995088821492795
+      at_s: 4.978590508728278
+      ahead_m: 10.882226610628734
       side: any
-      speed_delta: 4.5007245590924905
+      speed_delta: 4.7449446461157985
     emergency_brake:
-      at_s: 5.697050192825875
-      ahead_m: 14.729852055747132
-      decel: 5.266006181455079
-      duration_s: 5.8083499092729305
+      at_s: 6.671220527145656
+      ahead_m: 14.467261728581091
+      decel: 4.961789491969609
+      duration_s: 5.689717272330498
     stalled: null
     accident: null
     leader_breakdown: null

@@ -1,30 +1,30 @@
-name: human_interference-falsified-suplc-none-t179
+name: human_interference-falsified-suplc-none-t190
 trained_on: human_interference
-description: 'bench falsify counterexample: collision at 14.3 s (at fault; member
+description: 'bench falsify counterexample: collision at 16.3 s (at fault; member
   0 with an HDV: changed lanes in front of the vehicle behind) (robustness -1.000)'
 falsified:
   scenario: human_interference
   variant: cut_in_then_brake
-  seed: 4100302
+  seed: 4100313
   policy: suplc
   projection: none
   params:
-    disturbances.cut_in.at_s: 5.7714344572483895
-    disturbances.cut_in.ahead_m: 13.346156217733533
-    disturbances.cut_in.speed_delta: 4.362318016724453
-    disturbances.emergency_brake.at_s: 5.3885489766835155
-    disturbances.emergency_brake.ahead_m: 12.260237399400488
-    disturbances.emergency_brake.decel: 5.358551751858434
-    disturbances.emergency_brake.duration_s: 5.661070134570895
-    drivers.aggressive: 0.507421806936017
-    density: 31.387638575751776
-  trial: 179
+    disturbances.cut_in.at_s: 5.060996080488051
+    disturbances.cut_in.ahead_m: 14.756526750438558
+    disturbances.cut_in.speed_delta: 4.163796286644497
+    disturbances.emergency_brake.at_s: 8.05285131319537
+    disturbances.emergency_brake.ahead_m: 10.06352408068612
+    disturbances.emergency_brake.decel: 4.30277487011747
+    disturbances.emergency_brake.duration_s: 5.478273663131141
+    drivers.aggressive: 0.5935372337576104
+    density: 37.792408082676985
+  trial: 190
   found: null
   checkpoint: null
   checkpoint_sha256: null
   shield_sha256: d75d1538717e8054d92c4df7c6a25ca9eb47c6a90c851f14740cd598784cf0d8
   at_fault: true
-  replay: bench eval --scenarios FILE --policies suplc --seeds 4100302
+  replay: bench eval --scenarios FILE --policies suplc --seeds 4100313
 base:
   lanes: 3
   n_cavs: 3
@@ -32,7 +32,7 @@ base:
   platoon_gap: 8.0
   platoon_speed: 25.0
   leader_x: 300.0
-  density: 31.387638575751776
+  density: 37.792408082676985
   spawn_behind: 200.0
   spawn_ahead: 400.0
   duration: 30.0
@@ -51,20 +51,20 @@ base:
     weight: 0.5
   shuffle_speeds: false
   drivers:
-    aggressive: 0.507421806936017
+    aggressive: 0.5935372337576104
     neutral: 0.4
     conservative: 0.3
   disturbances:
     cut_in:
-      at_s: 5.7714344572483895
-      ahead_m: 13.346156217733533
+      at_s: 5.060996080488051
+      ahead_m: 14.756526750438558
       side: any
-      speed_delta: 4.362318016724453
+      speed_delta: 4.163796286644497
     emergency_brake:
-      at_s: 5.3885489766835155
-      ahead_m: 12.260237399400488
-      decel: 5.358551751858434
-      duration_s: 5.661070134570895
+      at_s: 8.05285131319537
+      ahead_m: 10.06352408068612
+      decel: 4.30277487011747
+      duration_s: 5.478273663131141
     stalled: null
     accident: null
     leader_breakdown: null
