@@ -16,7 +16,7 @@ falsified:
     density: 20.619370070591952
   trial: 122
   found: null
-  checkpoint: /work/fz/agents/trained/ppo_traffic_accident.zip
+  checkpoint: agents/trained/ppo_traffic_accident.zip
   checkpoint_sha256: 7d6c646b6217e15845ca9a71f3503f7da3b123aa6ae5868e5c707abf51b5d1b2
   shield_sha256: d75d1538717e8054d92c4df7c6a25ca9eb47c6a90c851f14740cd598784cf0d8
   at_fault: true

@@ -10,13 +10,13 @@ falsified:
   projection: none
   params:
     disturbances.accident.ahead_m: 191.02871784384502
-    disturbances.accident.spread_m: 21.612146839170073
+    disturbances.accident.spread_m: 21.61214683917007
     hdv_speed.low: 23.784496793161274
     platoon_speed: 29.534980327264606
     density: 15.979382173865577
   trial: 134
   found: null
-  checkpoint: /work/fz/agents/trained/ppo_traffic_accident.zip
+  checkpoint: agents/trained/ppo_traffic_accident.zip
   checkpoint_sha256: 7d6c646b6217e15845ca9a71f3503f7da3b123aa6ae5868e5c707abf51b5d1b2
   shield_sha256: d75d1538717e8054d92c4df7c6a25ca9eb47c6a90c851f14740cd598784cf0d8
   at_fault: true
@@ -61,7 +61,7 @@ base:
       - 0
       - 1
       vehicles: 5
-      spread_m: 21.612146839170073
+      spread_m: 21.61214683917007
     leader_breakdown: null
     stop_and_go: null
   levelk: null

@@ -1,7 +1,7 @@
 name: traffic_accident-falsified-ppo-none-t141
 trained_on: traffic_accident
-description: 'bench falsify counterexample: collision at 3.9 s (at fault; member 0
-  with a stalled vehicle: ran into a vehicle ahead) (robustness -1.000)'
+description: 'bench falsify counterexample: collision at 8.5 s (at fault; member 0
+  with an HDV: ran into a vehicle ahead) (robustness -1.000)'
 falsified:
   scenario: traffic_accident
   variant: block_left_two
@@ -9,14 +9,14 @@ falsified:
   policy: ppo
   projection: none
   params:
-    disturbances.accident.ahead_m: 82.38405024491507
-    disturbances.accident.spread_m: 15.708502647488952
-    hdv_speed.low: 19.092116202497667
-    platoon_speed: 29.628319069497596
-    density: 26.639222507716962
+    disturbances.accident.ahead_m: 180.45825481547098
+    disturbances.accident.spread_m: 27.494188859401014
+    hdv_speed.low: 23.207699487868474
+    platoon_speed: 29.280622986667623
+    density: 14.61472463414438
   trial: 141
   found: null
-  checkpoint: /work/fz/agents/trained/ppo_traffic_accident.zip
+  checkpoint: agents/trained/ppo_traffic_accident.zip
   checkpoint_sha256: 7d6c646b6217e15845ca9a71f3503f7da3b123aa6ae5868e5c707abf51b5d1b2
   shield_sha256: d75d1538717e8054d92c4df7c6a25ca9eb47c6a90c851f14740cd598784cf0d8
   at_fault: true
@@ -26,9 +26,9 @@ base:
   n_cavs: 3
   platoon_lane: 1
   platoon_gap: 8.0
-  platoon_speed: 29.628319069497596
+  platoon_speed: 29.280622986667623
   leader_x: 300.0
-  density: 26.639222507716962
+  density: 14.61472463414438
   spawn_behind: 200.0
   spawn_ahead: 400.0
   duration: 30.0
@@ -38,7 +38,7 @@ base:
   obs_vehicles: 10
   hdv_speed:
     kind: uniform
-    low: 19.092116202497667
+    low: 23.207699487868474
     high: 26.0
     modes:
     - 14.0
@@ -55,13 +55,13 @@ base:
     emergency_brake: null
     stalled: null
     accident:
-      ahead_m: 82.38405024491507
+      ahead_m: 180.45825481547098
       jitter_m: 40.0
       lanes:
       - 0
       - 1
       vehicles: 5
-      spread_m: 15.708502647488952
+      spread_m: 27.494188859401014
     leader_breakdown: null
     stop_and_go: null
   levelk: null

@@ -1,6 +1,6 @@
 name: traffic_accident-falsified-ppo-none-t155
 trained_on: traffic_accident
-description: 'bench falsify counterexample: collision at 2.6 s (at fault; member 0
+description: 'bench falsify counterexample: collision at 6.9 s (at fault; member 0
   with a stalled vehicle: ran into a vehicle ahead) (robustness -1.000)'
 falsified:
   scenario: traffic_accident
@@ -9,14 +9,14 @@ falsified:
   policy: ppo
   projection: none
   params:
-    disturbances.accident.ahead_m: 81.60110429217373
-    disturbances.accident.spread_m: 20.740029203412284
-    hdv_speed.low: 22.818903244353685
-    platoon_speed: 28.829262114651506
-    density: 18.350521153670897
+    disturbances.accident.ahead_m: 153.54438607197002
+    disturbances.accident.spread_m: 20.02235347971603
+    hdv_speed.low: 22.999539807160694
+    platoon_speed: 28.90449669361611
+    density: 15.397016465254799
   trial: 155
   found: null
-  checkpoint: /work/fz/agents/trained/ppo_traffic_accident.zip
+  checkpoint: agents/trained/ppo_traffic_accident.zip
   checkpoint_sha256: 7d6c646b6217e15845ca9a71f3503f7da3b123aa6ae5868e5c707abf51b5d1b2
   shield_sha256: d75d1538717e8054d92c4df7c6a25ca9eb47c6a90c851f14740cd598784cf0d8
   at_fault: true
@@ -26,9 +26,9 @@ base:
   n_cavs: 3
   platoon_lane: 1
   platoon_gap: 8.0
-  platoon_speed: 28.829262114651506
+  platoon_speed: 28.90449669361611
   leader_x: 300.0
-  density: 18.350521153670897
+  density: 15.397016465254799
   spawn_behind: 200.0
   spawn_ahead: 400.0
   duration: 30.0
@@ -38,7 +38,7 @@ base:
   obs_vehicles: 10
   hdv_speed:
     kind: uniform
-    low: 22.818903244353685
+    low: 22.999539807160694
     high: 26.0
     modes:
     - 14.0
@@ -55,13 +55,13 @@ base:
     emergency_brake: null
     stalled: null
     accident:
-      ahead_m: 81.60110429217373
+      ahead_m: 153.54438607197002
       jitter_m: 40.0
       lanes:
       - 0
       - 1
       vehicles: 5
-      spread_m: 20.740029203412284
+      spread_m: 20.02235347971603
     leader_breakdown: null
     stop_and_go: null
   levelk: null

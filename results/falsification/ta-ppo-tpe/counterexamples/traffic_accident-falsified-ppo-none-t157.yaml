@@ -1,7 +1,7 @@
 name: traffic_accident-falsified-ppo-none-t157
 trained_on: traffic_accident
-description: 'bench falsify counterexample: collision at 4.1 s (at fault; member 0
-  with a stalled vehicle: ran into a vehicle ahead) (robustness -1.000)'
+description: 'bench falsify counterexample: collision at 5.5 s (not at fault; member
+  0 with an HDV: HDV braked beyond the assumed maximum) (robustness -1.000)'
 falsified:
   scenario: traffic_accident
   variant: block_left_two
@@ -9,26 +9,26 @@ falsified:
   policy: ppo
   projection: none
   params:
-    disturbances.accident.ahead_m: 89.01260979508247
-    disturbances.accident.spread_m: 20.85568481609094
-    hdv_speed.low: 20.53557848232244
-    platoon_speed: 29.234926615972316
-    density: 25.0971935691701
+    disturbances.accident.ahead_m: 162.09124461532028
+    disturbances.accident.spread_m: 8.47515095595438
+    hdv_speed.low: 22.469464693958557
+    platoon_speed: 28.795720263362494
+    density: 13.470661294294445
   trial: 157
   found: null
-  checkpoint: /work/fz/agents/trained/ppo_traffic_accident.zip
+  checkpoint: agents/trained/ppo_traffic_accident.zip
   checkpoint_sha256: 7d6c646b6217e15845ca9a71f3503f7da3b123aa6ae5868e5c707abf51b5d1b2
   shield_sha256: d75d1538717e8054d92c4df7c6a25ca9eb47c6a90c851f14740cd598784cf0d8
-  at_fault: true
+  at_fault: false
   replay: bench eval --scenarios FILE --policies ppo --seeds 4100280
 base:
   lanes: 3
   n_cavs: 3
   platoon_lane: 1
   platoon_gap: 8.0
-  platoon_speed: 29.234926615972316
+  platoon_speed: 28.795720263362494
   leader_x: 300.0
-  density: 25.0971935691701
+  density: 13.470661294294445
   spawn_behind: 200.0
   spawn_ahead: 400.0
   duration: 30.0
@@ -38,7 +38,7 @@ base:
   obs_vehicles: 10
   hdv_speed:
     kind: uniform
-    low: 20.53557848232244
+    low: 22.469464693958557
     high: 26.0
     modes:
     - 14.0
@@ -55,13 +55,13 @@ base:
     emergency_brake: null
     stalled: null
     accident:
-      ahead_m: 89.01260979508247
+      ahead_m: 162.09124461532028
       jitter_m: 40.0
       lanes:
       - 0
       - 1
       vehicles: 5
-      spread_m: 20.85568481609094
+      spread_m: 8.47515095595438
     leader_breakdown: null
     stop_and_go: null
   levelk: null

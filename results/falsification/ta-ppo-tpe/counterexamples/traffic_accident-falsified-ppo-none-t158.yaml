@@ -1,7 +1,7 @@
 name: traffic_accident-falsified-ppo-none-t158
 trained_on: traffic_accident
-description: 'bench falsify counterexample: collision at 6.3 s (at fault; member 0
-  with an HDV: ran into a vehicle ahead) (robustness -1.000)'
+description: 'bench falsify counterexample: collision at 7.1 s (at fault; member 0
+  with a stalled vehicle: ran into a vehicle ahead) (robustness -1.000)'
 falsified:
   scenario: traffic_accident
   variant: block_left_two
@@ -9,14 +9,14 @@ falsified:
   policy: ppo
   projection: none
   params:
-    disturbances.accident.ahead_m: 161.94273965982458
-    disturbances.accident.spread_m: 20.064258107451312
-    hdv_speed.low: 23.536644882680793
-    platoon_speed: 28.986255763758596
-    density: 13.660983103933418
+    disturbances.accident.ahead_m: 174.27055687150224
+    disturbances.accident.spread_m: 33.086487393008305
+    hdv_speed.low: 24.58529206361824
+    platoon_speed: 27.680528275428312
+    density: 11.490303718402977
   trial: 158
   found: null
-  checkpoint: /work/fz/agents/trained/ppo_traffic_accident.zip
+  checkpoint: agents/trained/ppo_traffic_accident.zip
   checkpoint_sha256: 7d6c646b6217e15845ca9a71f3503f7da3b123aa6ae5868e5c707abf51b5d1b2
   shield_sha256: d75d1538717e8054d92c4df7c6a25ca9eb47c6a90c851f14740cd598784cf0d8
   at_fault: true
@@ -26,9 +26,9 @@ base:
   n_cavs: 3
   platoon_lane: 1
   platoon_gap: 8.0
-  platoon_speed: 28.986255763758596
+  platoon_speed: 27.680528275428312
   leader_x: 300.0
-  density: 13.660983103933418
+  density: 11.490303718402977
   spawn_behind: 200.0
   spawn_ahead: 400.0
   duration: 30.0
@@ -38,7 +38,7 @@ base:
   obs_vehicles: 10
   hdv_speed:
     kind: uniform
-    low: 23.536644882680793
+    low: 24.58529206361824
     high: 26.0
     modes:
     - 14.0
@@ -55,13 +55,13 @@ base:
     emergency_brake: null
     stalled: null
     accident:
-      ahead_m: 161.94273965982458
+      ahead_m: 174.27055687150224
       jitter_m: 40.0
       lanes:
       - 0
       - 1
       vehicles: 5
-      spread_m: 20.064258107451312
+      spread_m: 33.086487393008305
     leader_breakdown: null
     stop_and_go: null
   levelk: null

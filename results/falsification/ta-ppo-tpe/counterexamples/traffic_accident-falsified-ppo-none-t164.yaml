@@ -1,6 +1,6 @@
 name: traffic_accident-falsified-ppo-none-t164
 trained_on: traffic_accident
-description: 'bench falsify counterexample: collision at 5.2 s (at fault; member 0
+description: 'bench falsify counterexample: collision at 6.4 s (at fault; member 0
   with a stalled vehicle: ran into a vehicle ahead) (robustness -1.000)'
 falsified:
   scenario: traffic_accident
@@ -9,14 +9,14 @@ falsified:
   policy: ppo
   projection: none
   params:
-    disturbances.accident.ahead_m: 182.62415333855702
-    disturbances.accident.spread_m: 19.045505497023655
-    hdv_speed.low: 24.328849542356828
-    platoon_speed: 29.51982555793647
-    density: 13.576953914760736
+    disturbances.accident.ahead_m: 181.5145932331728
+    disturbances.accident.spread_m: 37.24454875669252
+    hdv_speed.low: 23.493518817250667
+    platoon_speed: 27.463423456666202
+    density: 10.549069576251958
   trial: 164
   found: null
-  checkpoint: /work/fz/agents/trained/ppo_traffic_accident.zip
+  checkpoint: agents/trained/ppo_traffic_accident.zip
   checkpoint_sha256: 7d6c646b6217e15845ca9a71f3503f7da3b123aa6ae5868e5c707abf51b5d1b2
   shield_sha256: d75d1538717e8054d92c4df7c6a25ca9eb47c6a90c851f14740cd598784cf0d8
   at_fault: true
@@ -26,9 +26,9 @@ base:
   n_cavs: 3
   platoon_lane: 1
   platoon_gap: 8.0
-  platoon_speed: 29.51982555793647
+  platoon_speed: 27.463423456666202
   leader_x: 300.0
-  density: 13.576953914760736
+  density: 10.549069576251958
   spawn_behind: 200.0
   spawn_ahead: 400.0
   duration: 30.0
@@ -38,7 +38,7 @@ base:
   obs_vehicles: 10
   hdv_speed:
     kind: uniform
-    low: 24.328849542356828
+    low: 23.493518817250667
     high: 26.0
     modes:
     - 14.0
@@ -55,13 +55,13 @@ base:
     emergency_brake: null
     stalled: null
     accident:
-      ahead_m: 182.62415333855702
+      ahead_m: 181.5145932331728
       jitter_m: 40.0
       lanes:
       - 0
       - 1
       vehicles: 5
-      spread_m: 19.045505497023655
+      spread_m: 37.24454875669252
     leader_breakdown: null
     stop_and_go: null
   levelk: null

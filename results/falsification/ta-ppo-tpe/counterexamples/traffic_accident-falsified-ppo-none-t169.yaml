@@ -1,7 +1,7 @@
 name: traffic_accident-falsified-ppo-none-t169
 trained_on: traffic_accident
-description: 'bench falsify counterexample: collision at 4.9 s (at fault; member 0
-  with a stalled vehicle: ran into a vehicle ahead) (robustness -1.000)'
+description: 'bench falsify counterexample: collision at 4.1 s (not at fault; member
+  0 with an HDV: HDV braked beyond the assumed maximum) (robustness -1.000)'
 falsified:
   scenario: traffic_accident
   variant: block_left_two
@@ -10,16 +10,16 @@ falsified:
   projection: none
   params:
     disturbances.accident.ahead_m: 136.12322441450158
-    disturbances.accident.spread_m: 18.412613284946776
+    disturbances.accident.spread_m: 17.85349005549446
     hdv_speed.low: 23.38870242935482
     platoon_speed: 29.892895543541723
-    density: 18.70321608938805
+    density: 18.76785517129927
   trial: 169
   found: null
-  checkpoint: /work/fz/agents/trained/ppo_traffic_accident.zip
+  checkpoint: agents/trained/ppo_traffic_accident.zip
   checkpoint_sha256: 7d6c646b6217e15845ca9a71f3503f7da3b123aa6ae5868e5c707abf51b5d1b2
   shield_sha256: d75d1538717e8054d92c4df7c6a25ca9eb47c6a90c851f14740cd598784cf0d8
-  at_fault: true
+  at_fault: false
   replay: bench eval --scenarios FILE --policies ppo --seeds 4100292
 base:
   lanes: 3
@@ -28,7 +28,7 @@ base:
   platoon_gap: 8.0
   platoon_speed: 29.892895543541723
   leader_x: 300.0
-  density: 18.70321608938805
+  density: 18.76785517129927
   spawn_behind: 200.0
   spawn_ahead: 400.0
   duration: 30.0
@@ -61,7 +61,7 @@ base:
       - 0
       - 1
       vehicles: 5
-      spread_m: 18.412613284946776
+      spread_m: 17.85349005549446
     leader_breakdown: null
     stop_and_go: null
   levelk: null

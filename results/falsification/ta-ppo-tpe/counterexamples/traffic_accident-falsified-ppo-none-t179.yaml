@@ -1,7 +1,7 @@
 name: traffic_accident-falsified-ppo-none-t179
 trained_on: traffic_accident
-description: 'bench falsify counterexample: collision at 6.6 s (at fault; member 0
-  with an HDV: ran into a vehicle ahead) (robustness -1.000)'
+description: 'bench falsify counterexample: collision at 3.7 s (at fault; member 0
+  with a stalled vehicle: ran into a vehicle ahead) (robustness -1.000)'
 falsified:
   scenario: traffic_accident
   variant: block_left_two
@@ -9,14 +9,14 @@ falsified:
   policy: ppo
   projection: none
   params:
-    disturbances.accident.ahead_m: 161.00180829912938
-    disturbances.accident.spread_m: 20.529203196675045
-    hdv_speed.low: 22.375074820916783
-    platoon_speed: 27.701647582743757
-    density: 17.731327500248298
+    disturbances.accident.ahead_m: 111.64118953797981
+    disturbances.accident.spread_m: 20.389554806691926
+    hdv_speed.low: 22.553931500541655
+    platoon_speed: 29.10821823220858
+    density: 17.406917861017007
   trial: 179
   found: null
-  checkpoint: /work/fz/agents/trained/ppo_traffic_accident.zip
+  checkpoint: agents/trained/ppo_traffic_accident.zip
   checkpoint_sha256: 7d6c646b6217e15845ca9a71f3503f7da3b123aa6ae5868e5c707abf51b5d1b2
   shield_sha256: d75d1538717e8054d92c4df7c6a25ca9eb47c6a90c851f14740cd598784cf0d8
   at_fault: true
@@ -26,9 +26,9 @@ base:
   n_cavs: 3
   platoon_lane: 1
   platoon_gap: 8.0
-  platoon_speed: 27.701647582743757
+  platoon_speed: 29.10821823220858
   leader_x: 300.0
-  density: 17.731327500248298
+  density: 17.406917861017007
   spawn_behind: 200.0
   spawn_ahead: 400.0
   duration: 30.0
@@ -38,7 +38,7 @@ base:
   obs_vehicles: 10
   hdv_speed:
     kind: uniform
-    low: 22.375074820916783
+    low: 22.553931500541655
     high: 26.0
     modes:
     - 14.0
@@ -55,13 +55,13 @@ base:
     emergency_brake: null
     stalled: null
     accident:
-      ahead_m: 161.00180829912938
+      ahead_m: 111.64118953797981
       jitter_m: 40.0
       lanes:
       - 0
       - 1
       vehicles: 5
-      spread_m: 20.529203196675045
+      spread_m: 20.389554806691926
     leader_breakdown: null
     stop_and_go: null
   levelk: null

@@ -1,6 +1,6 @@
 name: traffic_accident-falsified-ppo-none-t197
 trained_on: traffic_accident
-description: 'bench falsify counterexample: collision at 2.5 s (at fault; member 0
+description: 'bench falsify counterexample: collision at 3.9 s (at fault; member 0
   with a stalled vehicle: ran into a vehicle ahead) (robustness -1.000)'
 falsified:
   scenario: traffic_accident
@@ -9,14 +9,14 @@ falsified:
   policy: ppo
   projection: none
   params:
-    disturbances.accident.ahead_m: 85.63516124669931
-    disturbances.accident.spread_m: 19.746360236460987
-    hdv_speed.low: 20.355386855799914
-    platoon_speed: 28.871230597661643
-    density: 18.315843104265245
+    disturbances.accident.ahead_m: 148.8767012900385
+    disturbances.accident.spread_m: 17.909571453543517
+    hdv_speed.low: 23.51163305709219
+    platoon_speed: 29.58592161883008
+    density: 20.20467629549076
   trial: 197
   found: null
-  checkpoint: /work/fz/agents/trained/ppo_traffic_accident.zip
+  checkpoint: agents/trained/ppo_traffic_accident.zip
   checkpoint_sha256: 7d6c646b6217e15845ca9a71f3503f7da3b123aa6ae5868e5c707abf51b5d1b2
   shield_sha256: d75d1538717e8054d92c4df7c6a25ca9eb47c6a90c851f14740cd598784cf0d8
   at_fault: true
@@ -26,9 +26,9 @@ base:
   n_cavs: 3
   platoon_lane: 1
   platoon_gap: 8.0
-  platoon_speed: 28.871230597661643
+  platoon_speed: 29.58592161883008
   leader_x: 300.0
-  density: 18.315843104265245
+  density: 20.20467629549076
   spawn_behind: 200.0
   spawn_ahead: 400.0
   duration: 30.0
@@ -38,7 +38,7 @@ base:
   obs_vehicles: 10
   hdv_speed:
     kind: uniform
-    low: 20.355386855799914
+    low: 23.51163305709219
     high: 26.0
     modes:
     - 14.0
@@ -55,13 +55,13 @@ base:
     emergency_brake: null
     stalled: null
     accident:
-      ahead_m: 85.63516124669931
+      ahead_m: 148.8767012900385
       jitter_m: 40.0
       lanes:
       - 0
       - 1
       vehicles: 5
-      spread_m: 19.746360236460987
+      spread_m: 17.909571453543517
     leader_breakdown: null
     stop_and_go: null
   levelk: null

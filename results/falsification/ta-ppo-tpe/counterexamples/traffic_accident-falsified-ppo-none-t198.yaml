@@ -1,6 +1,6 @@
 name: traffic_accident-falsified-ppo-none-t198
 trained_on: traffic_accident
-description: 'bench falsify counterexample: collision at 5.7 s (at fault; member 0
+description: 'bench falsify counterexample: collision at 4.7 s (at fault; member 0
   with a stalled vehicle: ran into a vehicle ahead) (robustness -1.000)'
 falsified:
   scenario: traffic_accident
@@ -9,14 +9,14 @@ falsified:
   policy: ppo
   projection: none
   params:
-    disturbances.accident.ahead_m: 174.18136030626735
-    disturbances.accident.spread_m: 35.959767384513825
-    hdv_speed.low: 23.169283546600333
-    platoon_speed: 27.674663363446072
-    density: 11.972338150580223
+    disturbances.accident.ahead_m: 82.71906862232635
+    disturbances.accident.spread_m: 18.4735585631934
+    hdv_speed.low: 19.91708416223048
+    platoon_speed: 29.598686283052363
+    density: 24.277953786802417
   trial: 198
   found: null
-  checkpoint: /work/fz/agents/trained/ppo_traffic_accident.zip
+  checkpoint: agents/trained/ppo_traffic_accident.zip
   checkpoint_sha256: 7d6c646b6217e15845ca9a71f3503f7da3b123aa6ae5868e5c707abf51b5d1b2
   shield_sha256: d75d1538717e8054d92c4df7c6a25ca9eb47c6a90c851f14740cd598784cf0d8
   at_fault: true
@@ -26,9 +26,9 @@ base:
   n_cavs: 3
   platoon_lane: 1
   platoon_gap: 8.0
-  platoon_speed: 27.674663363446072
+  platoon_speed: 29.598686283052363
   leader_x: 300.0
-  density: 11.972338150580223
+  density: 24.277953786802417
   spawn_behind: 200.0
   spawn_ahead: 400.0
   duration: 30.0
@@ -38,7 +38,7 @@ base:
   obs_vehicles: 10
   hdv_speed:
     kind: uniform
-    low: 23.169283546600333
+    low: 19.91708416223048
     high: 26.0
     modes:
     - 14.0
@@ -55,13 +55,13 @@ base:
     emergency_brake: null
     stalled: null
     accident:
-      ahead_m: 174.18136030626735
+      ahead_m: 82.71906862232635
       jitter_m: 40.0
       lanes:
       - 0
       - 1
       vehicles: 5
-      spread_m: 35.959767384513825
+      spread_m: 18.4735585631934
     leader_breakdown: null
     stop_and_go: null
   levelk: null

@@ -1,7 +1,7 @@
 name: traffic_accident-falsified-ppo-none-t199
 trained_on: traffic_accident
-description: 'bench falsify counterexample: collision at 6.9 s (at fault; member 0
-  with an HDV: ran into a vehicle ahead) (robustness -1.000)'
+description: 'bench falsify counterexample: collision at 4.3 s (at fault; member 0
+  with a stalled vehicle: ran into a vehicle ahead) (robustness -1.000)'
 falsified:
   scenario: traffic_accident
   variant: block_left_two
@@ -9,14 +9,14 @@ falsified:
   policy: ppo
   projection: none
   params:
-    disturbances.accident.ahead_m: 177.0707557782424
-    disturbances.accident.spread_m: 8.784659634166022
-    hdv_speed.low: 22.781022081907775
-    platoon_speed: 28.237490240984116
-    density: 13.729819682639139
+    disturbances.accident.ahead_m: 88.91712045221097
+    disturbances.accident.spread_m: 17.260986201335825
+    hdv_speed.low: 21.619376469530405
+    platoon_speed: 29.154253561156636
+    density: 24.69750747746371
   trial: 199
   found: null
-  checkpoint: /work/fz/agents/trained/ppo_traffic_accident.zip
+  checkpoint: agents/trained/ppo_traffic_accident.zip
   checkpoint_sha256: 7d6c646b6217e15845ca9a71f3503f7da3b123aa6ae5868e5c707abf51b5d1b2
   shield_sha256: d75d1538717e8054d92c4df7c6a25ca9eb47c6a90c851f14740cd598784cf0d8
   at_fault: true
@@ -26,9 +26,9 @@ base:
   n_cavs: 3
   platoon_lane: 1
   platoon_gap: 8.0
-  platoon_speed: 28.237490240984116
+  platoon_speed: 29.154253561156636
   leader_x: 300.0
-  density: 13.729819682639139
+  density: 24.69750747746371
   spawn_behind: 200.0
   spawn_ahead: 400.0
   duration: 30.0
@@ -38,7 +38,7 @@ base:
   obs_vehicles: 10
   hdv_speed:
     kind: uniform
-    low: 22.781022081907775
+    low: 21.619376469530405
     high: 26.0
     modes:
     - 14.0
@@ -55,13 +55,13 @@ base:
     emergency_brake: null
     stalled: null
     accident:
-      ahead_m: 177.0707557782424
+      ahead_m: 88.91712045221097
       jitter_m: 40.0
       lanes:
       - 0
       - 1
       vehicles: 5
-      spread_m: 8.784659634166022
+      spread_m: 17.260986201335825
     leader_breakdown: null
     stop_and_go: null
   levelk: null

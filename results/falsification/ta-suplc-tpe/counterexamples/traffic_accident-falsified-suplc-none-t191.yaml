@@ -10,7 +10,7 @@ falsified:
   projection: none
   params:
     disturbances.accident.ahead_m: 253.78495492643674
-    disturbances.accident.spread_m: 38.012922182049195
+    disturbances.accident.spread_m: 38.0129221820492
     hdv_speed.low: 18.56768129190741
     platoon_speed: 28.792337147392082
     density: 17.844285003407926
@@ -61,7 +61,7 @@ base:
       - 0
       - 1
       vehicles: 5
-      spread_m: 38.012922182049195
+      spread_m: 38.0129221820492
     leader_breakdown: null
     stop_and_go: null
   levelk: null

@@ -17,7 +17,7 @@ falsified:
   trial: 65
   found:
     disturbances.accident.ahead_m: 259.5248521305519
-    disturbances.accident.spread_m: 39.93342128928729
+    disturbances.accident.spread_m: 39.933421289287296
     hdv_speed.low: 18.627698960097682
     platoon_speed: 28.412204444541956
     density: 15.251880146207021

@@ -1,34 +1,34 @@
-name: traffic_accident-falsified-ppo-none-t163
+name: traffic_accident-falsified-ppo-none-t170
 trained_on: traffic_accident
-description: 'bench falsify counterexample: collision at 5.2 s (at fault; member 0
+description: 'bench falsify counterexample: collision at 5.3 s (at fault; member 0
   with an HDV: ran into a vehicle ahead) (robustness -1.000)'
 falsified:
   scenario: traffic_accident
   variant: block_left_two
-  seed: 4100286
+  seed: 4100293
   policy: ppo
   projection: none
   params:
-    disturbances.accident.ahead_m: 167.08882853522383
-    disturbances.accident.spread_m: 21.897381808320205
-    hdv_speed.low: 22.132818087926637
-    platoon_speed: 29.14397722604685
-    density: 13.70047963642862
-  trial: 163
+    disturbances.accident.ahead_m: 178.23516433312912
+    disturbances.accident.spread_m: 33.71377827814674
+    hdv_speed.low: 24.121750162481877
+    platoon_speed: 28.51673914853963
+    density: 13.090475616555377
+  trial: 170
   found: null
-  checkpoint: /work/fz/agents/trained/ppo_traffic_accident.zip
+  checkpoint: agents/trained/ppo_traffic_accident.zip
   checkpoint_sha256: 7d6c646b6217e15845ca9a71f3503f7da3b123aa6ae5868e5c707abf51b5d1b2
   shield_sha256: d75d1538717e8054d92c4df7c6a25ca9eb47c6a90c851f14740cd598784cf0d8
   at_fault: true
-  replay: bench eval --scenarios FILE --policies ppo --seeds 4100286
+  replay: bench eval --scenarios FILE --policies ppo --seeds 4100293
 base:
   lanes: 3
   n_cavs: 3
   platoon_lane: 1
   platoon_gap: 8.0
-  platoon_speed: 29.14397722604685
+  platoon_speed: 28.51673914853963
   leader_x: 300.0
-  density: 13.70047963642862
+  density: 13.090475616555377
   spawn_behind: 200.0
   spawn_ahead: 400.0
   duration: 30.0
@@ -38,7 +38,7 @@ base:
   obs_vehicles: 10
   hdv_speed:
     kind: uniform
-    low: 22.132818087926637
+    low: 24.121750162481877
     high: 26.0
     modes:
     - 14.0
@@ -55,13 +55,13 @@ base:
     emergency_brake: null
     stalled: null
     accident:
-      ahead_m: 167.08882853522383
+      ahead_m: 178.23516433312912
       jitter_m: 40.0
       lanes:
       - 0
       - 1
       vehicles: 5
-      spread_m: 21.897381808320205
+      spread_m: 33.71377827814674
     leader_breakdown: null
     stop_and_go: null
   levelk: null

@@ -1,34 +1,34 @@
-name: traffic_accident-falsified-ppo-none-t172
+name: traffic_accident-falsified-ppo-none-t186
 trained_on: traffic_accident
-description: 'bench falsify counterexample: collision at 4.1 s (at fault; member 0
-  with a stalled vehicle: ran into a vehicle ahead) (robustness -1.000)'
+description: 'bench falsify counterexample: collision at 9.4 s (at fault; member 0
+  with an HDV: ran into a vehicle ahead) (robustness -1.000)'
 falsified:
   scenario: traffic_accident
   variant: block_left_two
-  seed: 4100295
+  seed: 4100309
   policy: ppo
   projection: none
   params:
-    disturbances.accident.ahead_m: 155.0885508913639
-    disturbances.accident.spread_m: 24.03687498802692
-    hdv_speed.low: 22.171467665098724
-    platoon_speed: 28.429934952845247
-    density: 18.77041361328697
-  trial: 172
+    disturbances.accident.ahead_m: 189.60203440334212
+    disturbances.accident.spread_m: 34.423205143023644
+    hdv_speed.low: 24.030369200085456
+    platoon_speed: 28.64546160725043
+    density: 10.273084389721607
+  trial: 186
   found: null
-  checkpoint: /work/fz/agents/trained/ppo_traffic_accident.zip
+  checkpoint: agents/trained/ppo_traffic_accident.zip
   checkpoint_sha256: 7d6c646b6217e15845ca9a71f3503f7da3b123aa6ae5868e5c707abf51b5d1b2
   shield_sha256: d75d1538717e8054d92c4df7c6a25ca9eb47c6a90c851f14740cd598784cf0d8
   at_fault: true
-  replay: bench eval --scenarios FILE --policies ppo --seeds 4100295
+  replay: bench eval --scenarios FILE --policies ppo --seeds 4100309
 base:
   lanes: 3
   n_cavs: 3
   platoon_lane: 1
   platoon_gap: 8.0
-  platoon_speed: 28.429934952845247
+  platoon_speed: 28.64546160725043
   leader_x: 300.0
-  density: 18.77041361328697
+  density: 10.273084389721607
   spawn_behind: 200.0
   spawn_ahead: 400.0
   duration: 30.0
@@ -38,7 +38,7 @@ base:
   obs_vehicles: 10
   hdv_speed:
     kind: uniform
-    low: 22.171467665098724
+    low: 24.030369200085456
     high: 26.0
     modes:
     - 14.0
@@ -55,13 +55,13 @@ base:
     emergency_brake: null
     stalled: null
     accident:
-      ahead_m: 155.0885508913639
+      ahead_m: 189.60203440334212
       jitter_m: 40.0
       lanes:
       - 0
       - 1
       vehicles: 5
-      spread_m: 24.03687498802692
+      spread_m: 34.423205143023644
     leader_breakdown: null
     stop_and_go: null
   levelk: null

@@ -1,34 +1,34 @@
-name: traffic_accident-falsified-ppo-none-t44
+name: traffic_accident-falsified-ppo-none-t143
 trained_on: traffic_accident
-description: 'bench falsify counterexample: collision at 3.3 s (at fault; member 0
+description: 'bench falsify counterexample: collision at 7.2 s (at fault; member 0
   with a stalled vehicle: ran into a vehicle ahead) (robustness -1.000)'
 falsified:
   scenario: traffic_accident
   variant: block_left_two
-  seed: 4100167
+  seed: 4100266
   policy: ppo
   projection: none
   params:
-    disturbances.accident.ahead_m: 89.05165199010779
-    disturbances.accident.spread_m: 19.810030464838377
-    hdv_speed.low: 21.680424253864864
-    platoon_speed: 28.668811695867277
-    density: 18.280866995039634
-  trial: 44
+    disturbances.accident.ahead_m: 170.51559626493935
+    disturbances.accident.spread_m: 17.715813985845525
+    hdv_speed.low: 22.78826281876403
+    platoon_speed: 29.307416903921244
+    density: 12.90164497010315
+  trial: 143
   found: null
-  checkpoint: /work/fz/agents/trained/ppo_traffic_accident.zip
+  checkpoint: agents/trained/ppo_traffic_accident.zip
   checkpoint_sha256: 7d6c646b6217e15845ca9a71f3503f7da3b123aa6ae5868e5c707abf51b5d1b2
   shield_sha256: d75d1538717e8054d92c4df7c6a25ca9eb47c6a90c851f14740cd598784cf0d8
   at_fault: true
-  replay: bench eval --scenarios FILE --policies ppo --seeds 4100167
+  replay: bench eval --scenarios FILE --policies ppo --seeds 4100266
 base:
   lanes: 3
   n_cavs: 3
   platoon_lane: 1
   platoon_gap: 8.0
-  platoon_speed: 28.668811695867277
+  platoon_speed: 29.307416903921244
   leader_x: 300.0
-  density: 18.280866995039634
+  density: 12.90164497010315
   spawn_behind: 200.0
   spawn_ahead: 400.0
   duration: 30.0
@@ -38,7 +38,7 @@ base:
   obs_vehicles: 10
   hdv_speed:
     kind: uniform
-    low: 21.680424253864864
+    low: 22.78826281876403
     high: 26.0
     modes:
     - 14.0
@@ -55,13 +55,13 @@ base:
     emergency_brake: null
     stalled: null
     accident:
-      ahead_m: 89.05165199010779
+      ahead_m: 170.51559626493935
       jitter_m: 40.0
       lanes:
       - 0
       - 1
       vehicles: 5
-      spread_m: 19.810030464838377
+      spread_m: 17.715813985845525
     leader_breakdown: null
     stop_and_go: null
   levelk: null

@@ -1,34 +1,34 @@
-name: traffic_accident-falsified-ppo-none-t173
+name: traffic_accident-falsified-ppo-none-t156
 trained_on: traffic_accident
-description: 'bench falsify counterexample: collision at 4.5 s (at fault; member 0
+description: 'bench falsify counterexample: collision at 3.8 s (at fault; member 0
   with a stalled vehicle: ran into a vehicle ahead) (robustness -1.000)'
 falsified:
   scenario: traffic_accident
   variant: block_left_two
-  seed: 4100296
+  seed: 4100279
   policy: ppo
   projection: none
   params:
-    disturbances.accident.ahead_m: 81.1898531370119
-    disturbances.accident.spread_m: 10.74840847064052
-    hdv_speed.low: 20.590412557183438
-    platoon_speed: 29.268491332417195
-    density: 18.19956700783037
-  trial: 173
+    disturbances.accident.ahead_m: 113.51511933578128
+    disturbances.accident.spread_m: 22.95212862239614
+    hdv_speed.low: 24.307501643501627
+    platoon_speed: 28.34937692460925
+    density: 19.390419114046843
+  trial: 156
   found: null
-  checkpoint: /work/fz/agents/trained/ppo_traffic_accident.zip
+  checkpoint: agents/trained/ppo_traffic_accident.zip
   checkpoint_sha256: 7d6c646b6217e15845ca9a71f3503f7da3b123aa6ae5868e5c707abf51b5d1b2
   shield_sha256: d75d1538717e8054d92c4df7c6a25ca9eb47c6a90c851f14740cd598784cf0d8
   at_fault: true
-  replay: bench eval --scenarios FILE --policies ppo --seeds 4100296
+  replay: bench eval --scenarios FILE --policies ppo --seeds 4100279
 base:
   lanes: 3
   n_cavs: 3
   platoon_lane: 1
   platoon_gap: 8.0
-  platoon_speed: 29.268491332417195
+  platoon_speed: 28.34937692460925
   leader_x: 300.0
-  density: 18.19956700783037
+  density: 19.390419114046843
   spawn_behind: 200.0
   spawn_ahead: 400.0
   duration: 30.0
@@ -38,7 +38,7 @@ base:
   obs_vehicles: 10
   hdv_speed:
     kind: uniform
-    low: 20.590412557183438
+    low: 24.307501643501627
     high: 26.0
     modes:
     - 14.0
@@ -55,13 +55,13 @@ base:
     emergency_brake: null
     stalled: null
     accident:
-      ahead_m: 81.1898531370119
+      ahead_m: 113.51511933578128
       jitter_m: 40.0
       lanes:
       - 0
       - 1
       vehicles: 5
-      spread_m: 10.74840847064052
+      spread_m: 22.95212862239614
     leader_breakdown: null
     stop_and_go: null
   levelk: null

@@ -1,34 +1,34 @@
-name: traffic_accident-falsified-ppo-none-t140
+name: traffic_accident-falsified-ppo-none-t193
 trained_on: traffic_accident
-description: 'bench falsify counterexample: collision at 3.7 s (at fault; member 0
+description: 'bench falsify counterexample: collision at 4.1 s (at fault; member 0
   with a stalled vehicle: ran into a vehicle ahead) (robustness -1.000)'
 falsified:
   scenario: traffic_accident
   variant: block_left_two
-  seed: 4100263
+  seed: 4100316
   policy: ppo
   projection: none
   params:
-    disturbances.accident.ahead_m: 83.14158030621141
-    disturbances.accident.spread_m: 11.322896251224245
-    hdv_speed.low: 19.781365450711334
-    platoon_speed: 29.525560552877074
-    density: 24.192167813908178
-  trial: 140
+    disturbances.accident.ahead_m: 135.73191640288516
+    disturbances.accident.spread_m: 17.243241891774804
+    hdv_speed.low: 23.10246862583548
+    platoon_speed: 29.199499329655048
+    density: 21.30019020862698
+  trial: 193
   found: null
-  checkpoint: /work/fz/agents/trained/ppo_traffic_accident.zip
+  checkpoint: agents/trained/ppo_traffic_accident.zip
   checkpoint_sha256: 7d6c646b6217e15845ca9a71f3503f7da3b123aa6ae5868e5c707abf51b5d1b2
   shield_sha256: d75d1538717e8054d92c4df7c6a25ca9eb47c6a90c851f14740cd598784cf0d8
   at_fault: true
-  replay: bench eval --scenarios FILE --policies ppo --seeds 4100263
+  replay: bench eval --scenarios FILE --policies ppo --seeds 4100316
 base:
   lanes: 3
   n_cavs: 3
   platoon_lane: 1
   platoon_gap: 8.0
-  platoon_speed: 29.525560552877074
+  platoon_speed: 29.199499329655048
   leader_x: 300.0
-  density: 24.192167813908178
+  density: 21.30019020862698
   spawn_behind: 200.0
   spawn_ahead: 400.0
   duration: 30.0
@@ -38,7 +38,7 @@ base:
   obs_vehicles: 10
   hdv_speed:
     kind: uniform
-    low: 19.781365450711334
+    low: 23.10246862583548
     high: 26.0
     modes:
     - 14.0
@@ -55,13 +55,13 @@ base:
     emergency_brake: null
     stalled: null
     accident:
-      ahead_m: 83.14158030621141
+      ahead_m: 135.73191640288516
       jitter_m: 40.0
       lanes:
       - 0
       - 1
       vehicles: 5
-      spread_m: 11.322896251224245
+      spread_m: 17.243241891774804
     leader_breakdown: null
     stop_and_go: null
   levelk: null

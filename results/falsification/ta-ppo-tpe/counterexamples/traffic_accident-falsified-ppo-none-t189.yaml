@@ -1,34 +1,34 @@
-name: traffic_accident-falsified-ppo-none-t182
+name: traffic_accident-falsified-ppo-none-t189
 trained_on: traffic_accident
-description: 'bench falsify counterexample: collision at 5.9 s (at fault; member 0
+description: 'bench falsify counterexample: collision at 5.7 s (at fault; member 0
   with a stalled vehicle: ran into a vehicle ahead) (robustness -1.000)'
 falsified:
   scenario: traffic_accident
   variant: block_left_two
-  seed: 4100305
+  seed: 4100312
   policy: ppo
   projection: none
   params:
-    disturbances.accident.ahead_m: 165.9051167629557
-    disturbances.accident.spread_m: 22.790602610537423
-    hdv_speed.low: 22.97342522412064
-    platoon_speed: 29.761262739310478
-    density: 13.21208229500964
-  trial: 182
+    disturbances.accident.ahead_m: 181.7565178769612
+    disturbances.accident.spread_m: 18.208313535476844
+    hdv_speed.low: 22.900482483959
+    platoon_speed: 28.752399201269803
+    density: 13.998600196334616
+  trial: 189
   found: null
-  checkpoint: /work/fz/agents/trained/ppo_traffic_accident.zip
+  checkpoint: agents/trained/ppo_traffic_accident.zip
   checkpoint_sha256: 7d6c646b6217e15845ca9a71f3503f7da3b123aa6ae5868e5c707abf51b5d1b2
   shield_sha256: d75d1538717e8054d92c4df7c6a25ca9eb47c6a90c851f14740cd598784cf0d8
   at_fault: true
-  replay: bench eval --scenarios FILE --policies ppo --seeds 4100305
+  replay: bench eval --scenarios FILE --policies ppo --seeds 4100312
 base:
   lanes: 3
   n_cavs: 3
   platoon_lane: 1
   platoon_gap: 8.0
-  platoon_speed: 29.761262739310478
+  platoon_speed: 28.752399201269803
   leader_x: 300.0
-  density: 13.21208229500964
+  density: 13.998600196334616
   spawn_behind: 200.0
   spawn_ahead: 400.0
   duration: 30.0
@@ -38,7 +38,7 @@ base:
   obs_vehicles: 10
   hdv_speed:
     kind: uniform
-    low: 22.97342522412064
+    low: 22.900482483959
     high: 26.0
     modes:
     - 14.0
@@ -55,13 +55,13 @@ base:
     emergency_brake: null
     stalled: null
     accident:
-      ahead_m: 165.9051167629557
+      ahead_m: 181.7565178769612
       jitter_m: 40.0
       lanes:
       - 0
       - 1
       vehicles: 5
-      spread_m: 22.790602610537423
+      spread_m: 18.208313535476844
     leader_breakdown: null
     stop_and_go: null
   levelk: null

@@ -1,34 +1,34 @@
-name: traffic_accident-falsified-ppo-none-t176
+name: traffic_accident-falsified-ppo-none-t154
 trained_on: traffic_accident
-description: 'bench falsify counterexample: collision at 3.8 s (at fault; member 0
+description: 'bench falsify counterexample: collision at 5.8 s (at fault; member 0
   with a stalled vehicle: ran into a vehicle ahead) (robustness -1.000)'
 falsified:
   scenario: traffic_accident
   variant: block_left_two
-  seed: 4100299
+  seed: 4100277
   policy: ppo
   projection: none
   params:
-    disturbances.accident.ahead_m: 100.53519796965462
-    disturbances.accident.spread_m: 18.643826561709485
-    hdv_speed.low: 21.53061758232556
-    platoon_speed: 28.83940412115314
-    density: 24.756284364094434
-  trial: 176
+    disturbances.accident.ahead_m: 189.8402318299627
+    disturbances.accident.spread_m: 18.32679058295432
+    hdv_speed.low: 22.55558611968744
+    platoon_speed: 29.97145103075549
+    density: 13.390373676650015
+  trial: 154
   found: null
-  checkpoint: /work/fz/agents/trained/ppo_traffic_accident.zip
+  checkpoint: agents/trained/ppo_traffic_accident.zip
   checkpoint_sha256: 7d6c646b6217e15845ca9a71f3503f7da3b123aa6ae5868e5c707abf51b5d1b2
   shield_sha256: d75d1538717e8054d92c4df7c6a25ca9eb47c6a90c851f14740cd598784cf0d8
   at_fault: true
-  replay: bench eval --scenarios FILE --policies ppo --seeds 4100299
+  replay: bench eval --scenarios FILE --policies ppo --seeds 4100277
 base:
   lanes: 3
   n_cavs: 3
   platoon_lane: 1
   platoon_gap: 8.0
-  platoon_speed: 28.83940412115314
+  platoon_speed: 29.97145103075549
   leader_x: 300.0
-  density: 24.756284364094434
+  density: 13.390373676650015
   spawn_behind: 200.0
   spawn_ahead: 400.0
   duration: 30.0
@@ -38,7 +38,7 @@ base:
   obs_vehicles: 10
   hdv_speed:
     kind: uniform
-    low: 21.53061758232556
+    low: 22.55558611968744
     high: 26.0
     modes:
     - 14.0
@@ -55,13 +55,13 @@ base:
     emergency_brake: null
     stalled: null
     accident:
-      ahead_m: 100.53519796965462
+      ahead_m: 189.8402318299627
       jitter_m: 40.0
       lanes:
       - 0
       - 1
       vehicles: 5
-      spread_m: 18.643826561709485
+      spread_m: 18.32679058295432
     leader_breakdown: null
     stop_and_go: null
   levelk: null

@@ -1,34 +1,34 @@
-name: traffic_accident-falsified-ppo-none-t162
+name: traffic_accident-falsified-ppo-none-t168
 trained_on: traffic_accident
-description: 'bench falsify counterexample: collision at 6.3 s (at fault; member 0
-  with an HDV: ran into a vehicle ahead) (robustness -1.000)'
+description: 'bench falsify counterexample: collision at 4.3 s (at fault; member 0
+  with a stalled vehicle: ran into a vehicle ahead) (robustness -1.000)'
 falsified:
   scenario: traffic_accident
   variant: block_left_two
-  seed: 4100285
+  seed: 4100291
   policy: ppo
   projection: none
   params:
-    disturbances.accident.ahead_m: 176.65229550796826
-    disturbances.accident.spread_m: 34.5277612179329
-    hdv_speed.low: 23.524366481342355
-    platoon_speed: 28.53366748286454
-    density: 12.631573678854991
-  trial: 162
+    disturbances.accident.ahead_m: 156.40908258289258
+    disturbances.accident.spread_m: 18.76793298881106
+    hdv_speed.low: 22.51634836577763
+    platoon_speed: 29.771003040814318
+    density: 13.790716418218123
+  trial: 168
   found: null
-  checkpoint: /work/fz/agents/trained/ppo_traffic_accident.zip
+  checkpoint: agents/trained/ppo_traffic_accident.zip
   checkpoint_sha256: 7d6c646b6217e15845ca9a71f3503f7da3b123aa6ae5868e5c707abf51b5d1b2
   shield_sha256: d75d1538717e8054d92c4df7c6a25ca9eb47c6a90c851f14740cd598784cf0d8
   at_fault: true
-  replay: bench eval --scenarios FILE --policies ppo --seeds 4100285
+  replay: bench eval --scenarios FILE --policies ppo --seeds 4100291
 base:
   lanes: 3
   n_cavs: 3
   platoon_lane: 1
   platoon_gap: 8.0
-  platoon_speed: 28.53366748286454
+  platoon_speed: 29.771003040814318
   leader_x: 300.0
-  density: 12.631573678854991
+  density: 13.790716418218123
   spawn_behind: 200.0
   spawn_ahead: 400.0
   duration: 30.0
@@ -38,7 +38,7 @@ base:
   obs_vehicles: 10
   hdv_speed:
     kind: uniform
-    low: 23.524366481342355
+    low: 22.51634836577763
     high: 26.0
     modes:
     - 14.0
@@ -55,13 +55,13 @@ base:
     emergency_brake: null
     stalled: null
     accident:
-      ahead_m: 176.65229550796826
+      ahead_m: 156.40908258289258
       jitter_m: 40.0
       lanes:
       - 0
       - 1
       vehicles: 5
-      spread_m: 34.5277612179329
+      spread_m: 18.76793298881106
     leader_breakdown: null
     stop_and_go: null
   levelk: null

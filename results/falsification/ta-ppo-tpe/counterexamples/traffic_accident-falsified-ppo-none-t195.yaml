@@ -1,34 +1,34 @@
-name: traffic_accident-falsified-ppo-none-t137
+name: traffic_accident-falsified-ppo-none-t195
 trained_on: traffic_accident
-description: 'bench falsify counterexample: collision at 2.9 s (at fault; member 0
-  with a stalled vehicle: ran into a vehicle ahead) (robustness -1.000)'
+description: 'bench falsify counterexample: collision at 7.0 s (at fault; member 0
+  with an HDV: ran into a vehicle ahead) (robustness -1.000)'
 falsified:
   scenario: traffic_accident
   variant: block_left_two
-  seed: 4100260
+  seed: 4100318
   policy: ppo
   projection: none
   params:
-    disturbances.accident.ahead_m: 98.77918536895909
-    disturbances.accident.spread_m: 9.324036305710024
-    hdv_speed.low: 20.098182068432923
-    platoon_speed: 29.376486413907497
-    density: 19.95060309004864
-  trial: 137
+    disturbances.accident.ahead_m: 181.94086111803813
+    disturbances.accident.spread_m: 22.704307334091276
+    hdv_speed.low: 22.248133891238723
+    platoon_speed: 29.57016200005138
+    density: 14.996270102971762
+  trial: 195
   found: null
-  checkpoint: /work/fz/agents/trained/ppo_traffic_accident.zip
+  checkpoint: agents/trained/ppo_traffic_accident.zip
   checkpoint_sha256: 7d6c646b6217e15845ca9a71f3503f7da3b123aa6ae5868e5c707abf51b5d1b2
   shield_sha256: d75d1538717e8054d92c4df7c6a25ca9eb47c6a90c851f14740cd598784cf0d8
   at_fault: true
-  replay: bench eval --scenarios FILE --policies ppo --seeds 4100260
+  replay: bench eval --scenarios FILE --policies ppo --seeds 4100318
 base:
   lanes: 3
   n_cavs: 3
   platoon_lane: 1
   platoon_gap: 8.0
-  platoon_speed: 29.376486413907497
+  platoon_speed: 29.57016200005138
   leader_x: 300.0
-  density: 19.95060309004864
+  density: 14.996270102971762
   spawn_behind: 200.0
   spawn_ahead: 400.0
   duration: 30.0
@@ -38,7 +38,7 @@ base:
   obs_vehicles: 10
   hdv_speed:
     kind: uniform
-    low: 20.098182068432923
+    low: 22.248133891238723
     high: 26.0
     modes:
     - 14.0
@@ -55,13 +55,13 @@ base:
     emergency_brake: null
     stalled: null
     accident:
-      ahead_m: 98.77918536895909
+      ahead_m: 181.94086111803813
       jitter_m: 40.0
       lanes:
       - 0
       - 1
       vehicles: 5
-      spread_m: 9.324036305710024
+      spread_m: 22.704307334091276
     leader_breakdown: null
     stop_and_go: null
   levelk: null

@@ -1,34 +1,34 @@
-name: traffic_accident-falsified-ppo-none-t152
+name: traffic_accident-falsified-ppo-none-t188
 trained_on: traffic_accident
-description: 'bench falsify counterexample: collision at 4.3 s (at fault; member 0
+description: 'bench falsify counterexample: collision at 4.1 s (at fault; member 0
   with a stalled vehicle: ran into a vehicle ahead) (robustness -1.000)'
 falsified:
   scenario: traffic_accident
   variant: block_left_two
-  seed: 4100275
+  seed: 4100311
   policy: ppo
   projection: none
   params:
-    disturbances.accident.ahead_m: 154.52887858320426
-    disturbances.accident.spread_m: 22.94698275630561
-    hdv_speed.low: 22.32965511149778
-    platoon_speed: 29.621024047523008
-    density: 12.371062496075576
-  trial: 152
+    disturbances.accident.ahead_m: 105.51370748676628
+    disturbances.accident.spread_m: 14.888895304892149
+    hdv_speed.low: 23.373546180656724
+    platoon_speed: 29.865319032387077
+    density: 17.257687812777025
+  trial: 188
   found: null
-  checkpoint: /work/fz/agents/trained/ppo_traffic_accident.zip
+  checkpoint: agents/trained/ppo_traffic_accident.zip
   checkpoint_sha256: 7d6c646b6217e15845ca9a71f3503f7da3b123aa6ae5868e5c707abf51b5d1b2
   shield_sha256: d75d1538717e8054d92c4df7c6a25ca9eb47c6a90c851f14740cd598784cf0d8
   at_fault: true
-  replay: bench eval --scenarios FILE --policies ppo --seeds 4100275
+  replay: bench eval --scenarios FILE --policies ppo --seeds 4100311
 base:
   lanes: 3
   n_cavs: 3
   platoon_lane: 1
   platoon_gap: 8.0
-  platoon_speed: 29.621024047523008
+  platoon_speed: 29.865319032387077
   leader_x: 300.0
-  density: 12.371062496075576
+  density: 17.257687812777025
   spawn_behind: 200.0
   spawn_ahead: 400.0
   duration: 30.0
@@ -38,7 +38,7 @@ base:
   obs_vehicles: 10
   hdv_speed:
     kind: uniform
-    low: 22.32965511149778
+    low: 23.373546180656724
     high: 26.0
     modes:
     - 14.0
@@ -55,13 +55,13 @@ base:
     emergency_brake: null
     stalled: null
     accident:
-      ahead_m: 154.52887858320426
+      ahead_m: 105.51370748676628
       jitter_m: 40.0
       lanes:
       - 0
       - 1
       vehicles: 5
-      spread_m: 22.94698275630561
+      spread_m: 14.888895304892149
     leader_breakdown: null
     stop_and_go: null
   levelk: null

@@ -1,34 +1,34 @@
-name: traffic_accident-falsified-ppo-none-t178
+name: traffic_accident-falsified-ppo-none-t139
 trained_on: traffic_accident
-description: 'bench falsify counterexample: collision at 7.6 s (at fault; member 0
-  with an HDV: ran into a vehicle ahead) (robustness -1.000)'
+description: 'bench falsify counterexample: collision at 12.3 s (not at fault; member
+  0 with an HDV: hit while standing) (robustness -1.000)'
 falsified:
   scenario: traffic_accident
   variant: block_left_two
-  seed: 4100301
+  seed: 4100262
   policy: ppo
   projection: none
   params:
-    disturbances.accident.ahead_m: 195.47104173493827
-    disturbances.accident.spread_m: 21.43187445560777
-    hdv_speed.low: 24.789073249932933
-    platoon_speed: 29.943502574053785
-    density: 13.513243064293027
-  trial: 178
+    disturbances.accident.ahead_m: 173.32495985658204
+    disturbances.accident.spread_m: 21.32214852978228
+    hdv_speed.low: 23.061588793393792
+    platoon_speed: 29.190730733544747
+    density: 14.042908272709385
+  trial: 139
   found: null
-  checkpoint: /work/fz/agents/trained/ppo_traffic_accident.zip
+  checkpoint: agents/trained/ppo_traffic_accident.zip
   checkpoint_sha256: 7d6c646b6217e15845ca9a71f3503f7da3b123aa6ae5868e5c707abf51b5d1b2
   shield_sha256: d75d1538717e8054d92c4df7c6a25ca9eb47c6a90c851f14740cd598784cf0d8
-  at_fault: true
-  replay: bench eval --scenarios FILE --policies ppo --seeds 4100301
+  at_fault: false
+  replay: bench eval --scenarios FILE --policies ppo --seeds 4100262
 base:
   lanes: 3
   n_cavs: 3
   platoon_lane: 1
   platoon_gap: 8.0
-  platoon_speed: 29.943502574053785
+  platoon_speed: 29.190730733544747
   leader_x: 300.0
-  density: 13.513243064293027
+  density: 14.042908272709385
   spawn_behind: 200.0
   spawn_ahead: 400.0
   duration: 30.0
@@ -38,7 +38,7 @@ base:
   obs_vehicles: 10
   hdv_speed:
     kind: uniform
-    low: 24.789073249932933
+    low: 23.061588793393792
     high: 26.0
     modes:
     - 14.0
@@ -55,13 +55,13 @@ base:
     emergency_brake: null
     stalled: null
     accident:
-      ahead_m: 195.47104173493827
+      ahead_m: 173.32495985658204
       jitter_m: 40.0
       lanes:
       - 0
       - 1
       vehicles: 5
-      spread_m: 21.43187445560777
+      spread_m: 21.32214852978228
     leader_breakdown: null
     stop_and_go: null
   levelk: null

@@ -1,34 +1,34 @@
-name: traffic_accident-falsified-ppo-none-t174
+name: traffic_accident-falsified-ppo-none-t147
 trained_on: traffic_accident
-description: 'bench falsify counterexample: collision at 3.9 s (at fault; member 0
-  with a stalled vehicle: ran into a vehicle ahead) (robustness -1.000)'
+description: 'bench falsify counterexample: collision at 7.7 s (at fault; member 0
+  with an HDV: ran into a vehicle ahead) (robustness -1.000)'
 falsified:
   scenario: traffic_accident
   variant: block_left_two
-  seed: 4100297
+  seed: 4100270
   policy: ppo
   projection: none
   params:
-    disturbances.accident.ahead_m: 125.93591563109034
-    disturbances.accident.spread_m: 22.242273071042096
-    hdv_speed.low: 23.306963564183192
-    platoon_speed: 29.09893257417141
-    density: 15.589772837277904
-  trial: 174
+    disturbances.accident.ahead_m: 165.63195979923026
+    disturbances.accident.spread_m: 22.561330897235948
+    hdv_speed.low: 22.53300396843961
+    platoon_speed: 29.82080906993884
+    density: 13.448298284974443
+  trial: 147
   found: null
-  checkpoint: /work/fz/agents/trained/ppo_traffic_accident.zip
+  checkpoint: agents/trained/ppo_traffic_accident.zip
   checkpoint_sha256: 7d6c646b6217e15845ca9a71f3503f7da3b123aa6ae5868e5c707abf51b5d1b2
   shield_sha256: d75d1538717e8054d92c4df7c6a25ca9eb47c6a90c851f14740cd598784cf0d8
   at_fault: true
-  replay: bench eval --scenarios FILE --policies ppo --seeds 4100297
+  replay: bench eval --scenarios FILE --policies ppo --seeds 4100270
 base:
   lanes: 3
   n_cavs: 3
   platoon_lane: 1
   platoon_gap: 8.0
-  platoon_speed: 29.09893257417141
+  platoon_speed: 29.82080906993884
   leader_x: 300.0
-  density: 15.589772837277904
+  density: 13.448298284974443
   spawn_behind: 200.0
   spawn_ahead: 400.0
   duration: 30.0
@@ -38,7 +38,7 @@ base:
   obs_vehicles: 10
   hdv_speed:
     kind: uniform
-    low: 23.306963564183192
+    low: 22.53300396843961
     high: 26.0
     modes:
     - 14.0
@@ -55,13 +55,13 @@ base:
     emergency_brake: null
     stalled: null
     accident:
-      ahead_m: 125.93591563109034
+      ahead_m: 165.63195979923026
       jitter_m: 40.0
       lanes:
       - 0
       - 1
       vehicles: 5
-      spread_m: 22.242273071042096
+      spread_m: 22.561330897235948
     leader_breakdown: null
     stop_and_go: null
   levelk: null
