@@ -10,7 +10,9 @@ the world killed mid-episode (the run must stop at once, naming it).
 Each episode is paired with the baseline's episode of the same seed: "caused by the fault" = its
 collision minus the baseline's.  Faults are counted per episode, key and kind by the publishers and
 by the receivers; where a fault plan injects them, injected == detected is a criterion per episode.
-``campaign.json`` keeps one row per (scenario, seed, case).
+``campaign.json`` keeps one row per (scenario, seed, case).  Each finished case is appended to
+``cases.jsonl`` in the output directory as it ends; a restarted campaign skips the cases it finds there
+(same scenario, case, seeds and policy) and removes the file once ``runs.json`` is written.
 """
 
 from __future__ import annotations
@@ -254,25 +256,49 @@ def to_markdown(results: list[dict], table: list[dict], command: str) -> str:
     return "\n".join(lines)
 
 
+PROGRESS = "cases.jsonl"  # a campaign's finished cases, while it runs (resumed from; removed at its end)
+
+
+def _case_key(r: dict) -> tuple:
+    return (r["scenario"], r["case"], tuple(r["seeds"]), r["policy"])
+
+
+def finished_cases(out: Path | None) -> list[dict]:
+    """The cases a campaign writing to ``out`` finished before it stopped (``out/cases.jsonl``)."""
+    f = out / PROGRESS if out is not None else None
+    return [json.loads(line) for line in f.read_text().splitlines() if line.strip()] if f and f.exists() else []
+
+
 def campaign(scenarios=SCENARIOS, seeds=tuple(range(20)), policy: str = "rule", workers: int | None = None,
              base_port: int = 18100, executor: str = "process", address: str | None = None,
-             only: tuple[str, ...] = ()) -> list[dict]:
+             only: tuple[str, ...] = (), out: Path | None = None) -> list[dict]:
     """Every case's result in grid order.  Pooled cases have their own router port; partitions create
-    network namespaces of fixed addresses, so they run one at a time after the pool."""
+    network namespaces of fixed addresses, so they run one at a time after the pool.  With ``out``, each
+    finished case is appended to ``out/cases.jsonl`` and the cases found there are not run again."""
     from tqdm import tqdm
 
     todo = [(sc, c) for sc in scenarios for c in cases() if not only or c["case"] in only or c["kind"] == "baseline"]
-    pooled = [t for t in todo if t[1]["kind"] != "partition"]
-    serial = [t for t in todo if t[1]["kind"] == "partition"]
-    results = []
-    with tqdm(total=len(todo), desc="fault campaign", unit="case") as bar:
+    done = {_case_key(r): r for r in finished_cases(out)}
+    results = [done[k] for sc, c in todo if (k := (sc, c["case"], tuple(seeds), policy)) in done]
+    left = [(sc, c) for sc, c in todo if (sc, c["case"], tuple(seeds), policy) not in done]
+    pooled = [t for t in left if t[1]["kind"] != "partition"]
+    serial = [t for t in left if t[1]["kind"] == "partition"]
+    if out is not None:
+        out.mkdir(parents=True, exist_ok=True)
+
+    def finished(r: dict) -> None:
+        results.append(r)
+        bar.update(1)
+        if out is not None:
+            with (out / PROGRESS).open("a") as f:
+                f.write(json.dumps(r, default=float) + "\n")
+
+    with tqdm(total=len(todo), initial=len(results), desc="fault campaign", unit="case") as bar:
         tasks = [(sc, c, list(seeds), base_port + 3 * i, policy) for i, (sc, c) in enumerate(pooled)]
         for r in run_tasks(_pooled_case, tasks, workers, executor, address):
-            results.append(r)
-            bar.update(1)
+            finished(r)
         for sc, c in serial:
-            results.append(run_case(sc, c, list(seeds), base_port - 10, policy))
-            bar.update(1)
+            finished(run_case(sc, c, list(seeds), base_port - 10, policy))
     order = {(sc, c["case"]): i for i, (sc, c) in enumerate(todo)}
     return sorted(results, key=lambda r: order[(r["scenario"], r["case"])])
 
@@ -316,12 +342,12 @@ def main(args) -> int:
     known = {c["case"] for c in cases()}
     if set(only) - known:
         raise SystemExit(f"bench faults campaign: unknown case(s) {sorted(set(only) - known)}; known: {sorted(known)}")
-    res = campaign(scen, seeds, args.policy, args.workers, base_port=args.base_port, executor=args.executor,
-                   address=args.address, only=only)
     out = Path(args.out)
-    out.mkdir(parents=True, exist_ok=True)
+    res = campaign(scen, seeds, args.policy, args.workers, base_port=args.base_port, executor=args.executor,
+                   address=args.address, only=only, out=out)
     cmd = (f"bench faults campaign --scenarios {args.scenarios} --seeds {args.seeds} --policy {args.policy}"
            + (f" --cases '{args.cases}'" if args.cases else "") + f" --out {args.out}")
     (out / "runs.json").write_text(json.dumps([{**r, "command": cmd} for r in res], default=float))
+    (out / PROGRESS).unlink(missing_ok=True)  # runs.json holds them all now
     table = report(out, cmd)
     return 0 if all(x["status"] != "fail" for x in table) else 1

@@ -1,3 +1,4 @@
+import json
 import threading
 
 import pytest
@@ -346,6 +347,24 @@ def test_campaign_runs_full_episodes_against_the_baseline():
     assert all(sum(r["injected"]["world/obs/1"].values()) > 50 for r in drop)
     kill = next(r for r in table if r["case"] == "world kill")
     assert kill["status"] == "pass" and kill["detected_after_s"] <= 2.0, kill
+
+
+def test_a_stopped_campaign_resumes_from_its_finished_cases(tmp_path):
+    # cases finished before a stop (cases.jsonl) are not run again; one of other seeds is not taken for them
+    from bench.experiments.campaign import PROGRESS, campaign, finished_cases
+
+    def done(case, seeds, mark):
+        return {"scenario": "human_interference", "case": case, "kind": "x", "seeds": seeds, "policy": "rule",
+                "mark": mark}
+    (tmp_path / PROGRESS).write_text("".join(json.dumps(r) + "\n" for r in (
+        done("baseline", [0, 1], "kept"), done("drop obs 30%", [0, 1], "kept"), done("world kill", [5], "other"))))
+    res = campaign(("human_interference",), (0, 1), workers=1, base_port=18760, only=("drop obs 30%", "world kill"),
+                   out=tmp_path)
+    assert [r["case"] for r in res] == ["baseline", "drop obs 30%", "world kill"]
+    assert [r.get("mark") for r in res] == ["kept", "kept", None]
+    kill = res[2]
+    assert kill["seeds"] == [0, 1] and "world" in kill["error"], kill  # run now: the world was killed, and named
+    assert [r["case"] for r in finished_cases(tmp_path)] == ["baseline", "drop obs 30%", "world kill", "world kill"]
 
 
 def test_late_messages_of_past_ticks_change_nothing(endpoint, tmp_path):
