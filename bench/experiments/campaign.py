@@ -166,8 +166,9 @@ def run_case(scenario: str, case: dict, seeds: list[int], port: int, policy: str
             hook.bus.close()  # an open Zenoh session would keep the worker from exiting
     out["seconds"] = round(time.time() - t0, 1)
     if "summary" in out:
-        # the per-tick latencies and the per-process split are not kept (faults_by_episode has the counts)
-        out["summary"] = {k: v for k, v in out["summary"].items() if k not in ("latency_ms", "faults_detected_by_process")}
+        # the per-tick latencies are not kept; the per-process split of the detected faults is (a few keys per
+        # process: it names the receiver of a loss that no rule injected)
+        out["summary"] = {k: v for k, v in out["summary"].items() if k != "latency_ms"}
     return out
 
 

@@ -345,6 +345,8 @@ def test_campaign_runs_full_episodes_against_the_baseline():
     assert [r["seed"] for r in drop] == [0, 1] and all(r["steps"] == 451 for r in drop)  # full episodes
     assert all(r["baseline_collisions"] is not None and r["injected"] == r["detected"] for r in drop)
     assert all(sum(r["injected"]["world/obs/1"].values()) > 50 for r in drop)
+    by_process = res[1]["summary"]["faults_detected_by_process"]  # kept: it names the receiver of a loss
+    assert {"agent0", "agent1", "agent2"} <= set(by_process) and "world/obs/1" in by_process["agent1"], by_process
     kill = next(r for r in table if r["case"] == "world kill")
     assert kill["status"] == "pass" and kill["detected_after_s"] <= 2.0, kill
 
