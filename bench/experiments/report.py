@@ -121,15 +121,17 @@ ENTRIES = (  # the tables' commands; fresh and training seeds move to their own 
           stdout="results/formation/formation.txt"),
     Entry("faults_lockstep", "table", "bench faults campaign --seeds 0-19 --workers 3 --cases 'drop all 10%,drop all "
           "30%' --out results/faults",
-          ("results/faults/campaign.md", "results/faults/campaign.json", "results/faults/runs.json")),
+          ("results/faults/campaign.md", "results/faults/campaign.json", "results/faults/runs.json"),
+          restart=("results/faults/cases.jsonl",)),
     Entry("faults_grid", "table", "bench faults campaign --seeds 0-4 --cases 'drop state 10%,drop state 30%,drop state "
           "50%,drop obs 10%,drop obs 30%,drop obs 50%,drop proposal 10%,drop proposal 30%,drop proposal 50%,drop command "
           "10%,drop command 30%,drop command 50%,delay 5 ms,duplicate 10%,reorder 10%,corrupt 5%,agent1 restart,"
           "coordinator restart,router restart,partition,world kill' --out results/faults/grid",
-          ("results/faults/grid/campaign.md", "results/faults/grid/campaign.json", "results/faults/grid/runs.json")),
+          ("results/faults/grid/campaign.md", "results/faults/grid/campaign.json", "results/faults/grid/runs.json"),
+          restart=("results/faults/grid/cases.jsonl",)),
     Entry("faults_tricod", "table", "bench faults campaign --seeds 0-19 --policy tricod --cases 'drop all 30%' --out "
           "results/faults/tricod", ("results/faults/tricod/campaign.md", "results/faults/tricod/campaign.json",
-                                 "results/faults/tricod/runs.json")),
+                                 "results/faults/tricod/runs.json"), restart=("results/faults/tricod/cases.jsonl",)),
     Entry("faults_realtime", "timing", "bench faults campaign --mode realtime --scenarios human_interference,"
           "traffic_accident,flow_oscillation --seeds 5000-5019 --policy tricod --out results/faults/realtime "
           "--rt-priority 50", ("results/faults/realtime/campaign.md", "results/faults/realtime/campaign.json",
