@@ -9,12 +9,12 @@ shield as any proposal (so a member still swerves when nothing else is safe):
   lane to rejoin in is clear ahead by the FSM's hold thresholds: the lane most members are in
   (or, if that is not clear, the leader's).  A member in another lane asks to change one lane
   toward it, dropping back first when a vehicle there is beside it or slower just ahead (its
-  slot is behind it); a member in that lane with a merging member beside or just ahead drops
-  back to open the gap, however slow the merging one is; a merging member whose own lane is
-  blocked by an obstacle ranks the changes into the other free lanes next (``_free_lanes``: it
-  passes the obstacle there rather than queue behind it); a member with an obstacle (a stalled
-  object, a broken-down or crashed car) between it and the platoon's front in that lane passes
-  the obstacle first in the nearest lane free up to it (``_detour``); the leader waits
+  slot is behind it), but not behind a mate that drops back for it; a member in that lane with a
+  merging member beside or just ahead drops back to open the gap, however slow the merging one
+  is; a merging member whose own lane is blocked by an obstacle ranks the changes into the other
+  free lanes next (``_free_lanes``: it passes the obstacle there rather than queue behind it); a
+  member with an obstacle (a stalled object, a broken-down or crashed car) between it and the
+  platoon's front in that lane passes the obstacle first in the nearest lane free up to it (``_detour``); the leader waits
   (decelerates) for a member falling behind, down to ``WAIT_MIN_SPEED``, but not within
   ``PASS_BEFORE_WAIT`` past a hazard still ahead of that member (``_near_hazard``: there it
   drives on, accelerating up to ``DRIVE_ON_SPEED``, clear of where the others merge); a member beyond the
@@ -72,9 +72,10 @@ def rejoin_lane(scene: TwinScene, fsm: PlatoonFSM, order: np.ndarray, others: np
     return None
 
 
-def _slot_behind(scene: TwinScene, row: int, lane: int, within: float) -> bool:
+def _slot_behind(scene: TwinScene, row: int, lane: int, within: float, mates: np.ndarray) -> bool:
     """The nearest vehicle in ``lane`` ahead of (or beside) ``row`` is within ``within`` and slower, or
-    beside it at its speed: the member falls back behind it to find its slot."""
+    beside it at its speed: the member falls back behind it to find its slot; not behind one of ``mates`` that
+    drops back to open the gap for it (``_opens_gap``: were both to yield, both would halt side by side)."""
     x, v, half = scene["x"], scene["speed"], scene["length"] / 2
     there = (scene["lane"] == lane) | (scene["target_lane"] == lane)
     there[row] = False
@@ -82,6 +83,8 @@ def _slot_behind(scene: TwinScene, row: int, lane: int, within: float) -> bool:
     if not ahead.size:
         return False
     j = ahead[np.argmin(x[ahead])]
+    if j in mates and _opens_gap(scene, j, np.array([row]), within):
+        return False
     gap = x[j] - x[row] - half[j] - half[row]
     return bool(gap < within and (v[j] < v[row] - 1.0 or (gap < 0.0 and v[j] < v[row] + 1.0)))
 
@@ -195,7 +198,7 @@ def rejoin_probs(scene: TwinScene, fsm: PlatoonFSM) -> np.ndarray | None:
                         _probs((LEFT if lanes[r] > want else RIGHT, CRUISE, DECELERATE)))
         elif lanes[r] != target:
             toward = LEFT if lanes[r] > target else RIGHT  # lanes are numbered from the left
-            slot = DECELERATE if _slot_behind(scene, r, target, fsm.side_range) else CRUISE
+            slot = DECELERATE if _slot_behind(scene, r, target, fsm.side_range, rows) else CRUISE
             # its own lane blocked by an obstacle ahead: failing the change toward the platoon, one into any free
             # lane (past the obstacle it rejoins) rather than queue behind it (TA seed 7123, development)
             free = _free_lanes(scene, r, rows, fsm.blocked_range) if lanes[r] == scene["lane"][r] else []

@@ -89,6 +89,18 @@ def test_a_merging_member_falls_back_to_its_slot_and_a_mate_opens_the_gap():
     assert rejoin_probs(sc, fsm).argmax(axis=1).tolist() == [DECELERATE, ACCELERATE, CRUISE]
 
 
+def test_a_merging_member_beside_a_mate_that_opens_the_gap_does_not_drop_back_too():
+    # member 2 (lane 2) overlaps member 1 in the target lane 1, 2 m ahead of it: member 1 drops back to open the
+    # gap, member 2 keeps its speed (were both to yield they would halt side by side: TA seed 7238, development)
+    sc = scene([(100.0, 1, 25.0, 0), (80.0, 1, 25.0, 1), (82.0, 2, 25.0, 2)])
+    p = rejoin_probs(sc, _fsm(sc))
+    assert p.argmax(axis=1).tolist()[1] == DECELERATE
+    assert np.argsort(-p[2])[:2].tolist() == [LEFT, CRUISE]
+    # beside an HDV instead, it still drops back behind it
+    sc = scene([(100.0, 1, 25.0, 0), (50.0, 1, 25.0, 1), (82.0, 2, 25.0, 2), (80.0, 1, 25.0, -1)])
+    assert np.argsort(-rejoin_probs(sc, _fsm(sc))[2])[:2].tolist() == [LEFT, DECELERATE]
+
+
 def test_s2_followers_behind_a_mate_keep_formation_with_the_lqr():
     cfg = LQRConfig()
     sc = scene([(100.0, 1, 25.0, 0), (80.0, 1, 25.0, 1), (40.0, 1, 25.0, 2), (55.0, 1, 25.0, -1),
