@@ -12,7 +12,9 @@ there is a vehicle every 50 m, so an empty stretch of lane rarely exists):
   ``time_gap`` seconds away, at least ``ttc`` seconds to collision if the leader closes on
   it, and not standing within ``blocked_range`` (a stalled car 150 m ahead is no TTC threat
   yet, but it blocks the lane: the DRL layer, not the LQR, takes the platoon round it);
-* the vehicle behind the tail closes on it no faster than ``ttc_behind`` allows.
+* the vehicle behind the tail closes on it no faster than ``ttc_behind`` allows;
+* no adjacent lane is faster with room for the whole platoon (``agents.tricod.overtake``; ``pace``:
+  in S2 the platoon changes lanes together).
 
 Hysteresis: entering S1 needs the ``*_enter`` thresholds for ``enter_dwell`` consecutive
 steps (at an episode's first step, with no mode to flap from, they are enough at once); S1
@@ -28,6 +30,7 @@ from dataclasses import dataclass
 
 import numpy as np
 
+from agents.tricod.overtake import pace_lane
 from agents.tricod.twin import TwinScene
 from agents.tricod.twin_kernel import KIND_CAV, SLIDE_TIME
 
@@ -67,6 +70,7 @@ class PlatoonFSM:
     side_range: float = 30.0  # [m] lane changes into the platoon's lane watched this far behind its tail
     enter_dwell: int = 8  # [steps] about 0.5 s at 15 Hz
     exit_dwell: int = 1  # [steps]
+    overtake: bool = True  # a faster adjacent lane with room for the platoon is a threat ("pace")
 
     def __post_init__(self):
         self.reset()
@@ -76,13 +80,15 @@ class PlatoonFSM:
         self._count = 0
         self._first = True
         self.last_threat = ""
+        self.pace_target: int | None = None  # the lane an overtaking platoon goes to (agents.tricod.overtake)
+        self.pace_left = 0  # [steps] it is kept as the rejoin lane this long at most
 
     def routine(self, scene: TwinScene, hold: bool = False) -> bool:
         """Whether the scene is routine, with the thresholds of entering (or of holding) S1."""
         return not self.threat(scene, hold)
 
     def threat(self, scene: TwinScene, hold: bool = False) -> str:
-        """Why the scene is not routine ("" if it is): split, spread, intruder, cut_in, ahead, behind."""
+        """Why the scene is not routine ("" if it is): split, spread, intruder, cut_in, ahead, behind, pace."""
         lane, tlane, x = scene["lane"], scene["target_lane"], scene["x"]
         rows = platoon_rows(scene)
         if rows.size == 0:
@@ -113,6 +119,8 @@ class PlatoonFSM:
             gap = x[tail] - x[b] - half[tail] - half[b]
             if gap < (self.ttc_behind_hold if hold else self.ttc_behind_enter) * (v[b] - v[tail]):
                 return "behind"
+        if self.overtake and pace_lane(scene, rows) is not None:
+            return "pace"
         return ""
 
     def clear_ahead(self, scene: TwinScene, row: int, others: np.ndarray, hold: bool = False) -> bool:
@@ -134,6 +142,9 @@ class PlatoonFSM:
     def update(self, scene: TwinScene, step: int = 0) -> tuple[str, bool]:
         """Advance one step; returns (mode, switched)."""
         self.last_threat = self.threat(scene, hold=self.mode == "S1")
+        self.pace_left -= 1
+        if self.pace_left <= 0 or self.last_threat not in ("split", "spread", "pace", "ahead"):
+            self.pace_target = None
         want = "S2" if self.last_threat else "S1"
         if self._first:  # nothing to flap from yet: the first step takes the mode the scene calls for
             self._first = False

@@ -39,6 +39,7 @@ from __future__ import annotations
 import numpy as np
 
 from agents.tricod.fsm import PlatoonFSM, askew, platoon_rows
+from agents.tricod.overtake import PACE_HOLD, pace_lane
 from world.actions import ACCELERATE, CRUISE, DECELERATE, LEFT, N_ACTIONS, RIGHT
 from agents.tricod.twin import TwinScene
 from agents.tricod.twin_kernel import KIND_BROKEN, KIND_STATIC
@@ -65,6 +66,8 @@ def rejoin_lane(scene: TwinScene, fsm: PlatoonFSM, order: np.ndarray, others: np
     counts = {int(ln): int((lanes[order] == ln).sum()) for ln in lanes[order]}
     best = max(counts, key=lambda ln: (counts[ln], ln == lanes[lead]))
     candidates = [best] + ([int(lanes[lead])] if best != lanes[lead] else [])
+    if fsm.pace_target in counts:  # an overtaking platoon rejoins in the faster lane its leader went to
+        candidates = [fsm.pace_target] + [ln for ln in candidates if ln != fsm.pace_target]
     for ln in candidates:
         front = order[lanes[order] == ln][0]
         if fsm.clear_ahead(scene, front, others, hold=True):
@@ -257,6 +260,12 @@ def cohere_probs(scene: TwinScene, probs: np.ndarray, fsm: PlatoonFSM | None = N
     x, lanes, cav = scene["x"], scene["target_lane"], scene.cav_rows()
     lead = rows[np.argmax(x[rows])]
     pl = int(lanes[lead])
+    pace = None
+    if fsm is not None and fsm.overtake and fsm.last_threat in ("pace", "ahead") \
+            and (lanes[rows] == pl).all() and (scene["lane"][rows] == pl).all():
+        pace = pace_lane(scene, rows)
+        if pace is not None:  # the leader goes first, the reformation brings the others (agents.tricod.overtake)
+            fsm.pace_target, fsm.pace_left = pace, PACE_HOLD
     out = np.array(probs, dtype=float, copy=True)
     others = np.ones(scene.size, bool)
     others[rows] = False
@@ -267,6 +276,10 @@ def cohere_probs(scene: TwinScene, probs: np.ndarray, fsm: PlatoonFSM | None = N
                if fsm is not None and lanes[r] == scene["lane"][r] else None)
         if way is not None:  # an obstacle blocks its lane ahead: every member makes its own way round it
             toward, away = (LEFT, RIGHT) if way < lanes[r] else (RIGHT, LEFT)
+            out[i] = _reorder(out[i], first=(toward,), last=(away,))
+            continue
+        if r == lead and pace is not None:
+            toward, away = (LEFT, RIGHT) if pace < pl else (RIGHT, LEFT)
             out[i] = _reorder(out[i], first=(toward,), last=(away,))
             continue
         if r == lead:
