@@ -9,7 +9,8 @@ shield as any proposal (so a member still swerves when nothing else is safe):
   lane to rejoin in is clear ahead by the FSM's hold thresholds: the lane most members are in
   (or, if that is not clear, the leader's).  A member in another lane asks to change one lane
   toward it, dropping back first when a vehicle there is beside it or slower just ahead (its
-  slot is behind it), but not behind a mate that drops back for it; a member in that lane with a
+  slot is behind it), but not behind a mate that drops back for it, and speeding up to the lane's flow
+  from a crawl (``_lags_lane``) unless an obstacle stands in its own lane ahead; a member in that lane with a
   merging member beside or just ahead drops back to open the gap, however slow the merging one
   is; a merging member whose own lane is blocked by an obstacle ranks the changes into the other
   free lanes next (``_free_lanes``: it passes the obstacle there rather than queue behind it); a
@@ -48,6 +49,7 @@ LEADER_RUNS_AWAY = 16.0  # [m] in S2 the leader ranks ACCELERATE last while its 
 PASS_BEFORE_WAIT = 30.0  # [m] the leader waits for a member only this far past any hazard between them
 DRIVE_ON_SPEED = 15.0  # [m/s] ... and drives on, up to this speed, until it is that far past
 WAIT_MIN_SPEED = 5.0  # [m/s] the leader waits for the platoon down to this speed (a step of the speed targets)
+MERGE_LAG = 3.0  # [m/s] a merging member this much slower than the lane it merges into speeds up
 
 
 def _probs(order: tuple[int, ...]) -> np.ndarray:
@@ -90,6 +92,24 @@ def _slot_behind(scene: TwinScene, row: int, lane: int, within: float, mates: np
         return False
     gap = x[j] - x[row] - half[j] - half[row]
     return bool(gap < within and (v[j] < v[row] - 1.0 or (gap < 0.0 and v[j] < v[row] + 1.0)))
+
+
+def _lags_lane(scene: TwinScene, row: int, lane: int, within: float) -> bool:
+    """The nearest vehicle in ``lane`` behind (or beside) ``row``, within ``within``, is faster by more than
+    ``MERGE_LAG`` and ``row``'s own way ahead is open (its nearest vehicle ahead moving, more than a second away at
+    the faster speed): the member speeds up to the flow it merges into (at a crawl no gap there is ever safe
+    for it: TA seed 7261, development, one crawled at 5 m/s for 9 s beside a lane at 20 m/s)."""
+    x, v, half = scene["x"], scene["speed"], scene["length"] / 2
+    there = (scene["lane"] == lane) | (scene["target_lane"] == lane)
+    there[row] = False
+    behind = np.flatnonzero(there & (x <= x[row] + half[row]) & (x > x[row] - within))
+    if not behind.size:
+        return False
+    b = behind[np.argmax(x[behind])]
+    if v[b] <= v[row] + MERGE_LAG:
+        return False
+    j = scene.ahead_row(row)
+    return j < 0 or (v[j] >= 1.0 and scene.headway(row) > v[b])
 
 
 def _opens_gap(scene: TwinScene, row: int, mergers: np.ndarray, within: float) -> bool:
@@ -201,7 +221,9 @@ def rejoin_probs(scene: TwinScene, fsm: PlatoonFSM) -> np.ndarray | None:
                         _probs((LEFT if lanes[r] > want else RIGHT, CRUISE, DECELERATE)))
         elif lanes[r] != target:
             toward = LEFT if lanes[r] > target else RIGHT  # lanes are numbered from the left
-            slot = DECELERATE if _slot_behind(scene, r, target, fsm.side_range, rows) else CRUISE
+            slot = (DECELERATE if _slot_behind(scene, r, target, fsm.side_range, rows) else
+                    ACCELERATE if _lags_lane(scene, r, target, fsm.side_range)
+                    and _obstacle_ends(scene, int(lanes[r]), x[r], x[r] + fsm.blocked_range) is None else CRUISE)
             # its own lane blocked by an obstacle ahead: failing the change toward the platoon, one into any free
             # lane (past the obstacle it rejoins) rather than queue behind it (TA seed 7123, development)
             free = _free_lanes(scene, r, rows, fsm.blocked_range) if lanes[r] == scene["lane"][r] else []

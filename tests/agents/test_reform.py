@@ -101,6 +101,22 @@ def test_a_merging_member_beside_a_mate_that_opens_the_gap_does_not_drop_back_to
     assert np.argsort(-rejoin_probs(sc, _fsm(sc))[2])[:2].tolist() == [LEFT, DECELERATE]
 
 
+def test_a_merging_member_at_a_crawl_speeds_up_to_the_flow_it_merges_into():
+    # member 2 at 5 m/s in lane 2, an HDV 8 m behind it in the target lane at 20 m/s: no gap there is ever safe for
+    # a crawling car, so failing the change it speeds up (TA seed 7261, development) ...
+    def merging(obstacle):
+        sc = scene([(100.0, 1, 20.0, 0), (88.0, 1, 20.0, 1), (70.0, 2, 5.0, 2), (62.0, 1, 20.0, -1)]
+                   + ([(200.0, 2, 0.0, -1)] if obstacle else []))
+        sc.arrays["kind"][4:] = KIND_STATIC
+        return sc
+
+    sc = merging(False)
+    assert np.argsort(-rejoin_probs(sc, _fsm(sc))[2])[:2].tolist() == [LEFT, ACCELERATE]
+    # ... but not toward an obstacle in its own lane (it drops back to merge before it)
+    sc = merging(True)
+    assert np.argsort(-rejoin_probs(sc, _fsm(sc))[2])[:2].tolist() == [LEFT, CRUISE]
+
+
 def test_s2_followers_behind_a_mate_keep_formation_with_the_lqr():
     cfg = LQRConfig()
     sc = scene([(100.0, 1, 25.0, 0), (80.0, 1, 25.0, 1), (40.0, 1, 25.0, 2), (55.0, 1, 25.0, -1),
