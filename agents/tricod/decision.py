@@ -128,8 +128,9 @@ class Decider:
             events.append(("mode_switch", -1, {"mode": "S2"}))
             props = [AgentProposal() for _ in props]  # this tick: the projection of the stand-ins
         probs = np.array([p.probs if p.kind == "probs" else STAND_IN_PROBS for p in props], dtype=float)
+        holds: list[int] = []  # CAVs opening the gap for a member stuck behind an obstacle: not LQR-driven
         if self.fsm is not None and mode == "S2":
-            reform = rejoin_probs(scene, self.fsm)
+            reform = rejoin_probs(scene, self.fsm, holds)
             if reform is not None:
                 probs = reform
                 events.append(("reform", -1, {"why": self.fsm.last_threat}))
@@ -153,7 +154,7 @@ class Decider:
         events += [("replaced_action", r["cav"], r) for r in rep]
         cmds = commands_for(actions)
         if self.fsm is not None:
-            followers = self._follow_mates(scene, cmds, props, stand_ins, active)
+            followers = self._follow_mates(scene, cmds, props, stand_ins + holds, active)
             if followers:
                 events.append(("lqr_follow", -1, {"cavs": followers}))
         return Decision(cmds, "S2", rep, stand_ins, events, traj, rows, (time.perf_counter() - t0) * 1e3)
@@ -180,14 +181,15 @@ class Decider:
         return [self.seed, episode, step]
 
     def _follow_mates(self, scene: TwinScene, cmds: list[CavCommand], props: list[AgentProposal],
-                      stand_ins: list[int], active: np.ndarray) -> list[int]:
+                      exclude: list[int], active: np.ndarray) -> list[int]:
         """In S2, a member directly behind a mate in its lane whose projected action keeps the lane
         follows with its LQR acceleration (formation keeping inside the split platoon), when the check of S1
-        commands (``_lqr_safe``) finds it safe and no other CAV less safe; ``cmds`` is changed in place."""
+        commands (``_lqr_safe``) finds it safe and no other CAV less safe; not those in ``exclude`` (stand-ins,
+        and members holding a gap open for one stuck behind an obstacle); ``cmds`` is changed in place."""
         cav = scene.cav_rows()
         changing = lane_changes(scene, self.now)
         cand = [i for i, r in enumerate(cav)
-                if active[i] and i not in stand_ins and cmds[i].kind == "meta" and cmds[i].action in KEEP_LANE
+                if active[i] and i not in exclude and cmds[i].kind == "meta" and cmds[i].action in KEEP_LANE
                 and changing[i] == 0 and scene["lane"][r] == scene["target_lane"][r]
                 and _mate_within(scene, r, LQR_RANGE)]  # the mate within the LQR's sensing range
         if not cand:

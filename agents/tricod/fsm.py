@@ -14,7 +14,7 @@ there is a vehicle every 50 m, so an empty stretch of lane rarely exists):
   yet, but it blocks the lane: the DRL layer, not the LQR, takes the platoon round it);
 * the vehicle behind the tail closes on it no faster than ``ttc_behind`` allows;
 * no adjacent lane is faster with room for the whole platoon (``agents.tricod.overtake``; ``pace``:
-  in S2 the platoon changes lanes together).
+  in S2 the leader changes lanes first, the reformation brings the followers after it).
 
 Hysteresis: entering S1 needs the ``*_enter`` thresholds for ``enter_dwell`` consecutive
 steps (at an episode's first step, with no mode to flap from, they are enough at once); S1

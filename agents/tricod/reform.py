@@ -7,15 +7,17 @@ shield as any proposal (so a member still swerves when nothing else is safe):
 * ``rejoin_probs`` (reformation), while the FSM is in S2 only because the platoon itself is
   split over lanes or spread out (``PlatoonFSM.threat`` is ``split`` or ``spread``) and the
   lane to rejoin in is clear ahead by the FSM's hold thresholds: the lane most members are in
-  (or, if that is not clear, the leader's).  A member in another lane asks to change one lane
-  toward it, dropping back first when a vehicle there is beside it or slower just ahead (its
-  slot is behind it), but not behind a mate that drops back for it, and speeding up to the lane's flow
-  from a crawl (``_lags_lane``) unless an obstacle stands in its own lane ahead; a member in that lane with a
-  merging member beside or just ahead drops back to open the gap, however slow the merging one
-  is; a merging member whose own lane is blocked by an obstacle ranks the changes into the other
-  free lanes next (``_free_lanes``: it passes the obstacle there rather than queue behind it); a
-  member with an obstacle (a stalled object, a broken-down or crashed car) between it and the
-  platoon's front in that lane passes the obstacle first in the nearest lane free up to it (``_detour``); the leader waits
+  (or, if that is not clear, the leader's). A member in another lane asks to change one lane toward
+  it, dropping back first when a vehicle there is beside it or slower just ahead (its slot is behind
+  it), but not behind a mate that drops back for it, and speeding up to the lane's flow from a crawl
+  (``_lags_lane``) unless an obstacle stands in its own lane ahead; a member in that lane with a
+  merging member beside or just ahead drops back to open the gap, however slow the merging one is
+  (and, for one stuck behind an obstacle, the Decider does not override that with the LQR:
+  ``holds``); a merging member whose own lane is blocked by an obstacle ranks the changes into the
+  other free lanes next (``_free_lanes``: it passes the obstacle there rather than queue behind it);
+  a member with an obstacle (a stalled object, a broken-down or crashed car) between it and the
+  platoon's front in that lane passes the obstacle first in the nearest lane free up to it
+  (``_detour``); the leader waits
   (decelerates) for a member falling behind, down to ``WAIT_MIN_SPEED``, but not within
   ``PASS_BEFORE_WAIT`` past a hazard still ahead of that member (``_near_hazard``: there it
   drives on, accelerating up to ``DRIVE_ON_SPEED``, clear of where the others merge); a member beyond the
@@ -189,8 +191,10 @@ def _way_round(scene: TwinScene, row: int, members: np.ndarray, reach: float) ->
     return free[0] if free else None
 
 
-def rejoin_probs(scene: TwinScene, fsm: PlatoonFSM) -> np.ndarray | None:
-    """(N, 5) proposals of the reformation, or None when the scene does not call for it."""
+def rejoin_probs(scene: TwinScene, fsm: PlatoonFSM, holds: list[int] | None = None) -> np.ndarray | None:
+    """(N, 5) proposals of the reformation, or None when the scene does not call for it.  ``holds``, if given,
+    collects the CAVs (indices) that drop back to open the gap for a member stuck behind an obstacle
+    (``_stuck``): the Decider keeps their DECELERATE rather than have them follow the mate ahead with the LQR."""
     if fsm.last_threat not in ("split", "spread"):
         return None
     x, v, cav = scene["x"], scene["speed"], scene.cav_rows()
@@ -231,6 +235,9 @@ def rejoin_probs(scene: TwinScene, fsm: PlatoonFSM) -> np.ndarray | None:
             probs[i] = _probs((toward, *aside, slot, CRUISE, DECELERATE))
         elif _opens_gap(scene, r, order[lanes[order] != target], fsm.side_range):
             probs[i] = _probs((DECELERATE, CRUISE, ACCELERATE))
+            if holds is not None and _opens_gap(scene, r, _stuck(scene, fsm, order[lanes[order] != target]),
+                                                fsm.side_range):
+                holds.append(i)
         elif k == 0:  # the leader waits for a member falling behind (not for one that is stuck)
             g = int(np.argmax(gaps))
             lags = gaps[g] > fsm.join_gap / 2 and v[r] >= v[order[g + 1]]
@@ -245,6 +252,15 @@ def rejoin_probs(scene: TwinScene, fsm: PlatoonFSM) -> np.ndarray | None:
         if np.argmax(probs[i]) == CRUISE and not (k == 0 and waits) and _starts(scene, fsm, r):
             probs[i] = _probs((ACCELERATE, CRUISE, DECELERATE))
     return probs
+
+
+def _stuck(scene: TwinScene, fsm: PlatoonFSM, rows: np.ndarray) -> np.ndarray:
+    """Those of ``rows`` in a lane with an obstacle ahead within the FSM's ``blocked_range``: they merge or queue
+    (TA seed 7253, development: a member merging beside a mate that followed its predecessor with the LQR
+    instead of dropping back queued behind the accident and halted there for good)."""
+    x, lanes = scene["x"], scene["lane"]
+    return np.array([r for r in rows if _obstacle_ends(scene, int(lanes[r]), x[r], x[r] + fsm.blocked_range)
+                     is not None], dtype=int)
 
 
 def _starts(scene: TwinScene, fsm: PlatoonFSM, row: int) -> bool:

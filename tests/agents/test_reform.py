@@ -117,6 +117,28 @@ def test_a_merging_member_at_a_crawl_speeds_up_to_the_flow_it_merges_into():
     assert np.argsort(-rejoin_probs(sc, _fsm(sc))[2])[:2].tolist() == [LEFT, CRUISE]
 
 
+def test_a_mate_opening_the_gap_for_a_member_stuck_behind_an_obstacle_does_not_follow_with_the_lqr():
+    # member 1 in lane 1, a stalled car 60 m ahead of it there, merges into lane 2 beside member 2, which follows
+    # the leader: member 2 drops back for it (DECELERATE) rather than follow the leader with its LQR (TA seed 7253,
+    # development: the mate followed, the member queued behind the accident and halted there for good)
+    def merging(obstacle):
+        sc = scene([(110.0, 2, 10.0, 0), (90.0, 1, 10.0, 1), (88.0, 2, 10.0, 2)]
+                   + ([(150.0, 1, 0.0, -1)] if obstacle else []))
+        sc.arrays["kind"][3:] = KIND_STATIC
+        return sc
+
+    props = {i: AgentProposal(probs=(0.02, 0.02, 0.02, 0.04, 0.9), accel=0.5) for i in range(3)}
+    for obstacle, follows in ((True, []), (False, [2])):
+        sc = merging(obstacle)
+        fsm = _fsm(sc)
+        assert fsm.last_threat == "split" and rejoin_probs(sc, fsm).argmax(axis=1).tolist()[2] == DECELERATE
+        d = Decider(3, fsm=fsm, shield=DEFAULT_SHIELD).decide(sc, props, 0, 0)
+        assert [c.kind for c in d.commands][2] == ("meta" if obstacle else "accel")
+        assert [e for e in d.events if e[0] == "lqr_follow"] == ([("lqr_follow", -1, {"cavs": follows})] if follows else [])
+        if obstacle:
+            assert d.commands[2].action == DECELERATE
+
+
 def test_s2_followers_behind_a_mate_keep_formation_with_the_lqr():
     cfg = LQRConfig()
     sc = scene([(100.0, 1, 25.0, 0), (80.0, 1, 25.0, 1), (40.0, 1, 25.0, 2), (55.0, 1, 25.0, -1),
