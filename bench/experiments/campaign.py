@@ -25,6 +25,7 @@ import threading
 import time
 from pathlib import Path
 
+from bench.experiments.progress import append_row, read_rows
 from bench.orchestration.deploy import deploy
 from bench.orchestration.executors import run_tasks
 from bench.orchestration.launcher import LaunchError, RunOptions, run
@@ -266,8 +267,7 @@ def _case_key(r: dict) -> tuple:
 
 def finished_cases(out: Path | None) -> list[dict]:
     """The cases a campaign writing to ``out`` finished before it stopped (``out/cases.jsonl``)."""
-    f = out / PROGRESS if out is not None else None
-    return [json.loads(line) for line in f.read_text().splitlines() if line.strip()] if f and f.exists() else []
+    return read_rows(out / PROGRESS) if out is not None else []
 
 
 def campaign(scenarios=SCENARIOS, seeds=tuple(range(20)), policy: str = "rule", workers: int | None = None,
@@ -291,8 +291,7 @@ def campaign(scenarios=SCENARIOS, seeds=tuple(range(20)), policy: str = "rule", 
         results.append(r)
         bar.update(1)
         if out is not None:
-            with (out / PROGRESS).open("a") as f:
-                f.write(json.dumps(r, default=float) + "\n")
+            append_row(out / PROGRESS, r)
 
     with tqdm(total=len(todo), initial=len(results), desc="fault campaign", unit="case") as bar:
         tasks = [(sc, c, list(seeds), base_port + 3 * i, policy) for i, (sc, c) in enumerate(pooled)]

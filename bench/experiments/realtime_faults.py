@@ -22,6 +22,7 @@ from pathlib import Path
 import numpy as np
 
 from bench.experiments.campaign import RESTART_AT, TOPICS, _restarter
+from bench.experiments.progress import append_row, read_rows
 from bench.orchestration.launcher import RunOptions, run
 from bench.runtime.node_common import source_commit
 from world.scenario_config import PAPER_SCENARIOS
@@ -97,8 +98,7 @@ def run_row(scenario: str, policy: str, seeds: list[int], fault: dict, port: int
 
 # ------------------------------------------------------------------ resuming rows
 def load_rows(out: Path) -> list[dict]:
-    f = out / "rows.jsonl"
-    return [json.loads(line) for line in f.read_text().splitlines() if line.strip()] if f.exists() else []
+    return read_rows(out / "rows.jsonl")
 
 
 def commits(rows: list[dict]) -> str:
@@ -122,9 +122,7 @@ def run_rows(todo: list[dict], out: Path, port: int, max_steps: int | None = Non
     with tqdm(total=len(todo), initial=len(todo) - len(left), desc="real-time faults", unit="row") as bar:
         for t in left:
             res = run_row(t["scenario"], t["policy"], t["seeds"], t["fault"], port, max_steps, rt_priority=rt_priority)
-            with (out / "rows.jsonl").open("a") as f:
-                f.write(json.dumps({k: v for k, v in t.items() if k != "fault"} | res | {"commit": commit},
-                                   default=float) + "\n")
+            append_row(out / "rows.jsonl", {k: v for k, v in t.items() if k != "fault"} | res | {"commit": commit})
             bar.update(1)
     return load_rows(out)
 
