@@ -1,8 +1,7 @@
 name: human_interference-falsified-tricod-identity-t11
 trained_on: human_interference
 description: 'bench falsify counterexample: collision at 6.9 s (at fault; member 0
-  with an HDV: did not keep the margin to a vehicle that moved in with a gap) (robustness
-  -1.000)'
+  with an HDV: changed lanes into a vehicle) (robustness -1.000)'
 falsified:
   scenario: human_interference
   variant: cut_in_then_brake

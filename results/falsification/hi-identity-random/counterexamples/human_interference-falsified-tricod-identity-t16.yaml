@@ -1,8 +1,7 @@
 name: human_interference-falsified-tricod-identity-t16
 trained_on: human_interference
-description: 'bench falsify counterexample: collision at 7.5 s (at fault; member 0
-  with an HDV: did not keep the margin to a vehicle that moved in with a gap) (robustness
-  -1.000)'
+description: 'bench falsify counterexample: collision at 7.5 s (not at fault; member
+  0 with an HDV: HDV braked beyond the assumed maximum) (robustness -1.000)'
 falsified:
   scenario: human_interference
   variant: cut_in_then_brake
@@ -24,7 +23,7 @@ falsified:
   checkpoint: agents/trained/tricod_human_interference.zip
   checkpoint_sha256: 6bbc25ec2b1fa3bed89e47da2d2d055be4c141d1261dbac99bbd770aeef70fae
   shield_sha256: d75d1538717e8054d92c4df7c6a25ca9eb47c6a90c851f14740cd598784cf0d8
-  at_fault: true
+  at_fault: false
   replay: bench run --scenario FILE --seed 4100139 --policy tricod --projection identity
 base:
   lanes: 3

@@ -1,7 +1,7 @@
 name: human_interference-falsified-tricod-identity-t194
 trained_on: human_interference
-description: 'bench falsify counterexample: collision at 11.0 s (at fault; member
-  0 with a platoon mate: platoon mate) (robustness -1.000)'
+description: 'bench falsify counterexample: collision at 10.1 s (at fault; member
+  0 with an HDV: changed lanes into a vehicle) (robustness -1.000)'
 falsified:
   scenario: human_interference
   variant: cut_in_then_brake

@@ -1,7 +1,7 @@
 name: human_interference-falsified-tricod-identity-t34
 trained_on: human_interference
-description: 'bench falsify counterexample: collision at 16.1 s (not at fault; member
-  0 with an HDV: moved into the CAV without the assumed gap) (robustness -1.000)'
+description: 'bench falsify counterexample: collision at 16.7 s (at fault; member
+  0 with an HDV: changed lanes into a vehicle) (robustness -1.000)'
 falsified:
   scenario: human_interference
   variant: cut_in_then_brake
@@ -23,7 +23,7 @@ falsified:
   checkpoint: agents/trained/tricod_human_interference.zip
   checkpoint_sha256: 6bbc25ec2b1fa3bed89e47da2d2d055be4c141d1261dbac99bbd770aeef70fae
   shield_sha256: d75d1538717e8054d92c4df7c6a25ca9eb47c6a90c851f14740cd598784cf0d8
-  at_fault: false
+  at_fault: true
   replay: bench run --scenario FILE --seed 4100157 --policy tricod --projection identity
 base:
   lanes: 3

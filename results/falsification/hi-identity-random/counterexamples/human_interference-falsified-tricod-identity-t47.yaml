@@ -1,6 +1,6 @@
 name: human_interference-falsified-tricod-identity-t47
 trained_on: human_interference
-description: 'bench falsify counterexample: collision at 20.9 s (at fault; member
+description: 'bench falsify counterexample: collision at 17.9 s (at fault; member
   0 with an HDV: ran into a vehicle ahead) (robustness -1.000)'
 falsified:
   scenario: human_interference

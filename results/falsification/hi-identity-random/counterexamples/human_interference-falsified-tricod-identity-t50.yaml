@@ -1,7 +1,7 @@
 name: human_interference-falsified-tricod-identity-t50
 trained_on: human_interference
-description: 'bench falsify counterexample: collision at 20.8 s (at fault; member
-  0 with a platoon mate: platoon mate) (robustness -1.000)'
+description: 'bench falsify counterexample: collision at 13.3 s (at fault; member
+  0 with an HDV: ran into a vehicle ahead) (robustness -1.000)'
 falsified:
   scenario: human_interference
   variant: cut_in_then_brake

@@ -1,6 +1,6 @@
 name: human_interference-falsified-tricod-identity-t65
 trained_on: human_interference
-description: 'bench falsify counterexample: collision at 8.5 s (at fault; member 0
+description: 'bench falsify counterexample: collision at 3.6 s (at fault; member 0
   with an HDV: changed lanes into a vehicle) (robustness -1.000)'
 falsified:
   scenario: human_interference

@@ -1,7 +1,7 @@
 name: human_interference-falsified-tricod-identity-t100
 trained_on: human_interference
-description: 'bench falsify counterexample: collision at 11.4 s (at fault; member
-  0 with an HDV: ran into a vehicle ahead) (robustness -1.000)'
+description: 'bench falsify counterexample: collision at 10.7 s (not at fault; member
+  0 with an HDV: HDV braked beyond the assumed maximum) (robustness -1.000)'
 falsified:
   scenario: human_interference
   variant: cut_in_then_brake
@@ -11,8 +11,8 @@ falsified:
   params:
     disturbances.cut_in.at_s: 3.451549178524823
     disturbances.cut_in.ahead_m: 14.168371518217977
-    disturbances.cut_in.speed_delta: 1.1363077832814459
-    disturbances.emergency_brake.at_s: 7.973036261398923
+    disturbances.cut_in.speed_delta: 1.496071504330006
+    disturbances.emergency_brake.at_s: 7.971823658637539
     disturbances.emergency_brake.ahead_m: 48.29308385846342
     disturbances.emergency_brake.decel: 4.745168235708375
     disturbances.emergency_brake.duration_s: 5.5745552038885995
@@ -23,7 +23,7 @@ falsified:
   checkpoint: agents/trained/tricod_human_interference.zip
   checkpoint_sha256: 6bbc25ec2b1fa3bed89e47da2d2d055be4c141d1261dbac99bbd770aeef70fae
   shield_sha256: d75d1538717e8054d92c4df7c6a25ca9eb47c6a90c851f14740cd598784cf0d8
-  at_fault: true
+  at_fault: false
   replay: bench run --scenario FILE --seed 4100223 --policy tricod --projection identity
 base:
   lanes: 3
@@ -59,9 +59,9 @@ base:
       at_s: 3.451549178524823
       ahead_m: 14.168371518217977
       side: any
-      speed_delta: 1.1363077832814459
+      speed_delta: 1.496071504330006
     emergency_brake:
-      at_s: 7.973036261398923
+      at_s: 7.971823658637539
       ahead_m: 48.29308385846342
       decel: 4.745168235708375
       duration_s: 5.5745552038885995

@@ -1,7 +1,7 @@
 name: human_interference-falsified-tricod-identity-t101
 trained_on: human_interference
-description: 'bench falsify counterexample: collision at 8.3 s (at fault; member 0
-  with a platoon mate: platoon mate) (robustness -1.000)'
+description: 'bench falsify counterexample: collision at 18.2 s (at fault; member
+  0 with an HDV: ran into a vehicle ahead) (robustness -1.000)'
 falsified:
   scenario: human_interference
   variant: cut_in_then_brake
@@ -9,15 +9,15 @@ falsified:
   policy: tricod
   projection: identity
   params:
-    disturbances.cut_in.at_s: 3.548715774549089
-    disturbances.cut_in.ahead_m: 27.72883994529086
-    disturbances.cut_in.speed_delta: 3.187064540680968
-    disturbances.emergency_brake.at_s: 4.5231383270877865
-    disturbances.emergency_brake.ahead_m: 26.82148130289053
-    disturbances.emergency_brake.decel: 4.1457247654622815
-    disturbances.emergency_brake.duration_s: 5.00416048314875
-    drivers.aggressive: 0.6557599032825218
-    density: 25.57362161085945
+    disturbances.cut_in.at_s: 3.590754199906696
+    disturbances.cut_in.ahead_m: 4.53469633204076
+    disturbances.cut_in.speed_delta: -2.4651268025626556
+    disturbances.emergency_brake.at_s: 12.008292976491044
+    disturbances.emergency_brake.ahead_m: 31.105799831385596
+    disturbances.emergency_brake.decel: 4.2066841480690975
+    disturbances.emergency_brake.duration_s: 1.4336826894276031
+    drivers.aggressive: 0.5781749070958514
+    density: 22.48810010021041
   trial: 101
   found: null
   checkpoint: agents/trained/tricod_human_interference.zip
@@ -32,7 +32,7 @@ base:
   platoon_gap: 8.0
   platoon_speed: 25.0
   leader_x: 300.0
-  density: 25.57362161085945
+  density: 22.48810010021041
   spawn_behind: 200.0
   spawn_ahead: 400.0
   duration: 30.0
@@ -51,20 +51,20 @@ base:
     weight: 0.5
   shuffle_speeds: false
   drivers:
-    aggressive: 0.6557599032825218
+    aggressive: 0.5781749070958514
     neutral: 0.4
     conservative: 0.3
   disturbances:
     cut_in:
-      at_s: 3.548715774549089
-      ahead_m: 27.72883994529086
+      at_s: 3.590754199906696
+      ahead_m: 4.53469633204076
       side: any
-      speed_delta: 3.187064540680968
+      speed_delta: -2.4651268025626556
     emergency_brake:
-      at_s: 4.5231383270877865
-      ahead_m: 26.82148130289053
-      decel: 4.1457247654622815
-      duration_s: 5.00416048314875
+      at_s: 12.008292976491044
+      ahead_m: 31.105799831385596
+      decel: 4.2066841480690975
+      duration_s: 1.4336826894276031
     stalled: null
     accident: null
     leader_breakdown: null

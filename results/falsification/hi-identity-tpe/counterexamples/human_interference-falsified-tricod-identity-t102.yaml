@@ -11,8 +11,8 @@ falsified:
   params:
     disturbances.cut_in.at_s: 3.7325078545012462
     disturbances.cut_in.ahead_m: 15.440860637427706
-    disturbances.cut_in.speed_delta: 1.4761925064422656
-    disturbances.emergency_brake.at_s: 6.891622958083939
+    disturbances.cut_in.speed_delta: 1.7189372336293598
+    disturbances.emergency_brake.at_s: 6.9072210187154175
     disturbances.emergency_brake.ahead_m: 53.379351360909205
     disturbances.emergency_brake.decel: 4.494860345306693
     disturbances.emergency_brake.duration_s: 5.633831314791548
@@ -59,9 +59,9 @@ base:
       at_s: 3.7325078545012462
       ahead_m: 15.440860637427706
       side: any
-      speed_delta: 1.4761925064422656
+      speed_delta: 1.7189372336293598
     emergency_brake:
-      at_s: 6.891622958083939
+      at_s: 6.9072210187154175
       ahead_m: 53.379351360909205
       decel: 4.494860345306693
       duration_s: 5.633831314791548

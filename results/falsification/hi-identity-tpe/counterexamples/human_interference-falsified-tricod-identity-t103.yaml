@@ -1,6 +1,6 @@
 name: human_interference-falsified-tricod-identity-t103
 trained_on: human_interference
-description: 'bench falsify counterexample: collision at 6.8 s (at fault; member 0
+description: 'bench falsify counterexample: collision at 4.8 s (at fault; member 0
   with an HDV: did not keep the margin to a vehicle that moved in with a gap) (robustness
   -1.000)'
 falsified:
@@ -10,15 +10,15 @@ falsified:
   policy: tricod
   projection: identity
   params:
-    disturbances.cut_in.at_s: 5.045128225118584
-    disturbances.cut_in.ahead_m: 16.472119358106575
-    disturbances.cut_in.speed_delta: -0.33899132874731985
-    disturbances.emergency_brake.at_s: 5.821342731365023
-    disturbances.emergency_brake.ahead_m: 26.18821477931647
-    disturbances.emergency_brake.decel: 4.114022489153739
-    disturbances.emergency_brake.duration_s: 5.439998791155272
-    drivers.aggressive: 0.03324137708802881
-    density: 12.455561413913294
+    disturbances.cut_in.at_s: 2.6248589779850717
+    disturbances.cut_in.ahead_m: 18.480043982797255
+    disturbances.cut_in.speed_delta: 2.308491445490965
+    disturbances.emergency_brake.at_s: 6.452710206469138
+    disturbances.emergency_brake.ahead_m: 52.82688190734058
+    disturbances.emergency_brake.decel: 4.505725829176109
+    disturbances.emergency_brake.duration_s: 5.502799677110601
+    drivers.aggressive: 0.28152147602206
+    density: 21.525941853910947
   trial: 103
   found: null
   checkpoint: agents/trained/tricod_human_interference.zip
@@ -33,7 +33,7 @@ base:
   platoon_gap: 8.0
   platoon_speed: 25.0
   leader_x: 300.0
-  density: 12.455561413913294
+  density: 21.525941853910947
   spawn_behind: 200.0
   spawn_ahead: 400.0
   duration: 30.0
@@ -52,20 +52,20 @@ base:
     weight: 0.5
   shuffle_speeds: false
   drivers:
-    aggressive: 0.03324137708802881
+    aggressive: 0.28152147602206
     neutral: 0.4
     conservative: 0.3
   disturbances:
     cut_in:
-      at_s: 5.045128225118584
-      ahead_m: 16.472119358106575
+      at_s: 2.6248589779850717
+      ahead_m: 18.480043982797255
       side: any
-      speed_delta: -0.33899132874731985
+      speed_delta: 2.308491445490965
     emergency_brake:
-      at_s: 5.821342731365023
-      ahead_m: 26.18821477931647
-      decel: 4.114022489153739
-      duration_s: 5.439998791155272
+      at_s: 6.452710206469138
+      ahead_m: 52.82688190734058
+      decel: 4.505725829176109
+      duration_s: 5.502799677110601
     stalled: null
     accident: null
     leader_breakdown: null

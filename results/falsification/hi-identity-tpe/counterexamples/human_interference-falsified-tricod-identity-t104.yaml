@@ -1,8 +1,7 @@
 name: human_interference-falsified-tricod-identity-t104
 trained_on: human_interference
-description: 'bench falsify counterexample: collision at 6.3 s (at fault; member 0
-  with an HDV: did not keep the margin to a vehicle that moved in with a gap) (robustness
-  -1.000)'
+description: 'bench falsify counterexample: collision at 11.3 s (at fault; member
+  0 with a platoon mate: platoon mate) (robustness -1.000)'
 falsified:
   scenario: human_interference
   variant: cut_in_then_brake
@@ -10,15 +9,15 @@ falsified:
   policy: tricod
   projection: identity
   params:
-    disturbances.cut_in.at_s: 4.761177690892399
-    disturbances.cut_in.ahead_m: 16.94849367160241
-    disturbances.cut_in.speed_delta: 0.5649955397655397
-    disturbances.emergency_brake.at_s: 5.940769221870946
-    disturbances.emergency_brake.ahead_m: 35.02862886281386
-    disturbances.emergency_brake.decel: 3.740079685347865
-    disturbances.emergency_brake.duration_s: 5.331749303811404
-    drivers.aggressive: 0.0692248909197683
-    density: 12.198139415115055
+    disturbances.cut_in.at_s: 7.650544241402396
+    disturbances.cut_in.ahead_m: 26.610452457393336
+    disturbances.cut_in.speed_delta: 3.05487292756776
+    disturbances.emergency_brake.at_s: 7.0129116472727775
+    disturbances.emergency_brake.ahead_m: 41.13100584298187
+    disturbances.emergency_brake.decel: 4.996225120780433
+    disturbances.emergency_brake.duration_s: 2.8047888007435446
+    drivers.aggressive: 0.42910857962065263
+    density: 18.609108037887054
   trial: 104
   found: null
   checkpoint: agents/trained/tricod_human_interference.zip
@@ -33,7 +32,7 @@ base:
   platoon_gap: 8.0
   platoon_speed: 25.0
   leader_x: 300.0
-  density: 12.198139415115055
+  density: 18.609108037887054
   spawn_behind: 200.0
   spawn_ahead: 400.0
   duration: 30.0
@@ -52,20 +51,20 @@ base:
     weight: 0.5
   shuffle_speeds: false
   drivers:
-    aggressive: 0.0692248909197683
+    aggressive: 0.42910857962065263
     neutral: 0.4
     conservative: 0.3
   disturbances:
     cut_in:
-      at_s: 4.761177690892399
-      ahead_m: 16.94849367160241
+      at_s: 7.650544241402396
+      ahead_m: 26.610452457393336
       side: any
-      speed_delta: 0.5649955397655397
+      speed_delta: 3.05487292756776
     emergency_brake:
-      at_s: 5.940769221870946
-      ahead_m: 35.02862886281386
-      decel: 3.740079685347865
-      duration_s: 5.331749303811404
+      at_s: 7.0129116472727775
+      ahead_m: 41.13100584298187
+      decel: 4.996225120780433
+      duration_s: 2.8047888007435446
     stalled: null
     accident: null
     leader_breakdown: null

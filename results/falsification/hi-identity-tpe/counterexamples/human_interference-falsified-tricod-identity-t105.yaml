@@ -1,7 +1,7 @@
 name: human_interference-falsified-tricod-identity-t105
 trained_on: human_interference
-description: 'bench falsify counterexample: collision at 12.1 s (at fault; member
-  0 with an HDV: ran into a vehicle ahead) (robustness -1.000)'
+description: 'bench falsify counterexample: collision at 11.7 s (at fault; member
+  0 with an HDV: changed lanes into a vehicle) (robustness -1.000)'
 falsified:
   scenario: human_interference
   variant: cut_in_then_brake
@@ -11,8 +11,8 @@ falsified:
   params:
     disturbances.cut_in.at_s: 4.119502538452137
     disturbances.cut_in.ahead_m: 16.92269027326597
-    disturbances.cut_in.speed_delta: 2.53136642324644
-    disturbances.emergency_brake.at_s: 8.9240978923774
+    disturbances.cut_in.speed_delta: 2.4210020360835784
+    disturbances.emergency_brake.at_s: 8.830477601707427
     disturbances.emergency_brake.ahead_m: 43.867602947509035
     disturbances.emergency_brake.decel: 4.874641290319833
     disturbances.emergency_brake.duration_s: 5.155195167041629
@@ -59,9 +59,9 @@ base:
       at_s: 4.119502538452137
       ahead_m: 16.92269027326597
       side: any
-      speed_delta: 2.53136642324644
+      speed_delta: 2.4210020360835784
     emergency_brake:
-      at_s: 8.9240978923774
+      at_s: 8.830477601707427
       ahead_m: 43.867602947509035
       decel: 4.874641290319833
       duration_s: 5.155195167041629

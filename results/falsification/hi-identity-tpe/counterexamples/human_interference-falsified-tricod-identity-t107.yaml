@@ -1,8 +1,7 @@
 name: human_interference-falsified-tricod-identity-t107
 trained_on: human_interference
-description: 'bench falsify counterexample: collision at 3.1 s (at fault; member 0
-  with an HDV: did not keep the margin to a vehicle that moved in with a gap) (robustness
-  -1.000)'
+description: 'bench falsify counterexample: collision at 4.0 s (at fault; member 1
+  with a platoon mate: platoon mate) (robustness -1.000)'
 falsified:
   scenario: human_interference
   variant: cut_in_then_brake
@@ -12,13 +11,13 @@ falsified:
   params:
     disturbances.cut_in.at_s: 1.2755790612092215
     disturbances.cut_in.ahead_m: 16.210236039524375
-    disturbances.cut_in.speed_delta: 0.009940622468373378
+    disturbances.cut_in.speed_delta: 0.15680399382476728
     disturbances.emergency_brake.at_s: 7.339141989887771
     disturbances.emergency_brake.ahead_m: 31.371410548676625
     disturbances.emergency_brake.decel: 4.493934962433008
-    disturbances.emergency_brake.duration_s: 5.064256295831035
+    disturbances.emergency_brake.duration_s: 5.49262935452539
     drivers.aggressive: 0.6674298562827952
-    density: 17.208807530979183
+    density: 17.736115739713263
   trial: 107
   found: null
   checkpoint: agents/trained/tricod_human_interference.zip
@@ -33,7 +32,7 @@ base:
   platoon_gap: 8.0
   platoon_speed: 25.0
   leader_x: 300.0
-  density: 17.208807530979183
+  density: 17.736115739713263
   spawn_behind: 200.0
   spawn_ahead: 400.0
   duration: 30.0
@@ -60,12 +59,12 @@ base:
       at_s: 1.2755790612092215
       ahead_m: 16.210236039524375
       side: any
-      speed_delta: 0.009940622468373378
+      speed_delta: 0.15680399382476728
     emergency_brake:
       at_s: 7.339141989887771
       ahead_m: 31.371410548676625
       decel: 4.493934962433008
-      duration_s: 5.064256295831035
+      duration_s: 5.49262935452539
     stalled: null
     accident: null
     leader_breakdown: null

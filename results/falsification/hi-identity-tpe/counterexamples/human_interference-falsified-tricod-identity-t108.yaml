@@ -1,7 +1,7 @@
 name: human_interference-falsified-tricod-identity-t108
 trained_on: human_interference
-description: 'bench falsify counterexample: collision at 10.6 s (at fault; member
-  0 with an HDV: ran into a vehicle ahead) (robustness -1.000)'
+description: 'bench falsify counterexample: collision at 7.9 s (not at fault; member
+  0 with an HDV: moved into the CAV without the assumed gap) (robustness -1.000)'
 falsified:
   scenario: human_interference
   variant: cut_in_then_brake
@@ -9,21 +9,21 @@ falsified:
   policy: tricod
   projection: identity
   params:
-    disturbances.cut_in.at_s: 4.99928698328531
-    disturbances.cut_in.ahead_m: 17.05445572551683
-    disturbances.cut_in.speed_delta: 0.6774624075997605
-    disturbances.emergency_brake.at_s: 5.355165453755077
-    disturbances.emergency_brake.ahead_m: 18.53306232424611
-    disturbances.emergency_brake.decel: 4.139243882342786
-    disturbances.emergency_brake.duration_s: 5.396858193190364
-    drivers.aggressive: 0.12524804160902253
-    density: 10.551872453702813
+    disturbances.cut_in.at_s: 6.354422149632022
+    disturbances.cut_in.ahead_m: 25.133295702944594
+    disturbances.cut_in.speed_delta: 3.4335609812084185
+    disturbances.emergency_brake.at_s: 6.769517339584382
+    disturbances.emergency_brake.ahead_m: 35.43714299243847
+    disturbances.emergency_brake.decel: 4.82405880504222
+    disturbances.emergency_brake.duration_s: 2.8574437925226963
+    drivers.aggressive: 0.46463571584001684
+    density: 16.517698541165462
   trial: 108
   found: null
   checkpoint: agents/trained/tricod_human_interference.zip
   checkpoint_sha256: 6bbc25ec2b1fa3bed89e47da2d2d055be4c141d1261dbac99bbd770aeef70fae
   shield_sha256: d75d1538717e8054d92c4df7c6a25ca9eb47c6a90c851f14740cd598784cf0d8
-  at_fault: true
+  at_fault: false
   replay: bench run --scenario FILE --seed 4100231 --policy tricod --projection identity
 base:
   lanes: 3
@@ -32,7 +32,7 @@ base:
   platoon_gap: 8.0
   platoon_speed: 25.0
   leader_x: 300.0
-  density: 10.551872453702813
+  density: 16.517698541165462
   spawn_behind: 200.0
   spawn_ahead: 400.0
   duration: 30.0
@@ -51,20 +51,20 @@ base:
     weight: 0.5
   shuffle_speeds: false
   drivers:
-    aggressive: 0.12524804160902253
+    aggressive: 0.46463571584001684
     neutral: 0.4
     conservative: 0.3
   disturbances:
     cut_in:
-      at_s: 4.99928698328531
-      ahead_m: 17.05445572551683
+      at_s: 6.354422149632022
+      ahead_m: 25.133295702944594
       side: any
-      speed_delta: 0.6774624075997605
+      speed_delta: 3.4335609812084185
     emergency_brake:
-      at_s: 5.355165453755077
-      ahead_m: 18.53306232424611
-      decel: 4.139243882342786
-      duration_s: 5.396858193190364
+      at_s: 6.769517339584382
+      ahead_m: 35.43714299243847
+      decel: 4.82405880504222
+      duration_s: 2.8574437925226963
     stalled: null
     accident: null
     leader_breakdown: null

@@ -1,6 +1,6 @@
 name: human_interference-falsified-tricod-identity-t109
 trained_on: human_interference
-description: 'bench falsify counterexample: collision at 4.2 s (at fault; member 0
+description: 'bench falsify counterexample: collision at 2.9 s (at fault; member 0
   with an HDV: did not keep the margin to a vehicle that moved in with a gap) (robustness
   -1.000)'
 falsified:
@@ -10,15 +10,15 @@ falsified:
   policy: tricod
   projection: identity
   params:
-    disturbances.cut_in.at_s: 2.228589186889426
-    disturbances.cut_in.ahead_m: 17.661226404824376
-    disturbances.cut_in.speed_delta: 0.0061906350112250486
-    disturbances.emergency_brake.at_s: 8.862839040309694
-    disturbances.emergency_brake.ahead_m: 29.9366974614463
-    disturbances.emergency_brake.decel: 4.244540623299967
-    disturbances.emergency_brake.duration_s: 4.378323831418702
-    drivers.aggressive: 0.6946840532683525
-    density: 14.456850234069599
+    disturbances.cut_in.at_s: 1.063967475087563
+    disturbances.cut_in.ahead_m: 16.906389744981677
+    disturbances.cut_in.speed_delta: 0.8960408137256953
+    disturbances.emergency_brake.at_s: 8.500283651186084
+    disturbances.emergency_brake.ahead_m: 43.15485488709625
+    disturbances.emergency_brake.decel: 4.874615144511548
+    disturbances.emergency_brake.duration_s: 2.576050185479573
+    drivers.aggressive: 0.3572698494059968
+    density: 20.334839502424376
   trial: 109
   found: null
   checkpoint: agents/trained/tricod_human_interference.zip
@@ -33,7 +33,7 @@ base:
   platoon_gap: 8.0
   platoon_speed: 25.0
   leader_x: 300.0
-  density: 14.456850234069599
+  density: 20.334839502424376
   spawn_behind: 200.0
   spawn_ahead: 400.0
   duration: 30.0
@@ -52,20 +52,20 @@ base:
     weight: 0.5
   shuffle_speeds: false
   drivers:
-    aggressive: 0.6946840532683525
+    aggressive: 0.3572698494059968
     neutral: 0.4
     conservative: 0.3
   disturbances:
     cut_in:
-      at_s: 2.228589186889426
-      ahead_m: 17.661226404824376
+      at_s: 1.063967475087563
+      ahead_m: 16.906389744981677
       side: any
-      speed_delta: 0.0061906350112250486
+      speed_delta: 0.8960408137256953
     emergency_brake:
-      at_s: 8.862839040309694
-      ahead_m: 29.9366974614463
-      decel: 4.244540623299967
-      duration_s: 4.378323831418702
+      at_s: 8.500283651186084
+      ahead_m: 43.15485488709625
+      decel: 4.874615144511548
+      duration_s: 2.576050185479573
     stalled: null
     accident: null
     leader_breakdown: null

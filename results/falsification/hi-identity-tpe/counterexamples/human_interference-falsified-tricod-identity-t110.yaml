@@ -1,7 +1,7 @@
 name: human_interference-falsified-tricod-identity-t110
 trained_on: human_interference
-description: 'bench falsify counterexample: collision at 10.5 s (at fault; member
-  0 with a platoon mate: platoon mate) (robustness -1.000)'
+description: 'bench falsify counterexample: collision at 10.7 s (at fault; member
+  0 with an HDV: changed lanes into a vehicle) (robustness -1.000)'
 falsified:
   scenario: human_interference
   variant: cut_in_then_brake
@@ -9,15 +9,15 @@ falsified:
   policy: tricod
   projection: identity
   params:
-    disturbances.cut_in.at_s: 1.600012858776213
-    disturbances.cut_in.ahead_m: 14.552230811021156
-    disturbances.cut_in.speed_delta: -0.21572607877849498
-    disturbances.emergency_brake.at_s: 5.6624948887086735
-    disturbances.emergency_brake.ahead_m: 25.72547188137931
-    disturbances.emergency_brake.decel: 4.2263626016318545
-    disturbances.emergency_brake.duration_s: 4.792938328424207
-    drivers.aggressive: 0.6181055576058447
-    density: 15.560217054263381
+    disturbances.cut_in.at_s: 3.925741592187873
+    disturbances.cut_in.ahead_m: 15.478671628499216
+    disturbances.cut_in.speed_delta: 1.640403467568548
+    disturbances.emergency_brake.at_s: 7.138848895168933
+    disturbances.emergency_brake.ahead_m: 45.86370637159358
+    disturbances.emergency_brake.decel: 4.614262518156776
+    disturbances.emergency_brake.duration_s: 5.242833827197727
+    drivers.aggressive: 0.09820554417931698
+    density: 22.310439519191945
   trial: 110
   found: null
   checkpoint: agents/trained/tricod_human_interference.zip
@@ -32,7 +32,7 @@ base:
   platoon_gap: 8.0
   platoon_speed: 25.0
   leader_x: 300.0
-  density: 15.560217054263381
+  density: 22.310439519191945
   spawn_behind: 200.0
   spawn_ahead: 400.0
   duration: 30.0
@@ -51,20 +51,20 @@ base:
     weight: 0.5
   shuffle_speeds: false
   drivers:
-    aggressive: 0.6181055576058447
+    aggressive: 0.09820554417931698
     neutral: 0.4
     conservative: 0.3
   disturbances:
     cut_in:
-      at_s: 1.600012858776213
-      ahead_m: 14.552230811021156
+      at_s: 3.925741592187873
+      ahead_m: 15.478671628499216
       side: any
-      speed_delta: -0.21572607877849498
+      speed_delta: 1.640403467568548
     emergency_brake:
-      at_s: 5.6624948887086735
-      ahead_m: 25.72547188137931
-      decel: 4.2263626016318545
-      duration_s: 4.792938328424207
+      at_s: 7.138848895168933
+      ahead_m: 45.86370637159358
+      decel: 4.614262518156776
+      duration_s: 5.242833827197727
     stalled: null
     accident: null
     leader_breakdown: null

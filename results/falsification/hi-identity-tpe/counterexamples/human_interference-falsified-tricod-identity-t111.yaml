@@ -1,7 +1,8 @@
 name: human_interference-falsified-tricod-identity-t111
 trained_on: human_interference
-description: 'bench falsify counterexample: collision at 5.5 s (at fault; member 0
-  with an HDV: ran into a vehicle ahead) (robustness -1.000)'
+description: 'bench falsify counterexample: collision at 3.7 s (at fault; member 0
+  with an HDV: did not keep the margin to a vehicle that moved in with a gap) (robustness
+  -1.000)'
 falsified:
   scenario: human_interference
   variant: cut_in_then_brake
@@ -10,13 +11,13 @@ falsified:
   projection: identity
   params:
     disturbances.cut_in.at_s: 2.381137046036061
-    disturbances.cut_in.ahead_m: 14.014166643112786
-    disturbances.cut_in.speed_delta: 4.261024568079995
+    disturbances.cut_in.ahead_m: 6.527136952984337
+    disturbances.cut_in.speed_delta: 4.2389532026661385
     disturbances.emergency_brake.at_s: 3.7255662635215283
     disturbances.emergency_brake.ahead_m: 19.268383490172557
     disturbances.emergency_brake.decel: 5.387921481273858
     disturbances.emergency_brake.duration_s: 4.7883438065374255
-    drivers.aggressive: 0.5051322995585077
+    drivers.aggressive: 0.5169560914577436
     density: 38.061662602415296
   trial: 111
   found: null
@@ -51,15 +52,15 @@ base:
     weight: 0.5
   shuffle_speeds: false
   drivers:
-    aggressive: 0.5051322995585077
+    aggressive: 0.5169560914577436
     neutral: 0.4
     conservative: 0.3
   disturbances:
     cut_in:
       at_s: 2.381137046036061
-      ahead_m: 14.014166643112786
+      ahead_m: 6.527136952984337
       side: any
-      speed_delta: 4.261024568079995
+      speed_delta: 4.2389532026661385
     emergency_brake:
       at_s: 3.7255662635215283
       ahead_m: 19.268383490172557

@@ -1,6 +1,6 @@
 name: human_interference-falsified-tricod-identity-t112
 trained_on: human_interference
-description: 'bench falsify counterexample: collision at 6.2 s (at fault; member 0
+description: 'bench falsify counterexample: collision at 6.7 s (at fault; member 0
   with a platoon mate: platoon mate) (robustness -1.000)'
 falsified:
   scenario: human_interference
@@ -10,13 +10,13 @@ falsified:
   projection: identity
   params:
     disturbances.cut_in.at_s: 3.1793659775910426
-    disturbances.cut_in.ahead_m: 18.201895512340897
-    disturbances.cut_in.speed_delta: 3.218250246250694
+    disturbances.cut_in.ahead_m: 20.40718689425355
+    disturbances.cut_in.speed_delta: 3.665486945353362
     disturbances.emergency_brake.at_s: 3.2682020769534095
     disturbances.emergency_brake.ahead_m: 26.790367067628466
     disturbances.emergency_brake.decel: 5.406863476325045
     disturbances.emergency_brake.duration_s: 4.5659508716950965
-    drivers.aggressive: 0.45074747674387644
+    drivers.aggressive: 0.49460467419752213
     density: 36.39981177554876
   trial: 112
   found: null
@@ -51,15 +51,15 @@ base:
     weight: 0.5
   shuffle_speeds: false
   drivers:
-    aggressive: 0.45074747674387644
+    aggressive: 0.49460467419752213
     neutral: 0.4
     conservative: 0.3
   disturbances:
     cut_in:
       at_s: 3.1793659775910426
-      ahead_m: 18.201895512340897
+      ahead_m: 20.40718689425355
       side: any
-      speed_delta: 3.218250246250694
+      speed_delta: 3.665486945353362
     emergency_brake:
       at_s: 3.2682020769534095
       ahead_m: 26.790367067628466

@@ -1,7 +1,8 @@
 name: human_interference-falsified-tricod-identity-t113
 trained_on: human_interference
-description: 'bench falsify counterexample: collision at 15.1 s (at fault; member
-  0 with an HDV: ran into a vehicle ahead) (robustness -1.000)'
+description: 'bench falsify counterexample: collision at 7.7 s (at fault; member 0
+  with an HDV: did not keep the margin to a vehicle that moved in with a gap) (robustness
+  -1.000)'
 falsified:
   scenario: human_interference
   variant: cut_in_then_brake
@@ -9,15 +10,15 @@ falsified:
   policy: tricod
   projection: identity
   params:
-    disturbances.cut_in.at_s: 5.263443868055492
-    disturbances.cut_in.ahead_m: 12.257882307906653
-    disturbances.cut_in.speed_delta: -1.5100937197851243
-    disturbances.emergency_brake.at_s: 5.818450059101738
-    disturbances.emergency_brake.ahead_m: 27.83599508572028
-    disturbances.emergency_brake.decel: 4.1357119548515175
-    disturbances.emergency_brake.duration_s: 0.8563522153064035
-    drivers.aggressive: 0.7608886766115392
-    density: 21.56980367549352
+    disturbances.cut_in.at_s: 5.990688549258655
+    disturbances.cut_in.ahead_m: 26.911415349693034
+    disturbances.cut_in.speed_delta: 4.057698361379578
+    disturbances.emergency_brake.at_s: 6.745343823381665
+    disturbances.emergency_brake.ahead_m: 33.46263132666341
+    disturbances.emergency_brake.decel: 4.80945731361922
+    disturbances.emergency_brake.duration_s: 2.2878044792354184
+    drivers.aggressive: 0.41051614728690766
+    density: 16.256551543271765
   trial: 113
   found: null
   checkpoint: agents/trained/tricod_human_interference.zip
@@ -32,7 +33,7 @@ base:
   platoon_gap: 8.0
   platoon_speed: 25.0
   leader_x: 300.0
-  density: 21.56980367549352
+  density: 16.256551543271765
   spawn_behind: 200.0
   spawn_ahead: 400.0
   duration: 30.0
@@ -51,20 +52,20 @@ base:
     weight: 0.5
   shuffle_speeds: false
   drivers:
-    aggressive: 0.7608886766115392
+    aggressive: 0.41051614728690766
     neutral: 0.4
     conservative: 0.3
   disturbances:
     cut_in:
-      at_s: 5.263443868055492
-      ahead_m: 12.257882307906653
+      at_s: 5.990688549258655
+      ahead_m: 26.911415349693034
       side: any
-      speed_delta: -1.5100937197851243
+      speed_delta: 4.057698361379578
     emergency_brake:
-      at_s: 5.818450059101738
-      ahead_m: 27.83599508572028
-      decel: 4.1357119548515175
-      duration_s: 0.8563522153064035
+      at_s: 6.745343823381665
+      ahead_m: 33.46263132666341
+      decel: 4.80945731361922
+      duration_s: 2.2878044792354184
     stalled: null
     accident: null
     leader_breakdown: null

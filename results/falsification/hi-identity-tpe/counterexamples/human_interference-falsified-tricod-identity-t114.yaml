@@ -1,7 +1,7 @@
 name: human_interference-falsified-tricod-identity-t114
 trained_on: human_interference
-description: 'bench falsify counterexample: collision at 12.5 s (at fault; member
-  0 with a platoon mate: platoon mate) (robustness -1.000)'
+description: 'bench falsify counterexample: collision at 22.1 s (at fault; member
+  0 with an HDV: ran into a vehicle ahead) (robustness -1.000)'
 falsified:
   scenario: human_interference
   variant: cut_in_then_brake
@@ -9,15 +9,15 @@ falsified:
   policy: tricod
   projection: identity
   params:
-    disturbances.cut_in.at_s: 3.0193241129174155
-    disturbances.cut_in.ahead_m: 16.03388986917101
-    disturbances.cut_in.speed_delta: 2.8177731964953248
-    disturbances.emergency_brake.at_s: 9.176701640762277
-    disturbances.emergency_brake.ahead_m: 35.54121933260168
-    disturbances.emergency_brake.decel: 4.63632935123
-    disturbances.emergency_brake.duration_s: 4.624818594622921
-    drivers.aggressive: 0.13622420507363608
-    density: 13.940113767433797
+    disturbances.cut_in.at_s: 3.81651530883395
+    disturbances.cut_in.ahead_m: 10.305763254297634
+    disturbances.cut_in.speed_delta: -2.678369496757848
+    disturbances.emergency_brake.at_s: 9.215030537856201
+    disturbances.emergency_brake.ahead_m: 33.81186216263342
+    disturbances.emergency_brake.decel: 4.369959364197078
+    disturbances.emergency_brake.duration_s: 1.9643246753620631
+    drivers.aggressive: 0.6083806233012037
+    density: 18.62970474932144
   trial: 114
   found: null
   checkpoint: agents/trained/tricod_human_interference.zip
@@ -32,7 +32,7 @@ base:
   platoon_gap: 8.0
   platoon_speed: 25.0
   leader_x: 300.0
-  density: 13.940113767433797
+  density: 18.62970474932144
   spawn_behind: 200.0
   spawn_ahead: 400.0
   duration: 30.0
@@ -51,20 +51,20 @@ base:
     weight: 0.5
   shuffle_speeds: false
   drivers:
-    aggressive: 0.13622420507363608
+    aggressive: 0.6083806233012037
     neutral: 0.4
     conservative: 0.3
   disturbances:
     cut_in:
-      at_s: 3.0193241129174155
-      ahead_m: 16.03388986917101
+      at_s: 3.81651530883395
+      ahead_m: 10.305763254297634
       side: any
-      speed_delta: 2.8177731964953248
+      speed_delta: -2.678369496757848
     emergency_brake:
-      at_s: 9.176701640762277
-      ahead_m: 35.54121933260168
-      decel: 4.63632935123
-      duration_s: 4.624818594622921
+      at_s: 9.215030537856201
+      ahead_m: 33.81186216263342
+      decel: 4.369959364197078
+      duration_s: 1.9643246753620631
     stalled: null
     accident: null
     leader_breakdown: null

@@ -1,7 +1,7 @@
 name: human_interference-falsified-tricod-identity-t115
 trained_on: human_interference
-description: 'bench falsify counterexample: collision at 11.5 s (at fault; member
-  0 with a platoon mate: platoon mate) (robustness -1.000)'
+description: 'bench falsify counterexample: collision at 13.5 s (at fault; member
+  0 with an HDV: changed lanes in front of the vehicle behind) (robustness -1.000)'
 falsified:
   scenario: human_interference
   variant: cut_in_then_brake
@@ -9,15 +9,15 @@ falsified:
   policy: tricod
   projection: identity
   params:
-    disturbances.cut_in.at_s: 1.6779991784188883
-    disturbances.cut_in.ahead_m: 12.457860011366922
-    disturbances.cut_in.speed_delta: -0.03312262139156873
-    disturbances.emergency_brake.at_s: 6.683189743558563
-    disturbances.emergency_brake.ahead_m: 35.20726530549155
-    disturbances.emergency_brake.decel: 4.3409845564776814
-    disturbances.emergency_brake.duration_s: 5.0673986650651335
-    drivers.aggressive: 0.6426991946054857
-    density: 19.538584486292237
+    disturbances.cut_in.at_s: 3.8747715650672205
+    disturbances.cut_in.ahead_m: 15.4463759716652
+    disturbances.cut_in.speed_delta: 2.8259555233205287
+    disturbances.emergency_brake.at_s: 9.097835574009911
+    disturbances.emergency_brake.ahead_m: 49.572760836348465
+    disturbances.emergency_brake.decel: 4.6159188336865675
+    disturbances.emergency_brake.duration_s: 5.764608229648042
+    drivers.aggressive: 0.2814406961557874
+    density: 23.09827875101173
   trial: 115
   found: null
   checkpoint: agents/trained/tricod_human_interference.zip
@@ -32,7 +32,7 @@ base:
   platoon_gap: 8.0
   platoon_speed: 25.0
   leader_x: 300.0
-  density: 19.538584486292237
+  density: 23.09827875101173
   spawn_behind: 200.0
   spawn_ahead: 400.0
   duration: 30.0
@@ -51,20 +51,20 @@ base:
     weight: 0.5
   shuffle_speeds: false
   drivers:
-    aggressive: 0.6426991946054857
+    aggressive: 0.2814406961557874
     neutral: 0.4
     conservative: 0.3
   disturbances:
     cut_in:
-      at_s: 1.6779991784188883
-      ahead_m: 12.457860011366922
+      at_s: 3.8747715650672205
+      ahead_m: 15.4463759716652
       side: any
-      speed_delta: -0.03312262139156873
+      speed_delta: 2.8259555233205287
     emergency_brake:
-      at_s: 6.683189743558563
-      ahead_m: 35.20726530549155
-      decel: 4.3409845564776814
-      duration_s: 5.0673986650651335
+      at_s: 9.097835574009911
+      ahead_m: 49.572760836348465
+      decel: 4.6159188336865675
+      duration_s: 5.764608229648042
     stalled: null
     accident: null
     leader_breakdown: null

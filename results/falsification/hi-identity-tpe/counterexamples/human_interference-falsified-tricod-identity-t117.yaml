@@ -14,7 +14,7 @@ falsified:
     disturbances.cut_in.ahead_m: 13.62911171054366
     disturbances.cut_in.speed_delta: 0.5625830566800719
     disturbances.emergency_brake.at_s: 8.005455441285136
-    disturbances.emergency_brake.ahead_m: 34.39244095840397
+    disturbances.emergency_brake.ahead_m: 34.26182449032847
     disturbances.emergency_brake.decel: 4.534375974604099
     disturbances.emergency_brake.duration_s: 4.536060111633662
     drivers.aggressive: 0.09880456914964135
@@ -63,7 +63,7 @@ base:
       speed_delta: 0.5625830566800719
     emergency_brake:
       at_s: 8.005455441285136
-      ahead_m: 34.39244095840397
+      ahead_m: 34.26182449032847
       decel: 4.534375974604099
       duration_s: 4.536060111633662
     stalled: null

@@ -1,8 +1,7 @@
 name: human_interference-falsified-tricod-identity-t118
 trained_on: human_interference
-description: 'bench falsify counterexample: collision at 5.5 s (at fault; member 0
-  with an HDV: did not keep the margin to a vehicle that moved in with a gap) (robustness
-  -1.000)'
+description: 'bench falsify counterexample: collision at 10.5 s (not at fault; member
+  0 with an HDV: HDV braked beyond the assumed maximum) (robustness -1.000)'
 falsified:
   scenario: human_interference
   variant: cut_in_then_brake
@@ -10,21 +9,21 @@ falsified:
   policy: tricod
   projection: identity
   params:
-    disturbances.cut_in.at_s: 4.140355058767009
-    disturbances.cut_in.ahead_m: 14.550627405983576
-    disturbances.cut_in.speed_delta: 1.1356432139979153
-    disturbances.emergency_brake.at_s: 6.811531508338809
-    disturbances.emergency_brake.ahead_m: 37.5105723074143
-    disturbances.emergency_brake.decel: 4.654099806418261
-    disturbances.emergency_brake.duration_s: 4.247277829305872
-    drivers.aggressive: 0.07265596276927043
-    density: 15.389370317280392
+    disturbances.cut_in.at_s: 4.411653967851438
+    disturbances.cut_in.ahead_m: 14.098807417136937
+    disturbances.cut_in.speed_delta: -1.349765595851207
+    disturbances.emergency_brake.at_s: 6.439525161015565
+    disturbances.emergency_brake.ahead_m: 33.028146040252814
+    disturbances.emergency_brake.decel: 4.198935835916918
+    disturbances.emergency_brake.duration_s: 1.2142801528897647
+    drivers.aggressive: 0.8131995287074772
+    density: 20.95685740921411
   trial: 118
   found: null
   checkpoint: agents/trained/tricod_human_interference.zip
   checkpoint_sha256: 6bbc25ec2b1fa3bed89e47da2d2d055be4c141d1261dbac99bbd770aeef70fae
   shield_sha256: d75d1538717e8054d92c4df7c6a25ca9eb47c6a90c851f14740cd598784cf0d8
-  at_fault: true
+  at_fault: false
   replay: bench run --scenario FILE --seed 4100241 --policy tricod --projection identity
 base:
   lanes: 3
@@ -33,7 +32,7 @@ base:
   platoon_gap: 8.0
   platoon_speed: 25.0
   leader_x: 300.0
-  density: 15.389370317280392
+  density: 20.95685740921411
   spawn_behind: 200.0
   spawn_ahead: 400.0
   duration: 30.0
@@ -52,20 +51,20 @@ base:
     weight: 0.5
   shuffle_speeds: false
   drivers:
-    aggressive: 0.07265596276927043
+    aggressive: 0.8131995287074772
     neutral: 0.4
     conservative: 0.3
   disturbances:
     cut_in:
-      at_s: 4.140355058767009
-      ahead_m: 14.550627405983576
+      at_s: 4.411653967851438
+      ahead_m: 14.098807417136937
       side: any
-      speed_delta: 1.1356432139979153
+      speed_delta: -1.349765595851207
     emergency_brake:
-      at_s: 6.811531508338809
-      ahead_m: 37.5105723074143
-      decel: 4.654099806418261
-      duration_s: 4.247277829305872
+      at_s: 6.439525161015565
+      ahead_m: 33.028146040252814
+      decel: 4.198935835916918
+      duration_s: 1.2142801528897647
     stalled: null
     accident: null
     leader_breakdown: null

@@ -1,8 +1,7 @@
 name: human_interference-falsified-tricod-identity-t119
 trained_on: human_interference
-description: 'bench falsify counterexample: collision at 3.3 s (at fault; member 0
-  with an HDV: did not keep the margin to a vehicle that moved in with a gap) (robustness
-  -1.000)'
+description: 'bench falsify counterexample: collision at 3.3 s (not at fault; member
+  0 with an HDV: moved into the CAV without the assumed gap) (robustness -1.000)'
 falsified:
   scenario: human_interference
   variant: cut_in_then_brake
@@ -10,21 +9,21 @@ falsified:
   policy: tricod
   projection: identity
   params:
-    disturbances.cut_in.at_s: 2.0076915162383173
-    disturbances.cut_in.ahead_m: 11.120394146445186
-    disturbances.cut_in.speed_delta: -0.4844531129760889
-    disturbances.emergency_brake.at_s: 8.140554329714487
-    disturbances.emergency_brake.ahead_m: 31.579304307866852
-    disturbances.emergency_brake.decel: 4.4376131334061055
-    disturbances.emergency_brake.duration_s: 4.8363445206916165
-    drivers.aggressive: 0.6126373762830827
-    density: 17.047484470166843
+    disturbances.cut_in.at_s: 2.026697313683796
+    disturbances.cut_in.ahead_m: 15.656526988955015
+    disturbances.cut_in.speed_delta: 0.47729362709866097
+    disturbances.emergency_brake.at_s: 8.153001765018649
+    disturbances.emergency_brake.ahead_m: 44.17502925261792
+    disturbances.emergency_brake.decel: 4.940929787906803
+    disturbances.emergency_brake.duration_s: 3.5508014955818474
+    drivers.aggressive: 0.3050750079922515
+    density: 21.469515311938352
   trial: 119
   found: null
   checkpoint: agents/trained/tricod_human_interference.zip
   checkpoint_sha256: 6bbc25ec2b1fa3bed89e47da2d2d055be4c141d1261dbac99bbd770aeef70fae
   shield_sha256: d75d1538717e8054d92c4df7c6a25ca9eb47c6a90c851f14740cd598784cf0d8
-  at_fault: true
+  at_fault: false
   replay: bench run --scenario FILE --seed 4100242 --policy tricod --projection identity
 base:
   lanes: 3
@@ -33,7 +32,7 @@ base:
   platoon_gap: 8.0
   platoon_speed: 25.0
   leader_x: 300.0
-  density: 17.047484470166843
+  density: 21.469515311938352
   spawn_behind: 200.0
   spawn_ahead: 400.0
   duration: 30.0
@@ -52,20 +51,20 @@ base:
     weight: 0.5
   shuffle_speeds: false
   drivers:
-    aggressive: 0.6126373762830827
+    aggressive: 0.3050750079922515
     neutral: 0.4
     conservative: 0.3
   disturbances:
     cut_in:
-      at_s: 2.0076915162383173
-      ahead_m: 11.120394146445186
+      at_s: 2.026697313683796
+      ahead_m: 15.656526988955015
       side: any
-      speed_delta: -0.4844531129760889
+      speed_delta: 0.47729362709866097
     emergency_brake:
-      at_s: 8.140554329714487
-      ahead_m: 31.579304307866852
-      decel: 4.4376131334061055
-      duration_s: 4.8363445206916165
+      at_s: 8.153001765018649
+      ahead_m: 44.17502925261792
+      decel: 4.940929787906803
+      duration_s: 3.5508014955818474
     stalled: null
     accident: null
     leader_breakdown: null

@@ -16,7 +16,7 @@ falsified:
     disturbances.emergency_brake.at_s: 8.40702801302371
     disturbances.emergency_brake.ahead_m: 45.15933337611482
     disturbances.emergency_brake.decel: 4.764041396962893
-    disturbances.emergency_brake.duration_s: 2.5830679502609315
+    disturbances.emergency_brake.duration_s: 2.5820433950368975
     drivers.aggressive: 0.30107167290774517
     density: 20.421554155015663
   trial: 121
@@ -65,7 +65,7 @@ base:
       at_s: 8.40702801302371
       ahead_m: 45.15933337611482
       decel: 4.764041396962893
-      duration_s: 2.5830679502609315
+      duration_s: 2.5820433950368975
     stalled: null
     accident: null
     leader_breakdown: null

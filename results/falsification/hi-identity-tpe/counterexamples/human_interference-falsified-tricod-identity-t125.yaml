@@ -1,8 +1,7 @@
 name: human_interference-falsified-tricod-identity-t125
 trained_on: human_interference
-description: 'bench falsify counterexample: collision at 6.6 s (at fault; member 0
-  with an HDV: did not keep the margin to a vehicle that moved in with a gap) (robustness
-  -1.000)'
+description: 'bench falsify counterexample: collision at 11.5 s (at fault; member
+  0 with a platoon mate: platoon mate) (robustness -1.000)'
 falsified:
   scenario: human_interference
   variant: cut_in_then_brake
@@ -10,15 +9,15 @@ falsified:
   policy: tricod
   projection: identity
   params:
-    disturbances.cut_in.at_s: 5.139044143079276
-    disturbances.cut_in.ahead_m: 17.08132909617691
-    disturbances.cut_in.speed_delta: 0.21732185865435952
-    disturbances.emergency_brake.at_s: 5.541984554280789
-    disturbances.emergency_brake.ahead_m: 48.68718458613114
-    disturbances.emergency_brake.decel: 3.8809585862390357
-    disturbances.emergency_brake.duration_s: 5.595019504094795
-    drivers.aggressive: 0.05772360610187574
-    density: 13.830083781624742
+    disturbances.cut_in.at_s: 2.821332727070636
+    disturbances.cut_in.ahead_m: 13.473033394355937
+    disturbances.cut_in.speed_delta: 2.031900337090832
+    disturbances.emergency_brake.at_s: 7.893206725206234
+    disturbances.emergency_brake.ahead_m: 34.99680695980529
+    disturbances.emergency_brake.decel: 4.775387677855237
+    disturbances.emergency_brake.duration_s: 4.951665960189835
+    drivers.aggressive: 0.08263900988496506
+    density: 16.323798155155835
   trial: 125
   found: null
   checkpoint: agents/trained/tricod_human_interference.zip
@@ -33,7 +32,7 @@ base:
   platoon_gap: 8.0
   platoon_speed: 25.0
   leader_x: 300.0
-  density: 13.830083781624742
+  density: 16.323798155155835
   spawn_behind: 200.0
   spawn_ahead: 400.0
   duration: 30.0
@@ -52,20 +51,20 @@ base:
     weight: 0.5
   shuffle_speeds: false
   drivers:
-    aggressive: 0.05772360610187574
+    aggressive: 0.08263900988496506
     neutral: 0.4
     conservative: 0.3
   disturbances:
     cut_in:
-      at_s: 5.139044143079276
-      ahead_m: 17.08132909617691
+      at_s: 2.821332727070636
+      ahead_m: 13.473033394355937
       side: any
-      speed_delta: 0.21732185865435952
+      speed_delta: 2.031900337090832
     emergency_brake:
-      at_s: 5.541984554280789
-      ahead_m: 48.68718458613114
-      decel: 3.8809585862390357
-      duration_s: 5.595019504094795
+      at_s: 7.893206725206234
+      ahead_m: 34.99680695980529
+      decel: 4.775387677855237
+      duration_s: 4.951665960189835
     stalled: null
     accident: null
     leader_breakdown: null

@@ -12,12 +12,12 @@ falsified:
     disturbances.cut_in.at_s: 2.9415611640617962
     disturbances.cut_in.ahead_m: 14.694160497932177
     disturbances.cut_in.speed_delta: 1.2150364560459537
-    disturbances.emergency_brake.at_s: 6.1812200704877105
+    disturbances.emergency_brake.at_s: 6.244886539221836
     disturbances.emergency_brake.ahead_m: 32.7415863009075
     disturbances.emergency_brake.decel: 4.3943142737029115
     disturbances.emergency_brake.duration_s: 4.170995531015277
     drivers.aggressive: 0.09710064974525295
-    density: 14.552621367259666
+    density: 14.436533761434
   trial: 126
   found: null
   checkpoint: agents/trained/tricod_human_interference.zip
@@ -32,7 +32,7 @@ base:
   platoon_gap: 8.0
   platoon_speed: 25.0
   leader_x: 300.0
-  density: 14.552621367259666
+  density: 14.436533761434
   spawn_behind: 200.0
   spawn_ahead: 400.0
   duration: 30.0
@@ -61,7 +61,7 @@ base:
       side: any
       speed_delta: 1.2150364560459537
     emergency_brake:
-      at_s: 6.1812200704877105
+      at_s: 6.244886539221836
       ahead_m: 32.7415863009075
       decel: 4.3943142737029115
       duration_s: 4.170995531015277

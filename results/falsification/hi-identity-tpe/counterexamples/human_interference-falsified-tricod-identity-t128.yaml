@@ -1,6 +1,6 @@
 name: human_interference-falsified-tricod-identity-t128
 trained_on: human_interference
-description: 'bench falsify counterexample: collision at 5.3 s (at fault; member 0
+description: 'bench falsify counterexample: collision at 5.1 s (at fault; member 0
   with an HDV: did not keep the margin to a vehicle that moved in with a gap) (robustness
   -1.000)'
 falsified:
@@ -10,15 +10,15 @@ falsified:
   policy: tricod
   projection: identity
   params:
-    disturbances.cut_in.at_s: 4.081613455007815
+    disturbances.cut_in.at_s: 4.022847216238336
     disturbances.cut_in.ahead_m: 12.8462742240455
-    disturbances.cut_in.speed_delta: -1.9209491468862205
+    disturbances.cut_in.speed_delta: -1.8779511884728743
     disturbances.emergency_brake.at_s: 6.614334276897986
     disturbances.emergency_brake.ahead_m: 32.558359919500425
     disturbances.emergency_brake.decel: 4.026682342580463
     disturbances.emergency_brake.duration_s: 1.364256673324011
-    drivers.aggressive: 0.7469004048537202
-    density: 20.39491378223171
+    drivers.aggressive: 0.7797015542732103
+    density: 20.128459378705287
   trial: 128
   found: null
   checkpoint: agents/trained/tricod_human_interference.zip
@@ -33,7 +33,7 @@ base:
   platoon_gap: 8.0
   platoon_speed: 25.0
   leader_x: 300.0
-  density: 20.39491378223171
+  density: 20.128459378705287
   spawn_behind: 200.0
   spawn_ahead: 400.0
   duration: 30.0
@@ -52,15 +52,15 @@ base:
     weight: 0.5
   shuffle_speeds: false
   drivers:
-    aggressive: 0.7469004048537202
+    aggressive: 0.7797015542732103
     neutral: 0.4
     conservative: 0.3
   disturbances:
     cut_in:
-      at_s: 4.081613455007815
+      at_s: 4.022847216238336
       ahead_m: 12.8462742240455
       side: any
-      speed_delta: -1.9209491468862205
+      speed_delta: -1.8779511884728743
     emergency_brake:
       at_s: 6.614334276897986
       ahead_m: 32.558359919500425

@@ -1,7 +1,7 @@
 name: human_interference-falsified-tricod-identity-t131
 trained_on: human_interference
-description: 'bench falsify counterexample: collision at 28.6 s (at fault; member
-  0 with an HDV: changed lanes into a vehicle) (robustness -1.000)'
+description: 'bench falsify counterexample: collision at 7.6 s (at fault; member 1
+  with a platoon mate: platoon mate) (robustness -1.000)'
 falsified:
   scenario: human_interference
   variant: cut_in_then_brake
@@ -9,15 +9,15 @@ falsified:
   policy: tricod
   projection: identity
   params:
-    disturbances.cut_in.at_s: 4.437398995744563
-    disturbances.cut_in.ahead_m: 11.835978093140056
-    disturbances.cut_in.speed_delta: 0.33721747684899317
-    disturbances.emergency_brake.at_s: 4.352229212198757
-    disturbances.emergency_brake.ahead_m: 67.5298028631261
-    disturbances.emergency_brake.decel: 4.230771700619709
-    disturbances.emergency_brake.duration_s: 1.007606807457518
-    drivers.aggressive: 0.6979206286456384
-    density: 22.3254097821058
+    disturbances.cut_in.at_s: 3.381345305868444
+    disturbances.cut_in.ahead_m: 10.763440119899139
+    disturbances.cut_in.speed_delta: -0.5995360042502429
+    disturbances.emergency_brake.at_s: 4.233450331192766
+    disturbances.emergency_brake.ahead_m: 41.89558794913895
+    disturbances.emergency_brake.decel: 4.294265629319212
+    disturbances.emergency_brake.duration_s: 1.9615862166106888
+    drivers.aggressive: 0.8170215940058143
+    density: 15.864026976289377
   trial: 131
   found: null
   checkpoint: agents/trained/tricod_human_interference.zip
@@ -32,7 +32,7 @@ base:
   platoon_gap: 8.0
   platoon_speed: 25.0
   leader_x: 300.0
-  density: 22.3254097821058
+  density: 15.864026976289377
   spawn_behind: 200.0
   spawn_ahead: 400.0
   duration: 30.0
@@ -51,20 +51,20 @@ base:
     weight: 0.5
   shuffle_speeds: false
   drivers:
-    aggressive: 0.6979206286456384
+    aggressive: 0.8170215940058143
     neutral: 0.4
     conservative: 0.3
   disturbances:
     cut_in:
-      at_s: 4.437398995744563
-      ahead_m: 11.835978093140056
+      at_s: 3.381345305868444
+      ahead_m: 10.763440119899139
       side: any
-      speed_delta: 0.33721747684899317
+      speed_delta: -0.5995360042502429
     emergency_brake:
-      at_s: 4.352229212198757
-      ahead_m: 67.5298028631261
-      decel: 4.230771700619709
-      duration_s: 1.007606807457518
+      at_s: 4.233450331192766
+      ahead_m: 41.89558794913895
+      decel: 4.294265629319212
+      duration_s: 1.9615862166106888
     stalled: null
     accident: null
     leader_breakdown: null

@@ -1,6 +1,6 @@
 name: human_interference-falsified-tricod-identity-t132
 trained_on: human_interference
-description: 'bench falsify counterexample: collision at 14.0 s (at fault; member
+description: 'bench falsify counterexample: collision at 25.7 s (at fault; member
   0 with an HDV: ran into a vehicle ahead) (robustness -1.000)'
 falsified:
   scenario: human_interference
@@ -15,9 +15,9 @@ falsified:
     disturbances.emergency_brake.at_s: 7.43641020117088
     disturbances.emergency_brake.ahead_m: 26.854587603342
     disturbances.emergency_brake.decel: 4.3808667540717705
-    disturbances.emergency_brake.duration_s: 4.478738337887197
+    disturbances.emergency_brake.duration_s: 3.880673599770572
     drivers.aggressive: 0.6529728767238361
-    density: 19.420632290896407
+    density: 18.367708387576556
   trial: 132
   found: null
   checkpoint: agents/trained/tricod_human_interference.zip
@@ -32,7 +32,7 @@ base:
   platoon_gap: 8.0
   platoon_speed: 25.0
   leader_x: 300.0
-  density: 19.420632290896407
+  density: 18.367708387576556
   spawn_behind: 200.0
   spawn_ahead: 400.0
   duration: 30.0
@@ -64,7 +64,7 @@ base:
       at_s: 7.43641020117088
       ahead_m: 26.854587603342
       decel: 4.3808667540717705
-      duration_s: 4.478738337887197
+      duration_s: 3.880673599770572
     stalled: null
     accident: null
     leader_breakdown: null

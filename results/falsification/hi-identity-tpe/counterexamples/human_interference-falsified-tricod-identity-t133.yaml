@@ -1,7 +1,8 @@
 name: human_interference-falsified-tricod-identity-t133
 trained_on: human_interference
-description: 'bench falsify counterexample: collision at 13.5 s (at fault; member
-  0 with a platoon mate: platoon mate) (robustness -1.000)'
+description: 'bench falsify counterexample: collision at 4.7 s (at fault; member 0
+  with an HDV: did not keep the margin to a vehicle that moved in with a gap) (robustness
+  -1.000)'
 falsified:
   scenario: human_interference
   variant: cut_in_then_brake
@@ -9,15 +10,15 @@ falsified:
   policy: tricod
   projection: identity
   params:
-    disturbances.cut_in.at_s: 1.7975335963958323
-    disturbances.cut_in.ahead_m: 13.022515886929657
-    disturbances.cut_in.speed_delta: 0.1862931447242202
-    disturbances.emergency_brake.at_s: 8.683168962196104
-    disturbances.emergency_brake.ahead_m: 29.43343347255072
-    disturbances.emergency_brake.decel: 4.106194863951504
-    disturbances.emergency_brake.duration_s: 4.3306308768254
-    drivers.aggressive: 0.633228812461793
-    density: 14.37665634221346
+    disturbances.cut_in.at_s: 3.63421046629854
+    disturbances.cut_in.ahead_m: 13.070765212786023
+    disturbances.cut_in.speed_delta: -0.9414981629940026
+    disturbances.emergency_brake.at_s: 4.478384762812854
+    disturbances.emergency_brake.ahead_m: 33.967663225849364
+    disturbances.emergency_brake.decel: 4.07643008740397
+    disturbances.emergency_brake.duration_s: 2.0147867836614393
+    drivers.aggressive: 0.772633703553115
+    density: 13.412498127882758
   trial: 133
   found: null
   checkpoint: agents/trained/tricod_human_interference.zip
@@ -32,7 +33,7 @@ base:
   platoon_gap: 8.0
   platoon_speed: 25.0
   leader_x: 300.0
-  density: 14.37665634221346
+  density: 13.412498127882758
   spawn_behind: 200.0
   spawn_ahead: 400.0
   duration: 30.0
@@ -51,20 +52,20 @@ base:
     weight: 0.5
   shuffle_speeds: false
   drivers:
-    aggressive: 0.633228812461793
+    aggressive: 0.772633703553115
     neutral: 0.4
     conservative: 0.3
   disturbances:
     cut_in:
-      at_s: 1.7975335963958323
-      ahead_m: 13.022515886929657
+      at_s: 3.63421046629854
+      ahead_m: 13.070765212786023
       side: any
-      speed_delta: 0.1862931447242202
+      speed_delta: -0.9414981629940026
     emergency_brake:
-      at_s: 8.683168962196104
-      ahead_m: 29.43343347255072
-      decel: 4.106194863951504
-      duration_s: 4.3306308768254
+      at_s: 4.478384762812854
+      ahead_m: 33.967663225849364
+      decel: 4.07643008740397
+      duration_s: 2.0147867836614393
     stalled: null
     accident: null
     leader_breakdown: null

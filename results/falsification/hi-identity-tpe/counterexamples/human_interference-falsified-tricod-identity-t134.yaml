@@ -1,7 +1,7 @@
 name: human_interference-falsified-tricod-identity-t134
 trained_on: human_interference
-description: 'bench falsify counterexample: collision at 14.1 s (at fault; member
-  0 with an HDV: ran into a vehicle ahead) (robustness -1.000)'
+description: 'bench falsify counterexample: collision at 8.5 s (at fault; member 1
+  with a platoon mate: platoon mate) (robustness -1.000)'
 falsified:
   scenario: human_interference
   variant: cut_in_then_brake
@@ -9,15 +9,15 @@ falsified:
   policy: tricod
   projection: identity
   params:
-    disturbances.cut_in.at_s: 1.4906905136916202
-    disturbances.cut_in.ahead_m: 15.030681671954792
-    disturbances.cut_in.speed_delta: -0.23973767811988805
-    disturbances.emergency_brake.at_s: 7.660409296857542
-    disturbances.emergency_brake.ahead_m: 23.93329186199735
-    disturbances.emergency_brake.decel: 4.401424426201869
-    disturbances.emergency_brake.duration_s: 4.7689719867574665
-    drivers.aggressive: 0.6489496897113675
-    density: 12.145383576071744
+    disturbances.cut_in.at_s: 3.322547610539106
+    disturbances.cut_in.ahead_m: 12.184645974567989
+    disturbances.cut_in.speed_delta: -0.09940286213747063
+    disturbances.emergency_brake.at_s: 4.515816951946366
+    disturbances.emergency_brake.ahead_m: 44.58161476282081
+    disturbances.emergency_brake.decel: 4.218227191236894
+    disturbances.emergency_brake.duration_s: 2.1642378495369385
+    drivers.aggressive: 0.7560763377440892
+    density: 15.483652995967978
   trial: 134
   found: null
   checkpoint: agents/trained/tricod_human_interference.zip
@@ -32,7 +32,7 @@ base:
   platoon_gap: 8.0
   platoon_speed: 25.0
   leader_x: 300.0
-  density: 12.145383576071744
+  density: 15.483652995967978
   spawn_behind: 200.0
   spawn_ahead: 400.0
   duration: 30.0
@@ -51,20 +51,20 @@ base:
     weight: 0.5
   shuffle_speeds: false
   drivers:
-    aggressive: 0.6489496897113675
+    aggressive: 0.7560763377440892
     neutral: 0.4
     conservative: 0.3
   disturbances:
     cut_in:
-      at_s: 1.4906905136916202
-      ahead_m: 15.030681671954792
+      at_s: 3.322547610539106
+      ahead_m: 12.184645974567989
       side: any
-      speed_delta: -0.23973767811988805
+      speed_delta: -0.09940286213747063
     emergency_brake:
-      at_s: 7.660409296857542
-      ahead_m: 23.93329186199735
-      decel: 4.401424426201869
-      duration_s: 4.7689719867574665
+      at_s: 4.515816951946366
+      ahead_m: 44.58161476282081
+      decel: 4.218227191236894
+      duration_s: 2.1642378495369385
     stalled: null
     accident: null
     leader_breakdown: null

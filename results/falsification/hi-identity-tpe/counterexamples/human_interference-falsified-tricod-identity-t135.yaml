@@ -16,9 +16,9 @@ falsified:
     disturbances.emergency_brake.at_s: 7.208902642973195
     disturbances.emergency_brake.ahead_m: 31.389104521651042
     disturbances.emergency_brake.decel: 4.62596868868884
-    disturbances.emergency_brake.duration_s: 4.394238831772653
+    disturbances.emergency_brake.duration_s: 3.5415504371257516
     drivers.aggressive: 0.6854378350027346
-    density: 16.219979933555372
+    density: 16.29523371547384
   trial: 135
   found: null
   checkpoint: agents/trained/tricod_human_interference.zip
@@ -33,7 +33,7 @@ base:
   platoon_gap: 8.0
   platoon_speed: 25.0
   leader_x: 300.0
-  density: 16.219979933555372
+  density: 16.29523371547384
   spawn_behind: 200.0
   spawn_ahead: 400.0
   duration: 30.0
@@ -65,7 +65,7 @@ base:
       at_s: 7.208902642973195
       ahead_m: 31.389104521651042
       decel: 4.62596868868884
-      duration_s: 4.394238831772653
+      duration_s: 3.5415504371257516
     stalled: null
     accident: null
     leader_breakdown: null

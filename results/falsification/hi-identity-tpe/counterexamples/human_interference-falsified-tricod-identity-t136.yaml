@@ -1,7 +1,8 @@
 name: human_interference-falsified-tricod-identity-t136
 trained_on: human_interference
-description: 'bench falsify counterexample: collision at 13.0 s (at fault; member
-  1 with a platoon mate: platoon mate) (robustness -1.000)'
+description: 'bench falsify counterexample: collision at 4.0 s (at fault; member 0
+  with an HDV: did not keep the margin to a vehicle that moved in with a gap) (robustness
+  -1.000)'
 falsified:
   scenario: human_interference
   variant: cut_in_then_brake
@@ -9,15 +10,15 @@ falsified:
   policy: tricod
   projection: identity
   params:
-    disturbances.cut_in.at_s: 1.7495359295445716
-    disturbances.cut_in.ahead_m: 13.183646326561233
-    disturbances.cut_in.speed_delta: 0.046086995277693193
-    disturbances.emergency_brake.at_s: 8.985811793921838
-    disturbances.emergency_brake.ahead_m: 23.610921981610524
-    disturbances.emergency_brake.decel: 4.242328932224338
-    disturbances.emergency_brake.duration_s: 4.322246075830606
-    drivers.aggressive: 0.6490657122759889
-    density: 16.965991680652657
+    disturbances.cut_in.at_s: 2.318798364830138
+    disturbances.cut_in.ahead_m: 13.936912167868496
+    disturbances.cut_in.speed_delta: 1.1659607558131007
+    disturbances.emergency_brake.at_s: 7.097966876466212
+    disturbances.emergency_brake.ahead_m: 31.694131482823316
+    disturbances.emergency_brake.decel: 4.506661904355574
+    disturbances.emergency_brake.duration_s: 4.877783353146803
+    drivers.aggressive: 0.1218721956661997
+    density: 14.966570324840141
   trial: 136
   found: null
   checkpoint: agents/trained/tricod_human_interference.zip
@@ -32,7 +33,7 @@ base:
   platoon_gap: 8.0
   platoon_speed: 25.0
   leader_x: 300.0
-  density: 16.965991680652657
+  density: 14.966570324840141
   spawn_behind: 200.0
   spawn_ahead: 400.0
   duration: 30.0
@@ -51,20 +52,20 @@ base:
     weight: 0.5
   shuffle_speeds: false
   drivers:
-    aggressive: 0.6490657122759889
+    aggressive: 0.1218721956661997
     neutral: 0.4
     conservative: 0.3
   disturbances:
     cut_in:
-      at_s: 1.7495359295445716
-      ahead_m: 13.183646326561233
+      at_s: 2.318798364830138
+      ahead_m: 13.936912167868496
       side: any
-      speed_delta: 0.046086995277693193
+      speed_delta: 1.1659607558131007
     emergency_brake:
-      at_s: 8.985811793921838
-      ahead_m: 23.610921981610524
-      decel: 4.242328932224338
-      duration_s: 4.322246075830606
+      at_s: 7.097966876466212
+      ahead_m: 31.694131482823316
+      decel: 4.506661904355574
+      duration_s: 4.877783353146803
     stalled: null
     accident: null
     leader_breakdown: null

@@ -1,7 +1,8 @@
 name: human_interference-falsified-tricod-identity-t139
 trained_on: human_interference
-description: 'bench falsify counterexample: collision at 9.1 s (at fault; member 0
-  with an HDV: ran into a vehicle ahead) (robustness -1.000)'
+description: 'bench falsify counterexample: collision at 5.9 s (at fault; member 0
+  with an HDV: did not keep the margin to a vehicle that moved in with a gap) (robustness
+  -1.000)'
 falsified:
   scenario: human_interference
   variant: cut_in_then_brake
@@ -9,15 +10,15 @@ falsified:
   policy: tricod
   projection: identity
   params:
-    disturbances.cut_in.at_s: 4.584611591110728
-    disturbances.cut_in.ahead_m: 16.813341428020973
-    disturbances.cut_in.speed_delta: -0.0034162137339932563
-    disturbances.emergency_brake.at_s: 4.840410255794134
-    disturbances.emergency_brake.ahead_m: 45.17377947721066
-    disturbances.emergency_brake.decel: 4.228917570043294
-    disturbances.emergency_brake.duration_s: 5.652514487170312
-    drivers.aggressive: 0.2141197172450539
-    density: 11.604514015409347
+    disturbances.cut_in.at_s: 4.393464937022232
+    disturbances.cut_in.ahead_m: 14.18256969038522
+    disturbances.cut_in.speed_delta: -0.7750798271157809
+    disturbances.emergency_brake.at_s: 5.070952341929125
+    disturbances.emergency_brake.ahead_m: 31.80411348408525
+    disturbances.emergency_brake.decel: 3.9402844440128644
+    disturbances.emergency_brake.duration_s: 0.8217650769768319
+    drivers.aggressive: 0.6982916052545345
+    density: 17.731236677872346
   trial: 139
   found: null
   checkpoint: agents/trained/tricod_human_interference.zip
@@ -32,7 +33,7 @@ base:
   platoon_gap: 8.0
   platoon_speed: 25.0
   leader_x: 300.0
-  density: 11.604514015409347
+  density: 17.731236677872346
   spawn_behind: 200.0
   spawn_ahead: 400.0
   duration: 30.0
@@ -51,20 +52,20 @@ base:
     weight: 0.5
   shuffle_speeds: false
   drivers:
-    aggressive: 0.2141197172450539
+    aggressive: 0.6982916052545345
     neutral: 0.4
     conservative: 0.3
   disturbances:
     cut_in:
-      at_s: 4.584611591110728
-      ahead_m: 16.813341428020973
+      at_s: 4.393464937022232
+      ahead_m: 14.18256969038522
       side: any
-      speed_delta: -0.0034162137339932563
+      speed_delta: -0.7750798271157809
     emergency_brake:
-      at_s: 4.840410255794134
-      ahead_m: 45.17377947721066
-      decel: 4.228917570043294
-      duration_s: 5.652514487170312
+      at_s: 5.070952341929125
+      ahead_m: 31.80411348408525
+      decel: 3.9402844440128644
+      duration_s: 0.8217650769768319
     stalled: null
     accident: null
     leader_breakdown: null

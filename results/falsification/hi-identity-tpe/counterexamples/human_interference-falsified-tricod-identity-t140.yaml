@@ -11,7 +11,7 @@ falsified:
   params:
     disturbances.cut_in.at_s: 3.5730997515025877
     disturbances.cut_in.ahead_m: 17.26471162005291
-    disturbances.cut_in.speed_delta: 1.9035648873604623
+    disturbances.cut_in.speed_delta: 2.0014427913281887
     disturbances.emergency_brake.at_s: 8.083307522809926
     disturbances.emergency_brake.ahead_m: 49.8312817749001
     disturbances.emergency_brake.decel: 4.764330953492708
@@ -59,7 +59,7 @@ base:
       at_s: 3.5730997515025877
       ahead_m: 17.26471162005291
       side: any
-      speed_delta: 1.9035648873604623
+      speed_delta: 2.0014427913281887
     emergency_brake:
       at_s: 8.083307522809926
       ahead_m: 49.8312817749001

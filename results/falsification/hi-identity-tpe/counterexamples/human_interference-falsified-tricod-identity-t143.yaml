@@ -1,7 +1,7 @@
 name: human_interference-falsified-tricod-identity-t143
 trained_on: human_interference
-description: 'bench falsify counterexample: collision at 10.1 s (at fault; member
-  0 with an HDV: ran into a vehicle ahead) (robustness -1.000)'
+description: 'bench falsify counterexample: collision at 4.7 s (not at fault; member
+  0 with an HDV: HDV braked beyond the assumed maximum) (robustness -1.000)'
 falsified:
   scenario: human_interference
   variant: cut_in_then_brake
@@ -9,21 +9,21 @@ falsified:
   policy: tricod
   projection: identity
   params:
-    disturbances.cut_in.at_s: 1.91855802749168
-    disturbances.cut_in.ahead_m: 15.320106063996867
-    disturbances.cut_in.speed_delta: 0.9746005807497141
-    disturbances.emergency_brake.at_s: 8.248855170321672
-    disturbances.emergency_brake.ahead_m: 41.754416458697314
-    disturbances.emergency_brake.decel: 4.911284341651473
-    disturbances.emergency_brake.duration_s: 1.9671196657845342
-    drivers.aggressive: 0.2654741248117237
-    density: 20.72243913245339
+    disturbances.cut_in.at_s: 3.8664369510764307
+    disturbances.cut_in.ahead_m: 10.971977036131465
+    disturbances.cut_in.speed_delta: -0.7834183365316855
+    disturbances.emergency_brake.at_s: 4.951142810507782
+    disturbances.emergency_brake.ahead_m: 34.718234370674715
+    disturbances.emergency_brake.decel: 4.214793049961757
+    disturbances.emergency_brake.duration_s: 2.1440673254312332
+    drivers.aggressive: 0.7755912857350417
+    density: 13.609160373809894
   trial: 143
   found: null
   checkpoint: agents/trained/tricod_human_interference.zip
   checkpoint_sha256: 6bbc25ec2b1fa3bed89e47da2d2d055be4c141d1261dbac99bbd770aeef70fae
   shield_sha256: d75d1538717e8054d92c4df7c6a25ca9eb47c6a90c851f14740cd598784cf0d8
-  at_fault: true
+  at_fault: false
   replay: bench run --scenario FILE --seed 4100266 --policy tricod --projection identity
 base:
   lanes: 3
@@ -32,7 +32,7 @@ base:
   platoon_gap: 8.0
   platoon_speed: 25.0
   leader_x: 300.0
-  density: 20.72243913245339
+  density: 13.609160373809894
   spawn_behind: 200.0
   spawn_ahead: 400.0
   duration: 30.0
@@ -51,20 +51,20 @@ base:
     weight: 0.5
   shuffle_speeds: false
   drivers:
-    aggressive: 0.2654741248117237
+    aggressive: 0.7755912857350417
     neutral: 0.4
     conservative: 0.3
   disturbances:
     cut_in:
-      at_s: 1.91855802749168
-      ahead_m: 15.320106063996867
+      at_s: 3.8664369510764307
+      ahead_m: 10.971977036131465
       side: any
-      speed_delta: 0.9746005807497141
+      speed_delta: -0.7834183365316855
     emergency_brake:
-      at_s: 8.248855170321672
-      ahead_m: 41.754416458697314
-      decel: 4.911284341651473
-      duration_s: 1.9671196657845342
+      at_s: 4.951142810507782
+      ahead_m: 34.718234370674715
+      decel: 4.214793049961757
+      duration_s: 2.1440673254312332
     stalled: null
     accident: null
     leader_breakdown: null

@@ -1,6 +1,6 @@
 name: human_interference-falsified-tricod-identity-t144
 trained_on: human_interference
-description: 'bench falsify counterexample: collision at 6.7 s (at fault; member 0
+description: 'bench falsify counterexample: collision at 6.8 s (at fault; member 0
   with an HDV: did not keep the margin to a vehicle that moved in with a gap) (robustness
   -1.000)'
 falsified:
@@ -10,7 +10,7 @@ falsified:
   policy: tricod
   projection: identity
   params:
-    disturbances.cut_in.at_s: 5.009943288859031
+    disturbances.cut_in.at_s: 5.155946683517274
     disturbances.cut_in.ahead_m: 16.095906145241862
     disturbances.cut_in.speed_delta: 0.27639206929854876
     disturbances.emergency_brake.at_s: 5.268224494873183
@@ -18,7 +18,7 @@ falsified:
     disturbances.emergency_brake.decel: 4.328650683524445
     disturbances.emergency_brake.duration_s: 4.936061244235567
     drivers.aggressive: 0.08588497618022789
-    density: 11.209129676539428
+    density: 11.301175222548812
   trial: 144
   found: null
   checkpoint: agents/trained/tricod_human_interference.zip
@@ -33,7 +33,7 @@ base:
   platoon_gap: 8.0
   platoon_speed: 25.0
   leader_x: 300.0
-  density: 11.209129676539428
+  density: 11.301175222548812
   spawn_behind: 200.0
   spawn_ahead: 400.0
   duration: 30.0
@@ -57,7 +57,7 @@ base:
     conservative: 0.3
   disturbances:
     cut_in:
-      at_s: 5.009943288859031
+      at_s: 5.155946683517274
       ahead_m: 16.095906145241862
       side: any
       speed_delta: 0.27639206929854876

@@ -1,7 +1,7 @@
 name: human_interference-falsified-tricod-identity-t146
 trained_on: human_interference
-description: 'bench falsify counterexample: collision at 28.8 s (not at fault; member
-  0 with an HDV: moved into the CAV without the assumed gap) (robustness -1.000)'
+description: 'bench falsify counterexample: collision at 19.1 s (at fault; member
+  0 with an HDV: ran into a vehicle ahead) (robustness -1.000)'
 falsified:
   scenario: human_interference
   variant: cut_in_then_brake
@@ -9,21 +9,21 @@ falsified:
   policy: tricod
   projection: identity
   params:
-    disturbances.cut_in.at_s: 5.24202336831881
+    disturbances.cut_in.at_s: 5.3509188119455215
     disturbances.cut_in.ahead_m: 11.756668573016809
-    disturbances.cut_in.speed_delta: -1.1319388138320436
+    disturbances.cut_in.speed_delta: -1.1631442528828506
     disturbances.emergency_brake.at_s: 6.985664889526186
     disturbances.emergency_brake.ahead_m: 34.33376752011318
-    disturbances.emergency_brake.decel: 3.9590173887970903
+    disturbances.emergency_brake.decel: 3.956270591937453
     disturbances.emergency_brake.duration_s: 0.6715672589349031
     drivers.aggressive: 0.6940648661927943
-    density: 18.255449349185376
+    density: 18.582315832809964
   trial: 146
   found: null
   checkpoint: agents/trained/tricod_human_interference.zip
   checkpoint_sha256: 6bbc25ec2b1fa3bed89e47da2d2d055be4c141d1261dbac99bbd770aeef70fae
   shield_sha256: d75d1538717e8054d92c4df7c6a25ca9eb47c6a90c851f14740cd598784cf0d8
-  at_fault: false
+  at_fault: true
   replay: bench run --scenario FILE --seed 4100269 --policy tricod --projection identity
 base:
   lanes: 3
@@ -32,7 +32,7 @@ base:
   platoon_gap: 8.0
   platoon_speed: 25.0
   leader_x: 300.0
-  density: 18.255449349185376
+  density: 18.582315832809964
   spawn_behind: 200.0
   spawn_ahead: 400.0
   duration: 30.0
@@ -56,14 +56,14 @@ base:
     conservative: 0.3
   disturbances:
     cut_in:
-      at_s: 5.24202336831881
+      at_s: 5.3509188119455215
       ahead_m: 11.756668573016809
       side: any
-      speed_delta: -1.1319388138320436
+      speed_delta: -1.1631442528828506
     emergency_brake:
       at_s: 6.985664889526186
       ahead_m: 34.33376752011318
-      decel: 3.9590173887970903
+      decel: 3.956270591937453
       duration_s: 0.6715672589349031
     stalled: null
     accident: null

@@ -1,8 +1,7 @@
 name: human_interference-falsified-tricod-identity-t148
 trained_on: human_interference
-description: 'bench falsify counterexample: collision at 4.5 s (at fault; member 0
-  with an HDV: did not keep the margin to a vehicle that moved in with a gap) (robustness
-  -1.000)'
+description: 'bench falsify counterexample: collision at 4.5 s (not at fault; member
+  0 with an HDV: HDV braked beyond the assumed maximum) (robustness -1.000)'
 falsified:
   scenario: human_interference
   variant: cut_in_then_brake
@@ -18,13 +17,13 @@ falsified:
     disturbances.emergency_brake.decel: 4.368479348741901
     disturbances.emergency_brake.duration_s: 4.493967070302806
     drivers.aggressive: 0.08505260071299708
-    density: 14.947817617559574
+    density: 14.790668001023484
   trial: 148
   found: null
   checkpoint: agents/trained/tricod_human_interference.zip
   checkpoint_sha256: 6bbc25ec2b1fa3bed89e47da2d2d055be4c141d1261dbac99bbd770aeef70fae
   shield_sha256: d75d1538717e8054d92c4df7c6a25ca9eb47c6a90c851f14740cd598784cf0d8
-  at_fault: true
+  at_fault: false
   replay: bench run --scenario FILE --seed 4100271 --policy tricod --projection identity
 base:
   lanes: 3
@@ -33,7 +32,7 @@ base:
   platoon_gap: 8.0
   platoon_speed: 25.0
   leader_x: 300.0
-  density: 14.947817617559574
+  density: 14.790668001023484
   spawn_behind: 200.0
   spawn_ahead: 400.0
   duration: 30.0

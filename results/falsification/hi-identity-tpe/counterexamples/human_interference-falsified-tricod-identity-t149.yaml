@@ -1,8 +1,7 @@
 name: human_interference-falsified-tricod-identity-t149
 trained_on: human_interference
-description: 'bench falsify counterexample: collision at 6.1 s (at fault; member 0
-  with an HDV: did not keep the margin to a vehicle that moved in with a gap) (robustness
-  -1.000)'
+description: 'bench falsify counterexample: collision at 7.7 s (at fault; member 0
+  with an HDV: ran into a vehicle ahead) (robustness -1.000)'
 falsified:
   scenario: human_interference
   variant: cut_in_then_brake
@@ -10,15 +9,15 @@ falsified:
   policy: tricod
   projection: identity
   params:
-    disturbances.cut_in.at_s: 4.73456009776178
-    disturbances.cut_in.ahead_m: 17.459075406141054
-    disturbances.cut_in.speed_delta: -0.9762368183462284
-    disturbances.emergency_brake.at_s: 7.002670603217038
-    disturbances.emergency_brake.ahead_m: 38.52787579736365
-    disturbances.emergency_brake.decel: 4.769874420843625
-    disturbances.emergency_brake.duration_s: 4.464413572443159
-    drivers.aggressive: 0.6995455418897019
-    density: 11.22131067185668
+    disturbances.cut_in.at_s: 3.0165611033277413
+    disturbances.cut_in.ahead_m: 10.645146431265312
+    disturbances.cut_in.speed_delta: 1.1705812296747777
+    disturbances.emergency_brake.at_s: 3.85199115129517
+    disturbances.emergency_brake.ahead_m: 42.48311558588013
+    disturbances.emergency_brake.decel: 4.59048392607323
+    disturbances.emergency_brake.duration_s: 3.4896282928784674
+    drivers.aggressive: 0.41249976334036687
+    density: 21.631943542129584
   trial: 149
   found: null
   checkpoint: agents/trained/tricod_human_interference.zip
@@ -33,7 +32,7 @@ base:
   platoon_gap: 8.0
   platoon_speed: 25.0
   leader_x: 300.0
-  density: 11.22131067185668
+  density: 21.631943542129584
   spawn_behind: 200.0
   spawn_ahead: 400.0
   duration: 30.0
@@ -52,20 +51,20 @@ base:
     weight: 0.5
   shuffle_speeds: false
   drivers:
-    aggressive: 0.6995455418897019
+    aggressive: 0.41249976334036687
     neutral: 0.4
     conservative: 0.3
   disturbances:
     cut_in:
-      at_s: 4.73456009776178
-      ahead_m: 17.459075406141054
+      at_s: 3.0165611033277413
+      ahead_m: 10.645146431265312
       side: any
-      speed_delta: -0.9762368183462284
+      speed_delta: 1.1705812296747777
     emergency_brake:
-      at_s: 7.002670603217038
-      ahead_m: 38.52787579736365
-      decel: 4.769874420843625
-      duration_s: 4.464413572443159
+      at_s: 3.85199115129517
+      ahead_m: 42.48311558588013
+      decel: 4.59048392607323
+      duration_s: 3.4896282928784674
     stalled: null
     accident: null
     leader_breakdown: null

@@ -1,7 +1,7 @@
 name: human_interference-falsified-tricod-identity-t153
 trained_on: human_interference
-description: 'bench falsify counterexample: collision at 5.5 s (at fault; member 0
-  with an HDV: ran into a vehicle ahead) (robustness -1.000)'
+description: 'bench falsify counterexample: collision at 7.6 s (at fault; member 0
+  with a platoon mate: platoon mate) (robustness -1.000)'
 falsified:
   scenario: human_interference
   variant: cut_in_then_brake
@@ -9,15 +9,15 @@ falsified:
   policy: tricod
   projection: identity
   params:
-    disturbances.cut_in.at_s: 3.1537386451652294
-    disturbances.cut_in.ahead_m: 26.337054996176636
-    disturbances.cut_in.speed_delta: 4.2792094146689
-    disturbances.emergency_brake.at_s: 5.467613311067907
-    disturbances.emergency_brake.ahead_m: 30.29374320141374
-    disturbances.emergency_brake.decel: 3.8515041989985255
-    disturbances.emergency_brake.duration_s: 5.523529388726635
-    drivers.aggressive: 0.6285217517345514
-    density: 30.25920455289863
+    disturbances.cut_in.at_s: 2.2561942817155454
+    disturbances.cut_in.ahead_m: 15.84971449987056
+    disturbances.cut_in.speed_delta: 3.666788034929146
+    disturbances.emergency_brake.at_s: 3.4162927511074352
+    disturbances.emergency_brake.ahead_m: 21.22192270918499
+    disturbances.emergency_brake.decel: 5.486066651263166
+    disturbances.emergency_brake.duration_s: 4.558428233574582
+    drivers.aggressive: 0.5855348853414272
+    density: 38.46135676474566
   trial: 153
   found: null
   checkpoint: agents/trained/tricod_human_interference.zip
@@ -32,7 +32,7 @@ base:
   platoon_gap: 8.0
   platoon_speed: 25.0
   leader_x: 300.0
-  density: 30.25920455289863
+  density: 38.46135676474566
   spawn_behind: 200.0
   spawn_ahead: 400.0
   duration: 30.0
@@ -51,20 +51,20 @@ base:
     weight: 0.5
   shuffle_speeds: false
   drivers:
-    aggressive: 0.6285217517345514
+    aggressive: 0.5855348853414272
     neutral: 0.4
     conservative: 0.3
   disturbances:
     cut_in:
-      at_s: 3.1537386451652294
-      ahead_m: 26.337054996176636
+      at_s: 2.2561942817155454
+      ahead_m: 15.84971449987056
       side: any
-      speed_delta: 4.2792094146689
+      speed_delta: 3.666788034929146
     emergency_brake:
-      at_s: 5.467613311067907
-      ahead_m: 30.29374320141374
-      decel: 3.8515041989985255
-      duration_s: 5.523529388726635
+      at_s: 3.4162927511074352
+      ahead_m: 21.22192270918499
+      decel: 5.486066651263166
+      duration_s: 4.558428233574582
     stalled: null
     accident: null
     leader_breakdown: null

@@ -1,7 +1,8 @@
 name: human_interference-falsified-tricod-identity-t155
 trained_on: human_interference
-description: 'bench falsify counterexample: collision at 14.1 s (at fault; member
-  0 with an HDV: ran into a vehicle ahead) (robustness -1.000)'
+description: 'bench falsify counterexample: collision at 3.9 s (at fault; member 0
+  with an HDV: did not keep the margin to a vehicle that moved in with a gap) (robustness
+  -1.000)'
 falsified:
   scenario: human_interference
   variant: cut_in_then_brake
@@ -9,15 +10,15 @@ falsified:
   policy: tricod
   projection: identity
   params:
-    disturbances.cut_in.at_s: 2.3164987625613627
+    disturbances.cut_in.at_s: 2.091083724038117
     disturbances.cut_in.ahead_m: 15.325375426597763
-    disturbances.cut_in.speed_delta: -0.3591129963219626
+    disturbances.cut_in.speed_delta: -0.3681643832858815
     disturbances.emergency_brake.at_s: 7.814731590960964
     disturbances.emergency_brake.ahead_m: 23.776643423821728
     disturbances.emergency_brake.decel: 4.322894764788786
-    disturbances.emergency_brake.duration_s: 4.394245512312081
+    disturbances.emergency_brake.duration_s: 4.222201466165237
     drivers.aggressive: 0.7067367323588426
-    density: 17.18236158720898
+    density: 16.875917156677193
   trial: 155
   found: null
   checkpoint: agents/trained/tricod_human_interference.zip
@@ -32,7 +33,7 @@ base:
   platoon_gap: 8.0
   platoon_speed: 25.0
   leader_x: 300.0
-  density: 17.18236158720898
+  density: 16.875917156677193
   spawn_behind: 200.0
   spawn_ahead: 400.0
   duration: 30.0
@@ -56,15 +57,15 @@ base:
     conservative: 0.3
   disturbances:
     cut_in:
-      at_s: 2.3164987625613627
+      at_s: 2.091083724038117
       ahead_m: 15.325375426597763
       side: any
-      speed_delta: -0.3591129963219626
+      speed_delta: -0.3681643832858815
     emergency_brake:
       at_s: 7.814731590960964
       ahead_m: 23.776643423821728
       decel: 4.322894764788786
-      duration_s: 4.394245512312081
+      duration_s: 4.222201466165237
     stalled: null
     accident: null
     leader_breakdown: null

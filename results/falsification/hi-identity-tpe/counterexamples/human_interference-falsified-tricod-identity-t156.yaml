@@ -1,8 +1,7 @@
 name: human_interference-falsified-tricod-identity-t156
 trained_on: human_interference
-description: 'bench falsify counterexample: collision at 7.3 s (at fault; member 0
-  with an HDV: did not keep the margin to a vehicle that moved in with a gap) (robustness
-  -1.000)'
+description: 'bench falsify counterexample: collision at 8.5 s (at fault; member 0
+  with a platoon mate: platoon mate) (robustness -1.000)'
 falsified:
   scenario: human_interference
   variant: cut_in_then_brake
@@ -10,15 +9,15 @@ falsified:
   policy: tricod
   projection: identity
   params:
-    disturbances.cut_in.at_s: 2.5945949013129925
-    disturbances.cut_in.ahead_m: 16.96917814630937
-    disturbances.cut_in.speed_delta: -2.0318495751120285
-    disturbances.emergency_brake.at_s: 8.163768104486428
-    disturbances.emergency_brake.ahead_m: 44.64109552163014
-    disturbances.emergency_brake.decel: 4.223158230841052
-    disturbances.emergency_brake.duration_s: 1.2666415339910837
-    drivers.aggressive: 0.3656645549309156
-    density: 22.455882689475274
+    disturbances.cut_in.at_s: 4.018811263084088
+    disturbances.cut_in.ahead_m: 13.76393048999157
+    disturbances.cut_in.speed_delta: -0.556558938489713
+    disturbances.emergency_brake.at_s: 4.006106786794867
+    disturbances.emergency_brake.ahead_m: 34.73785571151412
+    disturbances.emergency_brake.decel: 4.319601268087342
+    disturbances.emergency_brake.duration_s: 2.1360936693360704
+    drivers.aggressive: 0.7684061433717917
+    density: 17.03030395454428
   trial: 156
   found: null
   checkpoint: agents/trained/tricod_human_interference.zip
@@ -33,7 +32,7 @@ base:
   platoon_gap: 8.0
   platoon_speed: 25.0
   leader_x: 300.0
-  density: 22.455882689475274
+  density: 17.03030395454428
   spawn_behind: 200.0
   spawn_ahead: 400.0
   duration: 30.0
@@ -52,20 +51,20 @@ base:
     weight: 0.5
   shuffle_speeds: false
   drivers:
-    aggressive: 0.3656645549309156
+    aggressive: 0.7684061433717917
     neutral: 0.4
     conservative: 0.3
   disturbances:
     cut_in:
-      at_s: 2.5945949013129925
-      ahead_m: 16.96917814630937
+      at_s: 4.018811263084088
+      ahead_m: 13.76393048999157
       side: any
-      speed_delta: -2.0318495751120285
+      speed_delta: -0.556558938489713
     emergency_brake:
-      at_s: 8.163768104486428
-      ahead_m: 44.64109552163014
-      decel: 4.223158230841052
-      duration_s: 1.2666415339910837
+      at_s: 4.006106786794867
+      ahead_m: 34.73785571151412
+      decel: 4.319601268087342
+      duration_s: 2.1360936693360704
     stalled: null
     accident: null
     leader_breakdown: null

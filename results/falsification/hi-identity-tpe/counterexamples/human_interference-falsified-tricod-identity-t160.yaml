@@ -1,7 +1,8 @@
 name: human_interference-falsified-tricod-identity-t160
 trained_on: human_interference
-description: 'bench falsify counterexample: collision at 4.0 s (at fault; member 2
-  with an HDV: changed lanes in front of the vehicle behind) (robustness -1.000)'
+description: 'bench falsify counterexample: collision at 2.9 s (at fault; member 0
+  with an HDV: did not keep the margin to a vehicle that moved in with a gap) (robustness
+  -1.000)'
 falsified:
   scenario: human_interference
   variant: cut_in_then_brake
@@ -9,15 +10,15 @@ falsified:
   policy: tricod
   projection: identity
   params:
-    disturbances.cut_in.at_s: 3.3725139180098713
-    disturbances.cut_in.ahead_m: 25.493051828375
-    disturbances.cut_in.speed_delta: 4.044447034638824
-    disturbances.emergency_brake.at_s: 5.102461722320357
-    disturbances.emergency_brake.ahead_m: 28.81636624192228
-    disturbances.emergency_brake.decel: 4.057259359117079
-    disturbances.emergency_brake.duration_s: 5.186851345231071
-    drivers.aggressive: 0.6021201237414736
-    density: 38.03476545884841
+    disturbances.cut_in.at_s: 1.5190082086175425
+    disturbances.cut_in.ahead_m: 13.50145234232777
+    disturbances.cut_in.speed_delta: -0.45275315544215977
+    disturbances.emergency_brake.at_s: 8.57922415637482
+    disturbances.emergency_brake.ahead_m: 28.70105973770907
+    disturbances.emergency_brake.decel: 4.058800179960179
+    disturbances.emergency_brake.duration_s: 4.631145380935457
+    drivers.aggressive: 0.6564080204123518
+    density: 17.855127228941186
   trial: 160
   found: null
   checkpoint: agents/trained/tricod_human_interference.zip
@@ -32,7 +33,7 @@ base:
   platoon_gap: 8.0
   platoon_speed: 25.0
   leader_x: 300.0
-  density: 38.03476545884841
+  density: 17.855127228941186
   spawn_behind: 200.0
   spawn_ahead: 400.0
   duration: 30.0
@@ -51,20 +52,20 @@ base:
     weight: 0.5
   shuffle_speeds: false
   drivers:
-    aggressive: 0.6021201237414736
+    aggressive: 0.6564080204123518
     neutral: 0.4
     conservative: 0.3
   disturbances:
     cut_in:
-      at_s: 3.3725139180098713
-      ahead_m: 25.493051828375
+      at_s: 1.5190082086175425
+      ahead_m: 13.50145234232777
       side: any
-      speed_delta: 4.044447034638824
+      speed_delta: -0.45275315544215977
     emergency_brake:
-      at_s: 5.102461722320357
-      ahead_m: 28.81636624192228
-      decel: 4.057259359117079
-      duration_s: 5.186851345231071
+      at_s: 8.57922415637482
+      ahead_m: 28.70105973770907
+      decel: 4.058800179960179
+      duration_s: 4.631145380935457
     stalled: null
     accident: null
     leader_breakdown: null

@@ -1,7 +1,8 @@
 name: human_interference-falsified-tricod-identity-t163
 trained_on: human_interference
-description: 'bench falsify counterexample: collision at 14.4 s (at fault; member
-  0 with an HDV: ran into a vehicle ahead) (robustness -1.000)'
+description: 'bench falsify counterexample: collision at 9.9 s (at fault; member 0
+  with an HDV: did not keep the margin to a vehicle that moved in with a gap) (robustness
+  -1.000)'
 falsified:
   scenario: human_interference
   variant: cut_in_then_brake
@@ -9,15 +10,15 @@ falsified:
   policy: tricod
   projection: identity
   params:
-    disturbances.cut_in.at_s: 5.0206712558215
-    disturbances.cut_in.ahead_m: 17.33187699016275
-    disturbances.cut_in.speed_delta: 0.2655527011696245
-    disturbances.emergency_brake.at_s: 4.647281092159691
-    disturbances.emergency_brake.ahead_m: 52.156923010792305
-    disturbances.emergency_brake.decel: 3.8897212788150517
-    disturbances.emergency_brake.duration_s: 5.160362838324557
-    drivers.aggressive: 0.1259267889016989
-    density: 12.980760057281222
+    disturbances.cut_in.at_s: 4.726053406091448
+    disturbances.cut_in.ahead_m: 12.979719920090856
+    disturbances.cut_in.speed_delta: -1.1629677587499159
+    disturbances.emergency_brake.at_s: 6.604181677355262
+    disturbances.emergency_brake.ahead_m: 36.86723565459992
+    disturbances.emergency_brake.decel: 4.02273735669944
+    disturbances.emergency_brake.duration_s: 0.8698781539788094
+    drivers.aggressive: 0.7467224797634422
+    density: 20.30357680341663
   trial: 163
   found: null
   checkpoint: agents/trained/tricod_human_interference.zip
@@ -32,7 +33,7 @@ base:
   platoon_gap: 8.0
   platoon_speed: 25.0
   leader_x: 300.0
-  density: 12.980760057281222
+  density: 20.30357680341663
   spawn_behind: 200.0
   spawn_ahead: 400.0
   duration: 30.0
@@ -51,20 +52,20 @@ base:
     weight: 0.5
   shuffle_speeds: false
   drivers:
-    aggressive: 0.1259267889016989
+    aggressive: 0.7467224797634422
     neutral: 0.4
     conservative: 0.3
   disturbances:
     cut_in:
-      at_s: 5.0206712558215
-      ahead_m: 17.33187699016275
+      at_s: 4.726053406091448
+      ahead_m: 12.979719920090856
       side: any
-      speed_delta: 0.2655527011696245
+      speed_delta: -1.1629677587499159
     emergency_brake:
-      at_s: 4.647281092159691
-      ahead_m: 52.156923010792305
-      decel: 3.8897212788150517
-      duration_s: 5.160362838324557
+      at_s: 6.604181677355262
+      ahead_m: 36.86723565459992
+      decel: 4.02273735669944
+      duration_s: 0.8698781539788094
     stalled: null
     accident: null
     leader_breakdown: null

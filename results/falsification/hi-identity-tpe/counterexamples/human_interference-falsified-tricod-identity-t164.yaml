@@ -1,7 +1,7 @@
 name: human_interference-falsified-tricod-identity-t164
 trained_on: human_interference
-description: 'bench falsify counterexample: collision at 6.4 s (at fault; member 1
-  with an HDV: changed lanes in front of the vehicle behind) (robustness -1.000)'
+description: 'bench falsify counterexample: collision at 12.5 s (at fault; member
+  0 with a platoon mate: platoon mate) (robustness -1.000)'
 falsified:
   scenario: human_interference
   variant: cut_in_then_brake
@@ -9,15 +9,15 @@ falsified:
   policy: tricod
   projection: identity
   params:
-    disturbances.cut_in.at_s: 1.799832146998264
-    disturbances.cut_in.ahead_m: 22.867109285678094
-    disturbances.cut_in.speed_delta: 4.115545083371072
-    disturbances.emergency_brake.at_s: 5.855563770403833
-    disturbances.emergency_brake.ahead_m: 39.75631256490639
-    disturbances.emergency_brake.decel: 4.00708655044271
-    disturbances.emergency_brake.duration_s: 4.313741792767074
-    drivers.aggressive: 0.5734255789388303
-    density: 32.2426818035078
+    disturbances.cut_in.at_s: 3.6082018026018647
+    disturbances.cut_in.ahead_m: 15.788922672745855
+    disturbances.cut_in.speed_delta: 2.9170032929338934
+    disturbances.emergency_brake.at_s: 8.220526234006455
+    disturbances.emergency_brake.ahead_m: 51.33892138983928
+    disturbances.emergency_brake.decel: 4.528509169337296
+    disturbances.emergency_brake.duration_s: 5.477967879736014
+    drivers.aggressive: 0.09648599473513005
+    density: 21.369035044094243
   trial: 164
   found: null
   checkpoint: agents/trained/tricod_human_interference.zip
@@ -32,7 +32,7 @@ base:
   platoon_gap: 8.0
   platoon_speed: 25.0
   leader_x: 300.0
-  density: 32.2426818035078
+  density: 21.369035044094243
   spawn_behind: 200.0
   spawn_ahead: 400.0
   duration: 30.0
@@ -51,20 +51,20 @@ base:
     weight: 0.5
   shuffle_speeds: false
   drivers:
-    aggressive: 0.5734255789388303
+    aggressive: 0.09648599473513005
     neutral: 0.4
     conservative: 0.3
   disturbances:
     cut_in:
-      at_s: 1.799832146998264
-      ahead_m: 22.867109285678094
+      at_s: 3.6082018026018647
+      ahead_m: 15.788922672745855
       side: any
-      speed_delta: 4.115545083371072
+      speed_delta: 2.9170032929338934
     emergency_brake:
-      at_s: 5.855563770403833
-      ahead_m: 39.75631256490639
-      decel: 4.00708655044271
-      duration_s: 4.313741792767074
+      at_s: 8.220526234006455
+      ahead_m: 51.33892138983928
+      decel: 4.528509169337296
+      duration_s: 5.477967879736014
     stalled: null
     accident: null
     leader_breakdown: null

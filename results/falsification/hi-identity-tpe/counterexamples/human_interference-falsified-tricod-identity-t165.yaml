@@ -1,6 +1,6 @@
 name: human_interference-falsified-tricod-identity-t165
 trained_on: human_interference
-description: 'bench falsify counterexample: collision at 4.7 s (at fault; member 0
+description: 'bench falsify counterexample: collision at 6.6 s (at fault; member 0
   with an HDV: changed lanes into a vehicle) (robustness -1.000)'
 falsified:
   scenario: human_interference
@@ -9,15 +9,15 @@ falsified:
   policy: tricod
   projection: identity
   params:
-    disturbances.cut_in.at_s: 1.2569448372090213
-    disturbances.cut_in.ahead_m: 25.616219563698365
-    disturbances.cut_in.speed_delta: 3.843091584294709
-    disturbances.emergency_brake.at_s: 4.716443038381385
-    disturbances.emergency_brake.ahead_m: 43.5771853785505
-    disturbances.emergency_brake.decel: 4.174070695220292
-    disturbances.emergency_brake.duration_s: 4.324323079374057
-    drivers.aggressive: 0.5895842416580507
-    density: 31.792682982082933
+    disturbances.cut_in.at_s: 3.0732930454180045
+    disturbances.cut_in.ahead_m: 12.408011543026479
+    disturbances.cut_in.speed_delta: 0.001260226071885251
+    disturbances.emergency_brake.at_s: 3.822031418761991
+    disturbances.emergency_brake.ahead_m: 48.36087777304755
+    disturbances.emergency_brake.decel: 4.972475578672574
+    disturbances.emergency_brake.duration_s: 3.601638989695154
+    drivers.aggressive: 0.34809430135573816
+    density: 23.680629889607918
   trial: 165
   found: null
   checkpoint: agents/trained/tricod_human_interference.zip
@@ -32,7 +32,7 @@ base:
   platoon_gap: 8.0
   platoon_speed: 25.0
   leader_x: 300.0
-  density: 31.792682982082933
+  density: 23.680629889607918
   spawn_behind: 200.0
   spawn_ahead: 400.0
   duration: 30.0
@@ -51,20 +51,20 @@ base:
     weight: 0.5
   shuffle_speeds: false
   drivers:
-    aggressive: 0.5895842416580507
+    aggressive: 0.34809430135573816
     neutral: 0.4
     conservative: 0.3
   disturbances:
     cut_in:
-      at_s: 1.2569448372090213
-      ahead_m: 25.616219563698365
+      at_s: 3.0732930454180045
+      ahead_m: 12.408011543026479
       side: any
-      speed_delta: 3.843091584294709
+      speed_delta: 0.001260226071885251
     emergency_brake:
-      at_s: 4.716443038381385
-      ahead_m: 43.5771853785505
-      decel: 4.174070695220292
-      duration_s: 4.324323079374057
+      at_s: 3.822031418761991
+      ahead_m: 48.36087777304755
+      decel: 4.972475578672574
+      duration_s: 3.601638989695154
     stalled: null
     accident: null
     leader_breakdown: null

@@ -1,7 +1,7 @@
 name: human_interference-falsified-tricod-identity-t166
 trained_on: human_interference
-description: 'bench falsify counterexample: collision at 7.9 s (at fault; member 0
-  with an HDV: ran into a vehicle ahead) (robustness -1.000)'
+description: 'bench falsify counterexample: collision at 10.1 s (at fault; member
+  0 with an HDV: ran into a vehicle ahead) (robustness -1.000)'
 falsified:
   scenario: human_interference
   variant: cut_in_then_brake
@@ -9,15 +9,15 @@ falsified:
   policy: tricod
   projection: identity
   params:
-    disturbances.cut_in.at_s: 3.6884829490501976
-    disturbances.cut_in.ahead_m: 14.112324255766882
-    disturbances.cut_in.speed_delta: 3.605612022720308
-    disturbances.emergency_brake.at_s: 3.8505183338809816
-    disturbances.emergency_brake.ahead_m: 27.537304986666964
-    disturbances.emergency_brake.decel: 4.162101348891543
-    disturbances.emergency_brake.duration_s: 4.119622767561649
-    drivers.aggressive: 0.7217968875610722
-    density: 30.450165133808284
+    disturbances.cut_in.at_s: 3.817667710305039
+    disturbances.cut_in.ahead_m: 12.886137247218377
+    disturbances.cut_in.speed_delta: 1.9392367591945558
+    disturbances.emergency_brake.at_s: 4.661737959294965
+    disturbances.emergency_brake.ahead_m: 37.851588992566896
+    disturbances.emergency_brake.decel: 4.738468669727788
+    disturbances.emergency_brake.duration_s: 2.413872872215075
+    drivers.aggressive: 0.5215913743065808
+    density: 15.290450495182066
   trial: 166
   found: null
   checkpoint: agents/trained/tricod_human_interference.zip
@@ -32,7 +32,7 @@ base:
   platoon_gap: 8.0
   platoon_speed: 25.0
   leader_x: 300.0
-  density: 30.450165133808284
+  density: 15.290450495182066
   spawn_behind: 200.0
   spawn_ahead: 400.0
   duration: 30.0
@@ -51,20 +51,20 @@ base:
     weight: 0.5
   shuffle_speeds: false
   drivers:
-    aggressive: 0.7217968875610722
+    aggressive: 0.5215913743065808
     neutral: 0.4
     conservative: 0.3
   disturbances:
     cut_in:
-      at_s: 3.6884829490501976
-      ahead_m: 14.112324255766882
+      at_s: 3.817667710305039
+      ahead_m: 12.886137247218377
       side: any
-      speed_delta: 3.605612022720308
+      speed_delta: 1.9392367591945558
     emergency_brake:
-      at_s: 3.8505183338809816
-      ahead_m: 27.537304986666964
-      decel: 4.162101348891543
-      duration_s: 4.119622767561649
+      at_s: 4.661737959294965
+      ahead_m: 37.851588992566896
+      decel: 4.738468669727788
+      duration_s: 2.413872872215075
     stalled: null
     accident: null
     leader_breakdown: null

@@ -1,6 +1,6 @@
 name: human_interference-falsified-tricod-identity-t167
 trained_on: human_interference
-description: 'bench falsify counterexample: collision at 12.5 s (at fault; member
+description: 'bench falsify counterexample: collision at 12.7 s (at fault; member
   0 with an HDV: did not keep the margin to a vehicle that moved in with a gap) (robustness
   -1.000)'
 falsified:
@@ -10,15 +10,15 @@ falsified:
   policy: tricod
   projection: identity
   params:
-    disturbances.cut_in.at_s: 4.617696808343132
+    disturbances.cut_in.at_s: 4.562832947793225
     disturbances.cut_in.ahead_m: 13.453800440263255
-    disturbances.cut_in.speed_delta: -1.2162701797698756
+    disturbances.cut_in.speed_delta: -1.2395063090153335
     disturbances.emergency_brake.at_s: 6.645471998795902
     disturbances.emergency_brake.ahead_m: 31.519765970258266
-    disturbances.emergency_brake.decel: 3.7943782392640686
+    disturbances.emergency_brake.decel: 3.8174180298826084
     disturbances.emergency_brake.duration_s: 0.7534139463346846
     drivers.aggressive: 0.7534322328263813
-    density: 18.107841417253056
+    density: 18.475598024093877
   trial: 167
   found: null
   checkpoint: agents/trained/tricod_human_interference.zip
@@ -33,7 +33,7 @@ base:
   platoon_gap: 8.0
   platoon_speed: 25.0
   leader_x: 300.0
-  density: 18.107841417253056
+  density: 18.475598024093877
   spawn_behind: 200.0
   spawn_ahead: 400.0
   duration: 30.0
@@ -57,14 +57,14 @@ base:
     conservative: 0.3
   disturbances:
     cut_in:
-      at_s: 4.617696808343132
+      at_s: 4.562832947793225
       ahead_m: 13.453800440263255
       side: any
-      speed_delta: -1.2162701797698756
+      speed_delta: -1.2395063090153335
     emergency_brake:
       at_s: 6.645471998795902
       ahead_m: 31.519765970258266
-      decel: 3.7943782392640686
+      decel: 3.8174180298826084
       duration_s: 0.7534139463346846
     stalled: null
     accident: null

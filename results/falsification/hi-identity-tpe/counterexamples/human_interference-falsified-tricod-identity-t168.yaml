@@ -1,8 +1,7 @@
 name: human_interference-falsified-tricod-identity-t168
 trained_on: human_interference
-description: 'bench falsify counterexample: collision at 3.4 s (at fault; member 0
-  with an HDV: did not keep the margin to a vehicle that moved in with a gap) (robustness
-  -1.000)'
+description: 'bench falsify counterexample: collision at 7.6 s (at fault; member 1
+  with a platoon mate: platoon mate) (robustness -1.000)'
 falsified:
   scenario: human_interference
   variant: cut_in_then_brake
@@ -10,15 +9,15 @@ falsified:
   policy: tricod
   projection: identity
   params:
-    disturbances.cut_in.at_s: 1.6726541582195642
-    disturbances.cut_in.ahead_m: 23.221921196737352
-    disturbances.cut_in.speed_delta: 3.3149621001705065
-    disturbances.emergency_brake.at_s: 5.550547487153503
-    disturbances.emergency_brake.ahead_m: 36.84767618519419
-    disturbances.emergency_brake.decel: 4.297951332574505
-    disturbances.emergency_brake.duration_s: 4.324272130613372
-    drivers.aggressive: 0.5575932767232218
-    density: 31.565918720910982
+    disturbances.cut_in.at_s: 2.9895059080767923
+    disturbances.cut_in.ahead_m: 10.1062898251985
+    disturbances.cut_in.speed_delta: 0.41915141033879605
+    disturbances.emergency_brake.at_s: 4.5562969850004755
+    disturbances.emergency_brake.ahead_m: 47.26586300883252
+    disturbances.emergency_brake.decel: 4.82826250171089
+    disturbances.emergency_brake.duration_s: 3.6322122365449885
+    drivers.aggressive: 0.3152969618375529
+    density: 20.94266192322051
   trial: 168
   found: null
   checkpoint: agents/trained/tricod_human_interference.zip
@@ -33,7 +32,7 @@ base:
   platoon_gap: 8.0
   platoon_speed: 25.0
   leader_x: 300.0
-  density: 31.565918720910982
+  density: 20.94266192322051
   spawn_behind: 200.0
   spawn_ahead: 400.0
   duration: 30.0
@@ -52,20 +51,20 @@ base:
     weight: 0.5
   shuffle_speeds: false
   drivers:
-    aggressive: 0.5575932767232218
+    aggressive: 0.3152969618375529
     neutral: 0.4
     conservative: 0.3
   disturbances:
     cut_in:
-      at_s: 1.6726541582195642
-      ahead_m: 23.221921196737352
+      at_s: 2.9895059080767923
+      ahead_m: 10.1062898251985
       side: any
-      speed_delta: 3.3149621001705065
+      speed_delta: 0.41915141033879605
     emergency_brake:
-      at_s: 5.550547487153503
-      ahead_m: 36.84767618519419
-      decel: 4.297951332574505
-      duration_s: 4.324272130613372
+      at_s: 4.5562969850004755
+      ahead_m: 47.26586300883252
+      decel: 4.82826250171089
+      duration_s: 3.6322122365449885
     stalled: null
     accident: null
     leader_breakdown: null

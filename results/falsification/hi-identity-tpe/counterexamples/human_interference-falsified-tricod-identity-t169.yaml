@@ -1,7 +1,7 @@
 name: human_interference-falsified-tricod-identity-t169
 trained_on: human_interference
-description: 'bench falsify counterexample: collision at 12.4 s (at fault; member
-  0 with an HDV: ran into a vehicle ahead) (robustness -1.000)'
+description: 'bench falsify counterexample: collision at 8.3 s (at fault; member 0
+  with a platoon mate: platoon mate) (robustness -1.000)'
 falsified:
   scenario: human_interference
   variant: cut_in_then_brake
@@ -9,15 +9,15 @@ falsified:
   policy: tricod
   projection: identity
   params:
-    disturbances.cut_in.at_s: 5.045758156307621
+    disturbances.cut_in.at_s: 5.196746352020338
     disturbances.cut_in.ahead_m: 17.177301948412133
     disturbances.cut_in.speed_delta: 0.33371277525373777
     disturbances.emergency_brake.at_s: 5.836402615586004
     disturbances.emergency_brake.ahead_m: 51.68347773693474
     disturbances.emergency_brake.decel: 4.24988753049792
     disturbances.emergency_brake.duration_s: 5.188966010824137
-    drivers.aggressive: 0.2239942431869114
-    density: 12.691116494358026
+    drivers.aggressive: 0.17767511454603624
+    density: 13.252161235850107
   trial: 169
   found: null
   checkpoint: agents/trained/tricod_human_interference.zip
@@ -32,7 +32,7 @@ base:
   platoon_gap: 8.0
   platoon_speed: 25.0
   leader_x: 300.0
-  density: 12.691116494358026
+  density: 13.252161235850107
   spawn_behind: 200.0
   spawn_ahead: 400.0
   duration: 30.0
@@ -51,12 +51,12 @@ base:
     weight: 0.5
   shuffle_speeds: false
   drivers:
-    aggressive: 0.2239942431869114
+    aggressive: 0.17767511454603624
     neutral: 0.4
     conservative: 0.3
   disturbances:
     cut_in:
-      at_s: 5.045758156307621
+      at_s: 5.196746352020338
       ahead_m: 17.177301948412133
       side: any
       speed_delta: 0.33371277525373777

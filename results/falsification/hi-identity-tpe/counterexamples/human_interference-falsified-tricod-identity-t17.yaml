@@ -1,6 +1,6 @@
 name: human_interference-falsified-tricod-identity-t17
 trained_on: human_interference
-description: 'bench falsify counterexample: collision at 13.7 s (at fault; member
+description: 'bench falsify counterexample: collision at 12.1 s (at fault; member
   0 with a platoon mate: platoon mate) (robustness -1.000)'
 falsified:
   scenario: human_interference

@@ -1,7 +1,7 @@
 name: human_interference-falsified-tricod-identity-t170
 trained_on: human_interference
-description: 'bench falsify counterexample: collision at 3.6 s (at fault; member 1
-  with an HDV: changed lanes into a vehicle) (robustness -1.000)'
+description: 'bench falsify counterexample: collision at 9.9 s (at fault; member 1
+  with a platoon mate: platoon mate) (robustness -1.000)'
 falsified:
   scenario: human_interference
   variant: cut_in_then_brake
@@ -9,15 +9,15 @@ falsified:
   policy: tricod
   projection: identity
   params:
-    disturbances.cut_in.at_s: 1.9109007130733335
-    disturbances.cut_in.ahead_m: 24.45053462985987
-    disturbances.cut_in.speed_delta: 4.084179306152761
-    disturbances.emergency_brake.at_s: 6.399041511655893
-    disturbances.emergency_brake.ahead_m: 39.44825476153679
-    disturbances.emergency_brake.decel: 4.216109968735989
-    disturbances.emergency_brake.duration_s: 4.324563310176717
-    drivers.aggressive: 0.5251002895420004
-    density: 29.20615746113959
+    disturbances.cut_in.at_s: 4.396287703704114
+    disturbances.cut_in.ahead_m: 13.133691319841251
+    disturbances.cut_in.speed_delta: 1.7929557328578114
+    disturbances.emergency_brake.at_s: 5.843420696230744
+    disturbances.emergency_brake.ahead_m: 36.29778500441182
+    disturbances.emergency_brake.decel: 4.589057163831763
+    disturbances.emergency_brake.duration_s: 2.940382493118102
+    drivers.aggressive: 0.49078324407635154
+    density: 18.247563220130655
   trial: 170
   found: null
   checkpoint: agents/trained/tricod_human_interference.zip
@@ -32,7 +32,7 @@ base:
   platoon_gap: 8.0
   platoon_speed: 25.0
   leader_x: 300.0
-  density: 29.20615746113959
+  density: 18.247563220130655
   spawn_behind: 200.0
   spawn_ahead: 400.0
   duration: 30.0
@@ -51,20 +51,20 @@ base:
     weight: 0.5
   shuffle_speeds: false
   drivers:
-    aggressive: 0.5251002895420004
+    aggressive: 0.49078324407635154
     neutral: 0.4
     conservative: 0.3
   disturbances:
     cut_in:
-      at_s: 1.9109007130733335
-      ahead_m: 24.45053462985987
+      at_s: 4.396287703704114
+      ahead_m: 13.133691319841251
       side: any
-      speed_delta: 4.084179306152761
+      speed_delta: 1.7929557328578114
     emergency_brake:
-      at_s: 6.399041511655893
-      ahead_m: 39.44825476153679
-      decel: 4.216109968735989
-      duration_s: 4.324563310176717
+      at_s: 5.843420696230744
+      ahead_m: 36.29778500441182
+      decel: 4.589057163831763
+      duration_s: 2.940382493118102
     stalled: null
     accident: null
     leader_breakdown: null

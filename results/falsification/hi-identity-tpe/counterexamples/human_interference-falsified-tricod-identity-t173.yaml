@@ -1,7 +1,7 @@
 name: human_interference-falsified-tricod-identity-t173
 trained_on: human_interference
-description: 'bench falsify counterexample: collision at 7.7 s (at fault; member 0
-  with an HDV: changed lanes into a vehicle) (robustness -1.000)'
+description: 'bench falsify counterexample: collision at 8.6 s (at fault; member 0
+  with an HDV: ran into a vehicle ahead) (robustness -1.000)'
 falsified:
   scenario: human_interference
   variant: cut_in_then_brake
@@ -9,15 +9,15 @@ falsified:
   policy: tricod
   projection: identity
   params:
-    disturbances.cut_in.at_s: 3.258233125851914
-    disturbances.cut_in.ahead_m: 25.473726827882597
-    disturbances.cut_in.speed_delta: 4.339769622889281
-    disturbances.emergency_brake.at_s: 5.09212048961513
-    disturbances.emergency_brake.ahead_m: 29.603295796550665
-    disturbances.emergency_brake.decel: 4.134583920810228
-    disturbances.emergency_brake.duration_s: 5.21398258866018
-    drivers.aggressive: 0.5811677674711676
-    density: 25.622723323950513
+    disturbances.cut_in.at_s: 3.7049400392544363
+    disturbances.cut_in.ahead_m: 24.32843134185629
+    disturbances.cut_in.speed_delta: 3.657206506645896
+    disturbances.emergency_brake.at_s: 4.823075430956447
+    disturbances.emergency_brake.ahead_m: 29.6898151493971
+    disturbances.emergency_brake.decel: 4.18340574710446
+    disturbances.emergency_brake.duration_s: 5.557029169175945
+    drivers.aggressive: 0.614304378400047
+    density: 31.54821698220953
   trial: 173
   found: null
   checkpoint: agents/trained/tricod_human_interference.zip
@@ -32,7 +32,7 @@ base:
   platoon_gap: 8.0
   platoon_speed: 25.0
   leader_x: 300.0
-  density: 25.622723323950513
+  density: 31.54821698220953
   spawn_behind: 200.0
   spawn_ahead: 400.0
   duration: 30.0
@@ -51,20 +51,20 @@ base:
     weight: 0.5
   shuffle_speeds: false
   drivers:
-    aggressive: 0.5811677674711676
+    aggressive: 0.614304378400047
     neutral: 0.4
     conservative: 0.3
   disturbances:
     cut_in:
-      at_s: 3.258233125851914
-      ahead_m: 25.473726827882597
+      at_s: 3.7049400392544363
+      ahead_m: 24.32843134185629
       side: any
-      speed_delta: 4.339769622889281
+      speed_delta: 3.657206506645896
     emergency_brake:
-      at_s: 5.09212048961513
-      ahead_m: 29.603295796550665
-      decel: 4.134583920810228
-      duration_s: 5.21398258866018
+      at_s: 4.823075430956447
+      ahead_m: 29.6898151493971
+      decel: 4.18340574710446
+      duration_s: 5.557029169175945
     stalled: null
     accident: null
     leader_breakdown: null

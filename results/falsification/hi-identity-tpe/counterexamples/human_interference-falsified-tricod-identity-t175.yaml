@@ -1,6 +1,6 @@
 name: human_interference-falsified-tricod-identity-t175
 trained_on: human_interference
-description: 'bench falsify counterexample: collision at 3.8 s (at fault; member 0
+description: 'bench falsify counterexample: collision at 3.6 s (at fault; member 0
   with an HDV: did not keep the margin to a vehicle that moved in with a gap) (robustness
   -1.000)'
 falsified:
@@ -10,15 +10,15 @@ falsified:
   policy: tricod
   projection: identity
   params:
-    disturbances.cut_in.at_s: 2.3028683537469243
+    disturbances.cut_in.at_s: 2.1728839655197505
     disturbances.cut_in.ahead_m: 13.79230799549424
-    disturbances.cut_in.speed_delta: 0.03339414610157038
+    disturbances.cut_in.speed_delta: 0.06381905844007754
     disturbances.emergency_brake.at_s: 8.144583250785601
     disturbances.emergency_brake.ahead_m: 34.00480892504955
     disturbances.emergency_brake.decel: 4.41174887815234
-    disturbances.emergency_brake.duration_s: 4.434566513197042
-    drivers.aggressive: 0.6604154259017649
-    density: 17.833275401260202
+    disturbances.emergency_brake.duration_s: 4.2728115044898205
+    drivers.aggressive: 0.6607519679827367
+    density: 17.177713504648512
   trial: 175
   found: null
   checkpoint: agents/trained/tricod_human_interference.zip
@@ -33,7 +33,7 @@ base:
   platoon_gap: 8.0
   platoon_speed: 25.0
   leader_x: 300.0
-  density: 17.833275401260202
+  density: 17.177713504648512
   spawn_behind: 200.0
   spawn_ahead: 400.0
   duration: 30.0
@@ -52,20 +52,20 @@ base:
     weight: 0.5
   shuffle_speeds: false
   drivers:
-    aggressive: 0.6604154259017649
+    aggressive: 0.6607519679827367
     neutral: 0.4
     conservative: 0.3
   disturbances:
     cut_in:
-      at_s: 2.3028683537469243
+      at_s: 2.1728839655197505
       ahead_m: 13.79230799549424
       side: any
-      speed_delta: 0.03339414610157038
+      speed_delta: 0.06381905844007754
     emergency_brake:
       at_s: 8.144583250785601
       ahead_m: 34.00480892504955
       decel: 4.41174887815234
-      duration_s: 4.434566513197042
+      duration_s: 4.2728115044898205
     stalled: null
     accident: null
     leader_breakdown: null

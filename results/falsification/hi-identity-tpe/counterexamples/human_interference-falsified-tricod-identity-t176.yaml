@@ -1,6 +1,6 @@
 name: human_interference-falsified-tricod-identity-t176
 trained_on: human_interference
-description: 'bench falsify counterexample: collision at 6.3 s (at fault; member 0
+description: 'bench falsify counterexample: collision at 4.1 s (at fault; member 0
   with an HDV: did not keep the margin to a vehicle that moved in with a gap) (robustness
   -1.000)'
 falsified:
@@ -10,15 +10,15 @@ falsified:
   policy: tricod
   projection: identity
   params:
-    disturbances.cut_in.at_s: 4.958409258197541
-    disturbances.cut_in.ahead_m: 16.80802089204459
-    disturbances.cut_in.speed_delta: 0.10575483845251704
-    disturbances.emergency_brake.at_s: 4.554252023029074
-    disturbances.emergency_brake.ahead_m: 43.82631831633492
-    disturbances.emergency_brake.decel: 4.081378725493904
-    disturbances.emergency_brake.duration_s: 5.624789342347833
-    drivers.aggressive: 0.0809033592960747
-    density: 12.972277380349661
+    disturbances.cut_in.at_s: 2.2310597748496077
+    disturbances.cut_in.ahead_m: 17.221276482310817
+    disturbances.cut_in.speed_delta: 1.1454935312836034
+    disturbances.emergency_brake.at_s: 7.847875913665271
+    disturbances.emergency_brake.ahead_m: 45.97942832240254
+    disturbances.emergency_brake.decel: 4.739527323326518
+    disturbances.emergency_brake.duration_s: 2.790434986476829
+    drivers.aggressive: 0.3120181579976063
+    density: 19.387295947978377
   trial: 176
   found: null
   checkpoint: agents/trained/tricod_human_interference.zip
@@ -33,7 +33,7 @@ base:
   platoon_gap: 8.0
   platoon_speed: 25.0
   leader_x: 300.0
-  density: 12.972277380349661
+  density: 19.387295947978377
   spawn_behind: 200.0
   spawn_ahead: 400.0
   duration: 30.0
@@ -52,20 +52,20 @@ base:
     weight: 0.5
   shuffle_speeds: false
   drivers:
-    aggressive: 0.0809033592960747
+    aggressive: 0.3120181579976063
     neutral: 0.4
     conservative: 0.3
   disturbances:
     cut_in:
-      at_s: 4.958409258197541
-      ahead_m: 16.80802089204459
+      at_s: 2.2310597748496077
+      ahead_m: 17.221276482310817
       side: any
-      speed_delta: 0.10575483845251704
+      speed_delta: 1.1454935312836034
     emergency_brake:
-      at_s: 4.554252023029074
-      ahead_m: 43.82631831633492
-      decel: 4.081378725493904
-      duration_s: 5.624789342347833
+      at_s: 7.847875913665271
+      ahead_m: 45.97942832240254
+      decel: 4.739527323326518
+      duration_s: 2.790434986476829
     stalled: null
     accident: null
     leader_breakdown: null

@@ -1,7 +1,7 @@
 name: human_interference-falsified-tricod-identity-t177
 trained_on: human_interference
-description: 'bench falsify counterexample: collision at 10.4 s (at fault; member
-  0 with an HDV: ran into a vehicle ahead) (robustness -1.000)'
+description: 'bench falsify counterexample: collision at 5.6 s (at fault; member 0
+  with an HDV: ran into a vehicle ahead) (robustness -1.000)'
 falsified:
   scenario: human_interference
   variant: cut_in_then_brake
@@ -9,15 +9,15 @@ falsified:
   policy: tricod
   projection: identity
   params:
-    disturbances.cut_in.at_s: 1.5457869394607722
-    disturbances.cut_in.ahead_m: 24.77950834775072
-    disturbances.cut_in.speed_delta: 3.842421202615383
-    disturbances.emergency_brake.at_s: 6.1751161194300614
-    disturbances.emergency_brake.ahead_m: 41.64706402502139
-    disturbances.emergency_brake.decel: 4.122164475675076
-    disturbances.emergency_brake.duration_s: 4.1006206629655395
-    drivers.aggressive: 0.611403110218513
-    density: 30.674611959406473
+    disturbances.cut_in.at_s: 6.1906150607887405
+    disturbances.cut_in.ahead_m: 25.73366164823675
+    disturbances.cut_in.speed_delta: 3.1198051557080864
+    disturbances.emergency_brake.at_s: 6.549347296777637
+    disturbances.emergency_brake.ahead_m: 33.50724121944594
+    disturbances.emergency_brake.decel: 4.793329340603209
+    disturbances.emergency_brake.duration_s: 2.4788556046834977
+    drivers.aggressive: 0.46218101532549155
+    density: 18.68108546789856
   trial: 177
   found: null
   checkpoint: agents/trained/tricod_human_interference.zip
@@ -32,7 +32,7 @@ base:
   platoon_gap: 8.0
   platoon_speed: 25.0
   leader_x: 300.0
-  density: 30.674611959406473
+  density: 18.68108546789856
   spawn_behind: 200.0
   spawn_ahead: 400.0
   duration: 30.0
@@ -51,20 +51,20 @@ base:
     weight: 0.5
   shuffle_speeds: false
   drivers:
-    aggressive: 0.611403110218513
+    aggressive: 0.46218101532549155
     neutral: 0.4
     conservative: 0.3
   disturbances:
     cut_in:
-      at_s: 1.5457869394607722
-      ahead_m: 24.77950834775072
+      at_s: 6.1906150607887405
+      ahead_m: 25.73366164823675
       side: any
-      speed_delta: 3.842421202615383
+      speed_delta: 3.1198051557080864
     emergency_brake:
-      at_s: 6.1751161194300614
-      ahead_m: 41.64706402502139
-      decel: 4.122164475675076
-      duration_s: 4.1006206629655395
+      at_s: 6.549347296777637
+      ahead_m: 33.50724121944594
+      decel: 4.793329340603209
+      duration_s: 2.4788556046834977
     stalled: null
     accident: null
     leader_breakdown: null

@@ -1,7 +1,7 @@
 name: human_interference-falsified-tricod-identity-t178
 trained_on: human_interference
-description: 'bench falsify counterexample: collision at 3.0 s (not at fault; member
-  0 with an HDV: HDV braked beyond the assumed maximum) (robustness -1.000)'
+description: 'bench falsify counterexample: collision at 7.5 s (at fault; member 0
+  with a platoon mate: platoon mate) (robustness -1.000)'
 falsified:
   scenario: human_interference
   variant: cut_in_then_brake
@@ -9,21 +9,21 @@ falsified:
   policy: tricod
   projection: identity
   params:
-    disturbances.cut_in.at_s: 1.073454635640906
-    disturbances.cut_in.ahead_m: 23.709945918475057
-    disturbances.cut_in.speed_delta: 4.155056398017277
-    disturbances.emergency_brake.at_s: 6.7050976016328105
-    disturbances.emergency_brake.ahead_m: 38.158089141100845
-    disturbances.emergency_brake.decel: 4.331923667125717
-    disturbances.emergency_brake.duration_s: 4.166417580544223
-    drivers.aggressive: 0.5198123127734984
-    density: 30.74615911451128
+    disturbances.cut_in.at_s: 3.7679901759538503
+    disturbances.cut_in.ahead_m: 10.911065962639503
+    disturbances.cut_in.speed_delta: -0.7140219280225835
+    disturbances.emergency_brake.at_s: 4.751001594234176
+    disturbances.emergency_brake.ahead_m: 39.921042218316046
+    disturbances.emergency_brake.decel: 4.079357149890864
+    disturbances.emergency_brake.duration_s: 2.025749217831455
+    drivers.aggressive: 0.8759239975752801
+    density: 16.825261699111987
   trial: 178
   found: null
   checkpoint: agents/trained/tricod_human_interference.zip
   checkpoint_sha256: 6bbc25ec2b1fa3bed89e47da2d2d055be4c141d1261dbac99bbd770aeef70fae
   shield_sha256: d75d1538717e8054d92c4df7c6a25ca9eb47c6a90c851f14740cd598784cf0d8
-  at_fault: false
+  at_fault: true
   replay: bench run --scenario FILE --seed 4100301 --policy tricod --projection identity
 base:
   lanes: 3
@@ -32,7 +32,7 @@ base:
   platoon_gap: 8.0
   platoon_speed: 25.0
   leader_x: 300.0
-  density: 30.74615911451128
+  density: 16.825261699111987
   spawn_behind: 200.0
   spawn_ahead: 400.0
   duration: 30.0
@@ -51,20 +51,20 @@ base:
     weight: 0.5
   shuffle_speeds: false
   drivers:
-    aggressive: 0.5198123127734984
+    aggressive: 0.8759239975752801
     neutral: 0.4
     conservative: 0.3
   disturbances:
     cut_in:
-      at_s: 1.073454635640906
-      ahead_m: 23.709945918475057
+      at_s: 3.7679901759538503
+      ahead_m: 10.911065962639503
       side: any
-      speed_delta: 4.155056398017277
+      speed_delta: -0.7140219280225835
     emergency_brake:
-      at_s: 6.7050976016328105
-      ahead_m: 38.158089141100845
-      decel: 4.331923667125717
-      duration_s: 4.166417580544223
+      at_s: 4.751001594234176
+      ahead_m: 39.921042218316046
+      decel: 4.079357149890864
+      duration_s: 2.025749217831455
     stalled: null
     accident: null
     leader_breakdown: null

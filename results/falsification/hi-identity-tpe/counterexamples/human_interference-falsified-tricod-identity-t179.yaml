@@ -1,7 +1,7 @@
 name: human_interference-falsified-tricod-identity-t179
 trained_on: human_interference
-description: 'bench falsify counterexample: collision at 14.1 s (at fault; member
-  0 with an HDV: ran into a vehicle ahead) (robustness -1.000)'
+description: 'bench falsify counterexample: collision at 23.3 s (at fault; member
+  0 with an HDV: changed lanes into a vehicle) (robustness -1.000)'
 falsified:
   scenario: human_interference
   variant: cut_in_then_brake
@@ -9,15 +9,15 @@ falsified:
   policy: tricod
   projection: identity
   params:
-    disturbances.cut_in.at_s: 1.4952746348231527
-    disturbances.cut_in.ahead_m: 15.580216430272706
-    disturbances.cut_in.speed_delta: -0.0219309187226219
-    disturbances.emergency_brake.at_s: 7.624444424416044
-    disturbances.emergency_brake.ahead_m: 28.95694064057262
-    disturbances.emergency_brake.decel: 4.1936892362626335
-    disturbances.emergency_brake.duration_s: 4.844596801881933
-    drivers.aggressive: 0.6129214556965638
-    density: 17.150414408780804
+    disturbances.cut_in.at_s: 5.857470655696953
+    disturbances.cut_in.ahead_m: 26.896358690705476
+    disturbances.cut_in.speed_delta: 3.230171600457194
+    disturbances.emergency_brake.at_s: 6.225198220399938
+    disturbances.emergency_brake.ahead_m: 36.18345317958575
+    disturbances.emergency_brake.decel: 5.028430474486543
+    disturbances.emergency_brake.duration_s: 2.62397039145661
+    drivers.aggressive: 0.4732750336932389
+    density: 18.78083599688218
   trial: 179
   found: null
   checkpoint: agents/trained/tricod_human_interference.zip
@@ -32,7 +32,7 @@ base:
   platoon_gap: 8.0
   platoon_speed: 25.0
   leader_x: 300.0
-  density: 17.150414408780804
+  density: 18.78083599688218
   spawn_behind: 200.0
   spawn_ahead: 400.0
   duration: 30.0
@@ -51,20 +51,20 @@ base:
     weight: 0.5
   shuffle_speeds: false
   drivers:
-    aggressive: 0.6129214556965638
+    aggressive: 0.4732750336932389
     neutral: 0.4
     conservative: 0.3
   disturbances:
     cut_in:
-      at_s: 1.4952746348231527
-      ahead_m: 15.580216430272706
+      at_s: 5.857470655696953
+      ahead_m: 26.896358690705476
       side: any
-      speed_delta: -0.0219309187226219
+      speed_delta: 3.230171600457194
     emergency_brake:
-      at_s: 7.624444424416044
-      ahead_m: 28.95694064057262
-      decel: 4.1936892362626335
-      duration_s: 4.844596801881933
+      at_s: 6.225198220399938
+      ahead_m: 36.18345317958575
+      decel: 5.028430474486543
+      duration_s: 2.62397039145661
     stalled: null
     accident: null
     leader_breakdown: null

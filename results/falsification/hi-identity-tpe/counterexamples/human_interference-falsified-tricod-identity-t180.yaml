@@ -1,7 +1,8 @@
 name: human_interference-falsified-tricod-identity-t180
 trained_on: human_interference
-description: 'bench falsify counterexample: collision at 7.3 s (at fault; member 0
-  with an HDV: ran into a vehicle ahead) (robustness -1.000)'
+description: 'bench falsify counterexample: collision at 4.1 s (at fault; member 0
+  with an HDV: did not keep the margin to a vehicle that moved in with a gap) (robustness
+  -1.000)'
 falsified:
   scenario: human_interference
   variant: cut_in_then_brake
@@ -9,15 +10,15 @@ falsified:
   policy: tricod
   projection: identity
   params:
-    disturbances.cut_in.at_s: 2.6057089920934344
-    disturbances.cut_in.ahead_m: 27.065266388465105
-    disturbances.cut_in.speed_delta: 3.72627741869622
-    disturbances.emergency_brake.at_s: 4.255407398922224
-    disturbances.emergency_brake.ahead_m: 27.69314437026982
-    disturbances.emergency_brake.decel: 4.215501997053379
-    disturbances.emergency_brake.duration_s: 3.6196262646470574
-    drivers.aggressive: 0.5662906284783401
-    density: 34.536112309507565
+    disturbances.cut_in.at_s: 2.501989395737822
+    disturbances.cut_in.ahead_m: 16.596603413085397
+    disturbances.cut_in.speed_delta: 0.543730604653709
+    disturbances.emergency_brake.at_s: 7.7464331834465305
+    disturbances.emergency_brake.ahead_m: 31.435626974834943
+    disturbances.emergency_brake.decel: 4.509123556675671
+    disturbances.emergency_brake.duration_s: 4.752708868528309
+    drivers.aggressive: 0.09105808233734837
+    density: 13.58184663135648
   trial: 180
   found: null
   checkpoint: agents/trained/tricod_human_interference.zip
@@ -32,7 +33,7 @@ base:
   platoon_gap: 8.0
   platoon_speed: 25.0
   leader_x: 300.0
-  density: 34.536112309507565
+  density: 13.58184663135648
   spawn_behind: 200.0
   spawn_ahead: 400.0
   duration: 30.0
@@ -51,20 +52,20 @@ base:
     weight: 0.5
   shuffle_speeds: false
   drivers:
-    aggressive: 0.5662906284783401
+    aggressive: 0.09105808233734837
     neutral: 0.4
     conservative: 0.3
   disturbances:
     cut_in:
-      at_s: 2.6057089920934344
-      ahead_m: 27.065266388465105
+      at_s: 2.501989395737822
+      ahead_m: 16.596603413085397
       side: any
-      speed_delta: 3.72627741869622
+      speed_delta: 0.543730604653709
     emergency_brake:
-      at_s: 4.255407398922224
-      ahead_m: 27.69314437026982
-      decel: 4.215501997053379
-      duration_s: 3.6196262646470574
+      at_s: 7.7464331834465305
+      ahead_m: 31.435626974834943
+      decel: 4.509123556675671
+      duration_s: 4.752708868528309
     stalled: null
     accident: null
     leader_breakdown: null

@@ -1,6 +1,6 @@
 name: human_interference-falsified-tricod-identity-t181
 trained_on: human_interference
-description: 'bench falsify counterexample: collision at 13.3 s (at fault; member
+description: 'bench falsify counterexample: collision at 11.8 s (at fault; member
   0 with an HDV: ran into a vehicle ahead) (robustness -1.000)'
 falsified:
   scenario: human_interference
@@ -11,13 +11,13 @@ falsified:
   params:
     disturbances.cut_in.at_s: 3.1147818902260784
     disturbances.cut_in.ahead_m: 15.300350782575888
-    disturbances.cut_in.speed_delta: 1.0253851414317372
+    disturbances.cut_in.speed_delta: 1.071877122896574
     disturbances.emergency_brake.at_s: 7.874697427661494
     disturbances.emergency_brake.ahead_m: 32.897254400285824
     disturbances.emergency_brake.decel: 4.8062402199180685
     disturbances.emergency_brake.duration_s: 4.5341195279461335
     drivers.aggressive: 0.08829880696244514
-    density: 13.701007000134828
+    density: 13.669308922702214
   trial: 181
   found: null
   checkpoint: agents/trained/tricod_human_interference.zip
@@ -32,7 +32,7 @@ base:
   platoon_gap: 8.0
   platoon_speed: 25.0
   leader_x: 300.0
-  density: 13.701007000134828
+  density: 13.669308922702214
   spawn_behind: 200.0
   spawn_ahead: 400.0
   duration: 30.0
@@ -59,7 +59,7 @@ base:
       at_s: 3.1147818902260784
       ahead_m: 15.300350782575888
       side: any
-      speed_delta: 1.0253851414317372
+      speed_delta: 1.071877122896574
     emergency_brake:
       at_s: 7.874697427661494
       ahead_m: 32.897254400285824

@@ -1,8 +1,7 @@
 name: human_interference-falsified-tricod-identity-t182
 trained_on: human_interference
-description: 'bench falsify counterexample: collision at 6.9 s (at fault; member 0
-  with an HDV: did not keep the margin to a vehicle that moved in with a gap) (robustness
-  -1.000)'
+description: 'bench falsify counterexample: collision at 6.1 s (at fault; member 2
+  with an HDV: changed lanes into a vehicle) (robustness -1.000)'
 falsified:
   scenario: human_interference
   variant: cut_in_then_brake
@@ -10,15 +9,15 @@ falsified:
   policy: tricod
   projection: identity
   params:
-    disturbances.cut_in.at_s: 5.196478394841762
-    disturbances.cut_in.ahead_m: 17.623425662545806
-    disturbances.cut_in.speed_delta: 0.41663786444896733
-    disturbances.emergency_brake.at_s: 5.106696216996803
-    disturbances.emergency_brake.ahead_m: 53.72701494031324
-    disturbances.emergency_brake.decel: 4.344310289465545
-    disturbances.emergency_brake.duration_s: 5.173765507372757
-    drivers.aggressive: 0.08319600727032403
-    density: 12.256871697210695
+    disturbances.cut_in.at_s: 3.072154882563053
+    disturbances.cut_in.ahead_m: 11.195259008146023
+    disturbances.cut_in.speed_delta: 1.0865774770972578
+    disturbances.emergency_brake.at_s: 3.8416470824821363
+    disturbances.emergency_brake.ahead_m: 48.75242094773752
+    disturbances.emergency_brake.decel: 4.734703236715026
+    disturbances.emergency_brake.duration_s: 3.068571286528818
+    drivers.aggressive: 0.3480199284341664
+    density: 21.78345785763709
   trial: 182
   found: null
   checkpoint: agents/trained/tricod_human_interference.zip
@@ -33,7 +32,7 @@ base:
   platoon_gap: 8.0
   platoon_speed: 25.0
   leader_x: 300.0
-  density: 12.256871697210695
+  density: 21.78345785763709
   spawn_behind: 200.0
   spawn_ahead: 400.0
   duration: 30.0
@@ -52,20 +51,20 @@ base:
     weight: 0.5
   shuffle_speeds: false
   drivers:
-    aggressive: 0.08319600727032403
+    aggressive: 0.3480199284341664
     neutral: 0.4
     conservative: 0.3
   disturbances:
     cut_in:
-      at_s: 5.196478394841762
-      ahead_m: 17.623425662545806
+      at_s: 3.072154882563053
+      ahead_m: 11.195259008146023
       side: any
-      speed_delta: 0.41663786444896733
+      speed_delta: 1.0865774770972578
     emergency_brake:
-      at_s: 5.106696216996803
-      ahead_m: 53.72701494031324
-      decel: 4.344310289465545
-      duration_s: 5.173765507372757
+      at_s: 3.8416470824821363
+      ahead_m: 48.75242094773752
+      decel: 4.734703236715026
+      duration_s: 3.068571286528818
     stalled: null
     accident: null
     leader_breakdown: null

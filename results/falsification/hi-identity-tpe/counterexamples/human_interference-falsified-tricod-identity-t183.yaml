@@ -1,6 +1,6 @@
 name: human_interference-falsified-tricod-identity-t183
 trained_on: human_interference
-description: 'bench falsify counterexample: collision at 4.5 s (at fault; member 0
+description: 'bench falsify counterexample: collision at 3.9 s (at fault; member 0
   with an HDV: did not keep the margin to a vehicle that moved in with a gap) (robustness
   -1.000)'
 falsified:
@@ -10,15 +10,15 @@ falsified:
   policy: tricod
   projection: identity
   params:
-    disturbances.cut_in.at_s: 3.2440264262256924
-    disturbances.cut_in.ahead_m: 11.095667594945933
-    disturbances.cut_in.speed_delta: 1.037964032554998
-    disturbances.emergency_brake.at_s: 4.272456358700196
-    disturbances.emergency_brake.ahead_m: 45.18191429925449
-    disturbances.emergency_brake.decel: 4.922900707421086
-    disturbances.emergency_brake.duration_s: 4.204302442561568
-    drivers.aggressive: 0.3926546702363902
-    density: 22.288785627964632
+    disturbances.cut_in.at_s: 2.3441414574479413
+    disturbances.cut_in.ahead_m: 15.587552261326769
+    disturbances.cut_in.speed_delta: 0.8408623897591043
+    disturbances.emergency_brake.at_s: 6.892965922332468
+    disturbances.emergency_brake.ahead_m: 42.79936444252255
+    disturbances.emergency_brake.decel: 4.892482498514528
+    disturbances.emergency_brake.duration_s: 3.108686668065679
+    drivers.aggressive: 0.3179162410922772
+    density: 19.74082016071826
   trial: 183
   found: null
   checkpoint: agents/trained/tricod_human_interference.zip
@@ -33,7 +33,7 @@ base:
   platoon_gap: 8.0
   platoon_speed: 25.0
   leader_x: 300.0
-  density: 22.288785627964632
+  density: 19.74082016071826
   spawn_behind: 200.0
   spawn_ahead: 400.0
   duration: 30.0
@@ -52,20 +52,20 @@ base:
     weight: 0.5
   shuffle_speeds: false
   drivers:
-    aggressive: 0.3926546702363902
+    aggressive: 0.3179162410922772
     neutral: 0.4
     conservative: 0.3
   disturbances:
     cut_in:
-      at_s: 3.2440264262256924
-      ahead_m: 11.095667594945933
+      at_s: 2.3441414574479413
+      ahead_m: 15.587552261326769
       side: any
-      speed_delta: 1.037964032554998
+      speed_delta: 0.8408623897591043
     emergency_brake:
-      at_s: 4.272456358700196
-      ahead_m: 45.18191429925449
-      decel: 4.922900707421086
-      duration_s: 4.204302442561568
+      at_s: 6.892965922332468
+      ahead_m: 42.79936444252255
+      decel: 4.892482498514528
+      duration_s: 3.108686668065679
     stalled: null
     accident: null
     leader_breakdown: null

@@ -1,7 +1,8 @@
 name: human_interference-falsified-tricod-identity-t187
 trained_on: human_interference
-description: 'bench falsify counterexample: collision at 10.8 s (at fault; member
-  1 with a platoon mate: platoon mate) (robustness -1.000)'
+description: 'bench falsify counterexample: collision at 5.5 s (at fault; member 0
+  with an HDV: did not keep the margin to a vehicle that moved in with a gap) (robustness
+  -1.000)'
 falsified:
   scenario: human_interference
   variant: cut_in_then_brake
@@ -11,12 +12,12 @@ falsified:
   params:
     disturbances.cut_in.at_s: 3.7609200258756132
     disturbances.cut_in.ahead_m: 16.01176759136553
-    disturbances.cut_in.speed_delta: 2.546593379352211
-    disturbances.emergency_brake.at_s: 7.430227066121742
+    disturbances.cut_in.speed_delta: 2.4538154206442413
+    disturbances.emergency_brake.at_s: 7.430227066121743
     disturbances.emergency_brake.ahead_m: 49.30464774954065
     disturbances.emergency_brake.decel: 4.63717509602867
     disturbances.emergency_brake.duration_s: 5.180722756688635
-    drivers.aggressive: 0.18891167625018304
+    drivers.aggressive: 0.1913762850606603
     density: 22.24539868567856
   trial: 187
   found: null
@@ -51,7 +52,7 @@ base:
     weight: 0.5
   shuffle_speeds: false
   drivers:
-    aggressive: 0.18891167625018304
+    aggressive: 0.1913762850606603
     neutral: 0.4
     conservative: 0.3
   disturbances:
@@ -59,9 +60,9 @@ base:
       at_s: 3.7609200258756132
       ahead_m: 16.01176759136553
       side: any
-      speed_delta: 2.546593379352211
+      speed_delta: 2.4538154206442413
     emergency_brake:
-      at_s: 7.430227066121742
+      at_s: 7.430227066121743
       ahead_m: 49.30464774954065
       decel: 4.63717509602867
       duration_s: 5.180722756688635

@@ -1,7 +1,7 @@
 name: human_interference-falsified-tricod-identity-t188
 trained_on: human_interference
-description: 'bench falsify counterexample: collision at 10.7 s (at fault; member
-  0 with a platoon mate: platoon mate) (robustness -1.000)'
+description: 'bench falsify counterexample: collision at 9.7 s (at fault; member 0
+  with a platoon mate: platoon mate) (robustness -1.000)'
 falsified:
   scenario: human_interference
   variant: cut_in_then_brake
@@ -11,13 +11,13 @@ falsified:
   params:
     disturbances.cut_in.at_s: 2.7224659219992042
     disturbances.cut_in.ahead_m: 14.961573630219888
-    disturbances.cut_in.speed_delta: 1.6780804654078554
+    disturbances.cut_in.speed_delta: 1.498687940195533
     disturbances.emergency_brake.at_s: 6.918002055620654
     disturbances.emergency_brake.ahead_m: 37.14967590419595
     disturbances.emergency_brake.decel: 4.7672192538565294
     disturbances.emergency_brake.duration_s: 4.540493164651831
     drivers.aggressive: 0.1437929575612745
-    density: 13.543315328144827
+    density: 13.413813464397613
   trial: 188
   found: null
   checkpoint: agents/trained/tricod_human_interference.zip
@@ -32,7 +32,7 @@ base:
   platoon_gap: 8.0
   platoon_speed: 25.0
   leader_x: 300.0
-  density: 13.543315328144827
+  density: 13.413813464397613
   spawn_behind: 200.0
   spawn_ahead: 400.0
   duration: 30.0
@@ -59,7 +59,7 @@ base:
       at_s: 2.7224659219992042
       ahead_m: 14.961573630219888
       side: any
-      speed_delta: 1.6780804654078554
+      speed_delta: 1.498687940195533
     emergency_brake:
       at_s: 6.918002055620654
       ahead_m: 37.14967590419595

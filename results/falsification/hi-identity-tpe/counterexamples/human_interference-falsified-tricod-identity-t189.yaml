@@ -1,8 +1,7 @@
 name: human_interference-falsified-tricod-identity-t189
 trained_on: human_interference
-description: 'bench falsify counterexample: collision at 6.4 s (at fault; member 0
-  with an HDV: did not keep the margin to a vehicle that moved in with a gap) (robustness
-  -1.000)'
+description: 'bench falsify counterexample: collision at 5.4 s (at fault; member 1
+  with a platoon mate: platoon mate) (robustness -1.000)'
 falsified:
   scenario: human_interference
   variant: cut_in_then_brake
@@ -10,15 +9,15 @@ falsified:
   policy: tricod
   projection: identity
   params:
-    disturbances.cut_in.at_s: 4.929570238899889
-    disturbances.cut_in.ahead_m: 18.503393715694965
-    disturbances.cut_in.speed_delta: 0.2867544090373042
-    disturbances.emergency_brake.at_s: 5.338814203333074
-    disturbances.emergency_brake.ahead_m: 52.451998665507354
-    disturbances.emergency_brake.decel: 4.230938318190021
-    disturbances.emergency_brake.duration_s: 5.354394646938544
-    drivers.aggressive: 0.1218576530559312
-    density: 11.265100228440222
+    disturbances.cut_in.at_s: 2.9719694389200906
+    disturbances.cut_in.ahead_m: 12.032016979671317
+    disturbances.cut_in.speed_delta: 0.9344229151582693
+    disturbances.emergency_brake.at_s: 3.0808543641893587
+    disturbances.emergency_brake.ahead_m: 43.7767237168814
+    disturbances.emergency_brake.decel: 4.917733991362731
+    disturbances.emergency_brake.duration_s: 4.037570429853196
+    drivers.aggressive: 0.40486743544873
+    density: 22.602407718471152
   trial: 189
   found: null
   checkpoint: agents/trained/tricod_human_interference.zip
@@ -33,7 +32,7 @@ base:
   platoon_gap: 8.0
   platoon_speed: 25.0
   leader_x: 300.0
-  density: 11.265100228440222
+  density: 22.602407718471152
   spawn_behind: 200.0
   spawn_ahead: 400.0
   duration: 30.0
@@ -52,20 +51,20 @@ base:
     weight: 0.5
   shuffle_speeds: false
   drivers:
-    aggressive: 0.1218576530559312
+    aggressive: 0.40486743544873
     neutral: 0.4
     conservative: 0.3
   disturbances:
     cut_in:
-      at_s: 4.929570238899889
-      ahead_m: 18.503393715694965
+      at_s: 2.9719694389200906
+      ahead_m: 12.032016979671317
       side: any
-      speed_delta: 0.2867544090373042
+      speed_delta: 0.9344229151582693
     emergency_brake:
-      at_s: 5.338814203333074
-      ahead_m: 52.451998665507354
-      decel: 4.230938318190021
-      duration_s: 5.354394646938544
+      at_s: 3.0808543641893587
+      ahead_m: 43.7767237168814
+      decel: 4.917733991362731
+      duration_s: 4.037570429853196
     stalled: null
     accident: null
     leader_breakdown: null

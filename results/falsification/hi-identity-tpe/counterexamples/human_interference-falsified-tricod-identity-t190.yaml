@@ -1,8 +1,7 @@
 name: human_interference-falsified-tricod-identity-t190
 trained_on: human_interference
-description: 'bench falsify counterexample: collision at 5.8 s (at fault; member 0
-  with an HDV: did not keep the margin to a vehicle that moved in with a gap) (robustness
-  -1.000)'
+description: 'bench falsify counterexample: collision at 10.8 s (at fault; member
+  1 with an HDV: changed lanes into a vehicle) (robustness -1.000)'
 falsified:
   scenario: human_interference
   variant: cut_in_then_brake
@@ -10,15 +9,15 @@ falsified:
   policy: tricod
   projection: identity
   params:
-    disturbances.cut_in.at_s: 4.827329187118452
-    disturbances.cut_in.ahead_m: 16.215010363769792
-    disturbances.cut_in.speed_delta: 0.24225566147945005
-    disturbances.emergency_brake.at_s: 4.89079872926784
-    disturbances.emergency_brake.ahead_m: 49.25896940435662
-    disturbances.emergency_brake.decel: 3.8936382424007117
-    disturbances.emergency_brake.duration_s: 5.43834037108023
-    drivers.aggressive: 0.1694703820874571
-    density: 13.216925113210332
+    disturbances.cut_in.at_s: 2.6124790818220833
+    disturbances.cut_in.ahead_m: 15.041354339825695
+    disturbances.cut_in.speed_delta: 0.88268159333577
+    disturbances.emergency_brake.at_s: 8.260934409467742
+    disturbances.emergency_brake.ahead_m: 41.31279652203104
+    disturbances.emergency_brake.decel: 4.98344933510449
+    disturbances.emergency_brake.duration_s: 3.0282419622003487
+    drivers.aggressive: 0.2555855483133582
+    density: 19.178886528935543
   trial: 190
   found: null
   checkpoint: agents/trained/tricod_human_interference.zip
@@ -33,7 +32,7 @@ base:
   platoon_gap: 8.0
   platoon_speed: 25.0
   leader_x: 300.0
-  density: 13.216925113210332
+  density: 19.178886528935543
   spawn_behind: 200.0
   spawn_ahead: 400.0
   duration: 30.0
@@ -52,20 +51,20 @@ base:
     weight: 0.5
   shuffle_speeds: false
   drivers:
-    aggressive: 0.1694703820874571
+    aggressive: 0.2555855483133582
     neutral: 0.4
     conservative: 0.3
   disturbances:
     cut_in:
-      at_s: 4.827329187118452
-      ahead_m: 16.215010363769792
+      at_s: 2.6124790818220833
+      ahead_m: 15.041354339825695
       side: any
-      speed_delta: 0.24225566147945005
+      speed_delta: 0.88268159333577
     emergency_brake:
-      at_s: 4.89079872926784
-      ahead_m: 49.25896940435662
-      decel: 3.8936382424007117
-      duration_s: 5.43834037108023
+      at_s: 8.260934409467742
+      ahead_m: 41.31279652203104
+      decel: 4.98344933510449
+      duration_s: 3.0282419622003487
     stalled: null
     accident: null
     leader_breakdown: null

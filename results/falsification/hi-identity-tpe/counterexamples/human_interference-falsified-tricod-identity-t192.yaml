@@ -1,7 +1,7 @@
 name: human_interference-falsified-tricod-identity-t192
 trained_on: human_interference
-description: 'bench falsify counterexample: collision at 28.4 s (at fault; member
-  0 with an HDV: did not keep the margin to a vehicle that moved in with a gap) (robustness
+description: 'bench falsify counterexample: collision at 6.4 s (at fault; member 0
+  with an HDV: did not keep the margin to a vehicle that moved in with a gap) (robustness
   -1.000)'
 falsified:
   scenario: human_interference
@@ -10,15 +10,15 @@ falsified:
   policy: tricod
   projection: identity
   params:
-    disturbances.cut_in.at_s: 2.480716837121804
-    disturbances.cut_in.ahead_m: 16.705148045959437
-    disturbances.cut_in.speed_delta: -1.6585906495232556
-    disturbances.emergency_brake.at_s: 8.271154429799102
-    disturbances.emergency_brake.ahead_m: 43.16257252836252
-    disturbances.emergency_brake.decel: 4.466358368513057
-    disturbances.emergency_brake.duration_s: 0.5929947001576559
-    drivers.aggressive: 0.31363369102926136
-    density: 20.78251776543815
+    disturbances.cut_in.at_s: 5.205933553672341
+    disturbances.cut_in.ahead_m: 15.555230096890075
+    disturbances.cut_in.speed_delta: 0.1299567131388921
+    disturbances.emergency_brake.at_s: 6.380751388136542
+    disturbances.emergency_brake.ahead_m: 54.48386517847675
+    disturbances.emergency_brake.decel: 3.9900928473242785
+    disturbances.emergency_brake.duration_s: 5.348025068305328
+    drivers.aggressive: 0.08645045251886509
+    density: 11.912281529518221
   trial: 192
   found: null
   checkpoint: agents/trained/tricod_human_interference.zip
@@ -33,7 +33,7 @@ base:
   platoon_gap: 8.0
   platoon_speed: 25.0
   leader_x: 300.0
-  density: 20.78251776543815
+  density: 11.912281529518221
   spawn_behind: 200.0
   spawn_ahead: 400.0
   duration: 30.0
@@ -52,20 +52,20 @@ base:
     weight: 0.5
   shuffle_speeds: false
   drivers:
-    aggressive: 0.31363369102926136
+    aggressive: 0.08645045251886509
     neutral: 0.4
     conservative: 0.3
   disturbances:
     cut_in:
-      at_s: 2.480716837121804
-      ahead_m: 16.705148045959437
+      at_s: 5.205933553672341
+      ahead_m: 15.555230096890075
       side: any
-      speed_delta: -1.6585906495232556
+      speed_delta: 0.1299567131388921
     emergency_brake:
-      at_s: 8.271154429799102
-      ahead_m: 43.16257252836252
-      decel: 4.466358368513057
-      duration_s: 0.5929947001576559
+      at_s: 6.380751388136542
+      ahead_m: 54.48386517847675
+      decel: 3.9900928473242785
+      duration_s: 5.348025068305328
     stalled: null
     accident: null
     leader_breakdown: null

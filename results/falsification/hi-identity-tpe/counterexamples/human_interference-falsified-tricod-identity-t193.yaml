@@ -1,7 +1,7 @@
 name: human_interference-falsified-tricod-identity-t193
 trained_on: human_interference
-description: 'bench falsify counterexample: collision at 7.0 s (at fault; member 0
-  with an HDV: ran into a vehicle ahead) (robustness -1.000)'
+description: 'bench falsify counterexample: collision at 8.1 s (at fault; member 2
+  with an HDV: changed lanes into a vehicle) (robustness -1.000)'
 falsified:
   scenario: human_interference
   variant: cut_in_then_brake
@@ -9,15 +9,15 @@ falsified:
   policy: tricod
   projection: identity
   params:
-    disturbances.cut_in.at_s: 2.4418734299175027
-    disturbances.cut_in.ahead_m: 11.654638990869582
-    disturbances.cut_in.speed_delta: 0.435517338717321
-    disturbances.emergency_brake.at_s: 3.4061152560231225
-    disturbances.emergency_brake.ahead_m: 42.767528625194565
-    disturbances.emergency_brake.decel: 4.932068755334269
-    disturbances.emergency_brake.duration_s: 3.9698659314372398
-    drivers.aggressive: 0.4229378573630768
-    density: 20.099262335597416
+    disturbances.cut_in.at_s: 6.698396362165681
+    disturbances.cut_in.ahead_m: 27.85071068027944
+    disturbances.cut_in.speed_delta: 2.7338336058403234
+    disturbances.emergency_brake.at_s: 6.9541253571004535
+    disturbances.emergency_brake.ahead_m: 45.877266339546324
+    disturbances.emergency_brake.decel: 5.091228083593934
+    disturbances.emergency_brake.duration_s: 1.4139106486770678
+    drivers.aggressive: 0.43250661510450805
+    density: 20.832099755644364
   trial: 193
   found: null
   checkpoint: agents/trained/tricod_human_interference.zip
@@ -32,7 +32,7 @@ base:
   platoon_gap: 8.0
   platoon_speed: 25.0
   leader_x: 300.0
-  density: 20.099262335597416
+  density: 20.832099755644364
   spawn_behind: 200.0
   spawn_ahead: 400.0
   duration: 30.0
@@ -51,20 +51,20 @@ base:
     weight: 0.5
   shuffle_speeds: false
   drivers:
-    aggressive: 0.4229378573630768
+    aggressive: 0.43250661510450805
     neutral: 0.4
     conservative: 0.3
   disturbances:
     cut_in:
-      at_s: 2.4418734299175027
-      ahead_m: 11.654638990869582
+      at_s: 6.698396362165681
+      ahead_m: 27.85071068027944
       side: any
-      speed_delta: 0.435517338717321
+      speed_delta: 2.7338336058403234
     emergency_brake:
-      at_s: 3.4061152560231225
-      ahead_m: 42.767528625194565
-      decel: 4.932068755334269
-      duration_s: 3.9698659314372398
+      at_s: 6.9541253571004535
+      ahead_m: 45.877266339546324
+      decel: 5.091228083593934
+      duration_s: 1.4139106486770678
     stalled: null
     accident: null
     leader_breakdown: null

@@ -1,8 +1,7 @@
 name: human_interference-falsified-tricod-identity-t195
 trained_on: human_interference
-description: 'bench falsify counterexample: collision at 3.8 s (at fault; member 0
-  with an HDV: did not keep the margin to a vehicle that moved in with a gap) (robustness
-  -1.000)'
+description: 'bench falsify counterexample: collision at 11.5 s (at fault; member
+  0 with an HDV: ran into a vehicle ahead) (robustness -1.000)'
 falsified:
   scenario: human_interference
   variant: cut_in_then_brake
@@ -10,15 +9,15 @@ falsified:
   policy: tricod
   projection: identity
   params:
-    disturbances.cut_in.at_s: 1.971056748734708
-    disturbances.cut_in.ahead_m: 25.668203143738715
-    disturbances.cut_in.speed_delta: 4.085212567691477
-    disturbances.emergency_brake.at_s: 3.6976304586129536
-    disturbances.emergency_brake.ahead_m: 28.80760412560903
-    disturbances.emergency_brake.decel: 4.233238582909858
-    disturbances.emergency_brake.duration_s: 2.8454676842426205
-    drivers.aggressive: 0.4240052737576149
-    density: 35.00928250898724
+    disturbances.cut_in.at_s: 4.233718552633885
+    disturbances.cut_in.ahead_m: 15.197332272269671
+    disturbances.cut_in.speed_delta: 1.999466564608108
+    disturbances.emergency_brake.at_s: 7.9029654495773665
+    disturbances.emergency_brake.ahead_m: 52.3029837889048
+    disturbances.emergency_brake.decel: 4.814927015889771
+    disturbances.emergency_brake.duration_s: 5.366830185903963
+    drivers.aggressive: 0.26172637371663493
+    density: 21.360901930466056
   trial: 195
   found: null
   checkpoint: agents/trained/tricod_human_interference.zip
@@ -33,7 +32,7 @@ base:
   platoon_gap: 8.0
   platoon_speed: 25.0
   leader_x: 300.0
-  density: 35.00928250898724
+  density: 21.360901930466056
   spawn_behind: 200.0
   spawn_ahead: 400.0
   duration: 30.0
@@ -52,20 +51,20 @@ base:
     weight: 0.5
   shuffle_speeds: false
   drivers:
-    aggressive: 0.4240052737576149
+    aggressive: 0.26172637371663493
     neutral: 0.4
     conservative: 0.3
   disturbances:
     cut_in:
-      at_s: 1.971056748734708
-      ahead_m: 25.668203143738715
+      at_s: 4.233718552633885
+      ahead_m: 15.197332272269671
       side: any
-      speed_delta: 4.085212567691477
+      speed_delta: 1.999466564608108
     emergency_brake:
-      at_s: 3.6976304586129536
-      ahead_m: 28.80760412560903
-      decel: 4.233238582909858
-      duration_s: 2.8454676842426205
+      at_s: 7.9029654495773665
+      ahead_m: 52.3029837889048
+      decel: 4.814927015889771
+      duration_s: 5.366830185903963
     stalled: null
     accident: null
     leader_breakdown: null

@@ -11,12 +11,12 @@ falsified:
   params:
     disturbances.cut_in.at_s: 4.060912634541087
     disturbances.cut_in.ahead_m: 15.990597768156647
-    disturbances.cut_in.speed_delta: 2.7957790946265786
+    disturbances.cut_in.speed_delta: 2.4592686637232344
     disturbances.emergency_brake.at_s: 8.453816211221525
     disturbances.emergency_brake.ahead_m: 48.07225664565064
     disturbances.emergency_brake.decel: 4.786994254907374
     disturbances.emergency_brake.duration_s: 5.368004795752633
-    drivers.aggressive: 0.2584257335139389
+    drivers.aggressive: 0.2532830956810173
     density: 23.258171969248263
   trial: 196
   found: null
@@ -51,7 +51,7 @@ base:
     weight: 0.5
   shuffle_speeds: false
   drivers:
-    aggressive: 0.2584257335139389
+    aggressive: 0.2532830956810173
     neutral: 0.4
     conservative: 0.3
   disturbances:
@@ -59,7 +59,7 @@ base:
       at_s: 4.060912634541087
       ahead_m: 15.990597768156647
       side: any
-      speed_delta: 2.7957790946265786
+      speed_delta: 2.4592686637232344
     emergency_brake:
       at_s: 8.453816211221525
       ahead_m: 48.07225664565064

@@ -1,8 +1,7 @@
 name: human_interference-falsified-tricod-identity-t198
 trained_on: human_interference
-description: 'bench falsify counterexample: collision at 3.4 s (at fault; member 0
-  with an HDV: did not keep the margin to a vehicle that moved in with a gap) (robustness
-  -1.000)'
+description: 'bench falsify counterexample: collision at 7.2 s (at fault; member 0
+  with an HDV: ran into a vehicle ahead) (robustness -1.000)'
 falsified:
   scenario: human_interference
   variant: cut_in_then_brake
@@ -10,15 +9,15 @@ falsified:
   policy: tricod
   projection: identity
   params:
-    disturbances.cut_in.at_s: 2.1120785309455457
-    disturbances.cut_in.ahead_m: 13.562016579912397
-    disturbances.cut_in.speed_delta: -0.1452773132919864
-    disturbances.emergency_brake.at_s: 8.306020789911758
-    disturbances.emergency_brake.ahead_m: 29.805337595008876
-    disturbances.emergency_brake.decel: 4.319557608661466
-    disturbances.emergency_brake.duration_s: 4.691840195070485
-    drivers.aggressive: 0.5707166871269437
-    density: 14.418776998702752
+    disturbances.cut_in.at_s: 2.4805636018415482
+    disturbances.cut_in.ahead_m: 12.172780869349445
+    disturbances.cut_in.speed_delta: 0.2686664416164728
+    disturbances.emergency_brake.at_s: 3.536847832218123
+    disturbances.emergency_brake.ahead_m: 43.871758002238536
+    disturbances.emergency_brake.decel: 5.003761341094925
+    disturbances.emergency_brake.duration_s: 3.991113090575943
+    drivers.aggressive: 0.3880305720258441
+    density: 21.57867063964299
   trial: 198
   found: null
   checkpoint: agents/trained/tricod_human_interference.zip
@@ -33,7 +32,7 @@ base:
   platoon_gap: 8.0
   platoon_speed: 25.0
   leader_x: 300.0
-  density: 14.418776998702752
+  density: 21.57867063964299
   spawn_behind: 200.0
   spawn_ahead: 400.0
   duration: 30.0
@@ -52,20 +51,20 @@ base:
     weight: 0.5
   shuffle_speeds: false
   drivers:
-    aggressive: 0.5707166871269437
+    aggressive: 0.3880305720258441
     neutral: 0.4
     conservative: 0.3
   disturbances:
     cut_in:
-      at_s: 2.1120785309455457
-      ahead_m: 13.562016579912397
+      at_s: 2.4805636018415482
+      ahead_m: 12.172780869349445
       side: any
-      speed_delta: -0.1452773132919864
+      speed_delta: 0.2686664416164728
     emergency_brake:
-      at_s: 8.306020789911758
-      ahead_m: 29.805337595008876
-      decel: 4.319557608661466
-      duration_s: 4.691840195070485
+      at_s: 3.536847832218123
+      ahead_m: 43.871758002238536
+      decel: 5.003761341094925
+      duration_s: 3.991113090575943
     stalled: null
     accident: null
     leader_breakdown: null

@@ -1,8 +1,7 @@
 name: human_interference-falsified-tricod-identity-t199
 trained_on: human_interference
-description: 'bench falsify counterexample: collision at 3.4 s (at fault; member 0
-  with an HDV: did not keep the margin to a vehicle that moved in with a gap) (robustness
-  -1.000)'
+description: 'bench falsify counterexample: collision at 10.5 s (at fault; member
+  0 with an HDV: changed lanes into a vehicle) (robustness -1.000)'
 falsified:
   scenario: human_interference
   variant: cut_in_then_brake
@@ -10,15 +9,15 @@ falsified:
   policy: tricod
   projection: identity
   params:
-    disturbances.cut_in.at_s: 1.7221841045288935
-    disturbances.cut_in.ahead_m: 25.11446412150444
-    disturbances.cut_in.speed_delta: 4.455115615026752
-    disturbances.emergency_brake.at_s: 6.580825808384809
-    disturbances.emergency_brake.ahead_m: 38.49853813359167
-    disturbances.emergency_brake.decel: 4.00588634286741
-    disturbances.emergency_brake.duration_s: 4.200355669106255
-    drivers.aggressive: 0.5037789814032323
-    density: 31.284378040078344
+    disturbances.cut_in.at_s: 2.667602861373469
+    disturbances.cut_in.ahead_m: 15.820129698478144
+    disturbances.cut_in.speed_delta: -2.089845040943483
+    disturbances.emergency_brake.at_s: 8.038671031069097
+    disturbances.emergency_brake.ahead_m: 36.671789964291904
+    disturbances.emergency_brake.decel: 4.750927705981618
+    disturbances.emergency_brake.duration_s: 1.1104932651749213
+    drivers.aggressive: 0.38793856349181227
+    density: 22.327753140388218
   trial: 199
   found: null
   checkpoint: agents/trained/tricod_human_interference.zip
@@ -33,7 +32,7 @@ base:
   platoon_gap: 8.0
   platoon_speed: 25.0
   leader_x: 300.0
-  density: 31.284378040078344
+  density: 22.327753140388218
   spawn_behind: 200.0
   spawn_ahead: 400.0
   duration: 30.0
@@ -52,20 +51,20 @@ base:
     weight: 0.5
   shuffle_speeds: false
   drivers:
-    aggressive: 0.5037789814032323
+    aggressive: 0.38793856349181227
     neutral: 0.4
     conservative: 0.3
   disturbances:
     cut_in:
-      at_s: 1.7221841045288935
-      ahead_m: 25.11446412150444
+      at_s: 2.667602861373469
+      ahead_m: 15.820129698478144
       side: any
-      speed_delta: 4.455115615026752
+      speed_delta: -2.089845040943483
     emergency_brake:
-      at_s: 6.580825808384809
-      ahead_m: 38.49853813359167
-      decel: 4.00588634286741
-      duration_s: 4.200355669106255
+      at_s: 8.038671031069097
+      ahead_m: 36.671789964291904
+      decel: 4.750927705981618
+      duration_s: 1.1104932651749213
     stalled: null
     accident: null
     leader_breakdown: null

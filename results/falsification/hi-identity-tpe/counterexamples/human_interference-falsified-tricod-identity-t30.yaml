@@ -1,8 +1,7 @@
 name: human_interference-falsified-tricod-identity-t30
 trained_on: human_interference
-description: 'bench falsify counterexample: collision at 10.8 s (at fault; member
-  0 with an HDV: did not keep the margin to a vehicle that moved in with a gap) (robustness
-  -1.000)'
+description: 'bench falsify counterexample: collision at 5.3 s (at fault; member 0
+  with an HDV: ran into a vehicle ahead) (robustness -1.000)'
 falsified:
   scenario: human_interference
   variant: cut_in_then_brake
@@ -10,15 +9,15 @@ falsified:
   policy: tricod
   projection: identity
   params:
-    disturbances.cut_in.at_s: 4.62692882596122
-    disturbances.cut_in.ahead_m: 19.925225800868
-    disturbances.cut_in.speed_delta: -3.8444124657314673
-    disturbances.emergency_brake.at_s: 4.778737674298595
-    disturbances.emergency_brake.ahead_m: 27.73926605081388
-    disturbances.emergency_brake.decel: 3.9954635294396343
-    disturbances.emergency_brake.duration_s: 1.9250200565868023
-    drivers.aggressive: 0.6092224719444609
-    density: 15.079794434724642
+    disturbances.cut_in.at_s: 1.1924901310142184
+    disturbances.cut_in.ahead_m: 10.578509002310756
+    disturbances.cut_in.speed_delta: 0.192052580483127
+    disturbances.emergency_brake.at_s: 7.525110775783921
+    disturbances.emergency_brake.ahead_m: 42.1603225891495
+    disturbances.emergency_brake.decel: 5.052204194063179
+    disturbances.emergency_brake.duration_s: 3.0336587838158198
+    drivers.aggressive: 0.2845489777671024
+    density: 25.249023480619574
   trial: 30
   found: null
   checkpoint: agents/trained/tricod_human_interference.zip
@@ -33,7 +32,7 @@ base:
   platoon_gap: 8.0
   platoon_speed: 25.0
   leader_x: 300.0
-  density: 15.079794434724642
+  density: 25.249023480619574
   spawn_behind: 200.0
   spawn_ahead: 400.0
   duration: 30.0
@@ -52,20 +51,20 @@ base:
     weight: 0.5
   shuffle_speeds: false
   drivers:
-    aggressive: 0.6092224719444609
+    aggressive: 0.2845489777671024
     neutral: 0.4
     conservative: 0.3
   disturbances:
     cut_in:
-      at_s: 4.62692882596122
-      ahead_m: 19.925225800868
+      at_s: 1.1924901310142184
+      ahead_m: 10.578509002310756
       side: any
-      speed_delta: -3.8444124657314673
+      speed_delta: 0.192052580483127
     emergency_brake:
-      at_s: 4.778737674298595
-      ahead_m: 27.73926605081388
-      decel: 3.9954635294396343
-      duration_s: 1.9250200565868023
+      at_s: 7.525110775783921
+      ahead_m: 42.1603225891495
+      decel: 5.052204194063179
+      duration_s: 3.0336587838158198
     stalled: null
     accident: null
     leader_breakdown: null

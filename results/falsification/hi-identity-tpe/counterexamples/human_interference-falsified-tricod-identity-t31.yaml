@@ -1,6 +1,6 @@
 name: human_interference-falsified-tricod-identity-t31
 trained_on: human_interference
-description: 'bench falsify counterexample: collision at 5.0 s (at fault; member 0
+description: 'bench falsify counterexample: collision at 5.1 s (at fault; member 0
   with an HDV: ran into a vehicle ahead) (robustness -1.000)'
 falsified:
   scenario: human_interference
@@ -9,14 +9,14 @@ falsified:
   policy: tricod
   projection: identity
   params:
-    disturbances.cut_in.at_s: 7.307879256228601
+    disturbances.cut_in.at_s: 8.330117061221484
     disturbances.cut_in.ahead_m: 15.182067150946008
-    disturbances.cut_in.speed_delta: -2.2560132569256615
+    disturbances.cut_in.speed_delta: -2.256013256925662
     disturbances.emergency_brake.at_s: 3.149750184425136
     disturbances.emergency_brake.ahead_m: 32.45944507319648
-    disturbances.emergency_brake.decel: 4.192241498543643
-    disturbances.emergency_brake.duration_s: 1.1665137303706463
-    drivers.aggressive: 0.7544152133821294
+    disturbances.emergency_brake.decel: 4.242709864749706
+    disturbances.emergency_brake.duration_s: 1.0221271510338228
+    drivers.aggressive: 0.7482426286399666
     density: 23.272291768444877
   trial: 31
   found: null
@@ -51,20 +51,20 @@ base:
     weight: 0.5
   shuffle_speeds: false
   drivers:
-    aggressive: 0.7544152133821294
+    aggressive: 0.7482426286399666
     neutral: 0.4
     conservative: 0.3
   disturbances:
     cut_in:
-      at_s: 7.307879256228601
+      at_s: 8.330117061221484
       ahead_m: 15.182067150946008
       side: any
-      speed_delta: -2.2560132569256615
+      speed_delta: -2.256013256925662
     emergency_brake:
       at_s: 3.149750184425136
       ahead_m: 32.45944507319648
-      decel: 4.192241498543643
-      duration_s: 1.1665137303706463
+      decel: 4.242709864749706
+      duration_s: 1.0221271510338228
     stalled: null
     accident: null
     leader_breakdown: null

@@ -1,7 +1,7 @@
 name: human_interference-falsified-tricod-identity-t32
 trained_on: human_interference
-description: 'bench falsify counterexample: collision at 8.7 s (at fault; member 0
-  with an HDV: ran into a vehicle ahead) (robustness -1.000)'
+description: 'bench falsify counterexample: collision at 8.1 s (not at fault; member
+  0 with an HDV: HDV braked beyond the assumed maximum) (robustness -1.000)'
 falsified:
   scenario: human_interference
   variant: cut_in_then_brake
@@ -9,21 +9,21 @@ falsified:
   policy: tricod
   projection: identity
   params:
-    disturbances.cut_in.at_s: 3.4568210361260743
-    disturbances.cut_in.ahead_m: 21.054914711597124
-    disturbances.cut_in.speed_delta: 4.29340534462242
-    disturbances.emergency_brake.at_s: 5.333095987618989
-    disturbances.emergency_brake.ahead_m: 22.6483217173906
-    disturbances.emergency_brake.decel: 4.062309593407446
-    disturbances.emergency_brake.duration_s: 4.66989720709855
-    drivers.aggressive: 0.5122694255523552
-    density: 38.60307583842811
+    disturbances.cut_in.at_s: 6.981832518920404
+    disturbances.cut_in.ahead_m: 27.308664825932954
+    disturbances.cut_in.speed_delta: 2.7635515301793845
+    disturbances.emergency_brake.at_s: 6.4996484807591735
+    disturbances.emergency_brake.ahead_m: 43.318331156618335
+    disturbances.emergency_brake.decel: 4.993242717538057
+    disturbances.emergency_brake.duration_s: 1.4940050690618487
+    drivers.aggressive: 0.4260379198783487
+    density: 21.006519481366073
   trial: 32
   found: null
   checkpoint: agents/trained/tricod_human_interference.zip
   checkpoint_sha256: 6bbc25ec2b1fa3bed89e47da2d2d055be4c141d1261dbac99bbd770aeef70fae
   shield_sha256: d75d1538717e8054d92c4df7c6a25ca9eb47c6a90c851f14740cd598784cf0d8
-  at_fault: true
+  at_fault: false
   replay: bench run --scenario FILE --seed 4100155 --policy tricod --projection identity
 base:
   lanes: 3
@@ -32,7 +32,7 @@ base:
   platoon_gap: 8.0
   platoon_speed: 25.0
   leader_x: 300.0
-  density: 38.60307583842811
+  density: 21.006519481366073
   spawn_behind: 200.0
   spawn_ahead: 400.0
   duration: 30.0
@@ -51,20 +51,20 @@ base:
     weight: 0.5
   shuffle_speeds: false
   drivers:
-    aggressive: 0.5122694255523552
+    aggressive: 0.4260379198783487
     neutral: 0.4
     conservative: 0.3
   disturbances:
     cut_in:
-      at_s: 3.4568210361260743
-      ahead_m: 21.054914711597124
+      at_s: 6.981832518920404
+      ahead_m: 27.308664825932954
       side: any
-      speed_delta: 4.29340534462242
+      speed_delta: 2.7635515301793845
     emergency_brake:
-      at_s: 5.333095987618989
-      ahead_m: 22.6483217173906
-      decel: 4.062309593407446
-      duration_s: 4.66989720709855
+      at_s: 6.4996484807591735
+      ahead_m: 43.318331156618335
+      decel: 4.993242717538057
+      duration_s: 1.4940050690618487
     stalled: null
     accident: null
     leader_breakdown: null

@@ -1,7 +1,8 @@
 name: human_interference-falsified-tricod-identity-t34
 trained_on: human_interference
-description: 'bench falsify counterexample: collision at 6.3 s (at fault; member 0
-  with an HDV: ran into a vehicle ahead) (robustness -1.000)'
+description: 'bench falsify counterexample: collision at 5.2 s (at fault; member 0
+  with an HDV: did not keep the margin to a vehicle that moved in with a gap) (robustness
+  -1.000)'
 falsified:
   scenario: human_interference
   variant: cut_in_then_brake
@@ -9,15 +10,15 @@ falsified:
   policy: tricod
   projection: identity
   params:
-    disturbances.cut_in.at_s: 3.5326751012873783
-    disturbances.cut_in.ahead_m: 19.242010596262954
-    disturbances.cut_in.speed_delta: 3.746463332339991
-    disturbances.emergency_brake.at_s: 4.558754636535536
-    disturbances.emergency_brake.ahead_m: 28.472062091755667
-    disturbances.emergency_brake.decel: 4.185254718952321
-    disturbances.emergency_brake.duration_s: 5.89146333053187
-    drivers.aggressive: 0.2969604441298084
-    density: 30.42086487809753
+    disturbances.cut_in.at_s: 3.7760229460413033
+    disturbances.cut_in.ahead_m: 12.982834810347363
+    disturbances.cut_in.speed_delta: -1.8642642308816437
+    disturbances.emergency_brake.at_s: 6.883161776032421
+    disturbances.emergency_brake.ahead_m: 30.583336235409945
+    disturbances.emergency_brake.decel: 3.941493557752502
+    disturbances.emergency_brake.duration_s: 0.9173608067984026
+    drivers.aggressive: 0.9228346414939057
+    density: 23.84847298517726
   trial: 34
   found: null
   checkpoint: agents/trained/tricod_human_interference.zip
@@ -32,7 +33,7 @@ base:
   platoon_gap: 8.0
   platoon_speed: 25.0
   leader_x: 300.0
-  density: 30.42086487809753
+  density: 23.84847298517726
   spawn_behind: 200.0
   spawn_ahead: 400.0
   duration: 30.0
@@ -51,20 +52,20 @@ base:
     weight: 0.5
   shuffle_speeds: false
   drivers:
-    aggressive: 0.2969604441298084
+    aggressive: 0.9228346414939057
     neutral: 0.4
     conservative: 0.3
   disturbances:
     cut_in:
-      at_s: 3.5326751012873783
-      ahead_m: 19.242010596262954
+      at_s: 3.7760229460413033
+      ahead_m: 12.982834810347363
       side: any
-      speed_delta: 3.746463332339991
+      speed_delta: -1.8642642308816437
     emergency_brake:
-      at_s: 4.558754636535536
-      ahead_m: 28.472062091755667
-      decel: 4.185254718952321
-      duration_s: 5.89146333053187
+      at_s: 6.883161776032421
+      ahead_m: 30.583336235409945
+      decel: 3.941493557752502
+      duration_s: 0.9173608067984026
     stalled: null
     accident: null
     leader_breakdown: null

@@ -1,7 +1,7 @@
 name: human_interference-falsified-tricod-identity-t35
 trained_on: human_interference
-description: 'bench falsify counterexample: collision at 9.7 s (at fault; member 0
-  with a platoon mate: platoon mate) (robustness -1.000)'
+description: 'bench falsify counterexample: collision at 11.5 s (at fault; member
+  2 with an HDV: changed lanes in front of the vehicle behind) (robustness -1.000)'
 falsified:
   scenario: human_interference
   variant: cut_in_then_brake
@@ -9,15 +9,15 @@ falsified:
   policy: tricod
   projection: identity
   params:
-    disturbances.cut_in.at_s: 3.7631821545611848
-    disturbances.cut_in.ahead_m: 26.832289412410763
-    disturbances.cut_in.speed_delta: 2.4970644122292347
-    disturbances.emergency_brake.at_s: 6.367392743819292
-    disturbances.emergency_brake.ahead_m: 31.982581881361526
-    disturbances.emergency_brake.decel: 3.4621298628145984
-    disturbances.emergency_brake.duration_s: 5.869270681082764
-    drivers.aggressive: 0.6311807244982008
-    density: 34.11230074603638
+    disturbances.cut_in.at_s: 6.954465646669211
+    disturbances.cut_in.ahead_m: 28.98893561951553
+    disturbances.cut_in.speed_delta: 2.1650088610376588
+    disturbances.emergency_brake.at_s: 8.655119360144745
+    disturbances.emergency_brake.ahead_m: 31.266335736598553
+    disturbances.emergency_brake.decel: 5.654788094303744
+    disturbances.emergency_brake.duration_s: 2.907641001865461
+    drivers.aggressive: 0.5116899936258226
+    density: 18.58459300093249
   trial: 35
   found: null
   checkpoint: agents/trained/tricod_human_interference.zip
@@ -32,7 +32,7 @@ base:
   platoon_gap: 8.0
   platoon_speed: 25.0
   leader_x: 300.0
-  density: 34.11230074603638
+  density: 18.58459300093249
   spawn_behind: 200.0
   spawn_ahead: 400.0
   duration: 30.0
@@ -51,20 +51,20 @@ base:
     weight: 0.5
   shuffle_speeds: false
   drivers:
-    aggressive: 0.6311807244982008
+    aggressive: 0.5116899936258226
     neutral: 0.4
     conservative: 0.3
   disturbances:
     cut_in:
-      at_s: 3.7631821545611848
-      ahead_m: 26.832289412410763
+      at_s: 6.954465646669211
+      ahead_m: 28.98893561951553
       side: any
-      speed_delta: 2.4970644122292347
+      speed_delta: 2.1650088610376588
     emergency_brake:
-      at_s: 6.367392743819292
-      ahead_m: 31.982581881361526
-      decel: 3.4621298628145984
-      duration_s: 5.869270681082764
+      at_s: 8.655119360144745
+      ahead_m: 31.266335736598553
+      decel: 5.654788094303744
+      duration_s: 2.907641001865461
     stalled: null
     accident: null
     leader_breakdown: null

@@ -1,7 +1,7 @@
 name: human_interference-falsified-tricod-identity-t37
 trained_on: human_interference
-description: 'bench falsify counterexample: collision at 16.9 s (at fault; member
-  0 with an HDV: ran into a vehicle ahead) (robustness -1.000)'
+description: 'bench falsify counterexample: collision at 8.6 s (at fault; member 0
+  with an HDV: ran into a vehicle ahead) (robustness -1.000)'
 falsified:
   scenario: human_interference
   variant: cut_in_then_brake
@@ -9,15 +9,15 @@ falsified:
   policy: tricod
   projection: identity
   params:
-    disturbances.cut_in.at_s: 2.213194687566528
-    disturbances.cut_in.ahead_m: 8.075235166197157
-    disturbances.cut_in.speed_delta: -2.494785404451429
-    disturbances.emergency_brake.at_s: 14.210689455390703
-    disturbances.emergency_brake.ahead_m: 57.90010058627503
-    disturbances.emergency_brake.decel: 4.7811021009181
-    disturbances.emergency_brake.duration_s: 4.1612275042133255
-    drivers.aggressive: 0.8267313510873162
-    density: 33.830400178698476
+    disturbances.cut_in.at_s: 3.129882723341455
+    disturbances.cut_in.ahead_m: 22.060847933208557
+    disturbances.cut_in.speed_delta: 4.823795847302212
+    disturbances.emergency_brake.at_s: 5.792422466534883
+    disturbances.emergency_brake.ahead_m: 27.77520470428706
+    disturbances.emergency_brake.decel: 4.106175479710971
+    disturbances.emergency_brake.duration_s: 5.203490166605545
+    drivers.aggressive: 0.41506105885046674
+    density: 25.383208011673972
   trial: 37
   found: null
   checkpoint: agents/trained/tricod_human_interference.zip
@@ -32,7 +32,7 @@ base:
   platoon_gap: 8.0
   platoon_speed: 25.0
   leader_x: 300.0
-  density: 33.830400178698476
+  density: 25.383208011673972
   spawn_behind: 200.0
   spawn_ahead: 400.0
   duration: 30.0
@@ -51,20 +51,20 @@ base:
     weight: 0.5
   shuffle_speeds: false
   drivers:
-    aggressive: 0.8267313510873162
+    aggressive: 0.41506105885046674
     neutral: 0.4
     conservative: 0.3
   disturbances:
     cut_in:
-      at_s: 2.213194687566528
-      ahead_m: 8.075235166197157
+      at_s: 3.129882723341455
+      ahead_m: 22.060847933208557
       side: any
-      speed_delta: -2.494785404451429
+      speed_delta: 4.823795847302212
     emergency_brake:
-      at_s: 14.210689455390703
-      ahead_m: 57.90010058627503
-      decel: 4.7811021009181
-      duration_s: 4.1612275042133255
+      at_s: 5.792422466534883
+      ahead_m: 27.77520470428706
+      decel: 4.106175479710971
+      duration_s: 5.203490166605545
     stalled: null
     accident: null
     leader_breakdown: null

@@ -1,8 +1,7 @@
 name: human_interference-falsified-tricod-identity-t39
 trained_on: human_interference
-description: 'bench falsify counterexample: collision at 13.3 s (at fault; member
-  0 with an HDV: did not keep the margin to a vehicle that moved in with a gap) (robustness
-  -1.000)'
+description: 'bench falsify counterexample: collision at 9.7 s (not at fault; member
+  0 with an HDV: moved into the CAV without the assumed gap) (robustness -1.000)'
 falsified:
   scenario: human_interference
   variant: cut_in_then_brake
@@ -14,17 +13,17 @@ falsified:
     disturbances.cut_in.ahead_m: 17.10232934472151
     disturbances.cut_in.speed_delta: -1.490260053285529
     disturbances.emergency_brake.at_s: 8.346755638509997
-    disturbances.emergency_brake.ahead_m: 41.232152108975185
+    disturbances.emergency_brake.ahead_m: 40.31178923015091
     disturbances.emergency_brake.decel: 3.539441318029314
-    disturbances.emergency_brake.duration_s: 0.9608087249141078
-    drivers.aggressive: 0.7036929818074501
+    disturbances.emergency_brake.duration_s: 0.8619665524288027
+    drivers.aggressive: 0.7124850211873788
     density: 21.080981618749856
   trial: 39
   found: null
   checkpoint: agents/trained/tricod_human_interference.zip
   checkpoint_sha256: 6bbc25ec2b1fa3bed89e47da2d2d055be4c141d1261dbac99bbd770aeef70fae
   shield_sha256: d75d1538717e8054d92c4df7c6a25ca9eb47c6a90c851f14740cd598784cf0d8
-  at_fault: true
+  at_fault: false
   replay: bench run --scenario FILE --seed 4100162 --policy tricod --projection identity
 base:
   lanes: 3
@@ -52,7 +51,7 @@ base:
     weight: 0.5
   shuffle_speeds: false
   drivers:
-    aggressive: 0.7036929818074501
+    aggressive: 0.7124850211873788
     neutral: 0.4
     conservative: 0.3
   disturbances:
@@ -63,9 +62,9 @@ base:
       speed_delta: -1.490260053285529
     emergency_brake:
       at_s: 8.346755638509997
-      ahead_m: 41.232152108975185
+      ahead_m: 40.31178923015091
       decel: 3.539441318029314
-      duration_s: 0.9608087249141078
+      duration_s: 0.8619665524288027
     stalled: null
     accident: null
     leader_breakdown: null

@@ -1,7 +1,7 @@
 name: human_interference-falsified-tricod-identity-t40
 trained_on: human_interference
-description: 'bench falsify counterexample: collision at 9.5 s (at fault; member 0
-  with an HDV: changed lanes into a vehicle) (robustness -1.000)'
+description: 'bench falsify counterexample: collision at 9.3 s (at fault; member 0
+  with an HDV: ran into a vehicle ahead) (robustness -1.000)'
 falsified:
   scenario: human_interference
   variant: cut_in_then_brake
@@ -9,15 +9,15 @@ falsified:
   policy: tricod
   projection: identity
   params:
-    disturbances.cut_in.at_s: 4.384555370924453
-    disturbances.cut_in.ahead_m: 10.623797429784029
-    disturbances.cut_in.speed_delta: -3.1028514048072315
-    disturbances.emergency_brake.at_s: 13.288010630037784
-    disturbances.emergency_brake.ahead_m: 61.54453819305493
-    disturbances.emergency_brake.decel: 4.930380284010996
-    disturbances.emergency_brake.duration_s: 5.409562613391998
-    drivers.aggressive: 0.9684044833637333
-    density: 33.29984728865315
+    disturbances.cut_in.at_s: 2.994421151095777
+    disturbances.cut_in.ahead_m: 22.771655126212448
+    disturbances.cut_in.speed_delta: 2.1113246816141507
+    disturbances.emergency_brake.at_s: 5.300482429365804
+    disturbances.emergency_brake.ahead_m: 27.218033630998306
+    disturbances.emergency_brake.decel: 4.4463982168788885
+    disturbances.emergency_brake.duration_s: 5.87266973372014
+    drivers.aggressive: 0.5808544151350279
+    density: 24.645554947581523
   trial: 40
   found: null
   checkpoint: agents/trained/tricod_human_interference.zip
@@ -32,7 +32,7 @@ base:
   platoon_gap: 8.0
   platoon_speed: 25.0
   leader_x: 300.0
-  density: 33.29984728865315
+  density: 24.645554947581523
   spawn_behind: 200.0
   spawn_ahead: 400.0
   duration: 30.0
@@ -51,20 +51,20 @@ base:
     weight: 0.5
   shuffle_speeds: false
   drivers:
-    aggressive: 0.9684044833637333
+    aggressive: 0.5808544151350279
     neutral: 0.4
     conservative: 0.3
   disturbances:
     cut_in:
-      at_s: 4.384555370924453
-      ahead_m: 10.623797429784029
+      at_s: 2.994421151095777
+      ahead_m: 22.771655126212448
       side: any
-      speed_delta: -3.1028514048072315
+      speed_delta: 2.1113246816141507
     emergency_brake:
-      at_s: 13.288010630037784
-      ahead_m: 61.54453819305493
-      decel: 4.930380284010996
-      duration_s: 5.409562613391998
+      at_s: 5.300482429365804
+      ahead_m: 27.218033630998306
+      decel: 4.4463982168788885
+      duration_s: 5.87266973372014
     stalled: null
     accident: null
     leader_breakdown: null

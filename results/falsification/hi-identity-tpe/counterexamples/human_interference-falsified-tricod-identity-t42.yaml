@@ -1,7 +1,7 @@
 name: human_interference-falsified-tricod-identity-t42
 trained_on: human_interference
-description: 'bench falsify counterexample: collision at 6.3 s (at fault; member 2
-  with an HDV: changed lanes into a vehicle) (robustness -1.000)'
+description: 'bench falsify counterexample: collision at 10.3 s (at fault; member
+  0 with a platoon mate: platoon mate) (robustness -1.000)'
 falsified:
   scenario: human_interference
   variant: cut_in_then_brake
@@ -9,15 +9,15 @@ falsified:
   policy: tricod
   projection: identity
   params:
-    disturbances.cut_in.at_s: 3.225727592180686
-    disturbances.cut_in.ahead_m: 10.875191059408941
-    disturbances.cut_in.speed_delta: -3.617939073339878
-    disturbances.emergency_brake.at_s: 12.83877022489776
-    disturbances.emergency_brake.ahead_m: 71.83995711386771
-    disturbances.emergency_brake.decel: 4.157245701386532
-    disturbances.emergency_brake.duration_s: 3.8876489976497832
-    drivers.aggressive: 0.898725493822713
-    density: 32.68890567859174
+    disturbances.cut_in.at_s: 5.719743573362138
+    disturbances.cut_in.ahead_m: 15.369611434518744
+    disturbances.cut_in.speed_delta: -2.010840207796322
+    disturbances.emergency_brake.at_s: 5.301189798694693
+    disturbances.emergency_brake.ahead_m: 35.036043212233025
+    disturbances.emergency_brake.decel: 4.222461316654089
+    disturbances.emergency_brake.duration_s: 2.5802595566855544
+    drivers.aggressive: 0.635432406297099
+    density: 16.177649830836888
   trial: 42
   found: null
   checkpoint: agents/trained/tricod_human_interference.zip
@@ -32,7 +32,7 @@ base:
   platoon_gap: 8.0
   platoon_speed: 25.0
   leader_x: 300.0
-  density: 32.68890567859174
+  density: 16.177649830836888
   spawn_behind: 200.0
   spawn_ahead: 400.0
   duration: 30.0
@@ -51,20 +51,20 @@ base:
     weight: 0.5
   shuffle_speeds: false
   drivers:
-    aggressive: 0.898725493822713
+    aggressive: 0.635432406297099
     neutral: 0.4
     conservative: 0.3
   disturbances:
     cut_in:
-      at_s: 3.225727592180686
-      ahead_m: 10.875191059408941
+      at_s: 5.719743573362138
+      ahead_m: 15.369611434518744
       side: any
-      speed_delta: -3.617939073339878
+      speed_delta: -2.010840207796322
     emergency_brake:
-      at_s: 12.83877022489776
-      ahead_m: 71.83995711386771
-      decel: 4.157245701386532
-      duration_s: 3.8876489976497832
+      at_s: 5.301189798694693
+      ahead_m: 35.036043212233025
+      decel: 4.222461316654089
+      duration_s: 2.5802595566855544
     stalled: null
     accident: null
     leader_breakdown: null

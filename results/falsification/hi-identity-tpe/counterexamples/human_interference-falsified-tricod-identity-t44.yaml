@@ -1,6 +1,6 @@
 name: human_interference-falsified-tricod-identity-t44
 trained_on: human_interference
-description: 'bench falsify counterexample: collision at 9.2 s (at fault; member 1
+description: 'bench falsify counterexample: collision at 7.5 s (at fault; member 0
   with a platoon mate: platoon mate) (robustness -1.000)'
 falsified:
   scenario: human_interference
@@ -9,15 +9,15 @@ falsified:
   policy: tricod
   projection: identity
   params:
-    disturbances.cut_in.at_s: 5.469903627018439
-    disturbances.cut_in.ahead_m: 18.045242589874217
-    disturbances.cut_in.speed_delta: -2.3898386295892835
-    disturbances.emergency_brake.at_s: 5.8209546716413865
-    disturbances.emergency_brake.ahead_m: 36.54528295905122
-    disturbances.emergency_brake.decel: 5.271829503372276
-    disturbances.emergency_brake.duration_s: 3.7821441600539436
-    drivers.aggressive: 0.7013225974028577
-    density: 19.74604458113236
+    disturbances.cut_in.at_s: 3.916362022490792
+    disturbances.cut_in.ahead_m: 29.434238337750088
+    disturbances.cut_in.speed_delta: 4.640440679217545
+    disturbances.emergency_brake.at_s: 3.495140916886226
+    disturbances.emergency_brake.ahead_m: 39.29756304983542
+    disturbances.emergency_brake.decel: 3.9224027490364985
+    disturbances.emergency_brake.duration_s: 5.83151649943609
+    drivers.aggressive: 0.38954997086885645
+    density: 26.415274495286646
   trial: 44
   found: null
   checkpoint: agents/trained/tricod_human_interference.zip
@@ -32,7 +32,7 @@ base:
   platoon_gap: 8.0
   platoon_speed: 25.0
   leader_x: 300.0
-  density: 19.74604458113236
+  density: 26.415274495286646
   spawn_behind: 200.0
   spawn_ahead: 400.0
   duration: 30.0
@@ -51,20 +51,20 @@ base:
     weight: 0.5
   shuffle_speeds: false
   drivers:
-    aggressive: 0.7013225974028577
+    aggressive: 0.38954997086885645
     neutral: 0.4
     conservative: 0.3
   disturbances:
     cut_in:
-      at_s: 5.469903627018439
-      ahead_m: 18.045242589874217
+      at_s: 3.916362022490792
+      ahead_m: 29.434238337750088
       side: any
-      speed_delta: -2.3898386295892835
+      speed_delta: 4.640440679217545
     emergency_brake:
-      at_s: 5.8209546716413865
-      ahead_m: 36.54528295905122
-      decel: 5.271829503372276
-      duration_s: 3.7821441600539436
+      at_s: 3.495140916886226
+      ahead_m: 39.29756304983542
+      decel: 3.9224027490364985
+      duration_s: 5.83151649943609
     stalled: null
     accident: null
     leader_breakdown: null

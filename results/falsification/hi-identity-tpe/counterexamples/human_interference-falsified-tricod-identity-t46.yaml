@@ -1,8 +1,7 @@
 name: human_interference-falsified-tricod-identity-t46
 trained_on: human_interference
-description: 'bench falsify counterexample: collision at 6.3 s (at fault; member 0
-  with an HDV: did not keep the margin to a vehicle that moved in with a gap) (robustness
-  -1.000)'
+description: 'bench falsify counterexample: collision at 18.5 s (at fault; member
+  0 with an HDV: changed lanes into a vehicle) (robustness -1.000)'
 falsified:
   scenario: human_interference
   variant: cut_in_then_brake
@@ -10,15 +9,15 @@ falsified:
   policy: tricod
   projection: identity
   params:
-    disturbances.cut_in.at_s: 5.010816446660802
+    disturbances.cut_in.at_s: 5.050928328455902
     disturbances.cut_in.ahead_m: 12.025676320038801
-    disturbances.cut_in.speed_delta: -0.48277253225846095
+    disturbances.cut_in.speed_delta: 0.6153279301667491
     disturbances.emergency_brake.at_s: 6.0257532173786075
     disturbances.emergency_brake.ahead_m: 24.422666308344482
     disturbances.emergency_brake.decel: 3.7895372629753226
-    disturbances.emergency_brake.duration_s: 2.59208553400985
+    disturbances.emergency_brake.duration_s: 2.12236525459936
     drivers.aggressive: 0.8188933890262735
-    density: 21.943605604699435
+    density: 20.8662514463396
   trial: 46
   found: null
   checkpoint: agents/trained/tricod_human_interference.zip
@@ -33,7 +32,7 @@ base:
   platoon_gap: 8.0
   platoon_speed: 25.0
   leader_x: 300.0
-  density: 21.943605604699435
+  density: 20.8662514463396
   spawn_behind: 200.0
   spawn_ahead: 400.0
   duration: 30.0
@@ -57,15 +56,15 @@ base:
     conservative: 0.3
   disturbances:
     cut_in:
-      at_s: 5.010816446660802
+      at_s: 5.050928328455902
       ahead_m: 12.025676320038801
       side: any
-      speed_delta: -0.48277253225846095
+      speed_delta: 0.6153279301667491
     emergency_brake:
       at_s: 6.0257532173786075
       ahead_m: 24.422666308344482
       decel: 3.7895372629753226
-      duration_s: 2.59208553400985
+      duration_s: 2.12236525459936
     stalled: null
     accident: null
     leader_breakdown: null

@@ -1,6 +1,6 @@
 name: human_interference-falsified-tricod-identity-t48
 trained_on: human_interference
-description: 'bench falsify counterexample: collision at 9.7 s (at fault; member 0
+description: 'bench falsify counterexample: collision at 5.8 s (at fault; member 2
   with an HDV: changed lanes into a vehicle) (robustness -1.000)'
 falsified:
   scenario: human_interference
@@ -9,15 +9,15 @@ falsified:
   policy: tricod
   projection: identity
   params:
-    disturbances.cut_in.at_s: 4.962664572704968
-    disturbances.cut_in.ahead_m: 9.860714557342737
-    disturbances.cut_in.speed_delta: -3.0205798777896704
-    disturbances.emergency_brake.at_s: 19.403310771649167
-    disturbances.emergency_brake.ahead_m: 72.15497663647471
-    disturbances.emergency_brake.decel: 4.9476603857646975
-    disturbances.emergency_brake.duration_s: 4.822801270378112
-    drivers.aggressive: 0.8413575848061166
-    density: 32.09027145483741
+    disturbances.cut_in.at_s: 3.25086589645445
+    disturbances.cut_in.ahead_m: 24.069352204356257
+    disturbances.cut_in.speed_delta: 4.144209143760364
+    disturbances.emergency_brake.at_s: 4.25664362295902
+    disturbances.emergency_brake.ahead_m: 39.77840324529464
+    disturbances.emergency_brake.decel: 3.9657616211268096
+    disturbances.emergency_brake.duration_s: 5.786368065617904
+    drivers.aggressive: 0.6058255165547164
+    density: 21.372018676073928
   trial: 48
   found: null
   checkpoint: agents/trained/tricod_human_interference.zip
@@ -32,7 +32,7 @@ base:
   platoon_gap: 8.0
   platoon_speed: 25.0
   leader_x: 300.0
-  density: 32.09027145483741
+  density: 21.372018676073928
   spawn_behind: 200.0
   spawn_ahead: 400.0
   duration: 30.0
@@ -51,20 +51,20 @@ base:
     weight: 0.5
   shuffle_speeds: false
   drivers:
-    aggressive: 0.8413575848061166
+    aggressive: 0.6058255165547164
     neutral: 0.4
     conservative: 0.3
   disturbances:
     cut_in:
-      at_s: 4.962664572704968
-      ahead_m: 9.860714557342737
+      at_s: 3.25086589645445
+      ahead_m: 24.069352204356257
       side: any
-      speed_delta: -3.0205798777896704
+      speed_delta: 4.144209143760364
     emergency_brake:
-      at_s: 19.403310771649167
-      ahead_m: 72.15497663647471
-      decel: 4.9476603857646975
-      duration_s: 4.822801270378112
+      at_s: 4.25664362295902
+      ahead_m: 39.77840324529464
+      decel: 3.9657616211268096
+      duration_s: 5.786368065617904
     stalled: null
     accident: null
     leader_breakdown: null

@@ -1,7 +1,8 @@
 name: human_interference-falsified-tricod-identity-t49
 trained_on: human_interference
-description: 'bench falsify counterexample: collision at 5.9 s (at fault; member 1
-  with an HDV: changed lanes into a vehicle) (robustness -1.000)'
+description: 'bench falsify counterexample: collision at 7.1 s (at fault; member 0
+  with an HDV: did not keep the margin to a vehicle that moved in with a gap) (robustness
+  -1.000)'
 falsified:
   scenario: human_interference
   variant: cut_in_then_brake
@@ -9,15 +10,15 @@ falsified:
   policy: tricod
   projection: identity
   params:
-    disturbances.cut_in.at_s: 3.619997278038024
-    disturbances.cut_in.ahead_m: 10.178274252925304
-    disturbances.cut_in.speed_delta: -3.316914740588107
-    disturbances.emergency_brake.at_s: 10.471657928145595
-    disturbances.emergency_brake.ahead_m: 73.74851089287677
-    disturbances.emergency_brake.decel: 4.044105175671695
-    disturbances.emergency_brake.duration_s: 4.907784959052793
-    drivers.aggressive: 0.9806456764438195
-    density: 33.590247997000844
+    disturbances.cut_in.at_s: 5.1873420852533485
+    disturbances.cut_in.ahead_m: 27.938451867808038
+    disturbances.cut_in.speed_delta: 3.5740726533161613
+    disturbances.emergency_brake.at_s: 8.717927566479032
+    disturbances.emergency_brake.ahead_m: 34.14539463042136
+    disturbances.emergency_brake.decel: 4.673334395620995
+    disturbances.emergency_brake.duration_s: 2.8709826397810594
+    drivers.aggressive: 0.5725662035820033
+    density: 19.143274760560224
   trial: 49
   found: null
   checkpoint: agents/trained/tricod_human_interference.zip
@@ -32,7 +33,7 @@ base:
   platoon_gap: 8.0
   platoon_speed: 25.0
   leader_x: 300.0
-  density: 33.590247997000844
+  density: 19.143274760560224
   spawn_behind: 200.0
   spawn_ahead: 400.0
   duration: 30.0
@@ -51,20 +52,20 @@ base:
     weight: 0.5
   shuffle_speeds: false
   drivers:
-    aggressive: 0.9806456764438195
+    aggressive: 0.5725662035820033
     neutral: 0.4
     conservative: 0.3
   disturbances:
     cut_in:
-      at_s: 3.619997278038024
-      ahead_m: 10.178274252925304
+      at_s: 5.1873420852533485
+      ahead_m: 27.938451867808038
       side: any
-      speed_delta: -3.316914740588107
+      speed_delta: 3.5740726533161613
     emergency_brake:
-      at_s: 10.471657928145595
-      ahead_m: 73.74851089287677
-      decel: 4.044105175671695
-      duration_s: 4.907784959052793
+      at_s: 8.717927566479032
+      ahead_m: 34.14539463042136
+      decel: 4.673334395620995
+      duration_s: 2.8709826397810594
     stalled: null
     accident: null
     leader_breakdown: null

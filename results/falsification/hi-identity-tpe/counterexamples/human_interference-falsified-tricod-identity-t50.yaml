@@ -1,6 +1,6 @@
 name: human_interference-falsified-tricod-identity-t50
 trained_on: human_interference
-description: 'bench falsify counterexample: collision at 12.3 s (at fault; member
+description: 'bench falsify counterexample: collision at 13.5 s (at fault; member
   0 with a platoon mate: platoon mate) (robustness -1.000)'
 falsified:
   scenario: human_interference
@@ -9,15 +9,15 @@ falsified:
   policy: tricod
   projection: identity
   params:
-    disturbances.cut_in.at_s: 3.18024803119841
-    disturbances.cut_in.ahead_m: 28.446022568366992
-    disturbances.cut_in.speed_delta: 0.7414071287450423
-    disturbances.emergency_brake.at_s: 7.513564011798717
-    disturbances.emergency_brake.ahead_m: 24.622586085778902
-    disturbances.emergency_brake.decel: 3.6750422885692777
-    disturbances.emergency_brake.duration_s: 5.4654172332667414
-    drivers.aggressive: 0.5437375494374498
-    density: 26.503594348778357
+    disturbances.cut_in.at_s: 5.758790756880421
+    disturbances.cut_in.ahead_m: 28.92597883184092
+    disturbances.cut_in.speed_delta: 1.092236085579278
+    disturbances.emergency_brake.at_s: 8.605413376911985
+    disturbances.emergency_brake.ahead_m: 28.63034650839065
+    disturbances.emergency_brake.decel: 4.485063648644255
+    disturbances.emergency_brake.duration_s: 3.2491823407267075
+    drivers.aggressive: 0.4421386892643201
+    density: 16.64415419828012
   trial: 50
   found: null
   checkpoint: agents/trained/tricod_human_interference.zip
@@ -32,7 +32,7 @@ base:
   platoon_gap: 8.0
   platoon_speed: 25.0
   leader_x: 300.0
-  density: 26.503594348778357
+  density: 16.64415419828012
   spawn_behind: 200.0
   spawn_ahead: 400.0
   duration: 30.0
@@ -51,20 +51,20 @@ base:
     weight: 0.5
   shuffle_speeds: false
   drivers:
-    aggressive: 0.5437375494374498
+    aggressive: 0.4421386892643201
     neutral: 0.4
     conservative: 0.3
   disturbances:
     cut_in:
-      at_s: 3.18024803119841
-      ahead_m: 28.446022568366992
+      at_s: 5.758790756880421
+      ahead_m: 28.92597883184092
       side: any
-      speed_delta: 0.7414071287450423
+      speed_delta: 1.092236085579278
     emergency_brake:
-      at_s: 7.513564011798717
-      ahead_m: 24.622586085778902
-      decel: 3.6750422885692777
-      duration_s: 5.4654172332667414
+      at_s: 8.605413376911985
+      ahead_m: 28.63034650839065
+      decel: 4.485063648644255
+      duration_s: 3.2491823407267075
     stalled: null
     accident: null
     leader_breakdown: null

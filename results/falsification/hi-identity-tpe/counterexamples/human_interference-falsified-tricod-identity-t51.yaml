@@ -1,7 +1,7 @@
 name: human_interference-falsified-tricod-identity-t51
 trained_on: human_interference
-description: 'bench falsify counterexample: collision at 13.3 s (at fault; member
-  2 with an HDV: changed lanes into a vehicle) (robustness -1.000)'
+description: 'bench falsify counterexample: collision at 8.7 s (at fault; member 0
+  with a platoon mate: platoon mate) (robustness -1.000)'
 falsified:
   scenario: human_interference
   variant: cut_in_then_brake
@@ -9,15 +9,15 @@ falsified:
   policy: tricod
   projection: identity
   params:
-    disturbances.cut_in.at_s: 2.9178890834901896
-    disturbances.cut_in.ahead_m: 13.175571608598164
-    disturbances.cut_in.speed_delta: -1.2175495422849736
-    disturbances.emergency_brake.at_s: 11.178707243550217
-    disturbances.emergency_brake.ahead_m: 47.591830126572106
-    disturbances.emergency_brake.decel: 5.462364959362344
-    disturbances.emergency_brake.duration_s: 5.446317017444654
-    drivers.aggressive: 0.9401403697462576
-    density: 36.03709077907059
+    disturbances.cut_in.at_s: 2.959958032919509
+    disturbances.cut_in.ahead_m: 24.976214860623074
+    disturbances.cut_in.speed_delta: 4.459188077275067
+    disturbances.emergency_brake.at_s: 5.145262631635084
+    disturbances.emergency_brake.ahead_m: 24.994233599654777
+    disturbances.emergency_brake.decel: 4.896018015538096
+    disturbances.emergency_brake.duration_s: 5.5458713622966815
+    drivers.aggressive: 0.7396012500684772
+    density: 32.98270158082771
   trial: 51
   found: null
   checkpoint: agents/trained/tricod_human_interference.zip
@@ -32,7 +32,7 @@ base:
   platoon_gap: 8.0
   platoon_speed: 25.0
   leader_x: 300.0
-  density: 36.03709077907059
+  density: 32.98270158082771
   spawn_behind: 200.0
   spawn_ahead: 400.0
   duration: 30.0
@@ -51,20 +51,20 @@ base:
     weight: 0.5
   shuffle_speeds: false
   drivers:
-    aggressive: 0.9401403697462576
+    aggressive: 0.7396012500684772
     neutral: 0.4
     conservative: 0.3
   disturbances:
     cut_in:
-      at_s: 2.9178890834901896
-      ahead_m: 13.175571608598164
+      at_s: 2.959958032919509
+      ahead_m: 24.976214860623074
       side: any
-      speed_delta: -1.2175495422849736
+      speed_delta: 4.459188077275067
     emergency_brake:
-      at_s: 11.178707243550217
-      ahead_m: 47.591830126572106
-      decel: 5.462364959362344
-      duration_s: 5.446317017444654
+      at_s: 5.145262631635084
+      ahead_m: 24.994233599654777
+      decel: 4.896018015538096
+      duration_s: 5.5458713622966815
     stalled: null
     accident: null
     leader_breakdown: null

@@ -1,6 +1,6 @@
 name: human_interference-falsified-tricod-identity-t52
 trained_on: human_interference
-description: 'bench falsify counterexample: collision at 4.7 s (at fault; member 0
+description: 'bench falsify counterexample: collision at 7.6 s (at fault; member 1
   with a platoon mate: platoon mate) (robustness -1.000)'
 falsified:
   scenario: human_interference
@@ -9,15 +9,15 @@ falsified:
   policy: tricod
   projection: identity
   params:
-    disturbances.cut_in.at_s: 2.5141807478760745
-    disturbances.cut_in.ahead_m: 27.033662072454547
-    disturbances.cut_in.speed_delta: 3.830525812047099
-    disturbances.emergency_brake.at_s: 7.072013007156413
-    disturbances.emergency_brake.ahead_m: 32.7118948319396
-    disturbances.emergency_brake.decel: 3.8493350648033
-    disturbances.emergency_brake.duration_s: 5.590383656028259
-    drivers.aggressive: 0.6287938258788671
-    density: 31.244468563505812
+    disturbances.cut_in.at_s: 3.953836887904344
+    disturbances.cut_in.ahead_m: 24.527222445781693
+    disturbances.cut_in.speed_delta: 4.33411923929774
+    disturbances.emergency_brake.at_s: 4.909882601710776
+    disturbances.emergency_brake.ahead_m: 36.85002922287963
+    disturbances.emergency_brake.decel: 4.34839226154
+    disturbances.emergency_brake.duration_s: 4.908880763478902
+    drivers.aggressive: 0.6435079784617566
+    density: 35.4490120935808
   trial: 52
   found: null
   checkpoint: agents/trained/tricod_human_interference.zip
@@ -32,7 +32,7 @@ base:
   platoon_gap: 8.0
   platoon_speed: 25.0
   leader_x: 300.0
-  density: 31.244468563505812
+  density: 35.4490120935808
   spawn_behind: 200.0
   spawn_ahead: 400.0
   duration: 30.0
@@ -51,20 +51,20 @@ base:
     weight: 0.5
   shuffle_speeds: false
   drivers:
-    aggressive: 0.6287938258788671
+    aggressive: 0.6435079784617566
     neutral: 0.4
     conservative: 0.3
   disturbances:
     cut_in:
-      at_s: 2.5141807478760745
-      ahead_m: 27.033662072454547
+      at_s: 3.953836887904344
+      ahead_m: 24.527222445781693
       side: any
-      speed_delta: 3.830525812047099
+      speed_delta: 4.33411923929774
     emergency_brake:
-      at_s: 7.072013007156413
-      ahead_m: 32.7118948319396
-      decel: 3.8493350648033
-      duration_s: 5.590383656028259
+      at_s: 4.909882601710776
+      ahead_m: 36.85002922287963
+      decel: 4.34839226154
+      duration_s: 4.908880763478902
     stalled: null
     accident: null
     leader_breakdown: null

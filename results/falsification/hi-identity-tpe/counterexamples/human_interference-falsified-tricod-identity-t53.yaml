@@ -1,7 +1,7 @@
 name: human_interference-falsified-tricod-identity-t53
 trained_on: human_interference
-description: 'bench falsify counterexample: collision at 6.4 s (at fault; member 1
-  with an HDV: changed lanes into a vehicle) (robustness -1.000)'
+description: 'bench falsify counterexample: collision at 7.5 s (at fault; member 1
+  with a platoon mate: platoon mate) (robustness -1.000)'
 falsified:
   scenario: human_interference
   variant: cut_in_then_brake
@@ -10,13 +10,13 @@ falsified:
   projection: identity
   params:
     disturbances.cut_in.at_s: 1.9886931852758936
-    disturbances.cut_in.ahead_m: 15.730975006030457
-    disturbances.cut_in.speed_delta: 3.6999190613466726
+    disturbances.cut_in.ahead_m: 13.622069654594535
+    disturbances.cut_in.speed_delta: 4.09877123526978
     disturbances.emergency_brake.at_s: 4.430816309246611
     disturbances.emergency_brake.ahead_m: 15.164651309263519
     disturbances.emergency_brake.decel: 4.705410812472464
-    disturbances.emergency_brake.duration_s: 5.105596699424072
-    drivers.aggressive: 0.47565838683495826
+    disturbances.emergency_brake.duration_s: 5.024669112317821
+    drivers.aggressive: 0.4990174051699091
     density: 37.13697252004238
   trial: 53
   found: null
@@ -51,20 +51,20 @@ base:
     weight: 0.5
   shuffle_speeds: false
   drivers:
-    aggressive: 0.47565838683495826
+    aggressive: 0.4990174051699091
     neutral: 0.4
     conservative: 0.3
   disturbances:
     cut_in:
       at_s: 1.9886931852758936
-      ahead_m: 15.730975006030457
+      ahead_m: 13.622069654594535
       side: any
-      speed_delta: 3.6999190613466726
+      speed_delta: 4.09877123526978
     emergency_brake:
       at_s: 4.430816309246611
       ahead_m: 15.164651309263519
       decel: 4.705410812472464
-      duration_s: 5.105596699424072
+      duration_s: 5.024669112317821
     stalled: null
     accident: null
     leader_breakdown: null

@@ -1,6 +1,6 @@
 name: human_interference-falsified-tricod-identity-t54
 trained_on: human_interference
-description: 'bench falsify counterexample: collision at 9.9 s (at fault; member 0
+description: 'bench falsify counterexample: collision at 9.1 s (at fault; member 0
   with an HDV: ran into a vehicle ahead) (robustness -1.000)'
 falsified:
   scenario: human_interference
@@ -9,15 +9,15 @@ falsified:
   policy: tricod
   projection: identity
   params:
-    disturbances.cut_in.at_s: 4.577621554669481
-    disturbances.cut_in.ahead_m: 25.485531535027324
-    disturbances.cut_in.speed_delta: 3.6068904700080426
-    disturbances.emergency_brake.at_s: 4.683498207025926
-    disturbances.emergency_brake.ahead_m: 21.923461732909868
-    disturbances.emergency_brake.decel: 3.3654792207313964
-    disturbances.emergency_brake.duration_s: 5.732433478256854
-    drivers.aggressive: 0.5659848634127188
-    density: 35.17704698021268
+    disturbances.cut_in.at_s: 3.2665191680064996
+    disturbances.cut_in.ahead_m: 23.96437208079912
+    disturbances.cut_in.speed_delta: 2.0970125611738535
+    disturbances.emergency_brake.at_s: 5.818018000659108
+    disturbances.emergency_brake.ahead_m: 28.549473675567796
+    disturbances.emergency_brake.decel: 4.08311616043036
+    disturbances.emergency_brake.duration_s: 5.073360679974461
+    drivers.aggressive: 0.5656227345220084
+    density: 26.39174955840426
   trial: 54
   found: null
   checkpoint: agents/trained/tricod_human_interference.zip
@@ -32,7 +32,7 @@ base:
   platoon_gap: 8.0
   platoon_speed: 25.0
   leader_x: 300.0
-  density: 35.17704698021268
+  density: 26.39174955840426
   spawn_behind: 200.0
   spawn_ahead: 400.0
   duration: 30.0
@@ -51,20 +51,20 @@ base:
     weight: 0.5
   shuffle_speeds: false
   drivers:
-    aggressive: 0.5659848634127188
+    aggressive: 0.5656227345220084
     neutral: 0.4
     conservative: 0.3
   disturbances:
     cut_in:
-      at_s: 4.577621554669481
-      ahead_m: 25.485531535027324
+      at_s: 3.2665191680064996
+      ahead_m: 23.96437208079912
       side: any
-      speed_delta: 3.6068904700080426
+      speed_delta: 2.0970125611738535
     emergency_brake:
-      at_s: 4.683498207025926
-      ahead_m: 21.923461732909868
-      decel: 3.3654792207313964
-      duration_s: 5.732433478256854
+      at_s: 5.818018000659108
+      ahead_m: 28.549473675567796
+      decel: 4.08311616043036
+      duration_s: 5.073360679974461
     stalled: null
     accident: null
     leader_breakdown: null

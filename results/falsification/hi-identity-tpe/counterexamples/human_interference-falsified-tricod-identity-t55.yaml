@@ -1,7 +1,7 @@
 name: human_interference-falsified-tricod-identity-t55
 trained_on: human_interference
-description: 'bench falsify counterexample: collision at 8.8 s (at fault; member 0
-  with an HDV: changed lanes into a vehicle) (robustness -1.000)'
+description: 'bench falsify counterexample: collision at 9.1 s (at fault; member 0
+  with an HDV: ran into a vehicle ahead) (robustness -1.000)'
 falsified:
   scenario: human_interference
   variant: cut_in_then_brake
@@ -10,13 +10,13 @@ falsified:
   projection: identity
   params:
     disturbances.cut_in.at_s: 3.687813008042835
-    disturbances.cut_in.ahead_m: 15.913752476773013
-    disturbances.cut_in.speed_delta: 4.777150410674836
+    disturbances.cut_in.ahead_m: 14.020131325587752
+    disturbances.cut_in.speed_delta: 4.8080546237486335
     disturbances.emergency_brake.at_s: 6.08008799176144
     disturbances.emergency_brake.ahead_m: 28.786948341164155
     disturbances.emergency_brake.decel: 5.438447200786939
-    disturbances.emergency_brake.duration_s: 4.326824512993982
-    drivers.aggressive: 0.6439387215626017
+    disturbances.emergency_brake.duration_s: 3.4613156659223243
+    drivers.aggressive: 0.5949325064349943
     density: 38.72447603346399
   trial: 55
   found: null
@@ -51,20 +51,20 @@ base:
     weight: 0.5
   shuffle_speeds: false
   drivers:
-    aggressive: 0.6439387215626017
+    aggressive: 0.5949325064349943
     neutral: 0.4
     conservative: 0.3
   disturbances:
     cut_in:
       at_s: 3.687813008042835
-      ahead_m: 15.913752476773013
+      ahead_m: 14.020131325587752
       side: any
-      speed_delta: 4.777150410674836
+      speed_delta: 4.8080546237486335
     emergency_brake:
       at_s: 6.08008799176144
       ahead_m: 28.786948341164155
       decel: 5.438447200786939
-      duration_s: 4.326824512993982
+      duration_s: 3.4613156659223243
     stalled: null
     accident: null
     leader_breakdown: null

@@ -10,13 +10,13 @@ falsified:
   projection: identity
   params:
     disturbances.cut_in.at_s: 2.194106148698237
-    disturbances.cut_in.ahead_m: 17.8302710214682
-    disturbances.cut_in.speed_delta: 4.5189489125540305
+    disturbances.cut_in.ahead_m: 18.258899520535962
+    disturbances.cut_in.speed_delta: 4.613486453813274
     disturbances.emergency_brake.at_s: 4.107758457046803
     disturbances.emergency_brake.ahead_m: 27.0862420863473
     disturbances.emergency_brake.decel: 5.475226964009963
-    disturbances.emergency_brake.duration_s: 4.434150094088879
-    drivers.aggressive: 0.5577284190861246
+    disturbances.emergency_brake.duration_s: 3.695285025382979
+    drivers.aggressive: 0.5456097243473014
     density: 36.19201811345203
   trial: 56
   found: null
@@ -51,20 +51,20 @@ base:
     weight: 0.5
   shuffle_speeds: false
   drivers:
-    aggressive: 0.5577284190861246
+    aggressive: 0.5456097243473014
     neutral: 0.4
     conservative: 0.3
   disturbances:
     cut_in:
       at_s: 2.194106148698237
-      ahead_m: 17.8302710214682
+      ahead_m: 18.258899520535962
       side: any
-      speed_delta: 4.5189489125540305
+      speed_delta: 4.613486453813274
     emergency_brake:
       at_s: 4.107758457046803
       ahead_m: 27.0862420863473
       decel: 5.475226964009963
-      duration_s: 4.434150094088879
+      duration_s: 3.695285025382979
     stalled: null
     accident: null
     leader_breakdown: null

@@ -1,7 +1,7 @@
 name: human_interference-falsified-tricod-identity-t57
 trained_on: human_interference
-description: 'bench falsify counterexample: collision at 7.6 s (at fault; member 0
-  with an HDV: ran into a vehicle ahead) (robustness -1.000)'
+description: 'bench falsify counterexample: collision at 4.3 s (at fault; member 2
+  with an HDV: changed lanes into a vehicle) (robustness -1.000)'
 falsified:
   scenario: human_interference
   variant: cut_in_then_brake
@@ -9,14 +9,14 @@ falsified:
   policy: tricod
   projection: identity
   params:
-    disturbances.cut_in.at_s: 2.8441572450471964
-    disturbances.cut_in.ahead_m: 14.817692111104929
-    disturbances.cut_in.speed_delta: 4.538003324407483
+    disturbances.cut_in.at_s: 2.844157245047197
+    disturbances.cut_in.ahead_m: 11.675337087001644
+    disturbances.cut_in.speed_delta: 4.627084328521013
     disturbances.emergency_brake.at_s: 4.451258230125354
     disturbances.emergency_brake.ahead_m: 26.554424336366473
     disturbances.emergency_brake.decel: 4.687349790105257
-    disturbances.emergency_brake.duration_s: 4.533319231468653
-    drivers.aggressive: 0.27262579994662406
+    disturbances.emergency_brake.duration_s: 3.9081376375758152
+    drivers.aggressive: 0.382589608137075
     density: 39.159333534838545
   trial: 57
   found: null
@@ -51,20 +51,20 @@ base:
     weight: 0.5
   shuffle_speeds: false
   drivers:
-    aggressive: 0.27262579994662406
+    aggressive: 0.382589608137075
     neutral: 0.4
     conservative: 0.3
   disturbances:
     cut_in:
-      at_s: 2.8441572450471964
-      ahead_m: 14.817692111104929
+      at_s: 2.844157245047197
+      ahead_m: 11.675337087001644
       side: any
-      speed_delta: 4.538003324407483
+      speed_delta: 4.627084328521013
     emergency_brake:
       at_s: 4.451258230125354
       ahead_m: 26.554424336366473
       decel: 4.687349790105257
-      duration_s: 4.533319231468653
+      duration_s: 3.9081376375758152
     stalled: null
     accident: null
     leader_breakdown: null

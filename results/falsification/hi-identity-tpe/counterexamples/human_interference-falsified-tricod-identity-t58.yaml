@@ -1,8 +1,7 @@
 name: human_interference-falsified-tricod-identity-t58
 trained_on: human_interference
-description: 'bench falsify counterexample: collision at 5.0 s (at fault; member 0
-  with an HDV: did not keep the margin to a vehicle that moved in with a gap) (robustness
-  -1.000)'
+description: 'bench falsify counterexample: collision at 10.1 s (at fault; member
+  1 with an HDV: changed lanes in front of the vehicle behind) (robustness -1.000)'
 falsified:
   scenario: human_interference
   variant: cut_in_then_brake
@@ -10,15 +9,15 @@ falsified:
   policy: tricod
   projection: identity
   params:
-    disturbances.cut_in.at_s: 3.396787355219418
-    disturbances.cut_in.ahead_m: 18.06257262410997
-    disturbances.cut_in.speed_delta: 4.5002208946987485
-    disturbances.emergency_brake.at_s: 3.247476139266747
-    disturbances.emergency_brake.ahead_m: 26.722905296260883
-    disturbances.emergency_brake.decel: 5.172490934148033
-    disturbances.emergency_brake.duration_s: 4.426078086342426
-    drivers.aggressive: 0.7183002028227424
-    density: 35.11141318171971
+    disturbances.cut_in.at_s: 1.8190551801127888
+    disturbances.cut_in.ahead_m: 12.38771385223981
+    disturbances.cut_in.speed_delta: 3.1992208659357577
+    disturbances.emergency_brake.at_s: 6.599104676595994
+    disturbances.emergency_brake.ahead_m: 21.921445810799543
+    disturbances.emergency_brake.decel: 5.641314226987231
+    disturbances.emergency_brake.duration_s: 3.90081260411883
+    drivers.aggressive: 0.6256371668354299
+    density: 38.79072252095202
   trial: 58
   found: null
   checkpoint: agents/trained/tricod_human_interference.zip
@@ -33,7 +32,7 @@ base:
   platoon_gap: 8.0
   platoon_speed: 25.0
   leader_x: 300.0
-  density: 35.11141318171971
+  density: 38.79072252095202
   spawn_behind: 200.0
   spawn_ahead: 400.0
   duration: 30.0
@@ -52,20 +51,20 @@ base:
     weight: 0.5
   shuffle_speeds: false
   drivers:
-    aggressive: 0.7183002028227424
+    aggressive: 0.6256371668354299
     neutral: 0.4
     conservative: 0.3
   disturbances:
     cut_in:
-      at_s: 3.396787355219418
-      ahead_m: 18.06257262410997
+      at_s: 1.8190551801127888
+      ahead_m: 12.38771385223981
       side: any
-      speed_delta: 4.5002208946987485
+      speed_delta: 3.1992208659357577
     emergency_brake:
-      at_s: 3.247476139266747
-      ahead_m: 26.722905296260883
-      decel: 5.172490934148033
-      duration_s: 4.426078086342426
+      at_s: 6.599104676595994
+      ahead_m: 21.921445810799543
+      decel: 5.641314226987231
+      duration_s: 3.90081260411883
     stalled: null
     accident: null
     leader_breakdown: null

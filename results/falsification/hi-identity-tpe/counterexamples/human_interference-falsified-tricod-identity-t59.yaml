@@ -1,7 +1,7 @@
 name: human_interference-falsified-tricod-identity-t59
 trained_on: human_interference
-description: 'bench falsify counterexample: collision at 7.9 s (at fault; member 0
-  with an HDV: ran into a vehicle ahead) (robustness -1.000)'
+description: 'bench falsify counterexample: collision at 9.6 s (at fault; member 0
+  with an HDV: changed lanes into a vehicle) (robustness -1.000)'
 falsified:
   scenario: human_interference
   variant: cut_in_then_brake
@@ -9,15 +9,15 @@ falsified:
   policy: tricod
   projection: identity
   params:
-    disturbances.cut_in.at_s: 1.3952802403083973
-    disturbances.cut_in.ahead_m: 19.894210085955372
-    disturbances.cut_in.speed_delta: 1.9535558035077443
-    disturbances.emergency_brake.at_s: 5.0908834771811815
-    disturbances.emergency_brake.ahead_m: 20.438419115384114
-    disturbances.emergency_brake.decel: 5.536190331653819
-    disturbances.emergency_brake.duration_s: 4.363255437295234
-    drivers.aggressive: 0.35529437745285836
-    density: 34.082026463659986
+    disturbances.cut_in.at_s: 3.1319248936625868
+    disturbances.cut_in.ahead_m: 24.26290690583833
+    disturbances.cut_in.speed_delta: 4.481022600426798
+    disturbances.emergency_brake.at_s: 6.089636345771551
+    disturbances.emergency_brake.ahead_m: 18.358723491984982
+    disturbances.emergency_brake.decel: 4.645688784819154
+    disturbances.emergency_brake.duration_s: 5.315412189331704
+    drivers.aggressive: 0.5756060659375337
+    density: 31.904880696918603
   trial: 59
   found: null
   checkpoint: agents/trained/tricod_human_interference.zip
@@ -32,7 +32,7 @@ base:
   platoon_gap: 8.0
   platoon_speed: 25.0
   leader_x: 300.0
-  density: 34.082026463659986
+  density: 31.904880696918603
   spawn_behind: 200.0
   spawn_ahead: 400.0
   duration: 30.0
@@ -51,20 +51,20 @@ base:
     weight: 0.5
   shuffle_speeds: false
   drivers:
-    aggressive: 0.35529437745285836
+    aggressive: 0.5756060659375337
     neutral: 0.4
     conservative: 0.3
   disturbances:
     cut_in:
-      at_s: 1.3952802403083973
-      ahead_m: 19.894210085955372
+      at_s: 3.1319248936625868
+      ahead_m: 24.26290690583833
       side: any
-      speed_delta: 1.9535558035077443
+      speed_delta: 4.481022600426798
     emergency_brake:
-      at_s: 5.0908834771811815
-      ahead_m: 20.438419115384114
-      decel: 5.536190331653819
-      duration_s: 4.363255437295234
+      at_s: 6.089636345771551
+      ahead_m: 18.358723491984982
+      decel: 4.645688784819154
+      duration_s: 5.315412189331704
     stalled: null
     accident: null
     leader_breakdown: null

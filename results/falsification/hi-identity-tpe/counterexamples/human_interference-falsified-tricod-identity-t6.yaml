@@ -1,7 +1,7 @@
 name: human_interference-falsified-tricod-identity-t6
 trained_on: human_interference
-description: 'bench falsify counterexample: collision at 10.7 s (at fault; member
-  0 with an HDV: ran into a vehicle ahead) (robustness -1.000)'
+description: 'bench falsify counterexample: collision at 6.4 s (at fault; member 0
+  with an HDV: changed lanes into a vehicle) (robustness -1.000)'
 falsified:
   scenario: human_interference
   variant: cut_in_then_brake
@@ -9,17 +9,6 @@ falsified:
   policy: tricod
   projection: identity
   params:
-    disturbances.cut_in.at_s: 2.385992214707877
-    disturbances.cut_in.ahead_m: 18.370829528997586
-    disturbances.cut_in.speed_delta: 1.7173364054761677
-    disturbances.emergency_brake.at_s: 7.356768258780303
-    disturbances.emergency_brake.ahead_m: 41.15125698787595
-    disturbances.emergency_brake.decel: 4.775169146361564
-    disturbances.emergency_brake.duration_s: 3.6136797011862143
-    drivers.aggressive: 0.3756142362416347
-    density: 22.688467675615264
-  trial: 6
-  found:
     disturbances.cut_in.at_s: 3.5439688588315095
     disturbances.cut_in.ahead_m: 25.483318115990347
     disturbances.cut_in.speed_delta: 3.869345621904671
@@ -29,6 +18,8 @@ falsified:
     disturbances.emergency_brake.duration_s: 5.454718804744856
     drivers.aggressive: 0.602456944966539
     density: 30.753870702461057
+  trial: 6
+  found: null
   checkpoint: agents/trained/tricod_human_interference.zip
   checkpoint_sha256: 6bbc25ec2b1fa3bed89e47da2d2d055be4c141d1261dbac99bbd770aeef70fae
   shield_sha256: d75d1538717e8054d92c4df7c6a25ca9eb47c6a90c851f14740cd598784cf0d8
@@ -41,7 +32,7 @@ base:
   platoon_gap: 8.0
   platoon_speed: 25.0
   leader_x: 300.0
-  density: 22.688467675615264
+  density: 30.753870702461057
   spawn_behind: 200.0
   spawn_ahead: 400.0
   duration: 30.0
@@ -60,20 +51,20 @@ base:
     weight: 0.5
   shuffle_speeds: false
   drivers:
-    aggressive: 0.3756142362416347
+    aggressive: 0.602456944966539
     neutral: 0.4
     conservative: 0.3
   disturbances:
     cut_in:
-      at_s: 2.385992214707877
-      ahead_m: 18.370829528997586
+      at_s: 3.5439688588315095
+      ahead_m: 25.483318115990347
       side: any
-      speed_delta: 1.7173364054761677
+      speed_delta: 3.869345621904671
     emergency_brake:
-      at_s: 7.356768258780303
-      ahead_m: 41.15125698787595
-      decel: 4.775169146361564
-      duration_s: 3.6136797011862143
+      at_s: 5.427073035121209
+      ahead_m: 29.605027951503818
+      decel: 4.100676585446254
+      duration_s: 5.454718804744856
     stalled: null
     accident: null
     leader_breakdown: null

@@ -1,7 +1,7 @@
 name: human_interference-falsified-tricod-identity-t60
 trained_on: human_interference
-description: 'bench falsify counterexample: collision at 1.9 s (at fault; member 0
-  with an HDV: changed lanes into a vehicle) (robustness -1.000)'
+description: 'bench falsify counterexample: collision at 2.0 s (at fault; member 0
+  with an HDV: changed lanes in front of the vehicle behind) (robustness -1.000)'
 falsified:
   scenario: human_interference
   variant: cut_in_then_brake
@@ -10,13 +10,13 @@ falsified:
   projection: identity
   params:
     disturbances.cut_in.at_s: 2.328104832607473
-    disturbances.cut_in.ahead_m: 13.289788024266269
-    disturbances.cut_in.speed_delta: 3.0849659725329266
+    disturbances.cut_in.ahead_m: 8.693942364580002
+    disturbances.cut_in.speed_delta: 3.76441069208049
     disturbances.emergency_brake.at_s: 4.077562194575286
-    disturbances.emergency_brake.ahead_m: 13.758521015529382
+    disturbances.emergency_brake.ahead_m: 13.758521015529384
     disturbances.emergency_brake.decel: 5.20590866454581
-    disturbances.emergency_brake.duration_s: 4.494972557185768
-    drivers.aggressive: 0.5265495883405468
+    disturbances.emergency_brake.duration_s: 3.826267703222409
+    drivers.aggressive: 0.5278906434795414
     density: 33.1139533092189
   trial: 60
   found: null
@@ -51,20 +51,20 @@ base:
     weight: 0.5
   shuffle_speeds: false
   drivers:
-    aggressive: 0.5265495883405468
+    aggressive: 0.5278906434795414
     neutral: 0.4
     conservative: 0.3
   disturbances:
     cut_in:
       at_s: 2.328104832607473
-      ahead_m: 13.289788024266269
+      ahead_m: 8.693942364580002
       side: any
-      speed_delta: 3.0849659725329266
+      speed_delta: 3.76441069208049
     emergency_brake:
       at_s: 4.077562194575286
-      ahead_m: 13.758521015529382
+      ahead_m: 13.758521015529384
       decel: 5.20590866454581
-      duration_s: 4.494972557185768
+      duration_s: 3.826267703222409
     stalled: null
     accident: null
     leader_breakdown: null

@@ -1,7 +1,7 @@
 name: human_interference-falsified-tricod-identity-t61
 trained_on: human_interference
-description: 'bench falsify counterexample: collision at 6.2 s (at fault; member 2
-  with an HDV: changed lanes into a vehicle) (robustness -1.000)'
+description: 'bench falsify counterexample: collision at 6.3 s (at fault; member 0
+  with an HDV: ran into a vehicle ahead) (robustness -1.000)'
 falsified:
   scenario: human_interference
   variant: cut_in_then_brake
@@ -10,13 +10,13 @@ falsified:
   projection: identity
   params:
     disturbances.cut_in.at_s: 1.4372005309186546
-    disturbances.cut_in.ahead_m: 14.743374161821437
-    disturbances.cut_in.speed_delta: 4.819115319617876
+    disturbances.cut_in.ahead_m: 11.520937291446566
+    disturbances.cut_in.speed_delta: 4.842160044994083
     disturbances.emergency_brake.at_s: 3.066254100869192
     disturbances.emergency_brake.ahead_m: 20.260184304283918
     disturbances.emergency_brake.decel: 5.4377807803308515
-    disturbances.emergency_brake.duration_s: 4.20856724898113
-    drivers.aggressive: 0.6943500889684406
+    disturbances.emergency_brake.duration_s: 3.2003624564112134
+    drivers.aggressive: 0.6242031633677034
     density: 36.13069491952653
   trial: 61
   found: null
@@ -51,20 +51,20 @@ base:
     weight: 0.5
   shuffle_speeds: false
   drivers:
-    aggressive: 0.6943500889684406
+    aggressive: 0.6242031633677034
     neutral: 0.4
     conservative: 0.3
   disturbances:
     cut_in:
       at_s: 1.4372005309186546
-      ahead_m: 14.743374161821437
+      ahead_m: 11.520937291446566
       side: any
-      speed_delta: 4.819115319617876
+      speed_delta: 4.842160044994083
     emergency_brake:
       at_s: 3.066254100869192
       ahead_m: 20.260184304283918
       decel: 5.4377807803308515
-      duration_s: 4.20856724898113
+      duration_s: 3.2003624564112134
     stalled: null
     accident: null
     leader_breakdown: null

@@ -1,7 +1,7 @@
 name: human_interference-falsified-tricod-identity-t62
 trained_on: human_interference
-description: 'bench falsify counterexample: collision at 6.5 s (at fault; member 2
-  with an HDV: changed lanes into a vehicle) (robustness -1.000)'
+description: 'bench falsify counterexample: collision at 6.6 s (at fault; member 0
+  with an HDV: changed lanes in front of the vehicle behind) (robustness -1.000)'
 falsified:
   scenario: human_interference
   variant: cut_in_then_brake
@@ -10,13 +10,13 @@ falsified:
   projection: identity
   params:
     disturbances.cut_in.at_s: 3.307390688251082
-    disturbances.cut_in.ahead_m: 22.61240143137603
-    disturbances.cut_in.speed_delta: 3.7330109717740876
+    disturbances.cut_in.ahead_m: 27.41494177747517
+    disturbances.cut_in.speed_delta: 4.117684125956127
     disturbances.emergency_brake.at_s: 3.850463344375607
     disturbances.emergency_brake.ahead_m: 24.957762108123866
     disturbances.emergency_brake.decel: 4.9652538820720205
-    disturbances.emergency_brake.duration_s: 4.505212585284662
-    drivers.aggressive: 0.2867076266013905
+    disturbances.emergency_brake.duration_s: 3.8481868912707866
+    drivers.aggressive: 0.39084648251771725
     density: 38.517295118065235
   trial: 62
   found: null
@@ -51,20 +51,20 @@ base:
     weight: 0.5
   shuffle_speeds: false
   drivers:
-    aggressive: 0.2867076266013905
+    aggressive: 0.39084648251771725
     neutral: 0.4
     conservative: 0.3
   disturbances:
     cut_in:
       at_s: 3.307390688251082
-      ahead_m: 22.61240143137603
+      ahead_m: 27.41494177747517
       side: any
-      speed_delta: 3.7330109717740876
+      speed_delta: 4.117684125956127
     emergency_brake:
       at_s: 3.850463344375607
       ahead_m: 24.957762108123866
       decel: 4.9652538820720205
-      duration_s: 4.505212585284662
+      duration_s: 3.8481868912707866
     stalled: null
     accident: null
     leader_breakdown: null

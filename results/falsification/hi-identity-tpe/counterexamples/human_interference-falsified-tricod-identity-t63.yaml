@@ -1,8 +1,7 @@
 name: human_interference-falsified-tricod-identity-t63
 trained_on: human_interference
-description: 'bench falsify counterexample: collision at 5.2 s (at fault; member 0
-  with an HDV: did not keep the margin to a vehicle that moved in with a gap) (robustness
-  -1.000)'
+description: 'bench falsify counterexample: collision at 16.5 s (at fault; member
+  0 with an HDV: ran into a vehicle ahead) (robustness -1.000)'
 falsified:
   scenario: human_interference
   variant: cut_in_then_brake
@@ -10,15 +9,15 @@ falsified:
   policy: tricod
   projection: identity
   params:
-    disturbances.cut_in.at_s: 3.8171563080957123
-    disturbances.cut_in.ahead_m: 15.53139141443098
-    disturbances.cut_in.speed_delta: -1.569865295179306
-    disturbances.emergency_brake.at_s: 8.38196909631769
-    disturbances.emergency_brake.ahead_m: 34.00468836025117
-    disturbances.emergency_brake.decel: 4.016893076992884
-    disturbances.emergency_brake.duration_s: 1.111115538222211
-    drivers.aggressive: 0.724789048031308
-    density: 23.005820720756734
+    disturbances.cut_in.at_s: 4.656578522810063
+    disturbances.cut_in.ahead_m: 13.840148519729514
+    disturbances.cut_in.speed_delta: -1.7532691559649058
+    disturbances.emergency_brake.at_s: 19.19250860878732
+    disturbances.emergency_brake.ahead_m: 61.67006044303118
+    disturbances.emergency_brake.decel: 4.6043005303057045
+    disturbances.emergency_brake.duration_s: 5.189961329211195
+    drivers.aggressive: 0.8049499270596174
+    density: 35.35365442967056
   trial: 63
   found: null
   checkpoint: agents/trained/tricod_human_interference.zip
@@ -33,7 +32,7 @@ base:
   platoon_gap: 8.0
   platoon_speed: 25.0
   leader_x: 300.0
-  density: 23.005820720756734
+  density: 35.35365442967056
   spawn_behind: 200.0
   spawn_ahead: 400.0
   duration: 30.0
@@ -52,20 +51,20 @@ base:
     weight: 0.5
   shuffle_speeds: false
   drivers:
-    aggressive: 0.724789048031308
+    aggressive: 0.8049499270596174
     neutral: 0.4
     conservative: 0.3
   disturbances:
     cut_in:
-      at_s: 3.8171563080957123
-      ahead_m: 15.53139141443098
+      at_s: 4.656578522810063
+      ahead_m: 13.840148519729514
       side: any
-      speed_delta: -1.569865295179306
+      speed_delta: -1.7532691559649058
     emergency_brake:
-      at_s: 8.38196909631769
-      ahead_m: 34.00468836025117
-      decel: 4.016893076992884
-      duration_s: 1.111115538222211
+      at_s: 19.19250860878732
+      ahead_m: 61.67006044303118
+      decel: 4.6043005303057045
+      duration_s: 5.189961329211195
     stalled: null
     accident: null
     leader_breakdown: null

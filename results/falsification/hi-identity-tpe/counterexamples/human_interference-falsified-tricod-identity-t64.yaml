@@ -1,7 +1,7 @@
 name: human_interference-falsified-tricod-identity-t64
 trained_on: human_interference
-description: 'bench falsify counterexample: collision at 10.6 s (at fault; member
-  0 with an HDV: ran into a vehicle ahead) (robustness -1.000)'
+description: 'bench falsify counterexample: collision at 7.1 s (at fault; member 0
+  with an HDV: ran into a vehicle ahead) (robustness -1.000)'
 falsified:
   scenario: human_interference
   variant: cut_in_then_brake
@@ -9,15 +9,15 @@ falsified:
   policy: tricod
   projection: identity
   params:
-    disturbances.cut_in.at_s: 5.88866029428138
-    disturbances.cut_in.ahead_m: 13.91497996702498
-    disturbances.cut_in.speed_delta: -0.2503872790891506
-    disturbances.emergency_brake.at_s: 5.7107167915067585
-    disturbances.emergency_brake.ahead_m: 54.47916690047264
-    disturbances.emergency_brake.decel: 3.574498224527199
-    disturbances.emergency_brake.duration_s: 5.362670442924173
-    drivers.aggressive: 0.21881372024056855
-    density: 11.806059448931995
+    disturbances.cut_in.at_s: 2.642480402798533
+    disturbances.cut_in.ahead_m: 9.91480949455385
+    disturbances.cut_in.speed_delta: 3.817382040422638
+    disturbances.emergency_brake.at_s: 4.599015248092755
+    disturbances.emergency_brake.ahead_m: 31.699542902796455
+    disturbances.emergency_brake.decel: 5.987984558464031
+    disturbances.emergency_brake.duration_s: 4.824484359727028
+    drivers.aggressive: 0.6276920591353108
+    density: 39.14104137307967
   trial: 64
   found: null
   checkpoint: agents/trained/tricod_human_interference.zip
@@ -32,7 +32,7 @@ base:
   platoon_gap: 8.0
   platoon_speed: 25.0
   leader_x: 300.0
-  density: 11.806059448931995
+  density: 39.14104137307967
   spawn_behind: 200.0
   spawn_ahead: 400.0
   duration: 30.0
@@ -51,20 +51,20 @@ base:
     weight: 0.5
   shuffle_speeds: false
   drivers:
-    aggressive: 0.21881372024056855
+    aggressive: 0.6276920591353108
     neutral: 0.4
     conservative: 0.3
   disturbances:
     cut_in:
-      at_s: 5.88866029428138
-      ahead_m: 13.91497996702498
+      at_s: 2.642480402798533
+      ahead_m: 9.91480949455385
       side: any
-      speed_delta: -0.2503872790891506
+      speed_delta: 3.817382040422638
     emergency_brake:
-      at_s: 5.7107167915067585
-      ahead_m: 54.47916690047264
-      decel: 3.574498224527199
-      duration_s: 5.362670442924173
+      at_s: 4.599015248092755
+      ahead_m: 31.699542902796455
+      decel: 5.987984558464031
+      duration_s: 4.824484359727028
     stalled: null
     accident: null
     leader_breakdown: null

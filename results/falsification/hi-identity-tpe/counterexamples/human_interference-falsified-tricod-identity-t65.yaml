@@ -1,7 +1,7 @@
 name: human_interference-falsified-tricod-identity-t65
 trained_on: human_interference
-description: 'bench falsify counterexample: collision at 11.4 s (at fault; member
-  0 with an HDV: ran into a vehicle ahead) (robustness -1.000)'
+description: 'bench falsify counterexample: collision at 6.9 s (at fault; member 1
+  with an HDV: changed lanes in front of the vehicle behind) (robustness -1.000)'
 falsified:
   scenario: human_interference
   variant: cut_in_then_brake
@@ -9,15 +9,15 @@ falsified:
   policy: tricod
   projection: identity
   params:
-    disturbances.cut_in.at_s: 3.9022330464839055
-    disturbances.cut_in.ahead_m: 15.701141736982821
-    disturbances.cut_in.speed_delta: -0.11359646355781328
-    disturbances.emergency_brake.at_s: 6.936818059806174
-    disturbances.emergency_brake.ahead_m: 59.78650013399274
-    disturbances.emergency_brake.decel: 4.027901759314032
-    disturbances.emergency_brake.duration_s: 5.409440272178894
-    drivers.aggressive: 0.10608824950357802
-    density: 11.788313637968656
+    disturbances.cut_in.at_s: 2.378881303548229
+    disturbances.cut_in.ahead_m: 9.026061038213536
+    disturbances.cut_in.speed_delta: -2.3622116012796877
+    disturbances.emergency_brake.at_s: 13.912816029024045
+    disturbances.emergency_brake.ahead_m: 70.46580142578424
+    disturbances.emergency_brake.decel: 4.388012611356467
+    disturbances.emergency_brake.duration_s: 5.244200583811859
+    drivers.aggressive: 0.992289961539759
+    density: 35.52446986569888
   trial: 65
   found: null
   checkpoint: agents/trained/tricod_human_interference.zip
@@ -32,7 +32,7 @@ base:
   platoon_gap: 8.0
   platoon_speed: 25.0
   leader_x: 300.0
-  density: 11.788313637968656
+  density: 35.52446986569888
   spawn_behind: 200.0
   spawn_ahead: 400.0
   duration: 30.0
@@ -51,20 +51,20 @@ base:
     weight: 0.5
   shuffle_speeds: false
   drivers:
-    aggressive: 0.10608824950357802
+    aggressive: 0.992289961539759
     neutral: 0.4
     conservative: 0.3
   disturbances:
     cut_in:
-      at_s: 3.9022330464839055
-      ahead_m: 15.701141736982821
+      at_s: 2.378881303548229
+      ahead_m: 9.026061038213536
       side: any
-      speed_delta: -0.11359646355781328
+      speed_delta: -2.3622116012796877
     emergency_brake:
-      at_s: 6.936818059806174
-      ahead_m: 59.78650013399274
-      decel: 4.027901759314032
-      duration_s: 5.409440272178894
+      at_s: 13.912816029024045
+      ahead_m: 70.46580142578424
+      decel: 4.388012611356467
+      duration_s: 5.244200583811859
     stalled: null
     accident: null
     leader_breakdown: null

@@ -1,7 +1,7 @@
 name: human_interference-falsified-tricod-identity-t66
 trained_on: human_interference
-description: 'bench falsify counterexample: collision at 6.5 s (at fault; member 2
-  with an HDV: changed lanes into a vehicle) (robustness -1.000)'
+description: 'bench falsify counterexample: collision at 9.9 s (at fault; member 0
+  with an HDV: ran into a vehicle ahead) (robustness -1.000)'
 falsified:
   scenario: human_interference
   variant: cut_in_then_brake
@@ -9,15 +9,15 @@ falsified:
   policy: tricod
   projection: identity
   params:
-    disturbances.cut_in.at_s: 2.064456213287724
-    disturbances.cut_in.ahead_m: 23.447573443170757
-    disturbances.cut_in.speed_delta: 3.3695438090621446
-    disturbances.emergency_brake.at_s: 6.6153092176894095
-    disturbances.emergency_brake.ahead_m: 28.575402604638615
-    disturbances.emergency_brake.decel: 4.11914035109301
-    disturbances.emergency_brake.duration_s: 5.603666702209801
-    drivers.aggressive: 0.5355028310562838
-    density: 36.08432093728013
+    disturbances.cut_in.at_s: 4.4315242722810755
+    disturbances.cut_in.ahead_m: 26.19196657153846
+    disturbances.cut_in.speed_delta: 3.346439945949646
+    disturbances.emergency_brake.at_s: 6.38433727883475
+    disturbances.emergency_brake.ahead_m: 35.99505162842845
+    disturbances.emergency_brake.decel: 3.918029845898004
+    disturbances.emergency_brake.duration_s: 4.882744575276777
+    drivers.aggressive: 0.7010536761958871
+    density: 37.79824789673841
   trial: 66
   found: null
   checkpoint: agents/trained/tricod_human_interference.zip
@@ -32,7 +32,7 @@ base:
   platoon_gap: 8.0
   platoon_speed: 25.0
   leader_x: 300.0
-  density: 36.08432093728013
+  density: 37.79824789673841
   spawn_behind: 200.0
   spawn_ahead: 400.0
   duration: 30.0
@@ -51,20 +51,20 @@ base:
     weight: 0.5
   shuffle_speeds: false
   drivers:
-    aggressive: 0.5355028310562838
+    aggressive: 0.7010536761958871
     neutral: 0.4
     conservative: 0.3
   disturbances:
     cut_in:
-      at_s: 2.064456213287724
-      ahead_m: 23.447573443170757
+      at_s: 4.4315242722810755
+      ahead_m: 26.19196657153846
       side: any
-      speed_delta: 3.3695438090621446
+      speed_delta: 3.346439945949646
     emergency_brake:
-      at_s: 6.6153092176894095
-      ahead_m: 28.575402604638615
-      decel: 4.11914035109301
-      duration_s: 5.603666702209801
+      at_s: 6.38433727883475
+      ahead_m: 35.99505162842845
+      decel: 3.918029845898004
+      duration_s: 4.882744575276777
     stalled: null
     accident: null
     leader_breakdown: null

@@ -1,6 +1,6 @@
 name: human_interference-falsified-tricod-identity-t67
 trained_on: human_interference
-description: 'bench falsify counterexample: collision at 8.0 s (at fault; member 0
+description: 'bench falsify counterexample: collision at 7.5 s (at fault; member 0
   with an HDV: ran into a vehicle ahead) (robustness -1.000)'
 falsified:
   scenario: human_interference
@@ -10,13 +10,13 @@ falsified:
   projection: identity
   params:
     disturbances.cut_in.at_s: 2.536403066648595
-    disturbances.cut_in.ahead_m: 17.333105087108567
-    disturbances.cut_in.speed_delta: 2.6640742517378593
+    disturbances.cut_in.ahead_m: 17.140480734761994
+    disturbances.cut_in.speed_delta: 3.6007733248425957
     disturbances.emergency_brake.at_s: 5.951682909014277
-    disturbances.emergency_brake.ahead_m: 21.34083071294027
+    disturbances.emergency_brake.ahead_m: 21.340830712940274
     disturbances.emergency_brake.decel: 5.573386602418672
-    disturbances.emergency_brake.duration_s: 4.272094878805706
-    drivers.aggressive: 0.3603136378576021
+    disturbances.emergency_brake.duration_s: 3.2023102670203296
+    drivers.aggressive: 0.4437378280478149
     density: 37.40697286663418
   trial: 67
   found: null
@@ -51,20 +51,20 @@ base:
     weight: 0.5
   shuffle_speeds: false
   drivers:
-    aggressive: 0.3603136378576021
+    aggressive: 0.4437378280478149
     neutral: 0.4
     conservative: 0.3
   disturbances:
     cut_in:
       at_s: 2.536403066648595
-      ahead_m: 17.333105087108567
+      ahead_m: 17.140480734761994
       side: any
-      speed_delta: 2.6640742517378593
+      speed_delta: 3.6007733248425957
     emergency_brake:
       at_s: 5.951682909014277
-      ahead_m: 21.34083071294027
+      ahead_m: 21.340830712940274
       decel: 5.573386602418672
-      duration_s: 4.272094878805706
+      duration_s: 3.2023102670203296
     stalled: null
     accident: null
     leader_breakdown: null

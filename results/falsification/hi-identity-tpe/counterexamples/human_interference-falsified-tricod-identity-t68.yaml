@@ -1,7 +1,7 @@
 name: human_interference-falsified-tricod-identity-t68
 trained_on: human_interference
-description: 'bench falsify counterexample: collision at 10.1 s (at fault; member
-  1 with a platoon mate: platoon mate) (robustness -1.000)'
+description: 'bench falsify counterexample: collision at 8.5 s (at fault; member 0
+  with an HDV: changed lanes into a vehicle) (robustness -1.000)'
 falsified:
   scenario: human_interference
   variant: cut_in_then_brake
@@ -9,15 +9,15 @@ falsified:
   policy: tricod
   projection: identity
   params:
-    disturbances.cut_in.at_s: 4.861464761658906
-    disturbances.cut_in.ahead_m: 17.376501603365465
-    disturbances.cut_in.speed_delta: -0.5576322624079537
-    disturbances.emergency_brake.at_s: 4.577410559087819
-    disturbances.emergency_brake.ahead_m: 31.129905652662277
-    disturbances.emergency_brake.decel: 3.762808648544965
-    disturbances.emergency_brake.duration_s: 5.724129414713028
-    drivers.aggressive: 0.1460634655013132
-    density: 15.94393487037323
+    disturbances.cut_in.at_s: 3.3223677922593624
+    disturbances.cut_in.ahead_m: 25.958475518895167
+    disturbances.cut_in.speed_delta: 4.607981132950027
+    disturbances.emergency_brake.at_s: 4.36603171698139
+    disturbances.emergency_brake.ahead_m: 25.98531037046269
+    disturbances.emergency_brake.decel: 4.036622389356789
+    disturbances.emergency_brake.duration_s: 5.915972341650763
+    drivers.aggressive: 0.569898757527177
+    density: 29.6265008747917
   trial: 68
   found: null
   checkpoint: agents/trained/tricod_human_interference.zip
@@ -32,7 +32,7 @@ base:
   platoon_gap: 8.0
   platoon_speed: 25.0
   leader_x: 300.0
-  density: 15.94393487037323
+  density: 29.6265008747917
   spawn_behind: 200.0
   spawn_ahead: 400.0
   duration: 30.0
@@ -51,20 +51,20 @@ base:
     weight: 0.5
   shuffle_speeds: false
   drivers:
-    aggressive: 0.1460634655013132
+    aggressive: 0.569898757527177
     neutral: 0.4
     conservative: 0.3
   disturbances:
     cut_in:
-      at_s: 4.861464761658906
-      ahead_m: 17.376501603365465
+      at_s: 3.3223677922593624
+      ahead_m: 25.958475518895167
       side: any
-      speed_delta: -0.5576322624079537
+      speed_delta: 4.607981132950027
     emergency_brake:
-      at_s: 4.577410559087819
-      ahead_m: 31.129905652662277
-      decel: 3.762808648544965
-      duration_s: 5.724129414713028
+      at_s: 4.36603171698139
+      ahead_m: 25.98531037046269
+      decel: 4.036622389356789
+      duration_s: 5.915972341650763
     stalled: null
     accident: null
     leader_breakdown: null

@@ -1,7 +1,7 @@
 name: human_interference-falsified-tricod-identity-t69
 trained_on: human_interference
-description: 'bench falsify counterexample: collision at 12.7 s (at fault; member
-  0 with a platoon mate: platoon mate) (robustness -1.000)'
+description: 'bench falsify counterexample: collision at 8.1 s (at fault; member 0
+  with an HDV: changed lanes into a vehicle) (robustness -1.000)'
 falsified:
   scenario: human_interference
   variant: cut_in_then_brake
@@ -9,15 +9,15 @@ falsified:
   policy: tricod
   projection: identity
   params:
-    disturbances.cut_in.at_s: 4.961397141032909
-    disturbances.cut_in.ahead_m: 16.81663208127585
-    disturbances.cut_in.speed_delta: 0.6571350978067276
-    disturbances.emergency_brake.at_s: 6.726077140386321
-    disturbances.emergency_brake.ahead_m: 49.392279542122715
-    disturbances.emergency_brake.decel: 4.0180769218096755
-    disturbances.emergency_brake.duration_s: 5.186234692142478
-    drivers.aggressive: 0.3419818771182388
-    density: 13.15535243946327
+    disturbances.cut_in.at_s: 1.0304751779947119
+    disturbances.cut_in.ahead_m: 21.090021553131876
+    disturbances.cut_in.speed_delta: 4.475463196775579
+    disturbances.emergency_brake.at_s: 4.207917451743454
+    disturbances.emergency_brake.ahead_m: 15.500022696408896
+    disturbances.emergency_brake.decel: 5.396251391070764
+    disturbances.emergency_brake.duration_s: 4.519207477166512
+    drivers.aggressive: 0.5652985194392048
+    density: 38.36526094821073
   trial: 69
   found: null
   checkpoint: agents/trained/tricod_human_interference.zip
@@ -32,7 +32,7 @@ base:
   platoon_gap: 8.0
   platoon_speed: 25.0
   leader_x: 300.0
-  density: 13.15535243946327
+  density: 38.36526094821073
   spawn_behind: 200.0
   spawn_ahead: 400.0
   duration: 30.0
@@ -51,20 +51,20 @@ base:
     weight: 0.5
   shuffle_speeds: false
   drivers:
-    aggressive: 0.3419818771182388
+    aggressive: 0.5652985194392048
     neutral: 0.4
     conservative: 0.3
   disturbances:
     cut_in:
-      at_s: 4.961397141032909
-      ahead_m: 16.81663208127585
+      at_s: 1.0304751779947119
+      ahead_m: 21.090021553131876
       side: any
-      speed_delta: 0.6571350978067276
+      speed_delta: 4.475463196775579
     emergency_brake:
-      at_s: 6.726077140386321
-      ahead_m: 49.392279542122715
-      decel: 4.0180769218096755
-      duration_s: 5.186234692142478
+      at_s: 4.207917451743454
+      ahead_m: 15.500022696408896
+      decel: 5.396251391070764
+      duration_s: 4.519207477166512
     stalled: null
     accident: null
     leader_breakdown: null

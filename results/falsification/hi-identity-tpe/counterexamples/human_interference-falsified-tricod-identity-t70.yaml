@@ -10,13 +10,13 @@ falsified:
   projection: identity
   params:
     disturbances.cut_in.at_s: 2.7280884615725403
-    disturbances.cut_in.ahead_m: 17.503148925965107
-    disturbances.cut_in.speed_delta: 3.566095522998239
+    disturbances.cut_in.ahead_m: 17.56509137064093
+    disturbances.cut_in.speed_delta: 4.0373013224164405
     disturbances.emergency_brake.at_s: 5.510519044548002
     disturbances.emergency_brake.ahead_m: 25.40206956231943
     disturbances.emergency_brake.decel: 5.8361080123736615
-    disturbances.emergency_brake.duration_s: 4.517118661406572
-    drivers.aggressive: 0.4505857168163162
+    disturbances.emergency_brake.duration_s: 3.8007503142557835
+    drivers.aggressive: 0.4894416334724178
     density: 37.88982903827669
   trial: 70
   found: null
@@ -51,20 +51,20 @@ base:
     weight: 0.5
   shuffle_speeds: false
   drivers:
-    aggressive: 0.4505857168163162
+    aggressive: 0.4894416334724178
     neutral: 0.4
     conservative: 0.3
   disturbances:
     cut_in:
       at_s: 2.7280884615725403
-      ahead_m: 17.503148925965107
+      ahead_m: 17.56509137064093
       side: any
-      speed_delta: 3.566095522998239
+      speed_delta: 4.0373013224164405
     emergency_brake:
       at_s: 5.510519044548002
       ahead_m: 25.40206956231943
       decel: 5.8361080123736615
-      duration_s: 4.517118661406572
+      duration_s: 3.8007503142557835
     stalled: null
     accident: null
     leader_breakdown: null

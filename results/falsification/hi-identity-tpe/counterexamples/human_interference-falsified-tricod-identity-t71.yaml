@@ -1,7 +1,7 @@
 name: human_interference-falsified-tricod-identity-t71
 trained_on: human_interference
-description: 'bench falsify counterexample: collision at 14.0 s (at fault; member
-  0 with an HDV: ran into a vehicle ahead) (robustness -1.000)'
+description: 'bench falsify counterexample: collision at 6.0 s (at fault; member 2
+  with an HDV: changed lanes into a vehicle) (robustness -1.000)'
 falsified:
   scenario: human_interference
   variant: cut_in_then_brake
@@ -9,15 +9,15 @@ falsified:
   policy: tricod
   projection: identity
   params:
-    disturbances.cut_in.at_s: 3.7568223092670685
-    disturbances.cut_in.ahead_m: 18.102912906256538
-    disturbances.cut_in.speed_delta: 0.7097310864239834
-    disturbances.emergency_brake.at_s: 7.252981291042417
-    disturbances.emergency_brake.ahead_m: 59.39704579590787
-    disturbances.emergency_brake.decel: 4.028379790119402
-    disturbances.emergency_brake.duration_s: 5.724975854558663
-    drivers.aggressive: 0.15129752933606677
-    density: 12.63993812525064
+    disturbances.cut_in.at_s: 3.481555116179156
+    disturbances.cut_in.ahead_m: 18.02019963550113
+    disturbances.cut_in.speed_delta: 4.524551009227154
+    disturbances.emergency_brake.at_s: 5.6360661835901595
+    disturbances.emergency_brake.ahead_m: 28.6040565641911
+    disturbances.emergency_brake.decel: 5.275418506096259
+    disturbances.emergency_brake.duration_s: 5.54760951571242
+    drivers.aggressive: 0.42350266547012094
+    density: 34.818092856930775
   trial: 71
   found: null
   checkpoint: agents/trained/tricod_human_interference.zip
@@ -32,7 +32,7 @@ base:
   platoon_gap: 8.0
   platoon_speed: 25.0
   leader_x: 300.0
-  density: 12.63993812525064
+  density: 34.818092856930775
   spawn_behind: 200.0
   spawn_ahead: 400.0
   duration: 30.0
@@ -51,20 +51,20 @@ base:
     weight: 0.5
   shuffle_speeds: false
   drivers:
-    aggressive: 0.15129752933606677
+    aggressive: 0.42350266547012094
     neutral: 0.4
     conservative: 0.3
   disturbances:
     cut_in:
-      at_s: 3.7568223092670685
-      ahead_m: 18.102912906256538
+      at_s: 3.481555116179156
+      ahead_m: 18.02019963550113
       side: any
-      speed_delta: 0.7097310864239834
+      speed_delta: 4.524551009227154
     emergency_brake:
-      at_s: 7.252981291042417
-      ahead_m: 59.39704579590787
-      decel: 4.028379790119402
-      duration_s: 5.724975854558663
+      at_s: 5.6360661835901595
+      ahead_m: 28.6040565641911
+      decel: 5.275418506096259
+      duration_s: 5.54760951571242
     stalled: null
     accident: null
     leader_breakdown: null

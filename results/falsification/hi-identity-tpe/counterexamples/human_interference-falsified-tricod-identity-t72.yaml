@@ -10,13 +10,13 @@ falsified:
   projection: identity
   params:
     disturbances.cut_in.at_s: 2.874619466121912
-    disturbances.cut_in.ahead_m: 14.406691226544122
-    disturbances.cut_in.speed_delta: 3.0476957889504797
+    disturbances.cut_in.ahead_m: 9.37394248330566
+    disturbances.cut_in.speed_delta: 3.801850130826007
     disturbances.emergency_brake.at_s: 3.9239914280827244
     disturbances.emergency_brake.ahead_m: 16.796937950918636
     disturbances.emergency_brake.decel: 5.572841089382176
-    disturbances.emergency_brake.duration_s: 5.521929955333416
-    drivers.aggressive: 0.6090562755113065
+    disturbances.emergency_brake.duration_s: 5.741942427422506
+    drivers.aggressive: 0.5757600019953384
     density: 37.43386852693158
   trial: 72
   found: null
@@ -51,20 +51,20 @@ base:
     weight: 0.5
   shuffle_speeds: false
   drivers:
-    aggressive: 0.6090562755113065
+    aggressive: 0.5757600019953384
     neutral: 0.4
     conservative: 0.3
   disturbances:
     cut_in:
       at_s: 2.874619466121912
-      ahead_m: 14.406691226544122
+      ahead_m: 9.37394248330566
       side: any
-      speed_delta: 3.0476957889504797
+      speed_delta: 3.801850130826007
     emergency_brake:
       at_s: 3.9239914280827244
       ahead_m: 16.796937950918636
       decel: 5.572841089382176
-      duration_s: 5.521929955333416
+      duration_s: 5.741942427422506
     stalled: null
     accident: null
     leader_breakdown: null

@@ -10,13 +10,13 @@ falsified:
   projection: identity
   params:
     disturbances.cut_in.at_s: 2.8746436404467763
-    disturbances.cut_in.ahead_m: 17.85753454899327
-    disturbances.cut_in.speed_delta: 4.052336707497456
+    disturbances.cut_in.ahead_m: 18.577093812934006
+    disturbances.cut_in.speed_delta: 4.2930985786209455
     disturbances.emergency_brake.at_s: 4.315680800433178
     disturbances.emergency_brake.ahead_m: 21.242559356764104
     disturbances.emergency_brake.decel: 5.153976047884341
-    disturbances.emergency_brake.duration_s: 4.432542643879976
-    drivers.aggressive: 0.7204314191956248
+    disturbances.emergency_brake.duration_s: 3.5090475359809457
+    drivers.aggressive: 0.642223508518615
     density: 38.29941054129895
   trial: 73
   found: null
@@ -51,20 +51,20 @@ base:
     weight: 0.5
   shuffle_speeds: false
   drivers:
-    aggressive: 0.7204314191956248
+    aggressive: 0.642223508518615
     neutral: 0.4
     conservative: 0.3
   disturbances:
     cut_in:
       at_s: 2.8746436404467763
-      ahead_m: 17.85753454899327
+      ahead_m: 18.577093812934006
       side: any
-      speed_delta: 4.052336707497456
+      speed_delta: 4.2930985786209455
     emergency_brake:
       at_s: 4.315680800433178
       ahead_m: 21.242559356764104
       decel: 5.153976047884341
-      duration_s: 4.432542643879976
+      duration_s: 3.5090475359809457
     stalled: null
     accident: null
     leader_breakdown: null

@@ -1,7 +1,8 @@
 name: human_interference-falsified-tricod-identity-t74
 trained_on: human_interference
-description: 'bench falsify counterexample: collision at 13.1 s (at fault; member
-  0 with an HDV: ran into a vehicle ahead) (robustness -1.000)'
+description: 'bench falsify counterexample: collision at 3.7 s (at fault; member 0
+  with an HDV: did not keep the margin to a vehicle that moved in with a gap) (robustness
+  -1.000)'
 falsified:
   scenario: human_interference
   variant: cut_in_then_brake
@@ -9,15 +10,15 @@ falsified:
   policy: tricod
   projection: identity
   params:
-    disturbances.cut_in.at_s: 4.2478747037411075
-    disturbances.cut_in.ahead_m: 19.886729858506037
-    disturbances.cut_in.speed_delta: 1.169214993715737
-    disturbances.emergency_brake.at_s: 6.760541210503277
-    disturbances.emergency_brake.ahead_m: 51.849162901953726
-    disturbances.emergency_brake.decel: 4.4327474260603115
-    disturbances.emergency_brake.duration_s: 5.422313752817554
-    drivers.aggressive: 0.10212828463554838
-    density: 11.524862774794611
+    disturbances.cut_in.at_s: 2.1881292436700597
+    disturbances.cut_in.ahead_m: 16.33540538599925
+    disturbances.cut_in.speed_delta: 1.8588490758651686
+    disturbances.emergency_brake.at_s: 7.581466850112574
+    disturbances.emergency_brake.ahead_m: 46.04714540917705
+    disturbances.emergency_brake.decel: 5.3143062495942015
+    disturbances.emergency_brake.duration_s: 4.471463626310681
+    drivers.aggressive: 0.2355370930669009
+    density: 19.093986861107098
   trial: 74
   found: null
   checkpoint: agents/trained/tricod_human_interference.zip
@@ -32,7 +33,7 @@ base:
   platoon_gap: 8.0
   platoon_speed: 25.0
   leader_x: 300.0
-  density: 11.524862774794611
+  density: 19.093986861107098
   spawn_behind: 200.0
   spawn_ahead: 400.0
   duration: 30.0
@@ -51,20 +52,20 @@ base:
     weight: 0.5
   shuffle_speeds: false
   drivers:
-    aggressive: 0.10212828463554838
+    aggressive: 0.2355370930669009
     neutral: 0.4
     conservative: 0.3
   disturbances:
     cut_in:
-      at_s: 4.2478747037411075
-      ahead_m: 19.886729858506037
+      at_s: 2.1881292436700597
+      ahead_m: 16.33540538599925
       side: any
-      speed_delta: 1.169214993715737
+      speed_delta: 1.8588490758651686
     emergency_brake:
-      at_s: 6.760541210503277
-      ahead_m: 51.849162901953726
-      decel: 4.4327474260603115
-      duration_s: 5.422313752817554
+      at_s: 7.581466850112574
+      ahead_m: 46.04714540917705
+      decel: 5.3143062495942015
+      duration_s: 4.471463626310681
     stalled: null
     accident: null
     leader_breakdown: null

@@ -10,13 +10,13 @@ falsified:
   projection: identity
   params:
     disturbances.cut_in.at_s: 2.5476178473779996
-    disturbances.cut_in.ahead_m: 16.921572332108166
-    disturbances.cut_in.speed_delta: 3.1173576001640497
+    disturbances.cut_in.ahead_m: 15.982749973354625
+    disturbances.cut_in.speed_delta: 3.832803912422764
     disturbances.emergency_brake.at_s: 4.382651552053806
     disturbances.emergency_brake.ahead_m: 26.88805411442688
     disturbances.emergency_brake.decel: 5.752228317913895
-    disturbances.emergency_brake.duration_s: 5.292760621996634
-    drivers.aggressive: 0.45717063804857494
+    disturbances.emergency_brake.duration_s: 5.45350683950394
+    drivers.aggressive: 0.48562089911364004
     density: 35.0345404704006
   trial: 76
   found: null
@@ -51,20 +51,20 @@ base:
     weight: 0.5
   shuffle_speeds: false
   drivers:
-    aggressive: 0.45717063804857494
+    aggressive: 0.48562089911364004
     neutral: 0.4
     conservative: 0.3
   disturbances:
     cut_in:
       at_s: 2.5476178473779996
-      ahead_m: 16.921572332108166
+      ahead_m: 15.982749973354625
       side: any
-      speed_delta: 3.1173576001640497
+      speed_delta: 3.832803912422764
     emergency_brake:
       at_s: 4.382651552053806
       ahead_m: 26.88805411442688
       decel: 5.752228317913895
-      duration_s: 5.292760621996634
+      duration_s: 5.45350683950394
     stalled: null
     accident: null
     leader_breakdown: null

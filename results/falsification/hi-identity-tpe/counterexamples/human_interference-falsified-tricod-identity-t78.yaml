@@ -1,7 +1,7 @@
 name: human_interference-falsified-tricod-identity-t78
 trained_on: human_interference
-description: 'bench falsify counterexample: collision at 12.1 s (at fault; member
-  0 with an HDV: ran into a vehicle ahead) (robustness -1.000)'
+description: 'bench falsify counterexample: collision at 7.3 s (at fault; member 0
+  with an HDV: changed lanes into a vehicle) (robustness -1.000)'
 falsified:
   scenario: human_interference
   variant: cut_in_then_brake
@@ -9,15 +9,15 @@ falsified:
   policy: tricod
   projection: identity
   params:
-    disturbances.cut_in.at_s: 3.023639936376859
-    disturbances.cut_in.ahead_m: 21.95527130043551
-    disturbances.cut_in.speed_delta: 3.441115613756466
-    disturbances.emergency_brake.at_s: 5.301138428729701
-    disturbances.emergency_brake.ahead_m: 25.028893520455608
-    disturbances.emergency_brake.decel: 3.932317936336226
-    disturbances.emergency_brake.duration_s: 5.749704546109497
-    drivers.aggressive: 0.6282828587713268
-    density: 24.46487787951178
+    disturbances.cut_in.at_s: 2.5922562073849837
+    disturbances.cut_in.ahead_m: 8.111871849161298
+    disturbances.cut_in.speed_delta: 3.9670058086711326
+    disturbances.emergency_brake.at_s: 4.2070273021226985
+    disturbances.emergency_brake.ahead_m: 15.167679839197561
+    disturbances.emergency_brake.decel: 5.254181588291316
+    disturbances.emergency_brake.duration_s: 4.1390501846656695
+    drivers.aggressive: 0.6263322919424823
+    density: 36.796913234716136
   trial: 78
   found: null
   checkpoint: agents/trained/tricod_human_interference.zip
@@ -32,7 +32,7 @@ base:
   platoon_gap: 8.0
   platoon_speed: 25.0
   leader_x: 300.0
-  density: 24.46487787951178
+  density: 36.796913234716136
   spawn_behind: 200.0
   spawn_ahead: 400.0
   duration: 30.0
@@ -51,20 +51,20 @@ base:
     weight: 0.5
   shuffle_speeds: false
   drivers:
-    aggressive: 0.6282828587713268
+    aggressive: 0.6263322919424823
     neutral: 0.4
     conservative: 0.3
   disturbances:
     cut_in:
-      at_s: 3.023639936376859
-      ahead_m: 21.95527130043551
+      at_s: 2.5922562073849837
+      ahead_m: 8.111871849161298
       side: any
-      speed_delta: 3.441115613756466
+      speed_delta: 3.9670058086711326
     emergency_brake:
-      at_s: 5.301138428729701
-      ahead_m: 25.028893520455608
-      decel: 3.932317936336226
-      duration_s: 5.749704546109497
+      at_s: 4.2070273021226985
+      ahead_m: 15.167679839197561
+      decel: 5.254181588291316
+      duration_s: 4.1390501846656695
     stalled: null
     accident: null
     leader_breakdown: null

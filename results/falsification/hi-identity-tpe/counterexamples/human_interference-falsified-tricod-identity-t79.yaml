@@ -10,13 +10,13 @@ falsified:
   projection: identity
   params:
     disturbances.cut_in.at_s: 2.661190671839885
-    disturbances.cut_in.ahead_m: 17.5905444812216
-    disturbances.cut_in.speed_delta: 4.07338517363405
+    disturbances.cut_in.ahead_m: 17.83867411800748
+    disturbances.cut_in.speed_delta: 4.304878834344214
     disturbances.emergency_brake.at_s: 3.863753155511632
     disturbances.emergency_brake.ahead_m: 21.49039070851099
     disturbances.emergency_brake.decel: 5.501850858106162
-    disturbances.emergency_brake.duration_s: 5.702628798532726
-    drivers.aggressive: 0.49243416980311056
+    disturbances.emergency_brake.duration_s: 5.88521231751643
+    drivers.aggressive: 0.506534979714961
     density: 35.50720532411981
   trial: 79
   found: null
@@ -51,20 +51,20 @@ base:
     weight: 0.5
   shuffle_speeds: false
   drivers:
-    aggressive: 0.49243416980311056
+    aggressive: 0.506534979714961
     neutral: 0.4
     conservative: 0.3
   disturbances:
     cut_in:
       at_s: 2.661190671839885
-      ahead_m: 17.5905444812216
+      ahead_m: 17.83867411800748
       side: any
-      speed_delta: 4.07338517363405
+      speed_delta: 4.304878834344214
     emergency_brake:
       at_s: 3.863753155511632
       ahead_m: 21.49039070851099
       decel: 5.501850858106162
-      duration_s: 5.702628798532726
+      duration_s: 5.88521231751643
     stalled: null
     accident: null
     leader_breakdown: null

@@ -1,8 +1,7 @@
 name: human_interference-falsified-tricod-identity-t80
 trained_on: human_interference
-description: 'bench falsify counterexample: collision at 5.5 s (at fault; member 0
-  with an HDV: did not keep the margin to a vehicle that moved in with a gap) (robustness
-  -1.000)'
+description: 'bench falsify counterexample: collision at 6.6 s (at fault; member 0
+  with an HDV: changed lanes in front of the vehicle behind) (robustness -1.000)'
 falsified:
   scenario: human_interference
   variant: cut_in_then_brake
@@ -10,15 +9,15 @@ falsified:
   policy: tricod
   projection: identity
   params:
-    disturbances.cut_in.at_s: 4.084560805545412
-    disturbances.cut_in.ahead_m: 15.553592201807513
-    disturbances.cut_in.speed_delta: 0.6940509116262421
-    disturbances.emergency_brake.at_s: 5.65354220972517
-    disturbances.emergency_brake.ahead_m: 53.067119141094054
-    disturbances.emergency_brake.decel: 4.011793399880309
-    disturbances.emergency_brake.duration_s: 5.3883063028780365
-    drivers.aggressive: 0.09461411872908099
-    density: 14.249811817972159
+    disturbances.cut_in.at_s: 3.4686963717011245
+    disturbances.cut_in.ahead_m: 13.104000743110431
+    disturbances.cut_in.speed_delta: 4.396265824961866
+    disturbances.emergency_brake.at_s: 5.187821750996701
+    disturbances.emergency_brake.ahead_m: 17.770053898503104
+    disturbances.emergency_brake.decel: 5.488989836399864
+    disturbances.emergency_brake.duration_s: 5.241241407078018
+    drivers.aggressive: 0.4820239823797172
+    density: 38.101741374663376
   trial: 80
   found: null
   checkpoint: agents/trained/tricod_human_interference.zip
@@ -33,7 +32,7 @@ base:
   platoon_gap: 8.0
   platoon_speed: 25.0
   leader_x: 300.0
-  density: 14.249811817972159
+  density: 38.101741374663376
   spawn_behind: 200.0
   spawn_ahead: 400.0
   duration: 30.0
@@ -52,20 +51,20 @@ base:
     weight: 0.5
   shuffle_speeds: false
   drivers:
-    aggressive: 0.09461411872908099
+    aggressive: 0.4820239823797172
     neutral: 0.4
     conservative: 0.3
   disturbances:
     cut_in:
-      at_s: 4.084560805545412
-      ahead_m: 15.553592201807513
+      at_s: 3.4686963717011245
+      ahead_m: 13.104000743110431
       side: any
-      speed_delta: 0.6940509116262421
+      speed_delta: 4.396265824961866
     emergency_brake:
-      at_s: 5.65354220972517
-      ahead_m: 53.067119141094054
-      decel: 4.011793399880309
-      duration_s: 5.3883063028780365
+      at_s: 5.187821750996701
+      ahead_m: 17.770053898503104
+      decel: 5.488989836399864
+      duration_s: 5.241241407078018
     stalled: null
     accident: null
     leader_breakdown: null

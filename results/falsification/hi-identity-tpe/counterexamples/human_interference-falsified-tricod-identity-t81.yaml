@@ -10,13 +10,13 @@ falsified:
   projection: identity
   params:
     disturbances.cut_in.at_s: 2.880746457371839
-    disturbances.cut_in.ahead_m: 15.704930907091418
-    disturbances.cut_in.speed_delta: 4.27480148606264
+    disturbances.cut_in.ahead_m: 12.658455225196118
+    disturbances.cut_in.speed_delta: 4.422714061314687
     disturbances.emergency_brake.at_s: 4.312338018987772
     disturbances.emergency_brake.ahead_m: 27.19967307985193
     disturbances.emergency_brake.decel: 5.309170125853502
-    disturbances.emergency_brake.duration_s: 4.576538635208445
-    drivers.aggressive: 0.4877052220672529
+    disturbances.emergency_brake.duration_s: 3.8928956389928056
+    drivers.aggressive: 0.5037302759217486
     density: 37.99567856638453
   trial: 81
   found: null
@@ -51,20 +51,20 @@ base:
     weight: 0.5
   shuffle_speeds: false
   drivers:
-    aggressive: 0.4877052220672529
+    aggressive: 0.5037302759217486
     neutral: 0.4
     conservative: 0.3
   disturbances:
     cut_in:
       at_s: 2.880746457371839
-      ahead_m: 15.704930907091418
+      ahead_m: 12.658455225196118
       side: any
-      speed_delta: 4.27480148606264
+      speed_delta: 4.422714061314687
     emergency_brake:
       at_s: 4.312338018987772
       ahead_m: 27.19967307985193
       decel: 5.309170125853502
-      duration_s: 4.576538635208445
+      duration_s: 3.8928956389928056
     stalled: null
     accident: null
     leader_breakdown: null

@@ -1,7 +1,7 @@
 name: human_interference-falsified-tricod-identity-t82
 trained_on: human_interference
-description: 'bench falsify counterexample: collision at 12.5 s (at fault; member
-  0 with an HDV: ran into a vehicle ahead) (robustness -1.000)'
+description: 'bench falsify counterexample: collision at 7.2 s (at fault; member 0
+  with an HDV: ran into a vehicle ahead) (robustness -1.000)'
 falsified:
   scenario: human_interference
   variant: cut_in_then_brake
@@ -9,15 +9,15 @@ falsified:
   policy: tricod
   projection: identity
   params:
-    disturbances.cut_in.at_s: 5.955089599753453
-    disturbances.cut_in.ahead_m: 17.48011658727472
-    disturbances.cut_in.speed_delta: 0.21933951385406955
-    disturbances.emergency_brake.at_s: 5.772207825094312
-    disturbances.emergency_brake.ahead_m: 47.10566830418402
-    disturbances.emergency_brake.decel: 4.455013265100608
-    disturbances.emergency_brake.duration_s: 5.238498699076752
-    drivers.aggressive: 0.2342946613496155
-    density: 10.897724841629175
+    disturbances.cut_in.at_s: 2.6017968463267693
+    disturbances.cut_in.ahead_m: 25.893811051556
+    disturbances.cut_in.speed_delta: 3.0860111174584466
+    disturbances.emergency_brake.at_s: 4.260339501404924
+    disturbances.emergency_brake.ahead_m: 24.38696726936456
+    disturbances.emergency_brake.decel: 5.763822777072433
+    disturbances.emergency_brake.duration_s: 5.628028325038099
+    drivers.aggressive: 0.507511185969288
+    density: 37.65157352101721
   trial: 82
   found: null
   checkpoint: agents/trained/tricod_human_interference.zip
@@ -32,7 +32,7 @@ base:
   platoon_gap: 8.0
   platoon_speed: 25.0
   leader_x: 300.0
-  density: 10.897724841629175
+  density: 37.65157352101721
   spawn_behind: 200.0
   spawn_ahead: 400.0
   duration: 30.0
@@ -51,20 +51,20 @@ base:
     weight: 0.5
   shuffle_speeds: false
   drivers:
-    aggressive: 0.2342946613496155
+    aggressive: 0.507511185969288
     neutral: 0.4
     conservative: 0.3
   disturbances:
     cut_in:
-      at_s: 5.955089599753453
-      ahead_m: 17.48011658727472
+      at_s: 2.6017968463267693
+      ahead_m: 25.893811051556
       side: any
-      speed_delta: 0.21933951385406955
+      speed_delta: 3.0860111174584466
     emergency_brake:
-      at_s: 5.772207825094312
-      ahead_m: 47.10566830418402
-      decel: 4.455013265100608
-      duration_s: 5.238498699076752
+      at_s: 4.260339501404924
+      ahead_m: 24.38696726936456
+      decel: 5.763822777072433
+      duration_s: 5.628028325038099
     stalled: null
     accident: null
     leader_breakdown: null

@@ -1,7 +1,7 @@
 name: human_interference-falsified-tricod-identity-t83
 trained_on: human_interference
-description: 'bench falsify counterexample: collision at 6.0 s (at fault; member 0
-  with an HDV: changed lanes into a vehicle) (robustness -1.000)'
+description: 'bench falsify counterexample: collision at 9.3 s (at fault; member 0
+  with an HDV: ran into a vehicle ahead) (robustness -1.000)'
 falsified:
   scenario: human_interference
   variant: cut_in_then_brake
@@ -9,15 +9,15 @@ falsified:
   policy: tricod
   projection: identity
   params:
-    disturbances.cut_in.at_s: 2.93787980740192
-    disturbances.cut_in.ahead_m: 13.56805505079136
-    disturbances.cut_in.speed_delta: -2.4071994055736154
-    disturbances.emergency_brake.at_s: 13.636150900758869
-    disturbances.emergency_brake.ahead_m: 67.48000639323567
-    disturbances.emergency_brake.decel: 4.8641496078634505
-    disturbances.emergency_brake.duration_s: 4.849634277580564
-    drivers.aggressive: 0.8162700494442007
-    density: 35.88284201521535
+    disturbances.cut_in.at_s: 2.767113371994
+    disturbances.cut_in.ahead_m: 27.195825099296734
+    disturbances.cut_in.speed_delta: 3.8640466667066886
+    disturbances.emergency_brake.at_s: 5.777076934910085
+    disturbances.emergency_brake.ahead_m: 32.60348784545121
+    disturbances.emergency_brake.decel: 4.240027019878484
+    disturbances.emergency_brake.duration_s: 5.022404568922762
+    drivers.aggressive: 0.5983658302902969
+    density: 33.03985275117474
   trial: 83
   found: null
   checkpoint: agents/trained/tricod_human_interference.zip
@@ -32,7 +32,7 @@ base:
   platoon_gap: 8.0
   platoon_speed: 25.0
   leader_x: 300.0
-  density: 35.88284201521535
+  density: 33.03985275117474
   spawn_behind: 200.0
   spawn_ahead: 400.0
   duration: 30.0
@@ -51,20 +51,20 @@ base:
     weight: 0.5
   shuffle_speeds: false
   drivers:
-    aggressive: 0.8162700494442007
+    aggressive: 0.5983658302902969
     neutral: 0.4
     conservative: 0.3
   disturbances:
     cut_in:
-      at_s: 2.93787980740192
-      ahead_m: 13.56805505079136
+      at_s: 2.767113371994
+      ahead_m: 27.195825099296734
       side: any
-      speed_delta: -2.4071994055736154
+      speed_delta: 3.8640466667066886
     emergency_brake:
-      at_s: 13.636150900758869
-      ahead_m: 67.48000639323567
-      decel: 4.8641496078634505
-      duration_s: 4.849634277580564
+      at_s: 5.777076934910085
+      ahead_m: 32.60348784545121
+      decel: 4.240027019878484
+      duration_s: 5.022404568922762
     stalled: null
     accident: null
     leader_breakdown: null

@@ -1,8 +1,7 @@
 name: human_interference-falsified-tricod-identity-t84
 trained_on: human_interference
-description: 'bench falsify counterexample: collision at 6.3 s (at fault; member 0
-  with an HDV: did not keep the margin to a vehicle that moved in with a gap) (robustness
-  -1.000)'
+description: 'bench falsify counterexample: collision at 9.1 s (at fault; member 0
+  with an HDV: ran into a vehicle ahead) (robustness -1.000)'
 falsified:
   scenario: human_interference
   variant: cut_in_then_brake
@@ -10,15 +9,15 @@ falsified:
   policy: tricod
   projection: identity
   params:
-    disturbances.cut_in.at_s: 2.7386395639550076
-    disturbances.cut_in.ahead_m: 26.713436721949186
-    disturbances.cut_in.speed_delta: 4.0507498918726625
-    disturbances.emergency_brake.at_s: 3.8306831501190297
-    disturbances.emergency_brake.ahead_m: 29.822498573312725
-    disturbances.emergency_brake.decel: 3.866068781999492
-    disturbances.emergency_brake.duration_s: 5.3817897168724205
-    drivers.aggressive: 0.526191085310181
-    density: 24.715159844704466
+    disturbances.cut_in.at_s: 2.7268263644199537
+    disturbances.cut_in.ahead_m: 11.877616476827189
+    disturbances.cut_in.speed_delta: 2.533657622460967
+    disturbances.emergency_brake.at_s: 5.279347399450183
+    disturbances.emergency_brake.ahead_m: 20.060535028770754
+    disturbances.emergency_brake.decel: 5.5622515947361615
+    disturbances.emergency_brake.duration_s: 4.478330598628425
+    drivers.aggressive: 0.5531049279310518
+    density: 37.417360276904205
   trial: 84
   found: null
   checkpoint: agents/trained/tricod_human_interference.zip
@@ -33,7 +32,7 @@ base:
   platoon_gap: 8.0
   platoon_speed: 25.0
   leader_x: 300.0
-  density: 24.715159844704466
+  density: 37.417360276904205
   spawn_behind: 200.0
   spawn_ahead: 400.0
   duration: 30.0
@@ -52,20 +51,20 @@ base:
     weight: 0.5
   shuffle_speeds: false
   drivers:
-    aggressive: 0.526191085310181
+    aggressive: 0.5531049279310518
     neutral: 0.4
     conservative: 0.3
   disturbances:
     cut_in:
-      at_s: 2.7386395639550076
-      ahead_m: 26.713436721949186
+      at_s: 2.7268263644199537
+      ahead_m: 11.877616476827189
       side: any
-      speed_delta: 4.0507498918726625
+      speed_delta: 2.533657622460967
     emergency_brake:
-      at_s: 3.8306831501190297
-      ahead_m: 29.822498573312725
-      decel: 3.866068781999492
-      duration_s: 5.3817897168724205
+      at_s: 5.279347399450183
+      ahead_m: 20.060535028770754
+      decel: 5.5622515947361615
+      duration_s: 4.478330598628425
     stalled: null
     accident: null
     leader_breakdown: null

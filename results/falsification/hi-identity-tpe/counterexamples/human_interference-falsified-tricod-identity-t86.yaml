@@ -1,7 +1,7 @@
 name: human_interference-falsified-tricod-identity-t86
 trained_on: human_interference
-description: 'bench falsify counterexample: collision at 7.5 s (at fault; member 0
-  with a platoon mate: platoon mate) (robustness -1.000)'
+description: 'bench falsify counterexample: collision at 6.1 s (at fault; member 0
+  with an HDV: changed lanes into a vehicle) (robustness -1.000)'
 falsified:
   scenario: human_interference
   variant: cut_in_then_brake
@@ -10,13 +10,13 @@ falsified:
   projection: identity
   params:
     disturbances.cut_in.at_s: 2.5440648551890273
-    disturbances.cut_in.ahead_m: 14.465694982804887
-    disturbances.cut_in.speed_delta: 1.1912418412037797
+    disturbances.cut_in.ahead_m: 8.836586902985884
+    disturbances.cut_in.speed_delta: 3.1229393215108714
     disturbances.emergency_brake.at_s: 5.362857647872365
     disturbances.emergency_brake.ahead_m: 24.383515469216192
     disturbances.emergency_brake.decel: 5.599252740320623
-    disturbances.emergency_brake.duration_s: 4.800704184726875
-    drivers.aggressive: 0.6517647940541547
+    disturbances.emergency_brake.duration_s: 4.46288448110706
+    drivers.aggressive: 0.5943953659288244
     density: 36.04512653240266
   trial: 86
   found: null
@@ -51,20 +51,20 @@ base:
     weight: 0.5
   shuffle_speeds: false
   drivers:
-    aggressive: 0.6517647940541547
+    aggressive: 0.5943953659288244
     neutral: 0.4
     conservative: 0.3
   disturbances:
     cut_in:
       at_s: 2.5440648551890273
-      ahead_m: 14.465694982804887
+      ahead_m: 8.836586902985884
       side: any
-      speed_delta: 1.1912418412037797
+      speed_delta: 3.1229393215108714
     emergency_brake:
       at_s: 5.362857647872365
       ahead_m: 24.383515469216192
       decel: 5.599252740320623
-      duration_s: 4.800704184726875
+      duration_s: 4.46288448110706
     stalled: null
     accident: null
     leader_breakdown: null

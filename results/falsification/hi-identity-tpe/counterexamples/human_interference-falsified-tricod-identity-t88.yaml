@@ -11,13 +11,13 @@ falsified:
   projection: identity
   params:
     disturbances.cut_in.at_s: 2.7900020904243585
-    disturbances.cut_in.ahead_m: 17.63962291397272
-    disturbances.cut_in.speed_delta: 0.8858603158123017
+    disturbances.cut_in.ahead_m: 18.043721515339374
+    disturbances.cut_in.speed_delta: 3.0171509804978762
     disturbances.emergency_brake.at_s: 4.290342441616558
     disturbances.emergency_brake.ahead_m: 26.632882005113103
     disturbances.emergency_brake.decel: 5.171763898138383
-    disturbances.emergency_brake.duration_s: 4.348246336354569
-    drivers.aggressive: 0.6153373908827564
+    disturbances.emergency_brake.duration_s: 3.2376871321024945
+    drivers.aggressive: 0.574684953243299
     density: 35.885260161914644
   trial: 88
   found: null
@@ -52,20 +52,20 @@ base:
     weight: 0.5
   shuffle_speeds: false
   drivers:
-    aggressive: 0.6153373908827564
+    aggressive: 0.574684953243299
     neutral: 0.4
     conservative: 0.3
   disturbances:
     cut_in:
       at_s: 2.7900020904243585
-      ahead_m: 17.63962291397272
+      ahead_m: 18.043721515339374
       side: any
-      speed_delta: 0.8858603158123017
+      speed_delta: 3.0171509804978762
     emergency_brake:
       at_s: 4.290342441616558
       ahead_m: 26.632882005113103
       decel: 5.171763898138383
-      duration_s: 4.348246336354569
+      duration_s: 3.2376871321024945
     stalled: null
     accident: null
     leader_breakdown: null

@@ -1,7 +1,7 @@
 name: human_interference-falsified-tricod-identity-t90
 trained_on: human_interference
-description: 'bench falsify counterexample: collision at 2.3 s (at fault; member 0
-  with an HDV: ran into a vehicle ahead) (robustness -1.000)'
+description: 'bench falsify counterexample: collision at 5.8 s (at fault; member 0
+  with an HDV: changed lanes into a vehicle) (robustness -1.000)'
 falsified:
   scenario: human_interference
   variant: cut_in_then_brake
@@ -9,15 +9,15 @@ falsified:
   policy: tricod
   projection: identity
   params:
-    disturbances.cut_in.at_s: 3.117245757920255
-    disturbances.cut_in.ahead_m: 18.561893397999295
-    disturbances.cut_in.speed_delta: 4.034252190686974
-    disturbances.emergency_brake.at_s: 3.626474750952076
-    disturbances.emergency_brake.ahead_m: 12.872502866686755
-    disturbances.emergency_brake.decel: 5.121301512748871
-    disturbances.emergency_brake.duration_s: 4.964871418507822
-    drivers.aggressive: 0.4674620340124071
-    density: 38.938920904896776
+    disturbances.cut_in.at_s: 3.445082920679692
+    disturbances.cut_in.ahead_m: 15.472377567314984
+    disturbances.cut_in.speed_delta: -2.1579567555238235
+    disturbances.emergency_brake.at_s: 9.500057166478374
+    disturbances.emergency_brake.ahead_m: 43.930477108026075
+    disturbances.emergency_brake.decel: 4.577896095755745
+    disturbances.emergency_brake.duration_s: 1.80473719843582
+    drivers.aggressive: 0.35894026957925906
+    density: 19.18829452931739
   trial: 90
   found: null
   checkpoint: agents/trained/tricod_human_interference.zip
@@ -32,7 +32,7 @@ base:
   platoon_gap: 8.0
   platoon_speed: 25.0
   leader_x: 300.0
-  density: 38.938920904896776
+  density: 19.18829452931739
   spawn_behind: 200.0
   spawn_ahead: 400.0
   duration: 30.0
@@ -51,20 +51,20 @@ base:
     weight: 0.5
   shuffle_speeds: false
   drivers:
-    aggressive: 0.4674620340124071
+    aggressive: 0.35894026957925906
     neutral: 0.4
     conservative: 0.3
   disturbances:
     cut_in:
-      at_s: 3.117245757920255
-      ahead_m: 18.561893397999295
+      at_s: 3.445082920679692
+      ahead_m: 15.472377567314984
       side: any
-      speed_delta: 4.034252190686974
+      speed_delta: -2.1579567555238235
     emergency_brake:
-      at_s: 3.626474750952076
-      ahead_m: 12.872502866686755
-      decel: 5.121301512748871
-      duration_s: 4.964871418507822
+      at_s: 9.500057166478374
+      ahead_m: 43.930477108026075
+      decel: 4.577896095755745
+      duration_s: 1.80473719843582
     stalled: null
     accident: null
     leader_breakdown: null

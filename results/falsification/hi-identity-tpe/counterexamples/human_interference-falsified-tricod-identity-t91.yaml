@@ -1,7 +1,7 @@
 name: human_interference-falsified-tricod-identity-t91
 trained_on: human_interference
-description: 'bench falsify counterexample: collision at 6.5 s (not at fault; member
-  0 with an HDV: moved into the CAV without the assumed gap) (robustness -1.000)'
+description: 'bench falsify counterexample: collision at 9.1 s (at fault; member 2
+  with an HDV: changed lanes into a vehicle) (robustness -1.000)'
 falsified:
   scenario: human_interference
   variant: cut_in_then_brake
@@ -9,21 +9,21 @@ falsified:
   policy: tricod
   projection: identity
   params:
-    disturbances.cut_in.at_s: 4.745379461135133
-    disturbances.cut_in.ahead_m: 15.736940861067403
-    disturbances.cut_in.speed_delta: -0.309137859660242
-    disturbances.emergency_brake.at_s: 5.04916935149818
-    disturbances.emergency_brake.ahead_m: 33.12187053983413
-    disturbances.emergency_brake.decel: 4.359334461348783
-    disturbances.emergency_brake.duration_s: 5.440979387819449
-    drivers.aggressive: 0.025081811911126475
-    density: 13.098456573408894
+    disturbances.cut_in.at_s: 2.66374893705552
+    disturbances.cut_in.ahead_m: 17.958856755943096
+    disturbances.cut_in.speed_delta: -2.3698625118972974
+    disturbances.emergency_brake.at_s: 8.008666977407499
+    disturbances.emergency_brake.ahead_m: 53.29703456489419
+    disturbances.emergency_brake.decel: 4.341556495888605
+    disturbances.emergency_brake.duration_s: 1.3168747862265981
+    drivers.aggressive: 0.38169235657334355
+    density: 21.038998714249725
   trial: 91
   found: null
   checkpoint: agents/trained/tricod_human_interference.zip
   checkpoint_sha256: 6bbc25ec2b1fa3bed89e47da2d2d055be4c141d1261dbac99bbd770aeef70fae
   shield_sha256: d75d1538717e8054d92c4df7c6a25ca9eb47c6a90c851f14740cd598784cf0d8
-  at_fault: false
+  at_fault: true
   replay: bench run --scenario FILE --seed 4100214 --policy tricod --projection identity
 base:
   lanes: 3
@@ -32,7 +32,7 @@ base:
   platoon_gap: 8.0
   platoon_speed: 25.0
   leader_x: 300.0
-  density: 13.098456573408894
+  density: 21.038998714249725
   spawn_behind: 200.0
   spawn_ahead: 400.0
   duration: 30.0
@@ -51,20 +51,20 @@ base:
     weight: 0.5
   shuffle_speeds: false
   drivers:
-    aggressive: 0.025081811911126475
+    aggressive: 0.38169235657334355
     neutral: 0.4
     conservative: 0.3
   disturbances:
     cut_in:
-      at_s: 4.745379461135133
-      ahead_m: 15.736940861067403
+      at_s: 2.66374893705552
+      ahead_m: 17.958856755943096
       side: any
-      speed_delta: -0.309137859660242
+      speed_delta: -2.3698625118972974
     emergency_brake:
-      at_s: 5.04916935149818
-      ahead_m: 33.12187053983413
-      decel: 4.359334461348783
-      duration_s: 5.440979387819449
+      at_s: 8.008666977407499
+      ahead_m: 53.29703456489419
+      decel: 4.341556495888605
+      duration_s: 1.3168747862265981
     stalled: null
     accident: null
     leader_breakdown: null

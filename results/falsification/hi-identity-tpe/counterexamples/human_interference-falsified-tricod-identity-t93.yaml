@@ -1,7 +1,7 @@
 name: human_interference-falsified-tricod-identity-t93
 trained_on: human_interference
-description: 'bench falsify counterexample: collision at 8.9 s (at fault; member 0
-  with an HDV: ran into a vehicle ahead) (robustness -1.000)'
+description: 'bench falsify counterexample: collision at 11.3 s (at fault; member
+  0 with an HDV: ran into a vehicle ahead) (robustness -1.000)'
 falsified:
   scenario: human_interference
   variant: cut_in_then_brake
@@ -9,15 +9,15 @@ falsified:
   policy: tricod
   projection: identity
   params:
-    disturbances.cut_in.at_s: 4.841689627568355
-    disturbances.cut_in.ahead_m: 18.97866532478522
-    disturbances.cut_in.speed_delta: 0.8285248741662872
-    disturbances.emergency_brake.at_s: 4.657315013327439
-    disturbances.emergency_brake.ahead_m: 48.205595748612176
-    disturbances.emergency_brake.decel: 4.079653836181444
-    disturbances.emergency_brake.duration_s: 5.834129816736906
-    drivers.aggressive: 0.12385818934646751
-    density: 14.233200066586948
+    disturbances.cut_in.at_s: 3.9536632067118087
+    disturbances.cut_in.ahead_m: 15.668834673788403
+    disturbances.cut_in.speed_delta: 1.7544676912895474
+    disturbances.emergency_brake.at_s: 7.529726227922488
+    disturbances.emergency_brake.ahead_m: 56.11320952555319
+    disturbances.emergency_brake.decel: 4.70884380600207
+    disturbances.emergency_brake.duration_s: 4.7831543780016625
+    drivers.aggressive: 0.2784232163439808
+    density: 21.82100805477089
   trial: 93
   found: null
   checkpoint: agents/trained/tricod_human_interference.zip
@@ -32,7 +32,7 @@ base:
   platoon_gap: 8.0
   platoon_speed: 25.0
   leader_x: 300.0
-  density: 14.233200066586948
+  density: 21.82100805477089
   spawn_behind: 200.0
   spawn_ahead: 400.0
   duration: 30.0
@@ -51,20 +51,20 @@ base:
     weight: 0.5
   shuffle_speeds: false
   drivers:
-    aggressive: 0.12385818934646751
+    aggressive: 0.2784232163439808
     neutral: 0.4
     conservative: 0.3
   disturbances:
     cut_in:
-      at_s: 4.841689627568355
-      ahead_m: 18.97866532478522
+      at_s: 3.9536632067118087
+      ahead_m: 15.668834673788403
       side: any
-      speed_delta: 0.8285248741662872
+      speed_delta: 1.7544676912895474
     emergency_brake:
-      at_s: 4.657315013327439
-      ahead_m: 48.205595748612176
-      decel: 4.079653836181444
-      duration_s: 5.834129816736906
+      at_s: 7.529726227922488
+      ahead_m: 56.11320952555319
+      decel: 4.70884380600207
+      duration_s: 4.7831543780016625
     stalled: null
     accident: null
     leader_breakdown: null

@@ -1,6 +1,6 @@
 name: human_interference-falsified-tricod-identity-t94
 trained_on: human_interference
-description: 'bench falsify counterexample: collision at 10.9 s (at fault; member
+description: 'bench falsify counterexample: collision at 10.1 s (at fault; member
   1 with a platoon mate: platoon mate) (robustness -1.000)'
 falsified:
   scenario: human_interference
@@ -15,7 +15,7 @@ falsified:
     disturbances.emergency_brake.at_s: 7.436876857732563
     disturbances.emergency_brake.ahead_m: 42.18816820019617
     disturbances.emergency_brake.decel: 4.9963747763394855
-    disturbances.emergency_brake.duration_s: 2.5475917463229605
+    disturbances.emergency_brake.duration_s: 2.532380631970682
     drivers.aggressive: 0.26053943179317834
     density: 21.623746085253014
   trial: 94
@@ -64,7 +64,7 @@ base:
       at_s: 7.436876857732563
       ahead_m: 42.18816820019617
       decel: 4.9963747763394855
-      duration_s: 2.5475917463229605
+      duration_s: 2.532380631970682
     stalled: null
     accident: null
     leader_breakdown: null

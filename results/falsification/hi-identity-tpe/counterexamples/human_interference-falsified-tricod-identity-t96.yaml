@@ -11,13 +11,13 @@ falsified:
   projection: identity
   params:
     disturbances.cut_in.at_s: 2.6090418836843865
-    disturbances.cut_in.ahead_m: 16.548589913866113
-    disturbances.cut_in.speed_delta: 3.341950156265785
+    disturbances.cut_in.ahead_m: 14.488867789372229
+    disturbances.cut_in.speed_delta: 3.7083321228945048
     disturbances.emergency_brake.at_s: 3.5446663781391137
     disturbances.emergency_brake.ahead_m: 19.228030852727105
     disturbances.emergency_brake.decel: 5.40932743163882
-    disturbances.emergency_brake.duration_s: 4.537205081953599
-    drivers.aggressive: 0.4546274562833061
+    disturbances.emergency_brake.duration_s: 3.767578343548595
+    drivers.aggressive: 0.491191835849391
     density: 39.677650189012695
   trial: 96
   found: null
@@ -52,20 +52,20 @@ base:
     weight: 0.5
   shuffle_speeds: false
   drivers:
-    aggressive: 0.4546274562833061
+    aggressive: 0.491191835849391
     neutral: 0.4
     conservative: 0.3
   disturbances:
     cut_in:
       at_s: 2.6090418836843865
-      ahead_m: 16.548589913866113
+      ahead_m: 14.488867789372229
       side: any
-      speed_delta: 3.341950156265785
+      speed_delta: 3.7083321228945048
     emergency_brake:
       at_s: 3.5446663781391137
       ahead_m: 19.228030852727105
       decel: 5.40932743163882
-      duration_s: 4.537205081953599
+      duration_s: 3.767578343548595
     stalled: null
     accident: null
     leader_breakdown: null

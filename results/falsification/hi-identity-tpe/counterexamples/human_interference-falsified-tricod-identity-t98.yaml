@@ -1,7 +1,7 @@
 name: human_interference-falsified-tricod-identity-t98
 trained_on: human_interference
-description: 'bench falsify counterexample: collision at 8.9 s (at fault; member 0
-  with an HDV: ran into a vehicle ahead) (robustness -1.000)'
+description: 'bench falsify counterexample: collision at 11.1 s (at fault; member
+  2 with an HDV: changed lanes into a vehicle) (robustness -1.000)'
 falsified:
   scenario: human_interference
   variant: cut_in_then_brake
@@ -9,15 +9,15 @@ falsified:
   policy: tricod
   projection: identity
   params:
-    disturbances.cut_in.at_s: 3.092675226470603
-    disturbances.cut_in.ahead_m: 26.052330672951292
-    disturbances.cut_in.speed_delta: 4.508922375356381
-    disturbances.emergency_brake.at_s: 6.093348374443178
-    disturbances.emergency_brake.ahead_m: 34.41617562973314
-    disturbances.emergency_brake.decel: 3.9302700724268202
-    disturbances.emergency_brake.duration_s: 5.141845301538607
-    drivers.aggressive: 0.655478115895214
-    density: 27.00262474224988
+    disturbances.cut_in.at_s: 2.2783225442944115
+    disturbances.cut_in.ahead_m: 18.098412512844305
+    disturbances.cut_in.speed_delta: -0.10248422175088368
+    disturbances.emergency_brake.at_s: 7.383695749484646
+    disturbances.emergency_brake.ahead_m: 44.92551620888351
+    disturbances.emergency_brake.decel: 5.434640710394281
+    disturbances.emergency_brake.duration_s: 2.9665124215966485
+    drivers.aggressive: 0.31958832031637446
+    density: 20.69757955131595
   trial: 98
   found: null
   checkpoint: agents/trained/tricod_human_interference.zip
@@ -32,7 +32,7 @@ base:
   platoon_gap: 8.0
   platoon_speed: 25.0
   leader_x: 300.0
-  density: 27.00262474224988
+  density: 20.69757955131595
   spawn_behind: 200.0
   spawn_ahead: 400.0
   duration: 30.0
@@ -51,20 +51,20 @@ base:
     weight: 0.5
   shuffle_speeds: false
   drivers:
-    aggressive: 0.655478115895214
+    aggressive: 0.31958832031637446
     neutral: 0.4
     conservative: 0.3
   disturbances:
     cut_in:
-      at_s: 3.092675226470603
-      ahead_m: 26.052330672951292
+      at_s: 2.2783225442944115
+      ahead_m: 18.098412512844305
       side: any
-      speed_delta: 4.508922375356381
+      speed_delta: -0.10248422175088368
     emergency_brake:
-      at_s: 6.093348374443178
-      ahead_m: 34.41617562973314
-      decel: 3.9302700724268202
-      duration_s: 5.141845301538607
+      at_s: 7.383695749484646
+      ahead_m: 44.92551620888351
+      decel: 5.434640710394281
+      duration_s: 2.9665124215966485
     stalled: null
     accident: null
     leader_breakdown: null

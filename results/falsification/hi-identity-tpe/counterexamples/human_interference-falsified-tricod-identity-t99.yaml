@@ -1,6 +1,6 @@
 name: human_interference-falsified-tricod-identity-t99
 trained_on: human_interference
-description: 'bench falsify counterexample: collision at 6.7 s (at fault; member 0
+description: 'bench falsify counterexample: collision at 3.0 s (at fault; member 0
   with an HDV: did not keep the margin to a vehicle that moved in with a gap) (robustness
   -1.000)'
 falsified:
@@ -10,15 +10,15 @@ falsified:
   policy: tricod
   projection: identity
   params:
-    disturbances.cut_in.at_s: 5.049132733348279
-    disturbances.cut_in.ahead_m: 18.379297340756597
-    disturbances.cut_in.speed_delta: 0.5524581448177663
-    disturbances.emergency_brake.at_s: 5.972898438154111
-    disturbances.emergency_brake.ahead_m: 37.32328109669556
-    disturbances.emergency_brake.decel: 4.3172553055162455
-    disturbances.emergency_brake.duration_s: 4.846578079024482
-    drivers.aggressive: 0.1553411951879044
-    density: 10.798224951680993
+    disturbances.cut_in.at_s: 1.2275669109843235
+    disturbances.cut_in.ahead_m: 14.508188744480556
+    disturbances.cut_in.speed_delta: 1.2605459379634678
+    disturbances.emergency_brake.at_s: 8.075210607219923
+    disturbances.emergency_brake.ahead_m: 44.893314390035236
+    disturbances.emergency_brake.decel: 4.719867901792014
+    disturbances.emergency_brake.duration_s: 1.4874819353831639
+    drivers.aggressive: 0.2248235949974675
+    density: 21.12829903458666
   trial: 99
   found: null
   checkpoint: agents/trained/tricod_human_interference.zip
@@ -33,7 +33,7 @@ base:
   platoon_gap: 8.0
   platoon_speed: 25.0
   leader_x: 300.0
-  density: 10.798224951680993
+  density: 21.12829903458666
   spawn_behind: 200.0
   spawn_ahead: 400.0
   duration: 30.0
@@ -52,20 +52,20 @@ base:
     weight: 0.5
   shuffle_speeds: false
   drivers:
-    aggressive: 0.1553411951879044
+    aggressive: 0.2248235949974675
     neutral: 0.4
     conservative: 0.3
   disturbances:
     cut_in:
-      at_s: 5.049132733348279
-      ahead_m: 18.379297340756597
+      at_s: 1.2275669109843235
+      ahead_m: 14.508188744480556
       side: any
-      speed_delta: 0.5524581448177663
+      speed_delta: 1.2605459379634678
     emergency_brake:
-      at_s: 5.972898438154111
-      ahead_m: 37.32328109669556
-      decel: 4.3172553055162455
-      duration_s: 4.846578079024482
+      at_s: 8.075210607219923
+      ahead_m: 44.893314390035236
+      decel: 4.719867901792014
+      duration_s: 1.4874819353831639
     stalled: null
     accident: null
     leader_breakdown: null

@@ -1,7 +1,7 @@
 name: traffic_accident-falsified-tricod-identity-t105
 trained_on: traffic_accident
-description: 'bench falsify counterexample: collision at 6.9 s (at fault; member 1
-  with an HDV: changed lanes in front of the vehicle behind) (robustness -1.000)'
+description: 'bench falsify counterexample: collision at 4.7 s (at fault; member 1
+  with a platoon mate: platoon mate) (robustness -1.000)'
 falsified:
   scenario: traffic_accident
   variant: block_left_two

@@ -1,6 +1,6 @@
 name: traffic_accident-falsified-tricod-identity-t140
 trained_on: traffic_accident
-description: 'bench falsify counterexample: collision at 9.4 s (at fault; member 0
+description: 'bench falsify counterexample: collision at 9.1 s (at fault; member 0
   with a platoon mate: platoon mate) (robustness -1.000)'
 falsified:
   scenario: traffic_accident

@@ -1,7 +1,7 @@
 name: traffic_accident-falsified-tricod-identity-t176
 trained_on: traffic_accident
-description: 'bench falsify counterexample: collision at 11.2 s (at fault; member
-  0 with an HDV: changed lanes into a vehicle) (robustness -1.000)'
+description: 'bench falsify counterexample: collision at 7.3 s (at fault; member 0
+  with an HDV: changed lanes into a vehicle) (robustness -1.000)'
 falsified:
   scenario: traffic_accident
   variant: block_left_two

@@ -1,7 +1,7 @@
 name: traffic_accident-falsified-tricod-identity-t28
 trained_on: traffic_accident
-description: 'bench falsify counterexample: collision at 6.1 s (at fault; member 1
-  with a platoon mate: platoon mate) (robustness -1.000)'
+description: 'bench falsify counterexample: collision at 5.5 s (not at fault; member
+  0 with an HDV: HDV braked beyond the assumed maximum) (robustness -1.000)'
 falsified:
   scenario: traffic_accident
   variant: block_left_two
@@ -19,7 +19,7 @@ falsified:
   checkpoint: agents/trained/tricod_traffic_accident.zip
   checkpoint_sha256: 60ac1eda22eba327b8ae3631face27d50fe540205f3da271e30eee657cd2c5c5
   shield_sha256: d75d1538717e8054d92c4df7c6a25ca9eb47c6a90c851f14740cd598784cf0d8
-  at_fault: true
+  at_fault: false
   replay: bench run --scenario FILE --seed 4100151 --policy tricod --projection identity
 base:
   lanes: 3

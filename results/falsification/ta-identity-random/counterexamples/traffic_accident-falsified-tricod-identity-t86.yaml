@@ -1,6 +1,6 @@
 name: traffic_accident-falsified-tricod-identity-t86
 trained_on: traffic_accident
-description: 'bench falsify counterexample: collision at 3.4 s (at fault; member 1
+description: 'bench falsify counterexample: collision at 2.7 s (at fault; member 0
   with a platoon mate: platoon mate) (robustness -1.000)'
 falsified:
   scenario: traffic_accident

@@ -1,7 +1,7 @@
 name: traffic_accident-falsified-tricod-identity-t96
 trained_on: traffic_accident
-description: 'bench falsify counterexample: collision at 16.9 s (at fault; member
-  0 with an HDV: changed lanes into a vehicle) (robustness -1.000)'
+description: 'bench falsify counterexample: collision at 5.0 s (at fault; member 1
+  with a platoon mate: platoon mate) (robustness -1.000)'
 falsified:
   scenario: traffic_accident
   variant: block_left_two

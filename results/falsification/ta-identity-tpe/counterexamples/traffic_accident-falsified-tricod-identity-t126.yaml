@@ -1,6 +1,6 @@
 name: traffic_accident-falsified-tricod-identity-t126
 trained_on: traffic_accident
-description: 'bench falsify counterexample: collision at 5.6 s (at fault; member 0
+description: 'bench falsify counterexample: collision at 5.4 s (at fault; member 0
   with an HDV: changed lanes into a vehicle) (robustness -1.000)'
 falsified:
   scenario: traffic_accident
