@@ -7,7 +7,7 @@ from highway_env import utils
 
 from world.actions import ACCELERATE, BRAKE, CRUISE, DECELERATE, LEFT, RIGHT
 from world.env import CavCommand, PlatoonEnv
-from agents.tricod.projection import lane_changes, project_priority, safety_mask
+from agents.tricod.projection import lane_changes, project_exhaustive, project_priority, safety_mask
 from world.shield import DEFAULT_SHIELD, closing_distance, required_gap
 from agents.tricod.twin import TwinScene
 from agents.tricod.twin_kernel import KIND_HDV, KIND_STATIC, _collide
@@ -304,3 +304,25 @@ def test_lead_term_an_hdv_ahead_may_brake_harder_than_the_twin_predicts():
     assert after_one_step(tight)[0] < 0 and after_one_step(tight, ACCELERATE)[0] < 0
     res = project_priority(after_one_step(tight)[1], probs(ACCELERATE), shield=S)
     assert res.actions[0] in (DECELERATE, BRAKE)
+
+
+@pytest.mark.xfail(strict=True, reason="the priority search leaves a member below its margin (docs/falsification.md)")
+def test_a_member_is_not_left_below_its_margin_when_braking_together_is_safe():
+    # human_interference counterexamples t631 and t1496 (results/falsification/hi-tricod/): a platoon 4 m apart at
+    # 13.7 m/s behind an HDV at 7.5 m/s (braking in the world; IDM in the twin), every member proposing ACCELERATE.
+    # The followers (smaller time headway) are assessed first, each against the others' proposals, the leader
+    # last; the two passes leave a member below its margin (in the replays the leader, whose braking options
+    # collide in the twin with the mate held at ACCELERATE behind it; here the tail, held at ACCELERATE behind a
+    # leader that cruises).  Braking together keeps every member at or above its margin, and the exhaustive
+    # projection finds an all-safe joint.
+    rows = [{"kind": CAV, "x": 100.0, "lane": 1, "v": 13.7, "ci": 0},
+            {"kind": CAV, "x": 91.0, "lane": 1, "v": 13.7, "ci": 1},
+            {"kind": CAV, "x": 82.0, "lane": 1, "v": 13.7, "ci": 2},
+            {"kind": HDV, "x": 120.0, "lane": 1, "v": 7.5, "ci": -1}]
+    sc = scene_with(rows)
+    sc.arrays["target_speed"][3] = 30.0
+    all_brake, _, _, _ = sc.predict(np.array([[BRAKE] * 3]), 15, shield=S)
+    assert (all_brake[0] >= 0.0).all()
+    assert project_exhaustive(sc, probs(ACCELERATE, ACCELERATE, ACCELERATE), shield=S).safe.all()
+    res = project_priority(sc, probs(ACCELERATE, ACCELERATE, ACCELERATE), shield=S, seed=[0, 0, 0])
+    assert res.safe.all(), (res.actions, res.margins)
